@@ -1,0 +1,294 @@
+//! The label table: the final labels (ids, names, colours), the 150 ADE20K classes with their
+//! names and synonyms and their mapping onto final labels, NYU40 -> final, and keyword synonyms.
+//! Loaded from `assets/labels.toml` (built in) or a user-edited copy.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// A final label id (0 = unlabeled, 1..=11 the paper's labels in Table 1 order).
+pub type LabelId = u32;
+
+/// The id written for "no label".
+pub const UNLABELED: LabelId = 0;
+
+/// The built-in table text (assets/labels.toml).
+pub const BUILTIN_TOML: &str = include_str!("../assets/labels.toml");
+
+/// Errors while loading or checking a label table.
+#[derive(Debug, thiserror::Error)]
+pub enum LabelTableError {
+    #[error("cannot read label table {path}: {source}")]
+    Read { path: PathBuf, source: std::io::Error },
+    #[error("label table {path}: {source}")]
+    Parse { path: PathBuf, source: Box<toml::de::Error> },
+    #[error("label table {path}: {reason}")]
+    Invalid { path: PathBuf, reason: String },
+}
+
+/// One final label.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, serde::Serialize)]
+pub struct FinalLabel {
+    pub id: LabelId,
+    pub name: String,
+    pub color: [u8; 3],
+}
+
+/// One ADE20K class (index 1..=150 in objectInfo150 order).
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, serde::Serialize)]
+pub struct AdeClass {
+    pub index: u32,
+    /// WordNet names; the first is the class name.
+    pub names: Vec<String>,
+    /// Name of the final label this class maps to, if any.
+    #[serde(default, rename = "final")]
+    pub final_label: Option<String>,
+}
+
+impl AdeClass {
+    pub fn name(&self) -> &str {
+        self.names.first().map(String::as_str).unwrap_or("")
+    }
+}
+
+#[derive(Debug, Deserialize)]
+struct AdeSection {
+    classes: Vec<AdeClass>,
+}
+
+#[derive(Debug, Deserialize)]
+struct RawTable {
+    label: Vec<FinalLabel>,
+    ade20k: AdeSection,
+    #[serde(default)]
+    nyu40: BTreeMap<String, String>,
+    #[serde(default)]
+    keywords: BTreeMap<String, Vec<String>>,
+}
+
+/// The loaded, checked label table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelTable {
+    labels: Vec<FinalLabel>,
+    ade20k: Vec<AdeClass>,
+    /// ADE20K index -> final label id (0 when unmapped); index 0 ("other") -> 0.
+    ade_to_final: Vec<LabelId>,
+    nyu40_to_final: BTreeMap<u32, LabelId>,
+    keywords: BTreeMap<String, Vec<String>>,
+}
+
+impl LabelTable {
+    /// The table shipped in assets/labels.toml.
+    pub fn builtin() -> Self {
+        // The built-in table is checked by a unit test, so this cannot fail at run time.
+        #[allow(clippy::expect_used)]
+        Self::parse(BUILTIN_TOML, Path::new("assets/labels.toml")).expect("built-in label table is valid")
+    }
+
+    /// Load a user-edited table.
+    pub fn load(path: &Path) -> Result<Self, LabelTableError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| LabelTableError::Read { path: path.to_path_buf(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parse and check table text; `path` is only used in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, LabelTableError> {
+        let raw: RawTable = toml::from_str(text)
+            .map_err(|e| LabelTableError::Parse { path: path.to_path_buf(), source: Box::new(e) })?;
+        let invalid = |reason: String| LabelTableError::Invalid { path: path.to_path_buf(), reason };
+        let mut labels = raw.label;
+        labels.sort_by_key(|l| l.id);
+        if labels.first().map(|l| l.id) != Some(UNLABELED) {
+            return Err(invalid("there must be a label with id 0 (unlabeled)".into()));
+        }
+        for w in labels.windows(2) {
+            if w[0].id == w[1].id {
+                return Err(invalid(format!("label id {} is used twice", w[0].id)));
+            }
+            if w[0].name == w[1].name {
+                return Err(invalid(format!("label name {:?} is used twice", w[0].name)));
+            }
+        }
+        let by_name = |name: &str| labels.iter().find(|l| l.name == name).map(|l| l.id);
+        let mut ade20k = raw.ade20k.classes;
+        ade20k.sort_by_key(|c| c.index);
+        let max_index = ade20k.last().map(|c| c.index).unwrap_or(0) as usize;
+        let mut ade_to_final = vec![UNLABELED; max_index + 1];
+        for c in &ade20k {
+            if c.names.is_empty() {
+                return Err(invalid(format!("ADE20K class {} has no name", c.index)));
+            }
+            if let Some(f) = &c.final_label {
+                let id = by_name(f).ok_or_else(|| {
+                    invalid(format!("ADE20K class {} ({}) maps to unknown label {f:?}", c.index, c.name()))
+                })?;
+                ade_to_final[c.index as usize] = id;
+            }
+        }
+        let mut nyu40_to_final = BTreeMap::new();
+        for (k, v) in &raw.nyu40 {
+            let class: u32 = k.parse().map_err(|_| invalid(format!("nyu40 key {k:?} is not a class id")))?;
+            let id = by_name(v).ok_or_else(|| invalid(format!("nyu40 class {k} maps to unknown label {v:?}")))?;
+            nyu40_to_final.insert(class, id);
+        }
+        for (word, classes) in &raw.keywords {
+            for c in classes {
+                if !ade20k.iter().any(|a| a.name() == c) {
+                    return Err(invalid(format!("keyword {word:?} names unknown ADE20K class {c:?}")));
+                }
+            }
+        }
+        Ok(LabelTable { labels, ade20k, ade_to_final, nyu40_to_final, keywords: raw.keywords })
+    }
+
+    /// Final labels sorted by id, unlabeled first.
+    pub fn labels(&self) -> &[FinalLabel] {
+        &self.labels
+    }
+
+    pub fn label(&self, id: LabelId) -> Option<&FinalLabel> {
+        self.labels.iter().find(|l| l.id == id)
+    }
+
+    pub fn label_by_name(&self, name: &str) -> Option<&FinalLabel> {
+        self.labels.iter().find(|l| l.name.eq_ignore_ascii_case(name))
+    }
+
+    /// Name of a label id, or "label N" for ids not in the table.
+    pub fn name(&self, id: LabelId) -> String {
+        self.label(id).map(|l| l.name.clone()).unwrap_or_else(|| format!("label {id}"))
+    }
+
+    /// Colour of a label id; ids not in the table are drawn black like unlabeled.
+    pub fn color(&self, id: LabelId) -> [u8; 3] {
+        self.label(id).map(|l| l.color).unwrap_or([0, 0, 0])
+    }
+
+    /// Largest label id in the table.
+    pub fn max_id(&self) -> LabelId {
+        self.labels.last().map(|l| l.id).unwrap_or(0)
+    }
+
+    /// ADE20K classes in index order.
+    pub fn ade20k(&self) -> &[AdeClass] {
+        &self.ade20k
+    }
+
+    pub fn ade_class(&self, index: u32) -> Option<&AdeClass> {
+        self.ade20k.iter().find(|c| c.index == index)
+    }
+
+    /// ADE20K class by any of its names (case-insensitive); the class whose *first* name matches
+    /// wins over one that only lists it as a synonym ("screen" is class 131, not "screen door").
+    pub fn ade_class_by_name(&self, name: &str) -> Option<&AdeClass> {
+        let name = name.trim();
+        self.ade20k
+            .iter()
+            .find(|c| c.name().eq_ignore_ascii_case(name))
+            .or_else(|| self.ade20k.iter().find(|c| c.names.iter().any(|n| n.eq_ignore_ascii_case(name))))
+    }
+
+    /// Final label of an ADE20K class index (0 = "other" and unmapped classes -> unlabeled).
+    pub fn ade_to_final(&self, index: u32) -> LabelId {
+        self.ade_to_final.get(index as usize).copied().unwrap_or(UNLABELED)
+    }
+
+    /// Final label of an NYU40 class id (unlisted -> unlabeled).
+    pub fn nyu40_to_final(&self, class: u32) -> LabelId {
+        self.nyu40_to_final.get(&class).copied().unwrap_or(UNLABELED)
+    }
+
+    /// Extra keyword -> ADE20K class names (house-tour words that are not ADE20K names).
+    pub fn keyword_synonyms(&self) -> &BTreeMap<String, Vec<String>> {
+        &self.keywords
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_table_has_paper_ids_and_distinct_colours() {
+        let t = LabelTable::builtin();
+        let names: Vec<&str> = t.labels().iter().map(|l| l.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "unlabeled", "bed", "shelf", "table", "chair", "cabinet", "lamp", "screen", "cloth", "painting",
+                "clock", "rug"
+            ]
+        );
+        assert_eq!(t.label_by_name("clock").map(|l| l.id), Some(10));
+        // Every pair of non-black colours differs in direction (cosine < 0.96: adjacent hues are 33 degrees apart).
+        let dir = |c: [u8; 3]| {
+            let v = glam::Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
+            v / v.length()
+        };
+        for a in &t.labels()[1..] {
+            for b in &t.labels()[1..] {
+                if a.id < b.id {
+                    let cos = dir(a.color).dot(dir(b.color));
+                    assert!(cos < 0.96, "{} and {} colours too similar: cos {cos}", a.name, b.name);
+                }
+            }
+        }
+        let painting = dir(t.color(9));
+        let clock = dir(t.color(10));
+        assert!(painting.dot(clock) < 0.5);
+    }
+
+    #[test]
+    fn ade20k_mapping() {
+        let t = LabelTable::builtin();
+        assert_eq!(t.ade20k().len(), 150);
+        assert_eq!(t.ade_class(8).map(|c| c.name()), Some("bed"));
+        assert_eq!(t.ade_class(150).map(|c| c.name()), Some("flag"));
+        let f = |n: &str| t.ade_to_final(t.ade_class_by_name(n).map(|c| c.index).unwrap_or(0));
+        assert_eq!(f("bookcase"), 2);
+        assert_eq!(f("coffee table"), 3);
+        assert_eq!(f("swivel chair"), 4);
+        assert_eq!(f("chest of drawers"), 5);
+        assert_eq!(f("sconce"), 6);
+        assert_eq!(f("crt screen"), 7);
+        assert_eq!(f("screen"), 7);
+        assert_eq!(f("pillow"), 8);
+        assert_eq!(f("poster"), 9);
+        assert_eq!(f("clock"), 10);
+        assert_eq!(f("carpet"), 11);
+        assert_eq!(f("curtain"), 0);
+        assert_eq!(f("wall"), 0);
+        assert_eq!(t.ade_to_final(0), 0);
+        let mapped = (1..=150).filter(|&i| t.ade_to_final(i) != 0).count();
+        assert_eq!(mapped, 40);
+    }
+
+    #[test]
+    fn nyu40_mapping() {
+        let t = LabelTable::builtin();
+        assert_eq!(t.nyu40_to_final(4), 1);
+        assert_eq!(t.nyu40_to_final(1), 0);
+        assert_eq!(t.nyu40_to_final(25), 7);
+        assert_eq!(t.nyu40_to_final(99), 0);
+    }
+
+    #[test]
+    fn invalid_tables_name_the_problem() {
+        let p = Path::new("my.toml");
+        let e = LabelTable::parse("label = [{ id = 1, name = \"bed\", color = [1,2,3] }]\n[ade20k]\nclasses = []", p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("my.toml") && e.contains("id 0"), "{e}");
+        let e = LabelTable::parse(
+            "label = [{ id = 0, name = \"unlabeled\", color = [0,0,0] }]\n[ade20k]\nclasses = [{ index = 1, names = [\"wall\"], final = \"sofa\" }]",
+            p,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("unknown label \"sofa\""), "{e}");
+        let e = LabelTable::parse("not toml [", p).unwrap_err().to_string();
+        assert!(e.contains("my.toml"), "{e}");
+    }
+}

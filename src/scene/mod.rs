@@ -1,0 +1,177 @@
+//! The scene model: a COLMAP reconstruction (cameras, images with keypoints, 3D points with
+//! tracks) and a plain point cloud (positions, colours, optional labels) for any PLY.
+//! Pure data plus geometry; reading and writing files lives in `io`.
+
+pub mod camera;
+
+use glam::{DQuat, DVec2, DVec3};
+use indexmap::IndexMap;
+
+pub use camera::{Camera, CameraModel};
+
+/// COLMAP camera id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+pub struct CameraId(pub u32);
+
+/// COLMAP image id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+pub struct ImageId(pub u32);
+
+/// COLMAP 3D point id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+pub struct Point3DId(pub u64);
+
+/// One 2D keypoint of an image; `point3d_id` is the 3D point it observes, if any.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Keypoint {
+    /// Pixel position, COLMAP convention: the centre of the top-left pixel is (0.5, 0.5).
+    pub xy: DVec2,
+    pub point3d_id: Option<Point3DId>,
+}
+
+/// A registered image: pose world -> camera (`x_cam = rotation * x_world + translation`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    pub id: ImageId,
+    /// World-to-camera rotation (COLMAP stores it as w, x, y, z).
+    pub rotation: DQuat,
+    pub translation: DVec3,
+    pub camera_id: CameraId,
+    pub name: String,
+    pub keypoints: Vec<Keypoint>,
+}
+
+impl Image {
+    /// World point -> camera coordinates.
+    pub fn world_to_camera(&self, p: DVec3) -> DVec3 {
+        self.rotation * p + self.translation
+    }
+
+    /// Camera centre in world coordinates.
+    pub fn centre(&self) -> DVec3 {
+        -(self.rotation.inverse() * self.translation)
+    }
+}
+
+/// One observation of a 3D point: keypoint `point2d_idx` of image `image_id`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct TrackElement {
+    pub image_id: ImageId,
+    pub point2d_idx: u32,
+}
+
+/// A triangulated 3D point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point3D {
+    pub id: Point3DId,
+    pub xyz: DVec3,
+    pub rgb: [u8; 3],
+    /// Mean reprojection error in pixels.
+    pub error: f64,
+    pub track: Vec<TrackElement>,
+}
+
+/// A COLMAP sparse model. Maps keep the order records were read (or inserted) in, so a model
+/// written back out, or turned into a PLY, has its points in the same order as the file.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Reconstruction {
+    pub cameras: IndexMap<CameraId, Camera>,
+    pub images: IndexMap<ImageId, Image>,
+    pub points3d: IndexMap<Point3DId, Point3D>,
+}
+
+/// Summary counts of a reconstruction (what `tourlabel info` prints).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReconstructionStats {
+    pub cameras: usize,
+    pub images: usize,
+    pub points: usize,
+    pub observations: usize,
+    pub mean_track_length: f64,
+}
+
+impl Reconstruction {
+    pub fn stats(&self) -> ReconstructionStats {
+        let observations: usize = self.points3d.values().map(|p| p.track.len()).sum();
+        let points = self.points3d.len();
+        ReconstructionStats {
+            cameras: self.cameras.len(),
+            images: self.images.len(),
+            points,
+            observations,
+            mean_track_length: if points == 0 { 0.0 } else { observations as f64 / points as f64 },
+        }
+    }
+
+    /// The image with this file name, if registered.
+    pub fn image_by_name(&self, name: &str) -> Option<&Image> {
+        self.images.values().find(|im| im.name == name)
+    }
+
+    /// The points as a plain cloud, in model order, with their point3D ids kept.
+    pub fn to_point_cloud(&self) -> PointCloud {
+        let mut cloud = PointCloud::with_capacity(self.points3d.len());
+        let mut ids = Vec::with_capacity(self.points3d.len());
+        for p in self.points3d.values() {
+            cloud.positions.push(p.xyz.as_vec3().to_array());
+            cloud.colors.push(p.rgb);
+            ids.push(p.id);
+        }
+        cloud.point_ids = Some(ids);
+        cloud
+    }
+}
+
+/// A point cloud with a stable point order: positions, colours, and optionally one label per
+/// point and the COLMAP point3D id each point came from.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PointCloud {
+    pub positions: Vec<[f32; 3]>,
+    pub colors: Vec<[u8; 3]>,
+    pub labels: Option<Vec<u32>>,
+    pub point_ids: Option<Vec<Point3DId>>,
+}
+
+impl PointCloud {
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            positions: Vec::with_capacity(n),
+            colors: Vec::with_capacity(n),
+            labels: None,
+            point_ids: None,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Axis-aligned bounding box (min, max); `None` for an empty cloud.
+    pub fn bounds(&self) -> Option<([f32; 3], [f32; 3])> {
+        let first = *self.positions.first()?;
+        let mut lo = first;
+        let mut hi = first;
+        for p in &self.positions {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        Some((lo, hi))
+    }
+
+    /// Number of points per label value (empty when the cloud has no labels).
+    pub fn label_histogram(&self) -> std::collections::BTreeMap<u32, usize> {
+        let mut h = std::collections::BTreeMap::new();
+        if let Some(labels) = &self.labels {
+            for &l in labels {
+                *h.entry(l).or_insert(0) += 1;
+            }
+        }
+        h
+    }
+}
