@@ -175,3 +175,33 @@ impl PointCloud {
         h
     }
 }
+
+/// A per-pixel map of final label ids (row-major, `width * height` entries), e.g. one frame's
+/// segmentation. Pixel (x, y) covers [x, x+1) x [y, y+1) in COLMAP pixel coordinates.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LabelImage {
+    pub width: u32,
+    pub height: u32,
+    pub labels: Vec<u8>,
+}
+
+impl LabelImage {
+    pub fn new(width: u32, height: u32) -> Self {
+        Self { width, height, labels: vec![0; width as usize * height as usize] }
+    }
+
+    pub fn get(&self, x: u32, y: u32) -> Option<u8> {
+        if x < self.width && y < self.height {
+            self.labels.get(y as usize * self.width as usize + x as usize).copied()
+        } else {
+            None
+        }
+    }
+
+    pub fn set(&mut self, x: u32, y: u32, label: u8) {
+        if x < self.width && y < self.height {
+            let i = y as usize * self.width as usize + x as usize;
+            self.labels[i] = label;
+        }
+    }
+}
