@@ -343,8 +343,7 @@ impl Camera {
     /// is not in front of the camera (z <= 0, also for the fisheye models), when the parameters
     /// do not fit the model, or when the result is not finite.
     pub fn project(&self, p_cam: DVec3) -> Option<DVec2> {
-        // `!(z > 0)` also rejects NaN.
-        if !(p_cam.z > 0.0) || self.validate().is_err() {
+        if p_cam.z.is_nan() || p_cam.z <= 0.0 || self.validate().is_err() {
             return None;
         }
         let u = p_cam.x / p_cam.z;
@@ -402,6 +401,7 @@ impl Camera {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
