@@ -118,6 +118,8 @@ pub enum PlyError {
         vertex: u64,
         reason: String,
     },
+    #[error("{}: vertex element: {reason}", .path.display())]
+    BadProperty { path: PathBuf, reason: String },
     #[error("{}: vertex {vertex}: {reason}", .path.display())]
     BadValue {
         path: PathBuf,
@@ -263,17 +265,6 @@ fn read_ply_sized(
         })?;
     let vertex = &header.elements[vertex_index];
     let plan = plan_vertex(vertex, name)?;
-    if let Some(file_bytes) = file_size {
-        // Every vertex takes at least one byte: a count above the file size is absurd, and is
-        // refused before anything is allocated for it.
-        if vertex.count > file_bytes {
-            return Err(PlyError::TooManyVertices {
-                path: name.to_path_buf(),
-                count: vertex.count,
-                file_bytes,
-            });
-        }
-    }
     let body_bytes = file_size.map(|s| s.saturating_sub(header.bytes as u64));
 
     match header.format {
@@ -453,9 +444,8 @@ fn plan_vertex(vertex: &Element, name: &Path) -> Result<VertexPlan, PlyError> {
     let scalar_at = |index: usize, property: &str| -> Result<usize, PlyError> {
         match vertex.properties[index].kind {
             PropertyKind::Scalar(_) => Ok(index),
-            PropertyKind::List { .. } => Err(PlyError::BadValue {
+            PropertyKind::List { .. } => Err(PlyError::BadProperty {
                 path: path(),
-                vertex: 0,
                 reason: format!("property `{property}` is a list, expected a scalar"),
             }),
         }
@@ -483,9 +473,8 @@ fn plan_vertex(vertex: &Element, name: &Path) -> Result<VertexPlan, PlyError> {
         match vertex.properties[index].kind {
             PropertyKind::Scalar(s) if s.is_integer() => Some(index),
             _ => {
-                return Err(PlyError::BadValue {
+                return Err(PlyError::BadProperty {
                     path: path(),
-                    vertex: 0,
                     reason: "property `label` must be a scalar integer type".into(),
                 })
             }
@@ -829,7 +818,14 @@ fn read_binary_body<const BE: bool>(
     }
     let stride = layout.stride as u64;
     if let Some(avail) = remaining {
-        if count.checked_mul(stride).is_none_or(|need| need > avail) {
+        let Some(need) = count.checked_mul(stride) else {
+            return Err(PlyError::TooManyVertices {
+                path: path(),
+                count,
+                file_bytes: avail + skipped_bytes + header.bytes as u64,
+            });
+        };
+        if need > avail {
             return Err(PlyError::Truncated {
                 path: path(),
                 expected: count,

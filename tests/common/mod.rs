@@ -2,6 +2,8 @@
 //! fixtures built once per run (one file per area below).
 #![allow(dead_code)]
 
+pub mod ply;
+
 use std::path::{Path, PathBuf};
 
 /// The project root (where Cargo.toml is).
@@ -13,7 +15,11 @@ pub fn root() -> PathBuf {
 /// need shared data must not skip silently in CI.
 pub fn shared(rel: &str) -> PathBuf {
     let p = root().join("..").join("shared").join(rel);
-    assert!(p.exists(), "test data {} is missing: ../shared must be beside the project", p.display());
+    assert!(
+        p.exists(),
+        "test data {} is missing: ../shared must be beside the project",
+        p.display()
+    );
     p
 }
 
@@ -25,7 +31,11 @@ pub fn python() -> PathBuf {
         return PathBuf::from(p);
     }
     let p = root().join(".venv/bin/python3");
-    assert!(p.exists(), "{} is missing: run scripts/setup-test-env", p.display());
+    assert!(
+        p.exists(),
+        "{} is missing: run scripts/setup-test-env",
+        p.display()
+    );
     p
 }
 
