@@ -880,6 +880,27 @@ fn fox_model_reads_consistently_and_matches_colmap() {
     write_model_txt(&tmp.path().join("txt"), &model).unwrap();
     let from_txt = read_model(&tmp.path().join("txt")).unwrap();
     assert_eq!(from_txt, model);
+    // COLMAP itself reads our text files as the same model.
+    let ours = model_analyzer(&tmp.path().join("txt"));
+    for key in [
+        "Cameras",
+        "Images",
+        "Registered images",
+        "Points",
+        "Observations",
+        "Mean track length",
+        "Mean reprojection error",
+    ] {
+        assert!(
+            ours.contains_key(key),
+            "model_analyzer printed no {key:?}: {ours:?}"
+        );
+        assert_eq!(
+            ours.get(key),
+            analyzer.get(key),
+            "{key}: COLMAP on our txt vs on its bin"
+        );
+    }
     write_model_bin(&tmp.path().join("bin"), &from_txt).unwrap();
     assert_eq!(
         bytes_of(&tmp.path().join("bin"), "bin"),
@@ -961,4 +982,23 @@ fn fox_truncated_files_are_errors_naming_the_file() {
     let tmp = tempfile::tempdir().unwrap();
     write_model_txt(tmp.path(), &read_model(&fox.sparse_dir).unwrap()).unwrap();
     assert_txt_truncations_fail(tmp.path(), 200);
+}
+
+/// tests/data/colmap-4.2.1 holds a COLMAP 4.x model (with its rigs and frames files) that
+/// pycolmap 4.2.1 wrote, in both encodings, from `random_model(42, 6, 40)` as our binary writer
+/// wrote it: `r = pycolmap.Reconstruction(src); r.write_binary(bin); r.write_text(txt)`.
+/// pycolmap orders records by id, so the comparison is by id.
+#[test]
+fn colmap_4x_models_read_as_the_model_they_were_made_from() {
+    let source = random_model(42, 6, 40);
+    for sub in ["bin", "txt"] {
+        let dir = common::root().join("tests/data/colmap-4.2.1").join(sub);
+        assert!(
+            dir.join("rigs.".to_string() + sub).is_file()
+                && dir.join("frames.".to_string() + sub).is_file()
+        );
+        let (model, report) = read_model_checked(&dir).unwrap();
+        assert!(report.issues.is_empty(), "{:?}", report.issues);
+        assert_models_close(&model, &source);
+    }
 }

@@ -2,6 +2,7 @@
 //! fixtures built once per run (one file per area below).
 #![allow(dead_code)]
 
+pub mod fox;
 pub mod ply;
 
 use std::path::{Path, PathBuf};
@@ -45,4 +46,3 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create fixture dir");
     dir
 }
-pub mod fox;
