@@ -1,8 +1,11 @@
 //! Benchmark of the COLMAP binary reader: a synthetic 1M-point points3D.bin (mean track length
-//! 6, about 100 MB) read from the page cache, reported in MB/s (criterion's throughput).
+//! 6, about 100 MB) read from the page cache, reported in MB/s (criterion's throughput). The
+//! "cpu" entries time the reading thread's own CPU time (Linux schedstat), which stays
+//! meaningful on a machine shared with other jobs, where wall time mostly measures waiting.
 
 use std::hint::black_box;
 use std::path::Path;
+use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::DVec3;
@@ -37,6 +40,13 @@ fn synthetic_points() -> IndexMap<Point3DId, Point3D> {
         .collect()
 }
 
+/// This thread's CPU time so far (Linux: first field of /proc/thread-self/schedstat, in ns).
+fn thread_cpu_time() -> Option<Duration> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = stat.split_whitespace().next()?.parse().ok()?;
+    Some(Duration::from_nanos(ns))
+}
+
 fn bench_points3d(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join("points3D.bin");
@@ -48,6 +58,8 @@ fn bench_points3d(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("colmap points3D.bin 1M points");
     group.sample_size(10);
+    group.warm_up_time(Duration::from_secs(1));
+    group.measurement_time(Duration::from_secs(5));
     group.throughput(Throughput::Bytes(bytes.len() as u64));
     group.bench_function("read file", |b| {
         b.iter(|| {
@@ -59,6 +71,21 @@ fn bench_points3d(c: &mut Criterion) {
     group.bench_function("parse from memory", |b| {
         b.iter(|| parse_points3d_bin(black_box(&bytes), Path::new("mem")).expect("parse"))
     });
+    if thread_cpu_time().is_some() {
+        group.bench_function("read file, cpu time", |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    let start = thread_cpu_time().unwrap_or_default();
+                    let points = read_points3d_file(black_box(&path)).expect("read");
+                    let end = thread_cpu_time().unwrap_or_default();
+                    total += end.saturating_sub(start);
+                    drop(points);
+                }
+                total
+            })
+        });
+    }
     group.finish();
 }
 
