@@ -1,1 +1,76 @@
-//! The command line: one file per subcommand, each a thin layer over the core.
+//! The command line: a clap tree whose subcommands are thin layers over the core, one file
+//! per subcommand. Every GUI action that computes something has a twin here.
+
+mod convert;
+mod info;
+mod synth;
+
+use clap::{Parser, Subcommand};
+
+/// House-tour videos to semantically labelled 3D point clouds.
+#[derive(Debug, Parser)]
+#[command(name = "tourlabel", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Counts, bounding box and label histogram of a COLMAP model folder or a PLY file.
+    Info(info::InfoArgs),
+    /// Convert COLMAP bin <-> txt, COLMAP -> PLY, PLY ascii <-> binary.
+    Convert(convert::ConvertArgs),
+    /// Write a synthetic furnished room: COLMAP model, ground-truth PLY and label maps.
+    Synth(synth::SynthArgs),
+}
+
+/// Run one subcommand.
+pub fn run(command: &Command) -> anyhow::Result<()> {
+    match command {
+        Command::Info(a) => info::run(a),
+        Command::Convert(a) => convert::run(a),
+        Command::Synth(a) => synth::run(a),
+    }
+}
+
+/// One line for an error and its causes, skipping causes the message already quotes.
+pub fn error_chain(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
+/// A bar for long CLI work, driven by a core `Progress` from another thread.
+#[allow(dead_code)] // used by the subcommands that run long core work
+pub(crate) fn watch_progress<T: Send>(
+    progress: &crate::progress::Progress,
+    work: impl FnOnce() -> T + Send,
+) -> T {
+    use indicatif::{ProgressBar, ProgressStyle};
+    let bar = ProgressBar::new(1000);
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} {msg:32} [{bar:30}] {percent:>3}% eta {eta}")
+    {
+        bar.set_style(style);
+    }
+    std::thread::scope(|s| {
+        let handle = s.spawn(work);
+        while !handle.is_finished() {
+            bar.set_message(progress.stage_text());
+            bar.set_position((progress.fraction() * 1000.0) as u64);
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        bar.finish_and_clear();
+        match handle.join() {
+            Ok(v) => v,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
+}
