@@ -1,0 +1,105 @@
+//! The command line end to end: synth -> info -> convert round trips, and clear errors.
+
+mod common;
+
+use std::process::Command;
+
+fn tourlabel(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .args(args)
+        .output()
+        .expect("run tourlabel");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn help_lists_the_subcommands() {
+    let (ok, stdout, _) = tourlabel(&["--help"]);
+    assert!(ok);
+    for cmd in ["info", "convert", "synth"] {
+        assert!(stdout.contains(cmd), "--help lacks {cmd}:\n{stdout}");
+    }
+}
+
+#[test]
+fn synth_info_and_convert_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).to_string_lossy().into_owned();
+    let (ok, stdout, stderr) = tourlabel(&[
+        "synth",
+        "--out",
+        &d("room"),
+        "--images",
+        "8",
+        "--width",
+        "160",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("8 images"), "{stdout}");
+
+    let (ok, stdout, stderr) = tourlabel(&["info", &d("room/ground_truth.ply")]);
+    assert!(ok, "{stderr}");
+    for name in [
+        "bed", "shelf", "table", "chair", "cabinet", "lamp", "screen", "cloth", "painting",
+        "clock", "rug",
+    ] {
+        assert!(stdout.contains(name), "info lacks label {name}:\n{stdout}");
+    }
+    let (ok, stdout, _) = tourlabel(&["info", &d("room/sparse")]);
+    assert!(ok && stdout.contains("images:       8"), "{stdout}");
+
+    // bin -> txt -> bin is byte-identical.
+    assert!(tourlabel(&["convert", &d("room/sparse"), &d("txt")]).0);
+    assert!(std::path::Path::new(&d("txt/points3D.txt")).exists());
+    assert!(tourlabel(&["convert", &d("txt"), &d("bin")]).0);
+    for f in ["cameras.bin", "images.bin", "points3D.bin"] {
+        assert_eq!(
+            std::fs::read(dir.path().join("room/sparse").join(f)).unwrap(),
+            std::fs::read(dir.path().join("bin").join(f)).unwrap(),
+            "{f} differs after bin -> txt -> bin"
+        );
+    }
+    // COLMAP -> PLY keeps point order; PLY binary -> ascii -> binary is identical.
+    assert!(tourlabel(&["convert", &d("room/sparse"), &d("model.ply")]).0);
+    assert!(
+        tourlabel(&[
+            "convert",
+            &d("room/ground_truth.ply"),
+            &d("gt_ascii.ply"),
+            "--to",
+            "ply-ascii"
+        ])
+        .0
+    );
+    assert!(tourlabel(&["convert", &d("gt_ascii.ply"), &d("gt_bin.ply")]).0);
+    assert_eq!(
+        std::fs::read(d("room/ground_truth.ply")).unwrap(),
+        std::fs::read(d("gt_bin.ply")).unwrap()
+    );
+    let model = tourlabel::io::ply::read_ply_path(std::path::Path::new(&d("model.ply"))).unwrap();
+    let gt = tourlabel::io::ply::read_ply_path(std::path::Path::new(&d("room/ground_truth.ply")))
+        .unwrap();
+    assert_eq!(model.positions, gt.positions);
+}
+
+#[test]
+fn bad_input_gives_one_clear_line_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.ply");
+    std::fs::write(&bad, b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\nend_header\n\x00\x01").unwrap();
+    let (ok, _, stderr) = tourlabel(&["info", &bad.to_string_lossy()]);
+    assert!(!ok);
+    assert!(
+        stderr.starts_with("error: ") && stderr.contains("broken.ply"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let empty_model = dir.path().join("model");
+    std::fs::create_dir(&empty_model).unwrap();
+    let (ok, _, stderr) = tourlabel(&["info", &empty_model.to_string_lossy()]);
+    assert!(!ok && stderr.contains("model"), "{stderr}");
+}
