@@ -768,3 +768,25 @@ fn fixed_size_elements_before_the_vertices_are_skipped() {
         }
     }
 }
+
+#[test]
+fn convert_switches_encoding_and_keeps_the_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let ascii = dir.path().join("scene.ascii.ply");
+    let n =
+        tourlabel::io::ply::convert_ply_path(&common::shared(SCANNET), &ascii, PlyFormat::Ascii)
+            .unwrap();
+    assert_eq!(n, 81_369);
+    assert_eq!(read_ply_format(&ascii).unwrap(), PlyFormat::Ascii);
+    let back = dir.path().join("scene.bin.ply");
+    tourlabel::io::ply::convert_ply_path(&ascii, &back, PlyFormat::BinaryLittleEndian).unwrap();
+    // Same vertex bytes as the original binary file (only the header comment differs).
+    let ours = std::fs::read(&back).unwrap();
+    let theirs = std::fs::read(common::shared(SCANNET)).unwrap();
+    assert_eq!(ours[header_len(&ours)..], theirs[header_len(&theirs)..]);
+    assert_eq!(read_ply_path(&back).unwrap(), scannet());
+    // A missing input names the file.
+    let missing = dir.path().join("nope.ply");
+    let err = tourlabel::io::ply::convert_ply_path(&missing, &back, PlyFormat::Ascii).unwrap_err();
+    assert!(err.to_string().contains("nope.ply"), "{err}");
+}

@@ -54,6 +54,16 @@ impl PlyFormat {
         }
     }
 
+    /// Parse a user-facing name: the header names, or `binary`/`le`/`binary_le` (little-endian),
+    /// `be`/`binary_be` (big-endian).
+    pub fn from_user_name(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "binary" | "le" | "binary_le" => Some(PlyFormat::BinaryLittleEndian),
+            "be" | "binary_be" => Some(PlyFormat::BinaryBigEndian),
+            other => Self::from_header_name(other),
+        }
+    }
+
     fn from_header_name(name: &str) -> Option<Self> {
         match name {
             "ascii" => Some(PlyFormat::Ascii),
@@ -1253,6 +1263,32 @@ pub fn write_ply(writer: impl Write, cloud: &PointCloud, format: PlyFormat) -> i
     w.flush()
 }
 
+impl std::str::FromStr for PlyFormat {
+    type Err = String;
+
+    /// See [`PlyFormat::from_user_name`]; for clap's `value_parser`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::from_user_name(s).ok_or_else(|| {
+            format!("unknown PLY format {s:?} (expected ascii, binary_little_endian/binary/le or binary_big_endian/be)")
+        })
+    }
+}
+
+impl std::fmt::Display for PlyFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.header_name())
+    }
+}
+
+/// Re-encode a PLY file as `format` (e.g. for `tourlabel convert`): the vertices' positions,
+/// colours and labels are kept, in order; other properties and elements are dropped. Returns
+/// the number of points written. The output is written atomically.
+pub fn convert_ply_path(input: &Path, output: &Path, format: PlyFormat) -> Result<usize, PlyError> {
+    let cloud = read_ply_path(input)?;
+    write_ply_path_as(output, &cloud, format)?;
+    Ok(cloud.len())
+}
+
 /// Write `cloud` atomically as binary little-endian PLY.
 pub fn write_ply_path(path: &Path, cloud: &PointCloud) -> Result<(), PlyError> {
     write_ply_path_as(path, cloud, PlyFormat::BinaryLittleEndian)
@@ -1327,6 +1363,23 @@ mod tests {
             err.contains("line 2") && err.contains("binary_middle_endian"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn format_names_parse() {
+        for f in [
+            PlyFormat::Ascii,
+            PlyFormat::BinaryLittleEndian,
+            PlyFormat::BinaryBigEndian,
+        ] {
+            assert_eq!(f.to_string().parse::<PlyFormat>(), Ok(f));
+        }
+        assert_eq!("BE".parse::<PlyFormat>(), Ok(PlyFormat::BinaryBigEndian));
+        assert_eq!(
+            "binary".parse::<PlyFormat>(),
+            Ok(PlyFormat::BinaryLittleEndian)
+        );
+        assert!("utf8".parse::<PlyFormat>().is_err());
     }
 
     #[test]
