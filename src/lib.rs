@@ -3,6 +3,7 @@
 //! The headless core (everything but `render` and `ui`) never imports egui or wgpu, so the CLI,
 //! the GUI and the tests share it; see the README's architecture section for the layers.
 
+pub mod eval;
 pub mod io;
 pub mod labels;
 pub mod progress;
