@@ -570,3 +570,46 @@ fn paper_iou_handles_many_duplicate_positions() {
     assert_eq!(s.class(4).unwrap().iou, Some(1.0));
     assert_eq!(s.class(4).unwrap().tp, n as u64);
 }
+
+/// The synthetic scene's model moved into another frame by the inverse of `truth`, with every
+/// fifth camera misplaced: pose rotations follow the frame change, centres are displaced.
+fn moved_model(rec: &Reconstruction, truth: &Sim3) -> Reconstruction {
+    let inverse = truth.inverse();
+    let mut out = rec.clone();
+    for (k, im) in out.images.values_mut().enumerate() {
+        let mut centre = inverse.apply(im.centre());
+        if k % 5 == 1 {
+            centre += DVec3::new(0.8, -0.6, 1.1);
+        }
+        // x_cam = R (x_world) + t; the new world is inverse(x_world), so R' = R * truth.rotation.
+        im.rotation = (im.rotation * truth.rotation).normalize();
+        im.translation = -(im.rotation * centre);
+    }
+    for p in out.points3d.values_mut() {
+        p.xyz = inverse.apply(p.xyz);
+    }
+    out
+}
+
+#[test]
+fn synthetic_scene_realigned_and_scored_across_reconstructions() {
+    let scene = tourlabel::synthetic::generate(&tourlabel::synthetic::SyntheticConfig::default());
+    let t = &scene.table;
+    let truth = known_sim3();
+    let pred_model = moved_model(&scene.reconstruction, &truth);
+    let fit = align_reconstructions(&scene.reconstruction, &pred_model, &RansacConfig::default()).unwrap();
+    assert_eq!(fit.correspondences, scene.reconstruction.images.len());
+    assert_eq!(fit.inliers, (0..scene.reconstruction.images.len()).filter(|k| k % 5 != 1).count());
+    assert_recovered(&fit.sim3, &truth);
+
+    let gt = scene.reconstruction.to_point_cloud();
+    let mut pred = pred_model.to_point_cloud();
+    pred.labels = Some(scene.point_labels.clone());
+    let aligned = fit.sim3.transform_cloud(&pred);
+    let transfer = transfer_labels(&gt, &aligned, Proximity::RelativeToDiagonal(1e-4)).unwrap();
+    assert_eq!(transfer.coverage, 1.0);
+    let s = standard_iou(&scene.point_labels, &transfer.labels, t).unwrap();
+    assert_eq!(s.accuracy, Some(1.0));
+    assert_eq!(s.miou, Some(1.0));
+    assert!(s.classes.iter().filter(|c| c.iou.is_some()).count() >= 10);
+}
