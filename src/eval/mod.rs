@@ -9,6 +9,7 @@ pub mod iou;
 pub mod paper;
 pub mod plot;
 pub mod report;
+pub mod score;
 pub mod transfer;
 
 use std::path::PathBuf;
@@ -21,6 +22,7 @@ pub use confusion::{ConfusionMatrix, IncrementalConfusion, LabelChange};
 pub use iou::{standard_iou, ClassScore, Scores};
 pub use paper::{paper_iou, LabelSource, PaperCloud, PaperConfig, Proximity};
 pub use report::{EvalMode, EvalReport, Table1, TABLE1_METHODS};
+pub use score::{score_clouds, Matching, ScoreOptions, Scored};
 pub use transfer::{transfer_labels, Transfer};
 
 /// Which of the two labellings a message is about.

@@ -143,6 +143,9 @@ pub struct Table1Row {
     pub report: Option<EvalReport>,
     /// Why `report` is missing (e.g. the method's result file does not exist).
     pub missing: Option<String>,
+    /// How it was scored when that needs saying (e.g. the alignment of its own reconstruction).
+    #[serde(default)]
+    pub note: Option<String>,
 }
 
 /// The paper's Table 1: per-class IoU and mIoU of each method.
@@ -207,8 +210,11 @@ impl Table1 {
             if let Some(why) = &row.missing {
                 let _ = writeln!(s, "- {}: {why}", row.method);
             }
+            if let Some(note) = &row.note {
+                let _ = writeln!(s, "- {}: {note}", row.method);
+            }
             if let Some(c) = row.report.as_ref().and_then(|r| r.coverage) {
-                let _ = writeln!(s, "- {}: coverage {} %", row.method, percent(Some(c)));
+                let _ = writeln!(s, "- {}: coverage {} % (ground-truth points with a partner)", row.method, percent(Some(c)));
             }
         }
         s
