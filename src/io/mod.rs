@@ -2,4 +2,6 @@
 //! `Read`, writers write atomically (temp file, fsync, rename) so a crash never leaves half a file.
 
 pub mod atomic;
+pub mod colmap;
+pub mod ply;
 pub mod label_file;
