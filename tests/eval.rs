@@ -597,9 +597,15 @@ fn synthetic_scene_realigned_and_scored_across_reconstructions() {
     let t = &scene.table;
     let truth = known_sim3();
     let pred_model = moved_model(&scene.reconstruction, &truth);
-    let fit = align_reconstructions(&scene.reconstruction, &pred_model, &RansacConfig::default()).unwrap();
+    let fit = align_reconstructions(&scene.reconstruction, &pred_model, &RansacConfig::default())
+        .unwrap();
     assert_eq!(fit.correspondences, scene.reconstruction.images.len());
-    assert_eq!(fit.inliers, (0..scene.reconstruction.images.len()).filter(|k| k % 5 != 1).count());
+    assert_eq!(
+        fit.inliers,
+        (0..scene.reconstruction.images.len())
+            .filter(|k| k % 5 != 1)
+            .count()
+    );
     assert_recovered(&fit.sim3, &truth);
 
     let gt = scene.reconstruction.to_point_cloud();
@@ -612,4 +618,161 @@ fn synthetic_scene_realigned_and_scored_across_reconstructions() {
     assert_eq!(s.accuracy, Some(1.0));
     assert_eq!(s.miou, Some(1.0));
     assert!(s.classes.iter().filter(|c| c.iou.is_some()).count() >= 10);
+}
+
+fn with_label_colours(mut cloud: PointCloud, labels: Vec<u32>, t: &LabelTable) -> PointCloud {
+    cloud.colors = labels.iter().map(|&l| t.color(l)).collect();
+    cloud.labels = Some(labels);
+    cloud.point_ids = None;
+    cloud
+}
+
+fn write_model(dir: &std::path::Path, rec: &Reconstruction) {
+    std::fs::create_dir_all(dir).unwrap();
+    tourlabel::io::colmap::write_model_bin(dir, rec).unwrap();
+}
+
+/// Equal up to JSON's decimal round trip.
+fn assert_close(a: Option<f64>, b: Option<f64>) {
+    match (a, b) {
+        (Some(a), Some(b)) => assert!((a - b).abs() < 1e-12, "{a} vs {b}"),
+        _ => assert_eq!(a, b),
+    }
+}
+
+#[test]
+fn tour_table1_through_the_cli() {
+    let scene = tourlabel::synthetic::generate(&tourlabel::synthetic::SyntheticConfig::default());
+    let t = &scene.table;
+    let tour = tempfile::tempdir().unwrap();
+    let tour = tour.path();
+    let gt_labels = scene.point_labels.clone();
+    write_model(
+        &tour.join("colmap/original/sparse/0"),
+        &scene.reconstruction,
+    );
+    std::fs::create_dir_all(tour.join("labels")).unwrap();
+    let gt = with_label_colours(scene.reconstruction.to_point_cloud(), gt_labels.clone(), t);
+    tourlabel::io::ply::write_ply_path(&tour.join("labels/ground_truth.ply"), &gt).unwrap();
+
+    // csail-bp: the same points, 10% of labels changed.
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let bp_labels: Vec<u32> = gt_labels
+        .iter()
+        .map(|&l| {
+            if rng.random_bool(0.1) {
+                rng.random_range(0..=t.max_id())
+            } else {
+                l
+            }
+        })
+        .collect();
+    let bp = with_label_colours(scene.reconstruction.to_point_cloud(), bp_labels.clone(), t);
+    std::fs::create_dir_all(tour.join("results/csail-bp")).unwrap();
+    tourlabel::io::ply::write_ply_path(&tour.join("results/csail-bp/csail-bp.ply"), &bp).unwrap();
+
+    // csail-colmap: its own reconstruction in another frame; tables predicted as chairs.
+    let truth = known_sim3();
+    let overlay = moved_model(&scene.reconstruction, &truth);
+    write_model(&tour.join("colmap/overlay-csail/sparse/0"), &overlay);
+    let colmap_labels: Vec<u32> = gt_labels
+        .iter()
+        .map(|&l| if l == 3 { 4 } else { l })
+        .collect();
+    let colmap = with_label_colours(overlay.to_point_cloud(), colmap_labels.clone(), t);
+    std::fs::create_dir_all(tour.join("results/csail-colmap")).unwrap();
+    tourlabel::io::ply::write_ply_path(
+        &tour.join("results/csail-colmap/csail-colmap.ply"),
+        &colmap,
+    )
+    .unwrap();
+
+    // ovseg-bp on a different point set: reported as missing, not scored wrongly.
+    let mut short = bp.clone();
+    short.positions.truncate(100);
+    short.colors.truncate(100);
+    short.labels.as_mut().unwrap().truncate(100);
+    std::fs::create_dir_all(tour.join("results/ovseg-bp")).unwrap();
+    tourlabel::io::ply::write_ply_path(&tour.join("results/ovseg-bp/ovseg-bp.ply"), &short)
+        .unwrap();
+
+    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .args(["eval"])
+        .arg(tour)
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tour.join("results/table1.json")).unwrap())
+            .unwrap();
+    assert_eq!(stdout, file);
+    let rows = file["rows"].as_array().unwrap();
+    let methods: Vec<&str> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
+    assert_eq!(
+        methods,
+        ["csail-colmap", "csail-bp", "ovseg-colmap", "ovseg-bp"]
+    );
+    let expected_colmap = standard_iou(&gt_labels, &colmap_labels, t).unwrap();
+    let expected_bp = standard_iou(&gt_labels, &bp_labels, t).unwrap();
+    assert_close(rows[0]["report"]["miou"].as_f64(), expected_colmap.miou);
+    assert_eq!(rows[0]["report"]["coverage"].as_f64(), Some(1.0));
+    assert!(
+        rows[0]["note"].as_str().unwrap().contains("camera inliers"),
+        "{}",
+        rows[0]["note"]
+    );
+    assert_close(rows[1]["report"]["miou"].as_f64(), expected_bp.miou);
+    assert_close(rows[1]["report"]["accuracy"].as_f64(), expected_bp.accuracy);
+    assert!(rows[1]["report"]["coverage"].is_null());
+    assert!(rows[2]["report"].is_null());
+    assert!(
+        rows[3]["missing"].as_str().unwrap().contains("100 points"),
+        "{}",
+        rows[3]["missing"]
+    );
+    let md = std::fs::read_to_string(tour.join("results/table1.md")).unwrap();
+    assert!(md.starts_with("| method | bed | shelf | table | chair | cabinet | lamp | screen | cloth | painting | clock | rug | mIoU |"), "{md}");
+    let csv = std::fs::read_to_string(tour.join("results/table1.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5);
+    assert!(tour.join("results/csail-bp/eval.png").is_file());
+
+    // Pair mode on the same files, and the chart.
+    let png = tour.join("bp.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .arg("eval")
+        .arg(tour.join("results/csail-bp/csail-bp.ply"))
+        .arg(tour.join("labels/ground_truth.ply"))
+        .args(["--format", "json", "--png"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let pair: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_close(pair["miou"].as_f64(), expected_bp.miou);
+    assert_eq!(pair["classes"].as_array().unwrap().len(), 11);
+    assert!(image::open(&png).unwrap().width() > 300);
+
+    // Different point counts without --transfer: a clear error, exit code 1.
+    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .arg("eval")
+        .arg(tour.join("results/ovseg-bp/ovseg-bp.ply"))
+        .arg(tour.join("labels/ground_truth.ply"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("has 100 points") && err.contains("--transfer"),
+        "{err}"
+    );
 }

@@ -9,8 +9,8 @@ use anyhow::{bail, Context, Result};
 use crate::eval::plot::{report_chart, save_png};
 use crate::eval::report::Table1Row;
 use crate::eval::{
-    align_reconstructions, score_clouds, EvalMode, EvalReport, LabelSource, Matching, PaperConfig, Proximity,
-    RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
+    align_reconstructions, score_clouds, EvalMode, EvalReport, LabelSource, Matching, PaperConfig,
+    Proximity, RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
 };
 use crate::io::atomic::write_bytes_atomic;
 use crate::io::label_file::{read_label_file, LabelFileKind};
@@ -33,7 +33,7 @@ pub enum FormatArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum GtMappingArg {
+pub enum MappingArg {
     /// Ground-truth labels are already final label ids.
     Final,
     /// Ground-truth labels are NYU40 ids (ScanNet); map them with the label table.
@@ -64,8 +64,11 @@ pub struct EvalArgs {
     #[arg(long, value_enum, default_value_t = FormatArg::Md)]
     pub format: FormatArg,
     /// What the ground truth's label ids mean.
-    #[arg(long, value_enum, default_value_t = GtMappingArg::Final)]
-    pub gt_mapping: GtMappingArg,
+    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    pub gt_mapping: MappingArg,
+    /// What the prediction's label ids mean (same choices).
+    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    pub pred_mapping: MappingArg,
     /// Write the confusion-matrix heatmap and per-class bar chart to this PNG (a tour always
     /// writes results/<method>/eval.png and eval.json).
     #[arg(long)]
@@ -129,13 +132,16 @@ fn label_table(args: &EvalArgs, tour: Option<&Path>) -> Result<LabelTable> {
 fn load_cloud(path: &Path) -> Result<PointCloud> {
     if LabelFileKind::of(path).is_some() {
         let labels = read_label_file(path)?;
-        return Ok(PointCloud { labels: Some(labels), ..PointCloud::default() });
+        return Ok(PointCloud {
+            labels: Some(labels),
+            ..PointCloud::default()
+        });
     }
     Ok(crate::io::ply::read_ply_path(path)?)
 }
 
-fn map_gt(cloud: &mut PointCloud, mapping: GtMappingArg, table: &LabelTable) {
-    if mapping == GtMappingArg::Nyu40 {
+fn map_labels(cloud: &mut PointCloud, mapping: MappingArg, table: &LabelTable) {
+    if mapping == MappingArg::Nyu40 {
         if let Some(labels) = &mut cloud.labels {
             for l in labels.iter_mut() {
                 *l = table.nyu40_to_final(*l);
@@ -149,7 +155,10 @@ fn paper_config(args: &EvalArgs) -> PaperConfig {
         Some(f) => Proximity::RelativeToDiagonal(f),
         None => Proximity::Absolute(args.proximity),
     };
-    PaperConfig { proximity, min_cosine: args.min_cosine }
+    PaperConfig {
+        proximity,
+        min_cosine: args.min_cosine,
+    }
 }
 
 fn source(arg: LabelSourceArg) -> LabelSource {
@@ -178,10 +187,14 @@ fn emit(args: &EvalArgs, text: &str) -> Result<()> {
 fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
     let table = label_table(args, None)?;
     let mut gt = load_cloud(gt_path)?;
-    map_gt(&mut gt, args.gt_mapping, &table);
-    let pred = load_cloud(&args.pred)?;
+    map_labels(&mut gt, args.gt_mapping, &table);
+    let mut pred = load_cloud(&args.pred)?;
+    map_labels(&mut pred, args.pred_mapping, &table);
     if gt.labels.is_none() {
-        bail!("{}: the ground truth has no label property", gt_path.display());
+        bail!(
+            "{}: the ground truth has no label property",
+            gt_path.display()
+        );
     }
     let mode = mode(args.mode);
     let pred_source = match args.pred_labels {
@@ -190,7 +203,10 @@ fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
         None => LabelSource::CosineColor,
     };
     if mode == EvalMode::Standard && pred.labels.is_none() {
-        bail!("{}: the prediction has no label property", args.pred.display());
+        bail!(
+            "{}: the prediction has no label property",
+            args.pred.display()
+        );
     }
     if mode == EvalMode::Paper && (gt.is_empty() || pred.is_empty()) {
         bail!("paper mode needs point positions: give PLY files, not label files");
@@ -202,7 +218,10 @@ fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
             if gt.is_empty() || pred.is_empty() {
                 bail!("--transfer needs point positions: give PLY files, not label files");
             }
-            Matching::Transfer { alignment: None, threshold: Proximity::RelativeToDiagonal(f) }
+            Matching::Transfer {
+                alignment: None,
+                threshold: Proximity::RelativeToDiagonal(f),
+            }
         }
         None => {
             if mode == EvalMode::Standard && gt_len != pred_len {
@@ -216,7 +235,12 @@ fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
             Matching::ByIndex
         }
     };
-    let options = ScoreOptions { mode, matching, paper: paper_config(args), pred_source };
+    let options = ScoreOptions {
+        mode,
+        matching,
+        paper: paper_config(args),
+        pred_source,
+    };
     let scored = score_clouds(&gt, &pred, &options, &table)?;
     let report = EvalReport::new(
         mode,
@@ -226,7 +250,10 @@ fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
         scored.coverage,
     );
     if let Some(png) = &args.png {
-        save_png(png, &report_chart(scored.matrix.as_ref(), &report.classes, report.miou, &table))?;
+        save_png(
+            png,
+            &report_chart(scored.matrix.as_ref(), &report.classes, report.miou, &table),
+        )?;
     }
     let text = match args.format {
         FormatArg::Md => report.to_markdown(),
@@ -249,17 +276,28 @@ fn tour_ground_truth(tour: &Path) -> Result<(PointCloud, PathBuf)> {
         if p.is_file() {
             let labels = read_label_file(&p)?;
             let model = find_model(&tour.join("colmap").join("original"))?.with_context(|| {
-                format!("{}: a label file needs the points of colmap/original, which has no model", p.display())
+                format!(
+                    "{}: a label file needs the points of colmap/original, which has no model",
+                    p.display()
+                )
             })?;
             let mut cloud = model.to_point_cloud();
             if cloud.len() != labels.len() {
-                bail!("{} has {} labels but colmap/original has {} points", p.display(), labels.len(), cloud.len());
+                bail!(
+                    "{} has {} labels but colmap/original has {} points",
+                    p.display(),
+                    labels.len(),
+                    cloud.len()
+                );
             }
             cloud.labels = Some(labels);
             return Ok((cloud, p));
         }
     }
-    bail!("{}: no ground truth (labels/ground_truth.ply, .label or .txt); paint one first", tour.display())
+    bail!(
+        "{}: no ground truth (labels/ground_truth.ply, .label or .txt); paint one first",
+        tour.display()
+    )
 }
 
 /// The COLMAP model under a reconstruction folder: `sparse/` itself or the `sparse/N` with the
@@ -268,7 +306,11 @@ fn find_model(dir: &Path) -> Result<Option<Reconstruction>> {
     let sparse = dir.join("sparse");
     let mut candidates = vec![sparse.clone(), dir.to_path_buf()];
     if let Ok(entries) = std::fs::read_dir(&sparse) {
-        let mut subs: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_dir()).collect();
+        let mut subs: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| p.is_dir())
+            .collect();
         subs.sort();
         candidates.extend(subs);
     }
@@ -278,7 +320,10 @@ fn find_model(dir: &Path) -> Result<Option<Reconstruction>> {
             continue;
         }
         let model = crate::io::colmap::read_model(&c)?;
-        if best.as_ref().is_none_or(|b| model.images.len() > b.images.len()) {
+        if best
+            .as_ref()
+            .is_none_or(|b| model.images.len() > b.images.len())
+        {
             best = Some(model);
         }
     }
@@ -288,19 +333,20 @@ fn find_model(dir: &Path) -> Result<Option<Reconstruction>> {
 fn run_tour(args: &EvalArgs, tour: &Path) -> Result<()> {
     let table = label_table(args, Some(tour))?;
     let (mut gt, gt_path) = tour_ground_truth(tour)?;
-    map_gt(&mut gt, args.gt_mapping, &table);
+    map_labels(&mut gt, args.gt_mapping, &table);
     let mode = mode(args.mode);
     let results = tour.join("results");
     let gt_model = find_model(&tour.join("colmap").join("original"))?;
     let mut rows = Vec::new();
     for method in TABLE1_METHODS {
         let pred_path = results.join(method).join(format!("{method}.ply"));
-        let row = |report: Option<EvalReport>, missing: Option<String>, note: Option<String>| Table1Row {
-            method: method.to_string(),
-            report,
-            missing,
-            note,
-        };
+        let row =
+            |report: Option<EvalReport>, missing: Option<String>, note: Option<String>| Table1Row {
+                method: method.to_string(),
+                report,
+                missing,
+                note,
+            };
         if !pred_path.is_file() {
             rows.push(row(None, Some(format!("no {}", pred_path.display())), None));
             continue;
@@ -314,7 +360,11 @@ fn run_tour(args: &EvalArgs, tour: &Path) -> Result<()> {
                 match (&gt_model, pred_model) {
                     (Some(g), Some(p)) => {
                         let fit = align_reconstructions(g, &p, &RansacConfig::default())
-                            .with_context(|| format!("{method}: aligning colmap/overlay-{seg} to colmap/original"))?;
+                            .with_context(|| {
+                                format!(
+                                    "{method}: aligning colmap/overlay-{seg} to colmap/original"
+                                )
+                            })?;
                         note = Some(format!(
                             "aligned by Sim(3) on {}/{} camera inliers (rms {:.4}, scale {:.4})",
                             fit.inliers, fit.correspondences, fit.rms, fit.sim3.scale
@@ -356,8 +406,14 @@ fn run_tour(args: &EvalArgs, tour: &Path) -> Result<()> {
             None if own_model.is_some() => LabelSource::CosineColor,
             None => LabelSource::ExactColor,
         };
-        let options = ScoreOptions { mode, matching, paper: paper_config(args), pred_source };
-        let scored = score_clouds(&gt, &pred, &options, &table).with_context(|| format!("scoring {method}"))?;
+        let options = ScoreOptions {
+            mode,
+            matching,
+            paper: paper_config(args),
+            pred_source,
+        };
+        let scored = score_clouds(&gt, &pred, &options, &table)
+            .with_context(|| format!("scoring {method}"))?;
         let report = EvalReport::new(
             mode,
             pred_path.display().to_string(),
@@ -374,14 +430,24 @@ fn run_tour(args: &EvalArgs, tour: &Path) -> Result<()> {
         rows.push(row(Some(report), None, note));
     }
     if rows.iter().all(|r| r.report.is_none()) {
-        let why: Vec<String> = rows.iter().filter_map(|r| r.missing.clone().map(|m| format!("{}: {m}", r.method))).collect();
-        bail!("{}: no method could be scored\n{}", tour.display(), why.join("\n"));
+        let why: Vec<String> = rows
+            .iter()
+            .filter_map(|r| r.missing.clone().map(|m| format!("{}: {m}", r.method)))
+            .collect();
+        bail!(
+            "{}: no method could be scored\n{}",
+            tour.display(),
+            why.join("\n")
+        );
     }
     let table1 = Table1::new(rows);
     std::fs::create_dir_all(&results).with_context(|| format!("creating {}", results.display()))?;
     write_bytes_atomic(&results.join("table1.md"), table1.to_markdown().as_bytes())?;
     write_bytes_atomic(&results.join("table1.csv"), table1.to_csv().as_bytes())?;
-    write_bytes_atomic(&results.join("table1.json"), (table1.to_json() + "\n").as_bytes())?;
+    write_bytes_atomic(
+        &results.join("table1.json"),
+        (table1.to_json() + "\n").as_bytes(),
+    )?;
     let text = match args.format {
         FormatArg::Md => table1.to_markdown(),
         FormatArg::Csv => table1.to_csv(),

@@ -214,7 +214,12 @@ impl Table1 {
                 let _ = writeln!(s, "- {}: {note}", row.method);
             }
             if let Some(c) = row.report.as_ref().and_then(|r| r.coverage) {
-                let _ = writeln!(s, "- {}: coverage {} % (ground-truth points with a partner)", row.method, percent(Some(c)));
+                let _ = writeln!(
+                    s,
+                    "- {}: coverage {} % (ground-truth points with a partner)",
+                    row.method,
+                    percent(Some(c))
+                );
             }
         }
         s

@@ -20,7 +20,10 @@ pub enum Matching {
     /// Different point sets: move the prediction by `alignment` (identity when `None`: already in
     /// the ground truth's frame), then give each ground-truth point the label of its nearest
     /// predicted point within `threshold` (unmatched -> unlabeled -> false negative).
-    Transfer { alignment: Option<Sim3>, threshold: Proximity },
+    Transfer {
+        alignment: Option<Sim3>,
+        threshold: Proximity,
+    },
 }
 
 /// Everything that decides a score besides the two clouds.
@@ -49,7 +52,10 @@ impl Default for ScoreOptions {
 impl ScoreOptions {
     /// The default cross-reconstruction matching: transfer within 1% of the ground-truth diagonal.
     pub fn transfer(alignment: Option<Sim3>) -> Matching {
-        Matching::Transfer { alignment, threshold: Proximity::RelativeToDiagonal(DEFAULT_TRANSFER_FRACTION) }
+        Matching::Transfer {
+            alignment,
+            threshold: Proximity::RelativeToDiagonal(DEFAULT_TRANSFER_FRACTION),
+        }
     }
 }
 
@@ -85,7 +91,10 @@ pub fn score_clouds(
                     })?;
                     (labels, None)
                 }
-                Matching::Transfer { alignment, threshold } => {
+                Matching::Transfer {
+                    alignment,
+                    threshold,
+                } => {
                     let moved;
                     let aligned = match alignment {
                         Some(t) => {
@@ -98,13 +107,20 @@ pub fn score_clouds(
                     (t.labels, Some(t.coverage))
                 }
             };
-            let matrix = ConfusionMatrix::from_labels(gt_labels, &pred_labels, table.max_id() as usize + 1)?;
-            Ok(Scored { scores: Scores::from_confusion(&matrix, table), matrix: Some(matrix), coverage })
+            let matrix =
+                ConfusionMatrix::from_labels(gt_labels, &pred_labels, table.max_id() as usize + 1)?;
+            Ok(Scored {
+                scores: Scores::from_confusion(&matrix, table),
+                matrix: Some(matrix),
+                coverage,
+            })
         }
         EvalMode::Paper => {
             let moved;
             let pred = match options.matching {
-                Matching::Transfer { alignment: Some(t), .. } => {
+                Matching::Transfer {
+                    alignment: Some(t), ..
+                } => {
                     moved = t.transform_cloud(pred);
                     &moved
                 }
@@ -112,7 +128,11 @@ pub fn score_clouds(
             };
             let g = PaperCloud::from_cloud(gt, LabelSource::Property, table, Layer::GroundTruth)?;
             let p = PaperCloud::from_cloud(pred, options.pred_source, table, Layer::Prediction)?;
-            Ok(Scored { scores: paper_iou(&g, &p, &options.paper, table)?, matrix: None, coverage: None })
+            Ok(Scored {
+                scores: paper_iou(&g, &p, &options.paper, table)?,
+                matrix: None,
+                coverage: None,
+            })
         }
     }
 }
@@ -134,22 +154,35 @@ mod tests {
         let by_index = score_clouds(&gt, &gt, &ScoreOptions::default(), &t).unwrap();
         assert_eq!(by_index.scores.miou, Some(1.0));
         assert_eq!(by_index.coverage, None);
-        let sim3 = Sim3 { scale: 2.0, rotation: DQuat::from_rotation_y(0.7), translation: DVec3::new(1.0, 2.0, 3.0) };
+        let sim3 = Sim3 {
+            scale: 2.0,
+            rotation: DQuat::from_rotation_y(0.7),
+            translation: DVec3::new(1.0, 2.0, 3.0),
+        };
         let moved = sim3.inverse().transform_cloud(&gt);
-        let options = ScoreOptions { matching: ScoreOptions::transfer(Some(sim3)), ..ScoreOptions::default() };
+        let options = ScoreOptions {
+            matching: ScoreOptions::transfer(Some(sim3)),
+            ..ScoreOptions::default()
+        };
         let transferred = score_clouds(&gt, &moved, &options, &t).unwrap();
         assert_eq!(transferred.scores, by_index.scores);
         assert_eq!(transferred.coverage, Some(1.0));
         let paper = ScoreOptions {
             mode: EvalMode::Paper,
-            paper: PaperConfig { proximity: Proximity::RelativeToDiagonal(1e-5), ..PaperConfig::default() },
+            paper: PaperConfig {
+                proximity: Proximity::RelativeToDiagonal(1e-5),
+                ..PaperConfig::default()
+            },
             ..options
         };
         let p = score_clouds(&gt, &moved, &paper, &t).unwrap();
         assert_eq!(p.scores.miou, Some(1.0));
         assert!(p.matrix.is_none());
         // unaligned, the transfer finds nothing: every labelled point is a false negative
-        let lost = ScoreOptions { matching: ScoreOptions::transfer(None), ..ScoreOptions::default() };
+        let lost = ScoreOptions {
+            matching: ScoreOptions::transfer(None),
+            ..ScoreOptions::default()
+        };
         let s = score_clouds(&gt, &moved, &lost, &t).unwrap();
         assert!(s.coverage.unwrap() < 1.0);
     }

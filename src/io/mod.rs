@@ -3,5 +3,5 @@
 
 pub mod atomic;
 pub mod colmap;
-pub mod ply;
 pub mod label_file;
+pub mod ply;
