@@ -2,6 +2,7 @@
 //! per subcommand. Every GUI action that computes something has a twin here.
 
 mod convert;
+mod eval;
 mod info;
 mod synth;
 
@@ -23,6 +24,8 @@ pub enum Command {
     Convert(convert::ConvertArgs),
     /// Write a synthetic furnished room: COLMAP model, ground-truth PLY and label maps.
     Synth(synth::SynthArgs),
+    /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
+    Eval(eval::EvalArgs),
 }
 
 /// Run one subcommand.
@@ -31,6 +34,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Synth(a) => synth::run(a),
+        Command::Eval(a) => eval::run(a),
     }
 }
 

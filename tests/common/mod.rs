@@ -46,3 +46,5 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     dir
 }
 pub mod fox;
+
+pub mod eval;
