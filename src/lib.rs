@@ -9,4 +9,5 @@ pub mod progress;
 pub mod scene;
 pub mod synthetic;
 
+pub mod annotate;
 pub mod cli;

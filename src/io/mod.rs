@@ -2,3 +2,4 @@
 //! `Read`, writers write atomically (temp file, fsync, rename) so a crash never leaves half a file.
 
 pub mod atomic;
+pub mod label_files;

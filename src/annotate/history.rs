@@ -1,0 +1,420 @@
+//! Undo / redo of ground-truth edits. Each operation stores only the changed point indices, their
+//! previous labels and the new label(s), never a copy of the cloud. Every apply / undo / redo
+//! reports a `Change` (which points changed, from what, to what) for incremental consumers such
+//! as live IoU and the autosave journal.
+
+use std::time::SystemTime;
+
+use super::layers::LabelLayers;
+use super::AnnotateError;
+use crate::labels::{LabelId, UNLABELED};
+
+/// New labels of an operation: one label for all points (paint, erase, fill) or one per point
+/// (copy prediction, import).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum NewLabels {
+    Uniform(LabelId),
+    PerPoint(Vec<LabelId>),
+}
+
+/// Borrowed labels of a change: one for all points or one per point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LabelValues<'a> {
+    Uniform(LabelId),
+    PerPoint(&'a [LabelId]),
+}
+
+impl LabelValues<'_> {
+    /// Label of the `k`-th changed point.
+    #[inline]
+    pub fn get(&self, k: usize) -> LabelId {
+        match self {
+            LabelValues::Uniform(l) => *l,
+            LabelValues::PerPoint(v) => v[k],
+        }
+    }
+}
+
+/// Points whose ground-truth label changed: `indices[k]` went from `old.get(k)` to `new.get(k)`.
+/// Changes must be replayed in order (an index may repeat within one change).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Change<'a> {
+    pub indices: &'a [u32],
+    pub old: LabelValues<'a>,
+    pub new: LabelValues<'a>,
+}
+
+impl Change<'_> {
+    pub fn len(&self) -> usize {
+        self.indices.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.indices.is_empty()
+    }
+
+    /// (point index, old label, new label) in replay order.
+    pub fn iter(&self) -> impl Iterator<Item = (u32, LabelId, LabelId)> + '_ {
+        self.indices.iter().enumerate().map(|(k, &i)| (i, self.old.get(k), self.new.get(k)))
+    }
+}
+
+/// One recorded edit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Operation {
+    pub name: String,
+    pub time: SystemTime,
+    /// Changed points, in the order they were written.
+    pub indices: Vec<u32>,
+    /// Their labels before the edit.
+    pub old: Vec<LabelId>,
+    pub new: NewLabels,
+    /// A stroke still in progress may be extended by the next dab.
+    mergeable: bool,
+}
+
+impl Operation {
+    fn new_values(&self) -> LabelValues<'_> {
+        match &self.new {
+            NewLabels::Uniform(l) => LabelValues::Uniform(*l),
+            NewLabels::PerPoint(v) => LabelValues::PerPoint(v),
+        }
+    }
+
+    /// The change this operation made.
+    pub fn forward(&self) -> Change<'_> {
+        Change { indices: &self.indices, old: LabelValues::PerPoint(&self.old), new: self.new_values() }
+    }
+
+    /// Approximate heap bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        let per_point = match &self.new {
+            NewLabels::Uniform(_) => 8,
+            NewLabels::PerPoint(_) => 12,
+        };
+        self.indices.len() * per_point + self.name.len()
+    }
+}
+
+/// One row of the history panel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HistoryEntry {
+    pub name: String,
+    pub point_count: usize,
+    pub time: SystemTime,
+    /// False for undone operations that redo would re-apply.
+    pub applied: bool,
+}
+
+/// How paint writes labels.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PaintOptions {
+    /// Do not overwrite points that already have another non-zero label.
+    pub protect_labelled: bool,
+    /// Extend the last operation if it is an unfinished stroke of the same label (one undo step
+    /// per brush stroke); call `History::end_stroke` on mouse release.
+    pub continue_stroke: bool,
+}
+
+/// The undo stack: `ops[..applied]` are applied, the rest can be redone.
+#[derive(Debug, Default)]
+pub struct History {
+    ops: Vec<Operation>,
+    applied: usize,
+}
+
+impl History {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Paint `indices` with `label` (UNLABELED erases). Points already carrying `label`, and with
+    /// `protect_labelled` points carrying another non-zero label, are skipped. Returns the
+    /// change, or `None` when no point changed (nothing is recorded then).
+    pub fn paint(
+        &mut self,
+        layers: &mut LabelLayers,
+        indices: &[u32],
+        label: LabelId,
+        options: PaintOptions,
+        name: &str,
+    ) -> Result<Option<Change<'_>>, AnnotateError> {
+        LabelLayers::check_label(label)?;
+        layers.check_indices(indices)?;
+        let mut changed = Vec::new();
+        let mut old = Vec::new();
+        for &i in indices {
+            let current = layers.ground_truth()[i as usize];
+            if current == label || (options.protect_labelled && current != UNLABELED) {
+                continue;
+            }
+            layers.write(i as usize, label);
+            changed.push(i);
+            old.push(current);
+        }
+        if changed.is_empty() {
+            return Ok(None);
+        }
+        let merge = options.continue_stroke
+            && self.applied == self.ops.len()
+            && self.ops.last().is_some_and(|op| op.mergeable && op.new == NewLabels::Uniform(label));
+        self.ops.truncate(self.applied);
+        let start = if merge {
+            // `merge` implies a last operation exists.
+            match self.ops.last_mut() {
+                Some(op) => {
+                    let start = op.indices.len();
+                    op.indices.extend_from_slice(&changed);
+                    op.old.extend_from_slice(&old);
+                    start
+                }
+                None => 0,
+            }
+        } else {
+            self.ops.push(Operation {
+                name: name.to_string(),
+                time: SystemTime::now(),
+                indices: changed,
+                old,
+                new: NewLabels::Uniform(label),
+                mergeable: options.continue_stroke,
+            });
+            self.applied = self.ops.len();
+            0
+        };
+        Ok(self.ops.last().map(|op| Change {
+            indices: &op.indices[start..],
+            old: LabelValues::PerPoint(&op.old[start..]),
+            new: LabelValues::Uniform(label),
+        }))
+    }
+
+    /// Erase `indices` to unlabeled.
+    pub fn erase(&mut self, layers: &mut LabelLayers, indices: &[u32], name: &str) -> Result<Option<Change<'_>>, AnnotateError> {
+        self.paint(layers, indices, UNLABELED, PaintOptions::default(), name)
+    }
+
+    /// Finish the current brush stroke: the next paint starts a new operation.
+    pub fn end_stroke(&mut self) {
+        if let Some(op) = self.ops.last_mut() {
+            op.mergeable = false;
+        }
+    }
+
+    /// Set per-point labels (`labels[k]` for `indices[k]`) as one operation; with
+    /// `protect_labelled`, points with a non-zero label are kept.
+    pub fn set_labels(
+        &mut self,
+        layers: &mut LabelLayers,
+        indices: &[u32],
+        labels: &[LabelId],
+        protect_labelled: bool,
+        name: &str,
+    ) -> Result<Option<Change<'_>>, AnnotateError> {
+        if indices.len() != labels.len() {
+            return Err(AnnotateError::WrongLength { expected: indices.len(), actual: labels.len() });
+        }
+        layers.check_indices(indices)?;
+        if let Some(&label) = labels.iter().max() {
+            LabelLayers::check_label(label)?;
+        }
+        let mut changed = Vec::new();
+        let mut old = Vec::new();
+        let mut new = Vec::new();
+        for (&i, &label) in indices.iter().zip(labels) {
+            let current = layers.ground_truth()[i as usize];
+            if current == label || (protect_labelled && current != UNLABELED) {
+                continue;
+            }
+            layers.write(i as usize, label);
+            changed.push(i);
+            old.push(current);
+            new.push(label);
+        }
+        Ok(self.record(changed, old, NewLabels::PerPoint(new), name))
+    }
+
+    /// Replace the whole ground truth by `labels` (import) as one undoable operation.
+    pub fn replace_all(&mut self, layers: &mut LabelLayers, labels: &[LabelId], name: &str) -> Result<Option<Change<'_>>, AnnotateError> {
+        if labels.len() != layers.len() {
+            return Err(AnnotateError::WrongLength { expected: layers.len(), actual: labels.len() });
+        }
+        let indices: Vec<u32> = (0..labels.len() as u32).collect();
+        self.set_labels(layers, &indices, labels, false, name)
+    }
+
+    /// Copy the prediction layer into ground truth as a starting point (one operation).
+    pub fn copy_prediction(&mut self, layers: &mut LabelLayers, protect_labelled: bool) -> Result<Option<Change<'_>>, AnnotateError> {
+        let prediction = layers.prediction().ok_or(AnnotateError::NoPrediction)?.to_vec();
+        let indices: Vec<u32> = (0..prediction.len() as u32).collect();
+        self.set_labels(layers, &indices, &prediction, protect_labelled, "copy prediction")
+    }
+
+    fn record(&mut self, indices: Vec<u32>, old: Vec<LabelId>, new: NewLabels, name: &str) -> Option<Change<'_>> {
+        if indices.is_empty() {
+            return None;
+        }
+        self.ops.truncate(self.applied);
+        self.ops.push(Operation { name: name.to_string(), time: SystemTime::now(), indices, old, new, mergeable: false });
+        self.applied = self.ops.len();
+        self.ops.last().map(Operation::forward)
+    }
+
+    /// Undo the last applied operation; returns the change it made (old = the labels it
+    /// removed, new = the restored ones), or `None` when there is nothing to undo.
+    pub fn undo(&mut self, layers: &mut LabelLayers) -> Option<Change<'_>> {
+        if self.applied == 0 {
+            return None;
+        }
+        self.applied -= 1;
+        let op = &mut self.ops[self.applied];
+        op.mergeable = false;
+        for (&i, &old) in op.indices.iter().zip(&op.old).rev() {
+            layers.write(i as usize, old);
+        }
+        let op = &self.ops[self.applied];
+        Some(Change { indices: &op.indices, old: op.new_values(), new: LabelValues::PerPoint(&op.old) })
+    }
+
+    /// Re-apply the next undone operation.
+    pub fn redo(&mut self, layers: &mut LabelLayers) -> Option<Change<'_>> {
+        let op = self.ops.get(self.applied)?;
+        match &op.new {
+            NewLabels::Uniform(l) => {
+                for &i in &op.indices {
+                    layers.write(i as usize, *l);
+                }
+            }
+            NewLabels::PerPoint(v) => {
+                for (&i, &l) in op.indices.iter().zip(v) {
+                    layers.write(i as usize, l);
+                }
+            }
+        }
+        self.applied += 1;
+        Some(op.forward())
+    }
+
+    pub fn can_undo(&self) -> bool {
+        self.applied > 0
+    }
+
+    pub fn can_redo(&self) -> bool {
+        self.applied < self.ops.len()
+    }
+
+    /// Operations, oldest first (applied and undone).
+    pub fn operations(&self) -> &[Operation] {
+        &self.ops
+    }
+
+    /// Rows for a history panel, oldest first.
+    pub fn entries(&self) -> Vec<HistoryEntry> {
+        self.ops
+            .iter()
+            .enumerate()
+            .map(|(k, op)| HistoryEntry {
+                name: op.name.clone(),
+                point_count: op.indices.len(),
+                time: op.time,
+                applied: k < self.applied,
+            })
+            .collect()
+    }
+
+    /// Heap bytes held by all operations.
+    pub fn memory_bytes(&self) -> usize {
+        self.ops.iter().map(Operation::memory_bytes).sum()
+    }
+
+    /// Drop all operations (e.g. after loading another cloud).
+    pub fn clear(&mut self) {
+        self.ops.clear();
+        self.applied = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paint_undo_redo_restores_labels_and_counts() {
+        let mut layers = LabelLayers::from_ground_truth(vec![0, 2, 0, 0, 5]).unwrap();
+        let mut h = History::new();
+        let ch = h.paint(&mut layers, &[0, 1, 2], 3, PaintOptions::default(), "brush").unwrap().unwrap();
+        assert_eq!(ch.iter().collect::<Vec<_>>(), vec![(0, 0, 3), (1, 2, 3), (2, 0, 3)]);
+        assert_eq!(layers.ground_truth(), &[3, 3, 3, 0, 5]);
+        assert_eq!(layers.count(3), 3);
+        let ch = h.undo(&mut layers).unwrap();
+        assert_eq!(ch.iter().collect::<Vec<_>>(), vec![(0, 3, 0), (1, 3, 2), (2, 3, 0)]);
+        assert_eq!(layers.ground_truth(), &[0, 2, 0, 0, 5]);
+        assert_eq!(layers.counts(), vec![(0, 3), (2, 1), (5, 1)]);
+        h.redo(&mut layers).unwrap();
+        assert_eq!(layers.ground_truth(), &[3, 3, 3, 0, 5]);
+        assert!(h.redo(&mut layers).is_none());
+    }
+
+    #[test]
+    fn protect_labelled_keeps_other_labels() {
+        let mut layers = LabelLayers::from_ground_truth(vec![0, 2, 0, 3]).unwrap();
+        let mut h = History::new();
+        let opts = PaintOptions { protect_labelled: true, ..Default::default() };
+        let ch = h.paint(&mut layers, &[0, 1, 2, 3], 3, opts, "brush").unwrap().unwrap();
+        assert_eq!(ch.indices, &[0, 2]);
+        assert_eq!(layers.ground_truth(), &[3, 2, 3, 3]);
+        h.erase(&mut layers, &[1, 3], "erase").unwrap();
+        assert_eq!(layers.ground_truth(), &[3, 0, 3, 0]);
+        assert_eq!(h.entries().iter().map(|e| e.point_count).collect::<Vec<_>>(), vec![2, 2]);
+    }
+
+    #[test]
+    fn stroke_dabs_merge_into_one_operation() {
+        let mut layers = LabelLayers::new(6);
+        let mut h = History::new();
+        let opts = PaintOptions { continue_stroke: true, ..Default::default() };
+        h.paint(&mut layers, &[0, 1], 4, opts, "brush").unwrap();
+        let ch = h.paint(&mut layers, &[1, 2], 4, opts, "brush").unwrap().unwrap();
+        assert_eq!(ch.indices, &[2]);
+        h.end_stroke();
+        h.paint(&mut layers, &[3], 4, opts, "brush").unwrap();
+        assert_eq!(h.operations().len(), 2);
+        h.undo(&mut layers);
+        h.undo(&mut layers);
+        assert_eq!(layers.ground_truth(), &[0; 6]);
+    }
+
+    #[test]
+    fn new_edit_after_undo_drops_redo_tail() {
+        let mut layers = LabelLayers::new(3);
+        let mut h = History::new();
+        h.paint(&mut layers, &[0], 1, PaintOptions::default(), "a").unwrap();
+        h.undo(&mut layers);
+        h.paint(&mut layers, &[1], 2, PaintOptions::default(), "b").unwrap();
+        assert!(!h.can_redo());
+        assert_eq!(h.entries().len(), 1);
+        assert_eq!(layers.ground_truth(), &[0, 2, 0]);
+    }
+
+    #[test]
+    fn copy_prediction_is_one_undoable_operation() {
+        let mut layers = LabelLayers::from_ground_truth(vec![0, 0, 7]).unwrap();
+        let mut h = History::new();
+        assert!(matches!(h.copy_prediction(&mut layers, false), Err(AnnotateError::NoPrediction)));
+        layers.set_prediction(Some(vec![1, 2, 3])).unwrap();
+        h.copy_prediction(&mut layers, true).unwrap();
+        assert_eq!(layers.ground_truth(), &[1, 2, 7]);
+        h.undo(&mut layers);
+        assert_eq!(layers.ground_truth(), &[0, 0, 7]);
+    }
+
+    #[test]
+    fn bad_input_is_refused_without_change() {
+        let mut layers = LabelLayers::new(2);
+        let mut h = History::new();
+        assert!(h.paint(&mut layers, &[0, 5], 1, PaintOptions::default(), "x").is_err());
+        assert!(h.paint(&mut layers, &[0], 70_000, PaintOptions::default(), "x").is_err());
+        assert_eq!(layers.ground_truth(), &[0, 0]);
+        assert!(!h.can_undo());
+    }
+}

@@ -1,0 +1,30 @@
+//! Headless ground-truth labelling: label layers with live counts, undoable paint operations,
+//! screen-space selection (brush, rectangle, lasso/polygon) and region grow.
+//! No GUI here: the viewer calls these functions and draws the results.
+
+pub mod grow;
+pub mod history;
+pub mod layers;
+pub mod select;
+
+pub use grow::{GrowParams, RegionGrower};
+pub use history::{Change, History, HistoryEntry, LabelValues, NewLabels, Operation, PaintOptions};
+pub use layers::{LabelLayers, LabelVisibility, MAX_LABEL_ID};
+pub use select::{DepthRange, ProjectedView, ProjectionOptions, SelectMode, Shape, StrokeSelection};
+
+use crate::labels::LabelId;
+
+/// Errors of the labelling core: inputs that do not fit the cloud.
+#[derive(Debug, thiserror::Error)]
+pub enum AnnotateError {
+    #[error("label layer has {actual} labels but the cloud has {expected} points")]
+    WrongLength { expected: usize, actual: usize },
+    #[error("label id {label} is larger than the largest supported id {max}")]
+    LabelOutOfRange { label: LabelId, max: LabelId },
+    #[error("point index {index} is out of range for a cloud of {len} points")]
+    IndexOutOfRange { index: u32, len: usize },
+    #[error("the cloud has no prediction layer to copy")]
+    NoPrediction,
+    #[error("cannot build the KD-tree for region grow: {0}")]
+    Tree(String),
+}
