@@ -36,7 +36,7 @@ impl LabelValues<'_> {
 }
 
 /// Points whose ground-truth label changed: `indices[k]` went from `old.get(k)` to `new.get(k)`.
-/// Changes must be replayed in order (an index may repeat within one change).
+/// Each index appears at most once in a change, and every entry really changed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Change<'a> {
     pub indices: &'a [u32],
@@ -218,10 +218,20 @@ impl History {
         if let Some(&label) = labels.iter().max() {
             LabelLayers::check_label(label)?;
         }
+        // A point listed twice takes its last label, so that each operation lists it once.
+        let coalesced: Vec<(u32, LabelId)>;
+        let (indices, labels): (Vec<u32>, Vec<LabelId>) = if indices.windows(2).all(|w| w[0] < w[1]) {
+            (indices.to_vec(), labels.to_vec())
+        } else {
+            let mut pairs: Vec<(u32, LabelId)> = indices.iter().copied().zip(labels.iter().copied()).collect();
+            pairs.sort_by_key(|p| p.0);
+            coalesced = pairs.chunk_by(|a, b| a.0 == b.0).filter_map(|run| run.last().copied()).collect();
+            coalesced.into_iter().unzip()
+        };
         let mut changed = Vec::new();
         let mut old = Vec::new();
         let mut new = Vec::new();
-        for (&i, &label) in indices.iter().zip(labels) {
+        for (&i, &label) in indices.iter().zip(&labels) {
             let current = layers.ground_truth()[i as usize];
             if current == label || (protect_labelled && current != UNLABELED) {
                 continue;
@@ -262,7 +272,9 @@ impl History {
 
     /// Undo the last applied operation; returns the change it made (old = the labels it
     /// removed, new = the restored ones), or `None` when there is nothing to undo.
+    /// Undo and redo (even when there is nothing to do) end a stroke in progress.
     pub fn undo(&mut self, layers: &mut LabelLayers) -> Option<Change<'_>> {
+        self.end_stroke();
         if self.applied == 0 {
             return None;
         }
@@ -278,6 +290,7 @@ impl History {
 
     /// Re-apply the next undone operation.
     pub fn redo(&mut self, layers: &mut LabelLayers) -> Option<Change<'_>> {
+        self.end_stroke();
         let op = self.ops.get(self.applied)?;
         match &op.new {
             NewLabels::Uniform(l) => {
