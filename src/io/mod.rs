@@ -3,3 +3,4 @@
 
 pub mod atomic;
 pub mod label_files;
+pub mod ply;
