@@ -55,6 +55,25 @@ fn sidecar_round_trip_in_point_order_and_by_colmap_id() {
 }
 
 #[test]
+fn labelled_ply_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = generate(&SyntheticConfig { num_images: 8, ..Default::default() });
+    let cloud = scene.reconstruction.to_point_cloud();
+    let path = dir.path().join("labelled.ply");
+    write_labelled_ply(&path, &cloud, &scene.point_labels).unwrap();
+    assert_eq!(import_labels(&path, cloud.len(), None).unwrap(), scene.point_labels);
+    let back = tourlabel::io::ply::read_ply_path(&path).unwrap();
+    assert_eq!(back.positions, cloud.positions);
+    // A PLY without labels is refused with its name.
+    let plain = dir.path().join("plain.ply");
+    tourlabel::io::ply::write_ply_path(&plain, &cloud).unwrap();
+    let err = read_ply_labels(&plain, cloud.len()).unwrap_err().to_string();
+    assert!(err.contains("plain.ply") && err.contains("label"), "{err}");
+    let err = read_ply_labels(&path, cloud.len() + 2).unwrap_err().to_string();
+    assert!(err.contains(&format!("{} points", cloud.len() + 2)), "{err}");
+}
+
+#[test]
 fn kitti_round_trip_keeps_class_and_instance() {
     let dir = tempfile::tempdir().unwrap();
     let (labels, _) = scene_labels();

@@ -1,6 +1,6 @@
 //! Label files: the label sidecar saved next to a cloud, the autosave journal of edits and its
 //! crash recovery, and import / export of SemanticKITTI `.label`, CSV `point_id,label`, label
-//! tables and per-label counts. Readers return new vectors and never touch labels in memory.
+//! tables, labelled PLY and per-label counts. Readers return new vectors and never touch labels in memory.
 //!
 //! Sidecar (`<cloud>.labels`, or `labels.tourlabel` in a COLMAP model folder), little-endian:
 //! `b"TLLABELS"`, u32 version (1), u32 flags (bit 0: point ids present), u64 generation,
@@ -25,8 +25,9 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use crate::annotate::{Change, LabelValues, NewLabels};
 use crate::io::atomic::{write_bytes_atomic, AtomicWriteError};
+use crate::io::ply::{read_ply_path, write_ply_path, PlyError};
 use crate::labels::{FinalLabel, LabelId, LabelTable};
-use crate::scene::Point3DId;
+use crate::scene::{Point3DId, PointCloud};
 
 const SIDECAR_MAGIC: &[u8; 8] = b"TLLABELS";
 const JOURNAL_MAGIC: &[u8; 8] = b"TLJOURNL";
@@ -51,6 +52,8 @@ pub enum LabelFileError {
     Unsupported { path: PathBuf, reason: String },
     #[error(transparent)]
     Write(#[from] AtomicWriteError),
+    #[error(transparent)]
+    Ply(#[from] PlyError),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> LabelFileError + '_ {
@@ -855,18 +858,44 @@ pub fn read_label_counts(path: &Path) -> Result<Vec<(LabelId, String, u64)>, Lab
     Ok(rows)
 }
 
+/// Write `cloud` with `labels` as a labelled PLY (binary little-endian, `label` uint property).
+pub fn write_labelled_ply(path: &Path, cloud: &PointCloud, labels: &[LabelId]) -> Result<(), LabelFileError> {
+    check_count(path, cloud.len(), labels.len())?;
+    let labelled = PointCloud {
+        positions: cloud.positions.clone(),
+        colors: cloud.colors.clone(),
+        labels: Some(labels.to_vec()),
+        point_ids: cloud.point_ids.clone(),
+    };
+    write_ply_path(path, &labelled)?;
+    Ok(())
+}
+
+/// Read the `label` property of a PLY for a cloud of `expected` points.
+pub fn read_ply_labels(path: &Path, expected: usize) -> Result<Vec<LabelId>, LabelFileError> {
+    let cloud = read_ply_path(path)?;
+    let labels = cloud.labels.ok_or_else(|| LabelFileError::Unsupported {
+        path: path.to_path_buf(),
+        reason: "the PLY has no integer `label` (or class / semantic) property".into(),
+    })?;
+    check_count(path, expected, labels.len())?;
+    Ok(labels)
+}
+
 /// Import labels for a cloud of `expected` points from any supported label file, chosen by
-/// extension: `.label` (SemanticKITTI), `.csv`, `.labels` / `.tourlabel` (sidecar). The result
+/// extension: `.label` (SemanticKITTI), `.csv`, `.ply` (labelled PLY), `.labels` /
+/// `.tourlabel` (sidecar). The result
 /// is a new vector; nothing in memory changes on failure.
 pub fn import_labels(path: &Path, expected: usize, point_ids: Option<&[Point3DId]>) -> Result<Vec<LabelId>, LabelFileError> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     match ext.as_str() {
         "label" => read_kitti_labels(path, expected),
         "csv" => read_csv_labels(path, expected, point_ids),
+        "ply" => read_ply_labels(path, expected),
         "labels" | "tourlabel" => Ok(read_sidecar(path)?.labels_for(path, expected, point_ids)?.0),
         _ => Err(LabelFileError::Unsupported {
             path: path.to_path_buf(),
-            reason: "unknown label file type (expected .label, .csv, .labels or .tourlabel)".into(),
+            reason: "unknown label file type (expected .label, .csv, .ply, .labels or .tourlabel)".into(),
         }),
     }
 }
