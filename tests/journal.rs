@@ -10,8 +10,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use tourlabel::annotate::{History, LabelLayers, PaintOptions};
 use tourlabel::io::label_files::{
-    journal_has_recoverable_edits, journal_path, read_journal, read_sidecar, recover, save_labels, write_sidecar, JournalWriter,
-    LabelSidecar,
+    journal_has_recoverable_edits, journal_path, read_journal, read_sidecar, recover, save_labels,
+    write_sidecar, JournalWriter, LabelSidecar,
 };
 use tourlabel::labels::LabelTable;
 
@@ -19,13 +19,18 @@ const N: usize = 5000;
 const CHILD_ENV: &str = "TOURLABEL_JOURNAL_CHILD_SIDECAR";
 
 fn now_ms() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_millis() as u64
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as u64
 }
 
 /// The k-th (1-based) deterministic edit: (indices, label).
 fn edit(k: u64) -> (Vec<u32>, u32) {
     let count = (k % 50 + 1) as usize;
-    let indices = (0..count as u64).map(|j| ((k * 7919 + j * 104_729) % N as u64) as u32).collect();
+    let indices = (0..count as u64)
+        .map(|j| ((k * 7919 + j * 104_729) % N as u64) as u32)
+        .collect();
     (indices, (k % 11 + 1) as u32)
 }
 
@@ -35,7 +40,8 @@ fn labels_after(base: &[u32], k: u64) -> Vec<u32> {
     let mut h = History::new();
     for s in 1..=k {
         let (idx, label) = edit(s);
-        h.paint(&mut layers, &idx, label, PaintOptions::default(), "brush").unwrap();
+        h.paint(&mut layers, &idx, label, PaintOptions::default(), "brush")
+            .unwrap();
     }
     layers.ground_truth().to_vec()
 }
@@ -44,11 +50,12 @@ fn new_sidecar(path: &Path) -> LabelSidecar {
     let table = LabelTable::builtin().labels().to_vec();
     let base: Vec<u32> = (0..N as u32).map(|i| i % 3).collect();
     let generation = save_labels(path, &base, None, &table, 0, None).unwrap();
-    read_sidecar(path).map(|s| {
-        assert_eq!(s.generation, generation);
-        s
-    })
-    .unwrap()
+    read_sidecar(path)
+        .map(|s| {
+            assert_eq!(s.generation, generation);
+            s
+        })
+        .unwrap()
 }
 
 /// Not a test on its own: the writer process of `sigkill_loses_at_most_the_last_second`.
@@ -68,7 +75,10 @@ fn journal_child() {
     let mut out = std::io::stdout();
     for k in 1u64.. {
         let (idx, label) = edit(k);
-        if let Some(change) = history.paint(&mut layers, &idx, label, PaintOptions::default(), "brush").unwrap() {
+        if let Some(change) = history
+            .paint(&mut layers, &idx, label, PaintOptions::default(), "brush")
+            .unwrap()
+        {
             journal.append("brush", &change).unwrap();
         }
         writeln!(out, "op {k} {}", now_ms()).unwrap();
@@ -83,7 +93,13 @@ fn sigkill_loses_at_most_the_last_second() {
     let sidecar_file = dir.path().join("cloud.ply.labels");
     let saved = new_sidecar(&sidecar_file);
     let mut child = Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "journal_child", "--ignored", "--nocapture", "--test-threads=1"])
+        .args([
+            "--exact",
+            "journal_child",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(CHILD_ENV, &sidecar_file)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -107,7 +123,10 @@ fn sigkill_loses_at_most_the_last_second() {
     };
     let started = Instant::now();
     while ops.lock().unwrap().is_empty() {
-        assert!(started.elapsed() < Duration::from_secs(30), "the journal child never started");
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "the journal child never started"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_secs(2));
@@ -116,16 +135,28 @@ fn sigkill_loses_at_most_the_last_second() {
     child.wait().unwrap();
     reader.join().unwrap();
     let ops = ops.lock().unwrap().clone();
-    assert!(ops.len() > 100, "the child journaled only {} edits", ops.len());
+    assert!(
+        ops.len() > 100,
+        "the child journaled only {} edits",
+        ops.len()
+    );
 
     let (labels, report) = recover(&sidecar_file, &journal_path(&sidecar_file)).unwrap();
     let applied = report.ops_applied as u64;
     for &(seq, ms) in &ops {
         if ms + 1000 < kill_ms {
-            assert!(seq <= applied, "edit {seq} made {} ms before the kill was lost (recovered {applied})", kill_ms - ms);
+            assert!(
+                seq <= applied,
+                "edit {seq} made {} ms before the kill was lost (recovered {applied})",
+                kill_ms - ms
+            );
         }
     }
-    assert_eq!(labels, labels_after(&saved.labels, applied), "recovered labels differ from the first {applied} edits");
+    assert_eq!(
+        labels,
+        labels_after(&saved.labels, applied),
+        "recovered labels differ from the first {applied} edits"
+    );
     if report.truncated_tail {
         assert!(report.warning.is_some());
     }
@@ -139,7 +170,10 @@ fn journal_with_edits(dir: &Path, edits: u64) -> (std::path::PathBuf, LabelSidec
     let mut j = JournalWriter::create(&journal_path(&sidecar_file), saved.generation).unwrap();
     for k in 1..=edits {
         let (idx, label) = edit(k);
-        let ch = h.paint(&mut layers, &idx, label, PaintOptions::default(), "brush").unwrap().unwrap();
+        let ch = h
+            .paint(&mut layers, &idx, label, PaintOptions::default(), "brush")
+            .unwrap()
+            .unwrap();
         j.append("brush", &ch).unwrap();
     }
     drop(j);
@@ -201,10 +235,17 @@ fn edits_reach_the_disk_within_one_second_without_an_explicit_flush() {
     let mut layers = LabelLayers::from_ground_truth(saved.labels.clone()).unwrap();
     let mut h = History::new();
     let (idx, label) = edit(1);
-    let ch = h.paint(&mut layers, &idx, label, PaintOptions::default(), "brush").unwrap().unwrap();
+    let ch = h
+        .paint(&mut layers, &idx, label, PaintOptions::default(), "brush")
+        .unwrap()
+        .unwrap();
     j.append("brush", &ch).unwrap();
     std::thread::sleep(Duration::from_millis(1000));
-    assert_eq!(read_journal(&jp).unwrap().records.len(), 1, "the edit was not on disk after 1 s");
+    assert_eq!(
+        read_journal(&jp).unwrap().records.len(),
+        1,
+        "the edit was not on disk after 1 s"
+    );
     assert!(journal_has_recoverable_edits(&jp, saved.generation));
     drop(j);
 }
@@ -220,11 +261,22 @@ fn saving_restarts_the_journal_and_a_stale_journal_is_not_replayed() {
     let mut h = History::new();
     for k in 1..=3 {
         let (idx, label) = edit(k);
-        let ch = h.paint(&mut layers, &idx, label, PaintOptions::default(), "brush").unwrap().unwrap();
+        let ch = h
+            .paint(&mut layers, &idx, label, PaintOptions::default(), "brush")
+            .unwrap()
+            .unwrap();
         j.append("brush", &ch).unwrap();
     }
     let table = LabelTable::builtin().labels().to_vec();
-    let g2 = save_labels(&sidecar_file, layers.ground_truth(), None, &table, saved.generation, Some(&mut j)).unwrap();
+    let g2 = save_labels(
+        &sidecar_file,
+        layers.ground_truth(),
+        None,
+        &table,
+        saved.generation,
+        Some(&mut j),
+    )
+    .unwrap();
     assert_ne!(g2, saved.generation);
     assert_eq!(j.generation(), g2);
     assert!(!journal_has_recoverable_edits(&jp, g2));
@@ -232,7 +284,10 @@ fn saving_restarts_the_journal_and_a_stale_journal_is_not_replayed() {
     // Two more edits after the save are replayed onto the saved labels.
     for k in 4..=5 {
         let (idx, label) = edit(k);
-        let ch = h.paint(&mut layers, &idx, label, PaintOptions::default(), "brush").unwrap().unwrap();
+        let ch = h
+            .paint(&mut layers, &idx, label, PaintOptions::default(), "brush")
+            .unwrap()
+            .unwrap();
         j.append("brush", &ch).unwrap();
     }
     j.flush().unwrap();
@@ -243,7 +298,12 @@ fn saving_restarts_the_journal_and_a_stale_journal_is_not_replayed() {
 
     // A crash after writing a newer sidecar but before restarting the journal: the journal of
     // the older save is ignored with a warning, the sidecar already holds its edits.
-    let newer = LabelSidecar { generation: g2 + 1, labels: layers.ground_truth().to_vec(), point_ids: None, table };
+    let newer = LabelSidecar {
+        generation: g2 + 1,
+        labels: layers.ground_truth().to_vec(),
+        point_ids: None,
+        table,
+    };
     write_sidecar(&sidecar_file, &newer).unwrap();
     let (labels, report) = recover(&sidecar_file, &jp).unwrap();
     assert_eq!(report.ops_applied, 0);

@@ -10,11 +10,18 @@ const N: usize = 64;
 
 #[derive(Debug, Clone)]
 enum Edit {
-    Paint { indices: Vec<u32>, label: u32, protect: bool, stroke: bool },
+    Paint {
+        indices: Vec<u32>,
+        label: u32,
+        protect: bool,
+        stroke: bool,
+    },
     EndStroke,
     Erase(Vec<u32>),
     Set(Vec<(u32, u32)>),
-    CopyPrediction { protect: bool },
+    CopyPrediction {
+        protect: bool,
+    },
     Undo,
     Redo,
 }
@@ -43,7 +50,10 @@ fn recount(labels: &[u32]) -> Vec<(u32, u64)> {
 fn replay(before: &[u32], change: &Change<'_>) -> Vec<u32> {
     let mut out = before.to_vec();
     for (i, old, new) in change.iter() {
-        assert_eq!(out[i as usize], old, "change reports a wrong old label for point {i}");
+        assert_eq!(
+            out[i as usize], old,
+            "change reports a wrong old label for point {i}"
+        );
         out[i as usize] = new;
     }
     out

@@ -21,7 +21,11 @@ pub struct GrowParams {
 
 impl Default for GrowParams {
     fn default() -> Self {
-        GrowParams { radius: 0.05, max_color_distance: 40.0, max_count: 1_000_000 }
+        GrowParams {
+            radius: 0.05,
+            max_color_distance: 40.0,
+            max_count: 1_000_000,
+        }
     }
 }
 
@@ -33,7 +37,9 @@ pub struct RegionGrower {
 
 impl std::fmt::Debug for RegionGrower {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RegionGrower").field("len", &self.len).finish()
+        f.debug_struct("RegionGrower")
+            .field("len", &self.len)
+            .finish()
     }
 }
 
@@ -43,8 +49,12 @@ fn color_distance2(a: [u8; 3], b: [u8; 3]) -> f32 {
 
 impl RegionGrower {
     pub fn new(positions: &[[f32; 3]]) -> Result<Self, AnnotateError> {
-        let tree = ImmutableKdTree::new_from_slice(positions).map_err(|e| AnnotateError::Tree(format!("{e:?}")))?;
-        Ok(RegionGrower { tree, len: positions.len() })
+        let tree = ImmutableKdTree::new_from_slice(positions)
+            .map_err(|e| AnnotateError::Tree(format!("{e:?}")))?;
+        Ok(RegionGrower {
+            tree,
+            len: positions.len(),
+        })
     }
 
     /// Grow from `seed`; `allowed` (e.g. visible, unhidden points) limits the region.
@@ -59,10 +69,16 @@ impl RegionGrower {
     ) -> Result<Vec<u32>, AnnotateError> {
         let n = positions.len();
         if n != self.len || colors.len() != n {
-            return Err(AnnotateError::WrongLength { expected: self.len, actual: n.min(colors.len()) });
+            return Err(AnnotateError::WrongLength {
+                expected: self.len,
+                actual: n.min(colors.len()),
+            });
         }
         if seed as usize >= n {
-            return Err(AnnotateError::IndexOutOfRange { index: seed, len: n });
+            return Err(AnnotateError::IndexOutOfRange {
+                index: seed,
+                len: n,
+            });
         }
         let ok = |i: usize| allowed.is_none_or(|m| m.get(i).copied().unwrap_or(false));
         if !ok(seed as usize) || params.max_count == 0 {
@@ -76,7 +92,13 @@ impl RegionGrower {
         let mut region = vec![seed];
         let mut queue = VecDeque::from([seed]);
         while let Some(i) = queue.pop_front() {
-            let neighbours = self.tree.query(&positions[i as usize]).within::<SquaredEuclidean<f32>>(r2).unsorted().without_distances().execute();
+            let neighbours = self
+                .tree
+                .query(&positions[i as usize])
+                .within::<SquaredEuclidean<f32>>(r2)
+                .unsorted()
+                .without_distances()
+                .execute();
             for j in neighbours {
                 let j = j.item as usize;
                 if visited[j] {
@@ -115,7 +137,11 @@ mod tests {
             col.push([100, 100, 100]);
         }
         let g = RegionGrower::new(&pos).unwrap();
-        let p = GrowParams { radius: 0.15, max_color_distance: 10.0, max_count: 100 };
+        let p = GrowParams {
+            radius: 0.15,
+            max_color_distance: 10.0,
+            max_count: 100,
+        };
         let mut r = g.grow(&pos, &col, 0, &p, None).unwrap();
         r.sort();
         assert_eq!(r, vec![0, 1, 2, 3, 4]);

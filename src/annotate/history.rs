@@ -55,7 +55,10 @@ impl Change<'_> {
 
     /// (point index, old label, new label) in replay order.
     pub fn iter(&self) -> impl Iterator<Item = (u32, LabelId, LabelId)> + '_ {
-        self.indices.iter().enumerate().map(|(k, &i)| (i, self.old.get(k), self.new.get(k)))
+        self.indices
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| (i, self.old.get(k), self.new.get(k)))
     }
 }
 
@@ -83,7 +86,11 @@ impl Operation {
 
     /// The change this operation made.
     pub fn forward(&self) -> Change<'_> {
-        Change { indices: &self.indices, old: LabelValues::PerPoint(&self.old), new: self.new_values() }
+        Change {
+            indices: &self.indices,
+            old: LabelValues::PerPoint(&self.old),
+            new: self.new_values(),
+        }
     }
 
     /// Approximate heap bytes held.
@@ -157,7 +164,10 @@ impl History {
         }
         let merge = options.continue_stroke
             && self.applied == self.ops.len()
-            && self.ops.last().is_some_and(|op| op.mergeable && op.new == NewLabels::Uniform(label));
+            && self
+                .ops
+                .last()
+                .is_some_and(|op| op.mergeable && op.new == NewLabels::Uniform(label));
         self.ops.truncate(self.applied);
         let start = if merge {
             // `merge` implies a last operation exists.
@@ -190,7 +200,12 @@ impl History {
     }
 
     /// Erase `indices` to unlabeled.
-    pub fn erase(&mut self, layers: &mut LabelLayers, indices: &[u32], name: &str) -> Result<Option<Change<'_>>, AnnotateError> {
+    pub fn erase(
+        &mut self,
+        layers: &mut LabelLayers,
+        indices: &[u32],
+        name: &str,
+    ) -> Result<Option<Change<'_>>, AnnotateError> {
         self.paint(layers, indices, UNLABELED, PaintOptions::default(), name)
     }
 
@@ -212,7 +227,10 @@ impl History {
         name: &str,
     ) -> Result<Option<Change<'_>>, AnnotateError> {
         if indices.len() != labels.len() {
-            return Err(AnnotateError::WrongLength { expected: indices.len(), actual: labels.len() });
+            return Err(AnnotateError::WrongLength {
+                expected: indices.len(),
+                actual: labels.len(),
+            });
         }
         layers.check_indices(indices)?;
         if let Some(&label) = labels.iter().max() {
@@ -220,12 +238,20 @@ impl History {
         }
         // A point listed twice takes its last label, so that each operation lists it once.
         let coalesced: Vec<(u32, LabelId)>;
-        let (indices, labels): (Vec<u32>, Vec<LabelId>) = if indices.windows(2).all(|w| w[0] < w[1]) {
+        let (indices, labels): (Vec<u32>, Vec<LabelId>) = if indices.windows(2).all(|w| w[0] < w[1])
+        {
             (indices.to_vec(), labels.to_vec())
         } else {
-            let mut pairs: Vec<(u32, LabelId)> = indices.iter().copied().zip(labels.iter().copied()).collect();
+            let mut pairs: Vec<(u32, LabelId)> = indices
+                .iter()
+                .copied()
+                .zip(labels.iter().copied())
+                .collect();
             pairs.sort_by_key(|p| p.0);
-            coalesced = pairs.chunk_by(|a, b| a.0 == b.0).filter_map(|run| run.last().copied()).collect();
+            coalesced = pairs
+                .chunk_by(|a, b| a.0 == b.0)
+                .filter_map(|run| run.last().copied())
+                .collect();
             coalesced.into_iter().unzip()
         };
         let mut changed = Vec::new();
@@ -245,27 +271,61 @@ impl History {
     }
 
     /// Replace the whole ground truth by `labels` (import) as one undoable operation.
-    pub fn replace_all(&mut self, layers: &mut LabelLayers, labels: &[LabelId], name: &str) -> Result<Option<Change<'_>>, AnnotateError> {
+    pub fn replace_all(
+        &mut self,
+        layers: &mut LabelLayers,
+        labels: &[LabelId],
+        name: &str,
+    ) -> Result<Option<Change<'_>>, AnnotateError> {
         if labels.len() != layers.len() {
-            return Err(AnnotateError::WrongLength { expected: layers.len(), actual: labels.len() });
+            return Err(AnnotateError::WrongLength {
+                expected: layers.len(),
+                actual: labels.len(),
+            });
         }
         let indices: Vec<u32> = (0..labels.len() as u32).collect();
         self.set_labels(layers, &indices, labels, false, name)
     }
 
     /// Copy the prediction layer into ground truth as a starting point (one operation).
-    pub fn copy_prediction(&mut self, layers: &mut LabelLayers, protect_labelled: bool) -> Result<Option<Change<'_>>, AnnotateError> {
-        let prediction = layers.prediction().ok_or(AnnotateError::NoPrediction)?.to_vec();
+    pub fn copy_prediction(
+        &mut self,
+        layers: &mut LabelLayers,
+        protect_labelled: bool,
+    ) -> Result<Option<Change<'_>>, AnnotateError> {
+        let prediction = layers
+            .prediction()
+            .ok_or(AnnotateError::NoPrediction)?
+            .to_vec();
         let indices: Vec<u32> = (0..prediction.len() as u32).collect();
-        self.set_labels(layers, &indices, &prediction, protect_labelled, "copy prediction")
+        self.set_labels(
+            layers,
+            &indices,
+            &prediction,
+            protect_labelled,
+            "copy prediction",
+        )
     }
 
-    fn record(&mut self, indices: Vec<u32>, old: Vec<LabelId>, new: NewLabels, name: &str) -> Option<Change<'_>> {
+    fn record(
+        &mut self,
+        indices: Vec<u32>,
+        old: Vec<LabelId>,
+        new: NewLabels,
+        name: &str,
+    ) -> Option<Change<'_>> {
         if indices.is_empty() {
             return None;
         }
         self.ops.truncate(self.applied);
-        self.ops.push(Operation { name: name.to_string(), time: SystemTime::now(), indices, old, new, mergeable: false });
+        self.ops.push(Operation {
+            name: name.to_string(),
+            time: SystemTime::now(),
+            indices,
+            old,
+            new,
+            mergeable: false,
+        });
         self.applied = self.ops.len();
         self.ops.last().map(Operation::forward)
     }
@@ -285,7 +345,11 @@ impl History {
             layers.write(i as usize, old);
         }
         let op = &self.ops[self.applied];
-        Some(Change { indices: &op.indices, old: op.new_values(), new: LabelValues::PerPoint(&op.old) })
+        Some(Change {
+            indices: &op.indices,
+            old: op.new_values(),
+            new: LabelValues::PerPoint(&op.old),
+        })
     }
 
     /// Re-apply the next undone operation.
@@ -355,12 +419,21 @@ mod tests {
     fn paint_undo_redo_restores_labels_and_counts() {
         let mut layers = LabelLayers::from_ground_truth(vec![0, 2, 0, 0, 5]).unwrap();
         let mut h = History::new();
-        let ch = h.paint(&mut layers, &[0, 1, 2], 3, PaintOptions::default(), "brush").unwrap().unwrap();
-        assert_eq!(ch.iter().collect::<Vec<_>>(), vec![(0, 0, 3), (1, 2, 3), (2, 0, 3)]);
+        let ch = h
+            .paint(&mut layers, &[0, 1, 2], 3, PaintOptions::default(), "brush")
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            ch.iter().collect::<Vec<_>>(),
+            vec![(0, 0, 3), (1, 2, 3), (2, 0, 3)]
+        );
         assert_eq!(layers.ground_truth(), &[3, 3, 3, 0, 5]);
         assert_eq!(layers.count(3), 3);
         let ch = h.undo(&mut layers).unwrap();
-        assert_eq!(ch.iter().collect::<Vec<_>>(), vec![(0, 3, 0), (1, 3, 2), (2, 3, 0)]);
+        assert_eq!(
+            ch.iter().collect::<Vec<_>>(),
+            vec![(0, 3, 0), (1, 3, 2), (2, 3, 0)]
+        );
         assert_eq!(layers.ground_truth(), &[0, 2, 0, 0, 5]);
         assert_eq!(layers.counts(), vec![(0, 3), (2, 1), (5, 1)]);
         h.redo(&mut layers).unwrap();
@@ -372,22 +445,40 @@ mod tests {
     fn protect_labelled_keeps_other_labels() {
         let mut layers = LabelLayers::from_ground_truth(vec![0, 2, 0, 3]).unwrap();
         let mut h = History::new();
-        let opts = PaintOptions { protect_labelled: true, ..Default::default() };
-        let ch = h.paint(&mut layers, &[0, 1, 2, 3], 3, opts, "brush").unwrap().unwrap();
+        let opts = PaintOptions {
+            protect_labelled: true,
+            ..Default::default()
+        };
+        let ch = h
+            .paint(&mut layers, &[0, 1, 2, 3], 3, opts, "brush")
+            .unwrap()
+            .unwrap();
         assert_eq!(ch.indices, &[0, 2]);
         assert_eq!(layers.ground_truth(), &[3, 2, 3, 3]);
         h.erase(&mut layers, &[1, 3], "erase").unwrap();
         assert_eq!(layers.ground_truth(), &[3, 0, 3, 0]);
-        assert_eq!(h.entries().iter().map(|e| e.point_count).collect::<Vec<_>>(), vec![2, 2]);
+        assert_eq!(
+            h.entries()
+                .iter()
+                .map(|e| e.point_count)
+                .collect::<Vec<_>>(),
+            vec![2, 2]
+        );
     }
 
     #[test]
     fn stroke_dabs_merge_into_one_operation() {
         let mut layers = LabelLayers::new(6);
         let mut h = History::new();
-        let opts = PaintOptions { continue_stroke: true, ..Default::default() };
+        let opts = PaintOptions {
+            continue_stroke: true,
+            ..Default::default()
+        };
         h.paint(&mut layers, &[0, 1], 4, opts, "brush").unwrap();
-        let ch = h.paint(&mut layers, &[1, 2], 4, opts, "brush").unwrap().unwrap();
+        let ch = h
+            .paint(&mut layers, &[1, 2], 4, opts, "brush")
+            .unwrap()
+            .unwrap();
         assert_eq!(ch.indices, &[2]);
         h.end_stroke();
         h.paint(&mut layers, &[3], 4, opts, "brush").unwrap();
@@ -401,9 +492,11 @@ mod tests {
     fn new_edit_after_undo_drops_redo_tail() {
         let mut layers = LabelLayers::new(3);
         let mut h = History::new();
-        h.paint(&mut layers, &[0], 1, PaintOptions::default(), "a").unwrap();
+        h.paint(&mut layers, &[0], 1, PaintOptions::default(), "a")
+            .unwrap();
         h.undo(&mut layers);
-        h.paint(&mut layers, &[1], 2, PaintOptions::default(), "b").unwrap();
+        h.paint(&mut layers, &[1], 2, PaintOptions::default(), "b")
+            .unwrap();
         assert!(!h.can_redo());
         assert_eq!(h.entries().len(), 1);
         assert_eq!(layers.ground_truth(), &[0, 2, 0]);
@@ -413,7 +506,10 @@ mod tests {
     fn copy_prediction_is_one_undoable_operation() {
         let mut layers = LabelLayers::from_ground_truth(vec![0, 0, 7]).unwrap();
         let mut h = History::new();
-        assert!(matches!(h.copy_prediction(&mut layers, false), Err(AnnotateError::NoPrediction)));
+        assert!(matches!(
+            h.copy_prediction(&mut layers, false),
+            Err(AnnotateError::NoPrediction)
+        ));
         layers.set_prediction(Some(vec![1, 2, 3])).unwrap();
         h.copy_prediction(&mut layers, true).unwrap();
         assert_eq!(layers.ground_truth(), &[1, 2, 7]);
@@ -425,8 +521,12 @@ mod tests {
     fn bad_input_is_refused_without_change() {
         let mut layers = LabelLayers::new(2);
         let mut h = History::new();
-        assert!(h.paint(&mut layers, &[0, 5], 1, PaintOptions::default(), "x").is_err());
-        assert!(h.paint(&mut layers, &[0], 70_000, PaintOptions::default(), "x").is_err());
+        assert!(h
+            .paint(&mut layers, &[0, 5], 1, PaintOptions::default(), "x")
+            .is_err());
+        assert!(h
+            .paint(&mut layers, &[0], 70_000, PaintOptions::default(), "x")
+            .is_err());
         assert_eq!(layers.ground_truth(), &[0, 0]);
         assert!(!h.can_undo());
     }

@@ -10,7 +10,10 @@ pub const MAX_LABEL_ID: LabelId = u16::MAX as LabelId;
 
 fn check_labels(labels: &[LabelId]) -> Result<(), AnnotateError> {
     match labels.iter().find(|&&l| l > MAX_LABEL_ID) {
-        Some(&label) => Err(AnnotateError::LabelOutOfRange { label, max: MAX_LABEL_ID }),
+        Some(&label) => Err(AnnotateError::LabelOutOfRange {
+            label,
+            max: MAX_LABEL_ID,
+        }),
         None => Ok(()),
     }
 }
@@ -27,7 +30,11 @@ pub struct LabelLayers {
 impl LabelLayers {
     /// `n` unlabeled points, no prediction.
     pub fn new(n: usize) -> Self {
-        LabelLayers { ground_truth: vec![UNLABELED; n], prediction: None, counts: vec![n as u64] }
+        LabelLayers {
+            ground_truth: vec![UNLABELED; n],
+            prediction: None,
+            counts: vec![n as u64],
+        }
     }
 
     /// Layers starting from existing ground truth (e.g. a loaded sidecar).
@@ -41,7 +48,11 @@ impl LabelLayers {
             }
             counts[l] += 1;
         }
-        Ok(LabelLayers { ground_truth, prediction: None, counts })
+        Ok(LabelLayers {
+            ground_truth,
+            prediction: None,
+            counts,
+        })
     }
 
     pub fn len(&self) -> usize {
@@ -62,10 +73,16 @@ impl LabelLayers {
     }
 
     /// Set (or clear) the prediction layer; it must have one label per point.
-    pub fn set_prediction(&mut self, prediction: Option<Vec<LabelId>>) -> Result<(), AnnotateError> {
+    pub fn set_prediction(
+        &mut self,
+        prediction: Option<Vec<LabelId>>,
+    ) -> Result<(), AnnotateError> {
         if let Some(p) = &prediction {
             if p.len() != self.len() {
-                return Err(AnnotateError::WrongLength { expected: self.len(), actual: p.len() });
+                return Err(AnnotateError::WrongLength {
+                    expected: self.len(),
+                    actual: p.len(),
+                });
             }
             check_labels(p)?;
         }
@@ -80,7 +97,12 @@ impl LabelLayers {
 
     /// (label, count) for every label with at least one ground-truth point, by id.
     pub fn counts(&self) -> Vec<(LabelId, u64)> {
-        self.counts.iter().enumerate().filter(|(_, &c)| c > 0).map(|(l, &c)| (l as LabelId, c)).collect()
+        self.counts
+            .iter()
+            .enumerate()
+            .filter(|(_, &c)| c > 0)
+            .map(|(l, &c)| (l as LabelId, c))
+            .collect()
     }
 
     /// Write one ground-truth label, keeping counts; returns the previous label.
@@ -106,7 +128,10 @@ impl LabelLayers {
 
     pub(crate) fn check_indices(&self, indices: &[u32]) -> Result<(), AnnotateError> {
         match indices.iter().find(|&&i| i as usize >= self.len()) {
-            Some(&index) => Err(AnnotateError::IndexOutOfRange { index, len: self.len() }),
+            Some(&index) => Err(AnnotateError::IndexOutOfRange {
+                index,
+                len: self.len(),
+            }),
             None => Ok(()),
         }
     }
@@ -195,7 +220,10 @@ mod tests {
         let mut layers = LabelLayers::new(3);
         assert!(matches!(
             layers.set_prediction(Some(vec![1, 2])),
-            Err(AnnotateError::WrongLength { expected: 3, actual: 2 })
+            Err(AnnotateError::WrongLength {
+                expected: 3,
+                actual: 2
+            })
         ));
         assert!(layers.prediction().is_none());
         layers.set_prediction(Some(vec![1, 2, 3])).unwrap();
@@ -210,7 +238,10 @@ mod tests {
         v.show(3);
         assert!(v.everything_visible());
         v.isolate(&[2], 11);
-        assert_eq!(v.point_mask(&[0, 2, 11, 500]), vec![false, true, false, false]);
+        assert_eq!(
+            v.point_mask(&[0, 2, 11, 500]),
+            vec![false, true, false, false]
+        );
         v.show_all();
         assert!(v.is_visible(500));
     }

@@ -10,7 +10,9 @@ pub mod select;
 pub use grow::{GrowParams, RegionGrower};
 pub use history::{Change, History, HistoryEntry, LabelValues, NewLabels, Operation, PaintOptions};
 pub use layers::{LabelLayers, LabelVisibility, MAX_LABEL_ID};
-pub use select::{DepthRange, ProjectedView, ProjectionOptions, SelectMode, Shape, StrokeSelection};
+pub use select::{
+    DepthRange, ProjectedView, ProjectionOptions, SelectMode, Shape, StrokeSelection,
+};
 
 use crate::labels::LabelId;
 

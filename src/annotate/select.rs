@@ -59,7 +59,10 @@ impl ProjectionOptions {
     /// Depth-buffer size for a viewport.
     pub fn depth_buffer_size(&self, viewport: [u32; 2]) -> [u32; 2] {
         let s = self.depth_buffer_scale.max(1e-3);
-        [((viewport[0] as f32 * s).ceil() as u32).max(1), ((viewport[1] as f32 * s).ceil() as u32).max(1)]
+        [
+            ((viewport[0] as f32 * s).ceil() as u32).max(1),
+            ((viewport[1] as f32 * s).ceil() as u32).max(1),
+        ]
     }
 
     /// Side of the square a point covers in the depth buffer, in depth pixels (>= 1).
@@ -93,7 +96,10 @@ impl Shape {
     /// Screen bounding box (min, max).
     fn bounds(&self) -> Option<(Vec2, Vec2)> {
         match self {
-            Shape::Brush { centre, radius } => Some((*centre - Vec2::splat(*radius), *centre + Vec2::splat(*radius))),
+            Shape::Brush { centre, radius } => Some((
+                *centre - Vec2::splat(*radius),
+                *centre + Vec2::splat(*radius),
+            )),
             Shape::Rect { a, b } => Some((a.min(*b), a.max(*b))),
             Shape::Polygon(v) if v.len() >= 3 => {
                 let mut lo = Vec2::splat(f32::INFINITY);
@@ -179,7 +185,11 @@ impl ProjectedView {
             }
             let xy = Vec2::new((ndc.x + 1.0) * 0.5 * wf, (1.0 - ndc.y) * 0.5 * hf);
             let depth = if perspective { clip.w } else { ndc.z };
-            projected.push(Projected { index: i as u32, xy, depth });
+            projected.push(Projected {
+                index: i as u32,
+                xy,
+                depth,
+            });
         }
 
         // CPU depth buffer: each point covers a square of `splat_side` depth pixels.
@@ -189,14 +199,21 @@ impl ProjectedView {
         let lo = (side - 1) / 2;
         let mut depth_buffer = vec![f32::INFINITY; bw as usize * bh as usize];
         let depth_pixel = |xy: Vec2| -> (i64, i64) {
-            (((xy.x * scale) as i64).min(bw as i64 - 1), ((xy.y * scale) as i64).min(bh as i64 - 1))
+            (
+                ((xy.x * scale) as i64).min(bw as i64 - 1),
+                ((xy.y * scale) as i64).min(bh as i64 - 1),
+            )
         };
         for p in &projected {
             let (cx, cy) = depth_pixel(p.xy);
             let (x0, y0) = ((cx - lo).max(0), (cy - lo).max(0));
-            let (x1, y1) = ((cx - lo + side - 1).min(bw as i64 - 1), (cy - lo + side - 1).min(bh as i64 - 1));
+            let (x1, y1) = (
+                (cx - lo + side - 1).min(bw as i64 - 1),
+                (cy - lo + side - 1).min(bh as i64 - 1),
+            );
             for y in y0..=y1 {
-                let row = &mut depth_buffer[(y as usize) * bw as usize..(y as usize + 1) * bw as usize];
+                let row =
+                    &mut depth_buffer[(y as usize) * bw as usize..(y as usize + 1) * bw as usize];
                 for d in &mut row[x0 as usize..=x1 as usize] {
                     if p.depth < *d {
                         *d = p.depth;
@@ -223,8 +240,16 @@ impl ProjectedView {
         }
         let n = projected.len();
         let mut fill = bucket_start.clone();
-        let (mut xy, mut depth, mut index, mut front) = (vec![Vec2::ZERO; n], vec![0f32; n], vec![0u32; n], vec![false; n]);
-        let (rel, abs) = (options.depth_tolerance_relative, options.depth_tolerance_absolute);
+        let (mut xy, mut depth, mut index, mut front) = (
+            vec![Vec2::ZERO; n],
+            vec![0f32; n],
+            vec![0u32; n],
+            vec![false; n],
+        );
+        let (rel, abs) = (
+            options.depth_tolerance_relative,
+            options.depth_tolerance_absolute,
+        );
         for p in &projected {
             let b = bucket_of(p.xy);
             let slot = fill[b] as usize;
@@ -272,12 +297,19 @@ impl ProjectedView {
             return None;
         }
         let cell = |v: f32, n: u32| ((v.max(0.0) / self.bucket_px) as u32).min(n - 1);
-        Some((cell(lo.x, self.cols), cell(hi.x, self.cols), cell(lo.y, self.rows), cell(hi.y, self.rows)))
+        Some((
+            cell(lo.x, self.cols),
+            cell(hi.x, self.cols),
+            cell(lo.y, self.rows),
+            cell(hi.y, self.rows),
+        ))
     }
 
     /// Visit every candidate entry (slot) in the buckets overlapping `lo..hi`.
     fn for_each_in_box(&self, lo: Vec2, hi: Vec2, mode: SelectMode, mut visit: impl FnMut(usize)) {
-        let Some((c0, c1, r0, r1)) = self.bucket_range(lo, hi) else { return };
+        let Some((c0, c1, r0, r1)) = self.bucket_range(lo, hi) else {
+            return;
+        };
         for r in r0..=r1 {
             let start = self.bucket_start[(r * self.cols + c0) as usize] as usize;
             let end = self.bucket_start[(r * self.cols + c1) as usize + 1] as usize;
@@ -299,7 +331,9 @@ impl ProjectedView {
 
     /// Append the indices of the points inside `shape` to `out`.
     pub fn select_into(&self, shape: &Shape, mode: SelectMode, out: &mut Vec<u32>) {
-        let Some((lo, hi)) = shape.bounds() else { return };
+        let Some((lo, hi)) = shape.bounds() else {
+            return;
+        };
         match shape {
             Shape::Brush { centre, radius } => {
                 let r2 = radius * radius;
@@ -320,14 +354,26 @@ impl ProjectedView {
             Shape::Polygon(vertices) => {
                 // Per bucket row, test only the edges that cross the row's y range.
                 let n = vertices.len();
-                let edges: Vec<(Vec2, Vec2)> = (0..n).map(|i| (vertices[i], vertices[(i + n - 1) % n])).collect();
+                let edges: Vec<(Vec2, Vec2)> = (0..n)
+                    .map(|i| (vertices[i], vertices[(i + n - 1) % n]))
+                    .collect();
                 let mut row_edges: Vec<(Vec2, Vec2)> = Vec::new();
-                let Some((c0, c1, r0, r1)) = self.bucket_range(lo, hi) else { return };
+                let Some((c0, c1, r0, r1)) = self.bucket_range(lo, hi) else {
+                    return;
+                };
                 for r in r0..=r1 {
                     let y0 = r as f32 * self.bucket_px;
-                    let y1 = if r + 1 == self.rows { f32::INFINITY } else { (r + 1) as f32 * self.bucket_px };
+                    let y1 = if r + 1 == self.rows {
+                        f32::INFINITY
+                    } else {
+                        (r + 1) as f32 * self.bucket_px
+                    };
                     row_edges.clear();
-                    row_edges.extend(edges.iter().filter(|(a, b)| a.y.min(b.y) <= y1 && a.y.max(b.y) >= y0));
+                    row_edges.extend(
+                        edges
+                            .iter()
+                            .filter(|(a, b)| a.y.min(b.y) <= y1 && a.y.max(b.y) >= y0),
+                    );
                     let start = self.bucket_start[(r * self.cols + c0) as usize] as usize;
                     let end = self.bucket_start[(r * self.cols + c1) as usize + 1] as usize;
                     for s in start..end {
@@ -337,7 +383,9 @@ impl ProjectedView {
                         let p = self.xy[s];
                         let mut inside = false;
                         for (a, b) in &row_edges {
-                            if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
+                            if (a.y > p.y) != (b.y > p.y)
+                                && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x
+                            {
                                 inside = !inside;
                             }
                         }
@@ -358,7 +406,9 @@ impl ProjectedView {
         let lo = at - Vec2::splat(radius);
         let hi = at + Vec2::splat(radius);
         self.for_each_in_box(lo, hi, SelectMode::VisibleOnly, |s| {
-            if (self.xy[s] - at).length_squared() <= r2 && best.is_none_or(|(d, _)| self.depth[s] < d) {
+            if (self.xy[s] - at).length_squared() <= r2
+                && best.is_none_or(|(d, _)| self.depth[s] < d)
+            {
                 best = Some((self.depth[s], self.index[s]));
             }
         });
@@ -377,11 +427,21 @@ pub struct StrokeSelection {
 impl StrokeSelection {
     /// An empty stroke over a cloud of `n` points.
     pub fn new(n: usize) -> Self {
-        StrokeSelection { seen: vec![0; n.div_ceil(64)], indices: Vec::new(), scratch: Vec::new() }
+        StrokeSelection {
+            seen: vec![0; n.div_ceil(64)],
+            indices: Vec::new(),
+            scratch: Vec::new(),
+        }
     }
 
     /// Add one brush dab; returns the points it added (not covered by earlier dabs).
-    pub fn add_dab(&mut self, view: &ProjectedView, centre: Vec2, radius: f32, mode: SelectMode) -> &[u32] {
+    pub fn add_dab(
+        &mut self,
+        view: &ProjectedView,
+        centre: Vec2,
+        radius: f32,
+        mode: SelectMode,
+    ) -> &[u32] {
         self.scratch.clear();
         view.select_into(&Shape::Brush { centre, radius }, mode, &mut self.scratch);
         let start = self.indices.len();
@@ -399,9 +459,18 @@ impl StrokeSelection {
 
     /// Add dabs along the segment `from -> to`, spaced at half the radius, so fast mouse moves
     /// leave no gaps. Returns the points added.
-    pub fn add_segment(&mut self, view: &ProjectedView, from: Vec2, to: Vec2, radius: f32, mode: SelectMode) -> &[u32] {
+    pub fn add_segment(
+        &mut self,
+        view: &ProjectedView,
+        from: Vec2,
+        to: Vec2,
+        radius: f32,
+        mode: SelectMode,
+    ) -> &[u32] {
         let start = self.indices.len();
-        let steps = ((to - from).length() / (radius * 0.5).max(0.5)).ceil().max(1.0) as usize;
+        let steps = ((to - from).length() / (radius * 0.5).max(0.5))
+            .ceil()
+            .max(1.0) as usize;
         for k in 0..=steps {
             let t = k as f32 / steps as f32;
             self.add_dab(view, from.lerp(to, t), radius, mode);
@@ -426,8 +495,10 @@ mod tests {
     use glam::Vec3;
 
     fn view_of(points: &[[f32; 3]], options: &ProjectionOptions) -> ProjectedView {
-        let view = glam::camera::rh::view::look_at_mat4(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y);
-        let proj = glam::camera::rh::proj::directx::perspective(60f32.to_radians(), 1.0, 0.1, 100.0);
+        let view =
+            glam::camera::rh::view::look_at_mat4(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y);
+        let proj =
+            glam::camera::rh::proj::directx::perspective(60f32.to_radians(), 1.0, 0.1, 100.0);
         ProjectedView::new(points, None, proj * view, [100, 100], options)
     }
 
@@ -435,7 +506,10 @@ mod tests {
     fn nearer_point_hides_the_one_behind() {
         let pts = [[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
         let v = view_of(&pts, &ProjectionOptions::default());
-        let brush = Shape::Brush { centre: Vec2::new(50.0, 50.0), radius: 3.0 };
+        let brush = Shape::Brush {
+            centre: Vec2::new(50.0, 50.0),
+            radius: 3.0,
+        };
         assert_eq!(v.select(&brush, SelectMode::VisibleOnly), vec![1]);
         let mut through = v.select(&brush, SelectMode::Through);
         through.sort();
@@ -452,7 +526,12 @@ mod tests {
 
     #[test]
     fn polygon_even_odd() {
-        let square = [Vec2::new(0.0, 0.0), Vec2::new(10.0, 0.0), Vec2::new(10.0, 10.0), Vec2::new(0.0, 10.0)];
+        let square = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(10.0, 0.0),
+            Vec2::new(10.0, 10.0),
+            Vec2::new(0.0, 10.0),
+        ];
         assert!(point_in_polygon(Vec2::new(5.0, 5.0), &square));
         assert!(!point_in_polygon(Vec2::new(15.0, 5.0), &square));
         // A pentagram: the centre pentagon is covered twice, so even-odd leaves it outside,
@@ -469,11 +548,29 @@ mod tests {
 
     #[test]
     fn stroke_counts_each_point_once() {
-        let pts: Vec<[f32; 3]> = (0..100).map(|i| [(i % 10) as f32 * 0.2 - 1.0, (i / 10) as f32 * 0.2 - 1.0, 0.0]).collect();
-        let v = view_of(&pts, &ProjectionOptions { point_size_px: 1.0, ..Default::default() });
+        let pts: Vec<[f32; 3]> = (0..100)
+            .map(|i| {
+                [
+                    (i % 10) as f32 * 0.2 - 1.0,
+                    (i / 10) as f32 * 0.2 - 1.0,
+                    0.0,
+                ]
+            })
+            .collect();
+        let v = view_of(
+            &pts,
+            &ProjectionOptions {
+                point_size_px: 1.0,
+                ..Default::default()
+            },
+        );
         let mut s = StrokeSelection::new(pts.len());
-        let a = s.add_dab(&v, Vec2::new(50.0, 50.0), 20.0, SelectMode::VisibleOnly).len();
-        let b = s.add_dab(&v, Vec2::new(50.0, 50.0), 20.0, SelectMode::VisibleOnly).len();
+        let a = s
+            .add_dab(&v, Vec2::new(50.0, 50.0), 20.0, SelectMode::VisibleOnly)
+            .len();
+        let b = s
+            .add_dab(&v, Vec2::new(50.0, 50.0), 20.0, SelectMode::VisibleOnly)
+            .len();
         assert!(a > 0);
         assert_eq!(b, 0);
         let mut all = s.indices().to_vec();

@@ -43,9 +43,16 @@ pub const JOURNAL_FLUSH_INTERVAL: Duration = Duration::from_millis(200);
 #[derive(Debug, thiserror::Error)]
 pub enum LabelFileError {
     #[error("cannot read {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("label file {path} has {actual} labels but the cloud has {expected} points")]
-    WrongCount { path: PathBuf, expected: usize, actual: usize },
+    WrongCount {
+        path: PathBuf,
+        expected: usize,
+        actual: usize,
+    },
     #[error("label file {path} is corrupt: {reason}")]
     Corrupt { path: PathBuf, reason: String },
     #[error("label file {path}: {reason}")]
@@ -57,11 +64,17 @@ pub enum LabelFileError {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> LabelFileError + '_ {
-    move |source| LabelFileError::Io { path: path.to_path_buf(), source }
+    move |source| LabelFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 fn corrupt(path: &Path, reason: impl Into<String>) -> LabelFileError {
-    LabelFileError::Corrupt { path: path.to_path_buf(), reason: reason.into() }
+    LabelFileError::Corrupt {
+        path: path.to_path_buf(),
+        reason: reason.into(),
+    }
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>, LabelFileError> {
@@ -78,7 +91,11 @@ const fn crc_table() -> [u32; 256] {
         let mut c = n as u32;
         let mut k = 0;
         while k < 8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
             k += 1;
         }
         table[n] = c;
@@ -116,7 +133,10 @@ impl<'a> Reader<'a> {
                 self.pos = end;
                 Ok(s)
             }
-            None => Err(corrupt(self.path, format!("ends inside {what} at byte {}", self.pos))),
+            None => Err(corrupt(
+                self.path,
+                format!("ends inside {what} at byte {}", self.pos),
+            )),
         }
     }
     fn u8(&mut self, what: &str) -> Result<u8, LabelFileError> {
@@ -137,9 +157,13 @@ impl<'a> Reader<'a> {
         Ok(u64::from_le_bytes(a))
     }
     fn u32s(&mut self, n: usize, what: &str) -> Result<Vec<u32>, LabelFileError> {
-        let len = n.checked_mul(4).ok_or_else(|| corrupt(self.path, format!("{what}: count {n} too large")))?;
+        let len = n
+            .checked_mul(4)
+            .ok_or_else(|| corrupt(self.path, format!("{what}: count {n} too large")))?;
         let b = self.take(len, what)?;
-        Ok(b.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+        Ok(b.chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
     }
 }
 
@@ -179,7 +203,10 @@ pub struct MatchReport {
 
 /// A fresh generation id (time-based, never 0, different from `previous`).
 pub fn new_generation(previous: u64) -> u64 {
-    let nanos = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(1);
+    let nanos = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(1);
     let g = nanos ^ ((std::process::id() as u64) << 48);
     if g == 0 || g == previous {
         previous.wrapping_add(1).max(1)
@@ -240,21 +267,35 @@ impl LabelSidecar {
     /// Decode; `path` is only used in messages.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, LabelFileError> {
         if bytes.len() < 40 || &bytes[..8] != SIDECAR_MAGIC {
-            return Err(corrupt(path, "not a tourlabel label sidecar (bad magic or too short)"));
+            return Err(corrupt(
+                path,
+                "not a tourlabel label sidecar (bad magic or too short)",
+            ));
         }
         let (body, tail) = bytes.split_at(bytes.len() - 4);
         let stored = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
         if crc32(body) != stored {
-            return Err(corrupt(path, "checksum mismatch (the file was damaged or cut short)"));
+            return Err(corrupt(
+                path,
+                "checksum mismatch (the file was damaged or cut short)",
+            ));
         }
-        let mut r = Reader { bytes: body, pos: 8, path };
+        let mut r = Reader {
+            bytes: body,
+            pos: 8,
+            path,
+        };
         let version = r.u32("version")?;
         if version != FORMAT_VERSION {
-            return Err(LabelFileError::Unsupported { path: path.to_path_buf(), reason: format!("sidecar version {version}, this build reads {FORMAT_VERSION}") });
+            return Err(LabelFileError::Unsupported {
+                path: path.to_path_buf(),
+                reason: format!("sidecar version {version}, this build reads {FORMAT_VERSION}"),
+            });
         }
         let flags = r.u32("flags")?;
         let generation = r.u64("generation")?;
-        let n = usize::try_from(r.u64("point count")?).map_err(|_| corrupt(path, "point count too large"))?;
+        let n = usize::try_from(r.u64("point count")?)
+            .map_err(|_| corrupt(path, "point count too large"))?;
         let table_len = r.u32("table length")? as usize;
         let table: Vec<FinalLabel> = serde_json::from_slice(r.take(table_len, "label table")?)
             .map_err(|e| corrupt(path, format!("label table: {e}")))?;
@@ -262,7 +303,11 @@ impl LabelSidecar {
         if expected_len != body.len() as u128 {
             let per = if flags & 1 != 0 { 12 } else { 4 };
             let actual = (body.len().saturating_sub(r.pos)) / per;
-            return Err(LabelFileError::WrongCount { path: path.to_path_buf(), expected: n, actual });
+            return Err(LabelFileError::WrongCount {
+                path: path.to_path_buf(),
+                expected: n,
+                actual,
+            });
         }
         let labels = r.u32s(n, "labels")?;
         let point_ids = if flags & 1 != 0 {
@@ -279,7 +324,12 @@ impl LabelSidecar {
         } else {
             None
         };
-        Ok(LabelSidecar { generation, labels, point_ids, table })
+        Ok(LabelSidecar {
+            generation,
+            labels,
+            point_ids,
+            table,
+        })
     }
 
     /// Labels for a cloud of `point_count` points: by COLMAP point3D id when both the file and
@@ -293,10 +343,17 @@ impl LabelSidecar {
         match (cloud_ids, &self.point_ids) {
             (Some(cloud_ids), Some(file_ids)) => {
                 if cloud_ids.len() != point_count {
-                    return Err(LabelFileError::WrongCount { path: path.to_path_buf(), expected: point_count, actual: cloud_ids.len() });
+                    return Err(LabelFileError::WrongCount {
+                        path: path.to_path_buf(),
+                        expected: point_count,
+                        actual: cloud_ids.len(),
+                    });
                 }
-                let by_id: std::collections::HashMap<u64, LabelId> =
-                    file_ids.iter().zip(&self.labels).map(|(id, &l)| (id.0, l)).collect();
+                let by_id: std::collections::HashMap<u64, LabelId> = file_ids
+                    .iter()
+                    .zip(&self.labels)
+                    .map(|(id, &l)| (id.0, l))
+                    .collect();
                 let mut missing = 0;
                 let labels: Vec<LabelId> = cloud_ids
                     .iter()
@@ -308,11 +365,22 @@ impl LabelSidecar {
                     })
                     .collect();
                 let matched = point_count - missing;
-                Ok((labels, MatchReport { by_id: true, missing_in_file: missing, unknown_in_file: by_id.len().saturating_sub(matched) }))
+                Ok((
+                    labels,
+                    MatchReport {
+                        by_id: true,
+                        missing_in_file: missing,
+                        unknown_in_file: by_id.len().saturating_sub(matched),
+                    },
+                ))
             }
             _ => {
                 if self.labels.len() != point_count {
-                    return Err(LabelFileError::WrongCount { path: path.to_path_buf(), expected: point_count, actual: self.labels.len() });
+                    return Err(LabelFileError::WrongCount {
+                        path: path.to_path_buf(),
+                        expected: point_count,
+                        actual: self.labels.len(),
+                    });
                 }
                 Ok((self.labels.clone(), MatchReport::default()))
             }
@@ -322,7 +390,9 @@ impl LabelSidecar {
 
 /// Write a sidecar atomically.
 pub fn write_sidecar(path: &Path, sidecar: &LabelSidecar) -> Result<(), LabelFileError> {
-    let bytes = sidecar.to_bytes().map_err(|e| corrupt(path, format!("label table: {e}")))?;
+    let bytes = sidecar
+        .to_bytes()
+        .map_err(|e| corrupt(path, format!("label table: {e}")))?;
     write_bytes_atomic(path, &bytes)?;
     Ok(())
 }
@@ -343,7 +413,12 @@ pub fn save_labels(
     journal: Option<&mut JournalWriter>,
 ) -> Result<u64, LabelFileError> {
     let generation = new_generation(previous_generation);
-    let sidecar = LabelSidecar { generation, labels: labels.to_vec(), point_ids: point_ids.map(<[_]>::to_vec), table: table.to_vec() };
+    let sidecar = LabelSidecar {
+        generation,
+        labels: labels.to_vec(),
+        point_ids: point_ids.map(<[_]>::to_vec),
+        table: table.to_vec(),
+    };
     write_sidecar(path, &sidecar)?;
     if let Some(j) = journal {
         j.rotate(generation)?;
@@ -392,7 +467,11 @@ impl JournalRecord {
     }
 
     fn decode(payload: &[u8], path: &Path) -> Result<Self, LabelFileError> {
-        let mut r = Reader { bytes: payload, pos: 0, path };
+        let mut r = Reader {
+            bytes: payload,
+            pos: 0,
+            path,
+        };
         let generation = r.u64("record generation")?;
         let seq = r.u64("record sequence")?;
         let unix_ms = r.u64("record time")?;
@@ -412,9 +491,19 @@ impl JournalRecord {
             k => return Err(corrupt(path, format!("record {seq}: unknown kind {k}"))),
         };
         if r.pos != payload.len() {
-            return Err(corrupt(path, format!("record {seq}: {} trailing bytes", payload.len() - r.pos)));
+            return Err(corrupt(
+                path,
+                format!("record {seq}: {} trailing bytes", payload.len() - r.pos),
+            ));
         }
-        Ok(JournalRecord { generation, seq, unix_ms, name, indices, new })
+        Ok(JournalRecord {
+            generation,
+            seq,
+            unix_ms,
+            name,
+            indices,
+            new,
+        })
     }
 }
 
@@ -442,12 +531,22 @@ pub struct JournalContents {
 pub fn read_journal(path: &Path) -> Result<JournalContents, LabelFileError> {
     let bytes = read_file(path)?;
     if bytes.len() < JOURNAL_HEADER_LEN || &bytes[..8] != JOURNAL_MAGIC {
-        return Err(corrupt(path, "not a tourlabel journal (bad magic or too short)"));
+        return Err(corrupt(
+            path,
+            "not a tourlabel journal (bad magic or too short)",
+        ));
     }
-    let mut r = Reader { bytes: &bytes, pos: 8, path };
+    let mut r = Reader {
+        bytes: &bytes,
+        pos: 8,
+        path,
+    };
     let version = r.u32("journal version")?;
     if version != FORMAT_VERSION {
-        return Err(LabelFileError::Unsupported { path: path.to_path_buf(), reason: format!("journal version {version}") });
+        return Err(LabelFileError::Unsupported {
+            path: path.to_path_buf(),
+            reason: format!("journal version {version}"),
+        });
     }
     r.u32("reserved")?;
     let base_generation = r.u64("base generation")?;
@@ -457,11 +556,24 @@ pub fn read_journal(path: &Path) -> Result<JournalContents, LabelFileError> {
         let start = r.pos;
         let remaining = bytes.len() - start;
         if remaining < 8 {
-            tail_warning = Some(format!("{}: ignored {remaining} bytes of a cut-off record at byte {start}", path.display()));
+            tail_warning = Some(format!(
+                "{}: ignored {remaining} bytes of a cut-off record at byte {start}",
+                path.display()
+            ));
             break;
         }
-        let len = u32::from_le_bytes([bytes[start], bytes[start + 1], bytes[start + 2], bytes[start + 3]]) as usize;
-        let crc = u32::from_le_bytes([bytes[start + 4], bytes[start + 5], bytes[start + 6], bytes[start + 7]]);
+        let len = u32::from_le_bytes([
+            bytes[start],
+            bytes[start + 1],
+            bytes[start + 2],
+            bytes[start + 3],
+        ]) as usize;
+        let crc = u32::from_le_bytes([
+            bytes[start + 4],
+            bytes[start + 5],
+            bytes[start + 6],
+            bytes[start + 7],
+        ]);
         if len > MAX_RECORD_LEN || start + 8 + len > bytes.len() {
             tail_warning = Some(format!(
                 "{}: ignored a cut-off record at byte {start} ({} of {len} payload bytes present)",
@@ -472,19 +584,30 @@ pub fn read_journal(path: &Path) -> Result<JournalContents, LabelFileError> {
         }
         let payload = &bytes[start + 8..start + 8 + len];
         if crc32(payload) != crc {
-            tail_warning = Some(format!("{}: ignored {} bytes from a record with a bad checksum at byte {start}", path.display(), remaining));
+            tail_warning = Some(format!(
+                "{}: ignored {} bytes from a record with a bad checksum at byte {start}",
+                path.display(),
+                remaining
+            ));
             break;
         }
         match JournalRecord::decode(payload, path) {
             Ok(rec) => records.push(rec),
             Err(e) => {
-                tail_warning = Some(format!("{}: ignored the rest from byte {start}: {e}", path.display()));
+                tail_warning = Some(format!(
+                    "{}: ignored the rest from byte {start}: {e}",
+                    path.display()
+                ));
                 break;
             }
         }
         r.pos = start + 8 + len;
     }
-    Ok(JournalContents { base_generation, records, tail_warning })
+    Ok(JournalContents {
+        base_generation,
+        records,
+        tail_warning,
+    })
 }
 
 /// Result of replaying a journal.
@@ -508,7 +631,10 @@ pub fn recover_onto(
     journal: &Path,
 ) -> Result<(Vec<LabelId>, RecoveryReport), LabelFileError> {
     let contents = read_journal(journal)?;
-    let mut report = RecoveryReport { truncated_tail: contents.tail_warning.is_some(), ..Default::default() };
+    let mut report = RecoveryReport {
+        truncated_tail: contents.tail_warning.is_some(),
+        ..Default::default()
+    };
     let mut warnings: Vec<String> = contents.tail_warning.into_iter().collect();
     if contents.base_generation != generation {
         warnings.push(format!(
@@ -520,7 +646,12 @@ pub fn recover_onto(
     } else {
         for rec in &contents.records {
             if rec.generation != generation {
-                warnings.push(format!("{}: record {} is of save {}; replay stopped", journal.display(), rec.seq, rec.generation));
+                warnings.push(format!(
+                    "{}: record {} is of save {}; replay stopped",
+                    journal.display(),
+                    rec.seq,
+                    rec.generation
+                ));
                 break;
             }
             if let Some(&bad) = rec.indices.iter().find(|&&i| i as usize >= labels.len()) {
@@ -534,7 +665,11 @@ pub fn recover_onto(
             }
             match &rec.new {
                 NewLabels::Uniform(l) => rec.indices.iter().for_each(|&i| labels[i as usize] = *l),
-                NewLabels::PerPoint(v) => rec.indices.iter().zip(v).for_each(|(&i, &l)| labels[i as usize] = l),
+                NewLabels::PerPoint(v) => rec
+                    .indices
+                    .iter()
+                    .zip(v)
+                    .for_each(|(&i, &l)| labels[i as usize] = l),
             }
             report.ops_applied += 1;
             report.last_unix_ms = Some(rec.unix_ms);
@@ -547,7 +682,10 @@ pub fn recover_onto(
 }
 
 /// Load the sidecar and replay its journal: `(labels, report)`, labels in sidecar point order.
-pub fn recover(sidecar: &Path, journal: &Path) -> Result<(Vec<LabelId>, RecoveryReport), LabelFileError> {
+pub fn recover(
+    sidecar: &Path,
+    journal: &Path,
+) -> Result<(Vec<LabelId>, RecoveryReport), LabelFileError> {
     let s = read_sidecar(sidecar)?;
     recover_onto(s.labels, s.generation, journal)
 }
@@ -556,7 +694,12 @@ pub fn recover(sidecar: &Path, journal: &Path) -> Result<(Vec<LabelId>, Recovery
 /// recovery on start).
 pub fn journal_has_recoverable_edits(journal: &Path, generation: u64) -> bool {
     match read_journal(journal) {
-        Ok(c) => c.base_generation == generation && c.records.first().is_some_and(|r| r.generation == generation),
+        Ok(c) => {
+            c.base_generation == generation
+                && c.records
+                    .first()
+                    .is_some_and(|r| r.generation == generation)
+        }
         Err(_) => false,
     }
 }
@@ -580,12 +723,19 @@ pub struct JournalWriter {
 
 impl std::fmt::Debug for JournalWriter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("JournalWriter").field("path", &self.path).field("generation", &self.generation).field("seq", &self.seq).finish()
+        f.debug_struct("JournalWriter")
+            .field("path", &self.path)
+            .field("generation", &self.generation)
+            .field("seq", &self.seq)
+            .finish()
     }
 }
 
 fn lock_err(path: &Path) -> LabelFileError {
-    LabelFileError::Io { path: path.to_path_buf(), source: std::io::Error::other("journal writer lock poisoned") }
+    LabelFileError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other("journal writer lock poisoned"),
+    }
 }
 
 fn flush_state(state: &mut JournalState) -> std::io::Result<()> {
@@ -599,7 +749,10 @@ fn flush_state(state: &mut JournalState) -> std::io::Result<()> {
 
 fn start_journal_file(path: &Path, generation: u64) -> Result<BufWriter<File>, LabelFileError> {
     write_bytes_atomic(path, &journal_header(generation))?;
-    let file = OpenOptions::new().append(true).open(path).map_err(io_err(path))?;
+    let file = OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(io_err(path))?;
     Ok(BufWriter::with_capacity(1 << 20, file))
 }
 
@@ -608,7 +761,11 @@ impl JournalWriter {
     /// `path` atomically: recover from it first).
     pub fn create(path: &Path, generation: u64) -> Result<Self, LabelFileError> {
         let file = start_journal_file(path, generation)?;
-        let state = Arc::new(Mutex::new(JournalState { file, dirty: false, error: None }));
+        let state = Arc::new(Mutex::new(JournalState {
+            file,
+            dirty: false,
+            error: None,
+        }));
         let (tx, rx) = mpsc::channel::<()>();
         let shared = Arc::clone(&state);
         let thread = std::thread::Builder::new()
@@ -626,7 +783,14 @@ impl JournalWriter {
                 }
             })
             .map_err(io_err(path))?;
-        Ok(JournalWriter { path: path.to_path_buf(), generation, seq: 0, state, stop: Some(tx), thread: Some(thread) })
+        Ok(JournalWriter {
+            path: path.to_path_buf(),
+            generation,
+            seq: 0,
+            state,
+            stop: Some(tx),
+            thread: Some(thread),
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -647,17 +811,35 @@ impl JournalWriter {
     }
 
     /// Journal new labels for `indices`.
-    pub fn append_labels(&mut self, name: &str, indices: &[u32], new: NewLabels) -> Result<(), LabelFileError> {
+    pub fn append_labels(
+        &mut self,
+        name: &str,
+        indices: &[u32],
+        new: NewLabels,
+    ) -> Result<(), LabelFileError> {
         if indices.is_empty() {
             return Ok(());
         }
-        let unix_ms = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_millis() as u64).unwrap_or(0);
+        let unix_ms = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_millis() as u64)
+            .unwrap_or(0);
         self.seq += 1;
-        let rec = JournalRecord { generation: self.generation, seq: self.seq, unix_ms, name: name.to_string(), indices: indices.to_vec(), new };
+        let rec = JournalRecord {
+            generation: self.generation,
+            seq: self.seq,
+            unix_ms,
+            name: name.to_string(),
+            indices: indices.to_vec(),
+            new,
+        };
         let bytes = rec.encode();
         let mut s = self.state.lock().map_err(|_| lock_err(&self.path))?;
         if let Some(e) = s.error.take() {
-            return Err(LabelFileError::Io { path: self.path.clone(), source: std::io::Error::other(e) });
+            return Err(LabelFileError::Io {
+                path: self.path.clone(),
+                source: std::io::Error::other(e),
+            });
         }
         s.file.write_all(&bytes).map_err(io_err(&self.path))?;
         s.dirty = true;
@@ -700,19 +882,30 @@ impl Drop for JournalWriter {
 
 fn check_count(path: &Path, expected: usize, actual: usize) -> Result<(), LabelFileError> {
     if expected != actual {
-        return Err(LabelFileError::WrongCount { path: path.to_path_buf(), expected, actual });
+        return Err(LabelFileError::WrongCount {
+            path: path.to_path_buf(),
+            expected,
+            actual,
+        });
     }
     Ok(())
 }
 
 /// Write SemanticKITTI `.label`: u32 LE per point, class in the lower 16 bits, instance id
 /// (if given) in the upper 16.
-pub fn write_kitti_labels(path: &Path, labels: &[LabelId], instances: Option<&[u32]>) -> Result<(), LabelFileError> {
+pub fn write_kitti_labels(
+    path: &Path,
+    labels: &[LabelId],
+    instances: Option<&[u32]>,
+) -> Result<(), LabelFileError> {
     if let Some(inst) = instances {
         check_count(path, labels.len(), inst.len())?;
     }
     if let Some(&l) = labels.iter().find(|&&l| l > 0xFFFF) {
-        return Err(LabelFileError::Unsupported { path: path.to_path_buf(), reason: format!("label {l} does not fit the 16-bit class field") });
+        return Err(LabelFileError::Unsupported {
+            path: path.to_path_buf(),
+            reason: format!("label {l} does not fit the 16-bit class field"),
+        });
     }
     let mut out = Vec::with_capacity(labels.len() * 4);
     for (k, &l) in labels.iter().enumerate() {
@@ -724,14 +917,29 @@ pub fn write_kitti_labels(path: &Path, labels: &[LabelId], instances: Option<&[u
 }
 
 /// Read SemanticKITTI `.label` for a cloud of `expected` points: (class, instance) per point.
-pub fn read_kitti_labels_with_instances(path: &Path, expected: usize) -> Result<(Vec<LabelId>, Vec<u32>), LabelFileError> {
+pub fn read_kitti_labels_with_instances(
+    path: &Path,
+    expected: usize,
+) -> Result<(Vec<LabelId>, Vec<u32>), LabelFileError> {
     let bytes = read_file(path)?;
     if bytes.len() % 4 != 0 {
-        return Err(corrupt(path, format!("size {} bytes is not a multiple of 4 (uint32 per point)", bytes.len())));
+        return Err(corrupt(
+            path,
+            format!(
+                "size {} bytes is not a multiple of 4 (uint32 per point)",
+                bytes.len()
+            ),
+        ));
     }
     check_count(path, expected, bytes.len() / 4)?;
-    let raw: Vec<u32> = bytes.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-    Ok((raw.iter().map(|v| v & 0xFFFF).collect(), raw.iter().map(|v| v >> 16).collect()))
+    let raw: Vec<u32> = bytes
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    Ok((
+        raw.iter().map(|v| v & 0xFFFF).collect(),
+        raw.iter().map(|v| v >> 16).collect(),
+    ))
 }
 
 /// Read SemanticKITTI `.label` classes (lower 16 bits) for a cloud of `expected` points.
@@ -740,7 +948,11 @@ pub fn read_kitti_labels(path: &Path, expected: usize) -> Result<Vec<LabelId>, L
 }
 
 /// Write CSV `point_id,label` (point id = COLMAP point3D id when given, else the index).
-pub fn write_csv_labels(path: &Path, labels: &[LabelId], point_ids: Option<&[Point3DId]>) -> Result<(), LabelFileError> {
+pub fn write_csv_labels(
+    path: &Path,
+    labels: &[LabelId],
+    point_ids: Option<&[Point3DId]>,
+) -> Result<(), LabelFileError> {
     if let Some(ids) = point_ids {
         check_count(path, labels.len(), ids.len())?;
     }
@@ -756,7 +968,11 @@ pub fn write_csv_labels(path: &Path, labels: &[LabelId], point_ids: Option<&[Poi
 
 /// Read CSV `point_id,label` for a cloud of `expected` points: every point exactly once, ids
 /// matched against `point_ids` when given, else taken as indices.
-pub fn read_csv_labels(path: &Path, expected: usize, point_ids: Option<&[Point3DId]>) -> Result<Vec<LabelId>, LabelFileError> {
+pub fn read_csv_labels(
+    path: &Path,
+    expected: usize,
+    point_ids: Option<&[Point3DId]>,
+) -> Result<Vec<LabelId>, LabelFileError> {
     let text = String::from_utf8(read_file(path)?).map_err(|_| corrupt(path, "not UTF-8 text"))?;
     let index_of: Option<std::collections::HashMap<u64, usize>> =
         point_ids.map(|ids| ids.iter().enumerate().map(|(k, id)| (id.0, k)).collect());
@@ -770,18 +986,28 @@ pub fn read_csv_labels(path: &Path, expected: usize, point_ids: Option<&[Point3D
         }
         if line_no == 0 {
             if line.replace(' ', "") != "point_id,label" {
-                return Err(corrupt(path, format!("line 1: expected header `point_id,label`, found `{line}`")));
+                return Err(corrupt(
+                    path,
+                    format!("line 1: expected header `point_id,label`, found `{line}`"),
+                ));
             }
             continue;
         }
         let bad = |why: &str| corrupt(path, format!("line {}: {why}: `{line}`", line_no + 1));
-        let (id, label) = line.split_once(',').ok_or_else(|| bad("expected `point_id,label`"))?;
+        let (id, label) = line
+            .split_once(',')
+            .ok_or_else(|| bad("expected `point_id,label`"))?;
         let id: u64 = id.trim().parse().map_err(|_| bad("bad point id"))?;
         let label: LabelId = label.trim().parse().map_err(|_| bad("bad label"))?;
         rows += 1;
         let k = match &index_of {
-            Some(map) => *map.get(&id).ok_or_else(|| bad("point id not in the cloud"))?,
-            None => usize::try_from(id).ok().filter(|&k| k < expected).ok_or_else(|| bad("point index out of range"))?,
+            Some(map) => *map
+                .get(&id)
+                .ok_or_else(|| bad("point id not in the cloud"))?,
+            None => usize::try_from(id)
+                .ok()
+                .filter(|&k| k < expected)
+                .ok_or_else(|| bad("point index out of range"))?,
         };
         if std::mem::replace(&mut seen[k], true) {
             return Err(bad("point listed twice"));
@@ -800,7 +1026,9 @@ struct TableFile {
 /// Write the label table used: TOML (`[[label]]` id/name/color, as assets/labels.toml) when the
 /// file ends in `.toml`, JSON (`{"label":[...]}`) otherwise.
 pub fn write_label_table(path: &Path, table: &[FinalLabel]) -> Result<(), LabelFileError> {
-    let file = TableFile { label: table.to_vec() };
+    let file = TableFile {
+        label: table.to_vec(),
+    };
     let text = if path.extension().is_some_and(|e| e == "toml") {
         toml::to_string(&file).map_err(|e| corrupt(path, e.to_string()))?
     } else {
@@ -823,7 +1051,11 @@ pub fn read_label_table(path: &Path) -> Result<Vec<FinalLabel>, LabelFileError> 
 
 /// Write per-label point counts: CSV `label_id,name,count`, one row per table label and per
 /// other label present.
-pub fn write_label_counts(path: &Path, labels: &[LabelId], table: &[FinalLabel]) -> Result<(), LabelFileError> {
+pub fn write_label_counts(
+    path: &Path,
+    labels: &[LabelId],
+    table: &[FinalLabel],
+) -> Result<(), LabelFileError> {
     let mut counts = std::collections::BTreeMap::<LabelId, u64>::new();
     for t in table {
         counts.insert(t.id, 0);
@@ -833,7 +1065,11 @@ pub fn write_label_counts(path: &Path, labels: &[LabelId], table: &[FinalLabel])
     }
     let mut out = String::from("label_id,name,count\n");
     for (id, c) in counts {
-        let name = table.iter().find(|t| t.id == id).map(|t| t.name.clone()).unwrap_or_else(|| format!("label {id}"));
+        let name = table
+            .iter()
+            .find(|t| t.id == id)
+            .map(|t| t.name.clone())
+            .unwrap_or_else(|| format!("label {id}"));
         out.push_str(&format!("{id},{},{c}\n", name.replace(',', " ")));
     }
     write_bytes_atomic(path, out.as_bytes())?;
@@ -848,18 +1084,36 @@ pub fn read_label_counts(path: &Path) -> Result<Vec<(LabelId, String, u64)>, Lab
         if line.trim().is_empty() {
             continue;
         }
-        let bad = || corrupt(path, format!("line {}: expected `label_id,name,count`: `{line}`", line_no + 1));
+        let bad = || {
+            corrupt(
+                path,
+                format!(
+                    "line {}: expected `label_id,name,count`: `{line}`",
+                    line_no + 1
+                ),
+            )
+        };
         let mut parts = line.split(',');
-        let (Some(id), Some(name), Some(count), None) = (parts.next(), parts.next(), parts.next(), parts.next()) else {
+        let (Some(id), Some(name), Some(count), None) =
+            (parts.next(), parts.next(), parts.next(), parts.next())
+        else {
             return Err(bad());
         };
-        rows.push((id.trim().parse().map_err(|_| bad())?, name.to_string(), count.trim().parse().map_err(|_| bad())?));
+        rows.push((
+            id.trim().parse().map_err(|_| bad())?,
+            name.to_string(),
+            count.trim().parse().map_err(|_| bad())?,
+        ));
     }
     Ok(rows)
 }
 
 /// Write `cloud` with `labels` as a labelled PLY (binary little-endian, `label` uint property).
-pub fn write_labelled_ply(path: &Path, cloud: &PointCloud, labels: &[LabelId]) -> Result<(), LabelFileError> {
+pub fn write_labelled_ply(
+    path: &Path,
+    cloud: &PointCloud,
+    labels: &[LabelId],
+) -> Result<(), LabelFileError> {
     check_count(path, cloud.len(), labels.len())?;
     let labelled = PointCloud {
         positions: cloud.positions.clone(),
@@ -886,8 +1140,16 @@ pub fn read_ply_labels(path: &Path, expected: usize) -> Result<Vec<LabelId>, Lab
 /// extension: `.label` (SemanticKITTI), `.csv`, `.ply` (labelled PLY), `.labels` /
 /// `.tourlabel` (sidecar). The result
 /// is a new vector; nothing in memory changes on failure.
-pub fn import_labels(path: &Path, expected: usize, point_ids: Option<&[Point3DId]>) -> Result<Vec<LabelId>, LabelFileError> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+pub fn import_labels(
+    path: &Path,
+    expected: usize,
+    point_ids: Option<&[Point3DId]>,
+) -> Result<Vec<LabelId>, LabelFileError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "label" => read_kitti_labels(path, expected),
         "csv" => read_csv_labels(path, expected, point_ids),
@@ -895,7 +1157,8 @@ pub fn import_labels(path: &Path, expected: usize, point_ids: Option<&[Point3DId
         "labels" | "tourlabel" => Ok(read_sidecar(path)?.labels_for(path, expected, point_ids)?.0),
         _ => Err(LabelFileError::Unsupported {
             path: path.to_path_buf(),
-            reason: "unknown label file type (expected .label, .csv, .ply, .labels or .tourlabel)".into(),
+            reason: "unknown label file type (expected .label, .csv, .ply, .labels or .tourlabel)"
+                .into(),
         }),
     }
 }
@@ -912,7 +1175,14 @@ mod tests {
 
     #[test]
     fn journal_record_round_trip() {
-        let rec = JournalRecord { generation: 9, seq: 3, unix_ms: 77, name: "brush".into(), indices: vec![1, 5, 2], new: NewLabels::PerPoint(vec![4, 4, 0]) };
+        let rec = JournalRecord {
+            generation: 9,
+            seq: 3,
+            unix_ms: 77,
+            name: "brush".into(),
+            indices: vec![1, 5, 2],
+            new: NewLabels::PerPoint(vec![4, 4, 0]),
+        };
         let bytes = rec.encode();
         let back = JournalRecord::decode(&bytes[8..], Path::new("j")).unwrap();
         assert_eq!(back, rec);
