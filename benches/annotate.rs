@@ -1,5 +1,9 @@
 //! Labelling speed: projecting a 10M-point cloud for one view, one brush dab (radius 30 px) on
 //! it, region grow of 100k points, and undo of a 1M-point operation.
+//!
+//! Times are the benchmark thread's own CPU time (Linux /proc/thread-self/schedstat), so a busy
+//! machine does not inflate them with time spent waiting for a core; set
+//! ANNOTATE_BENCH_WALL=1 to measure wall time instead.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -14,6 +18,34 @@ use tourlabel::annotate::{
 };
 
 const VIEWPORT: [u32; 2] = [1920, 1080];
+
+/// CPU time of the calling thread (wall time if unavailable or ANNOTATE_BENCH_WALL is set).
+fn thread_time(start: Instant) -> Duration {
+    if std::env::var_os("ANNOTATE_BENCH_WALL").is_none() {
+        if let Ok(s) = std::fs::read_to_string("/proc/thread-self/schedstat") {
+            if let Some(ns) = s
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+            {
+                return Duration::from_nanos(ns);
+            }
+        }
+    }
+    start.elapsed()
+}
+
+/// Time `iters` runs of `f` in thread CPU time.
+fn cpu_iter<R>(b: &mut criterion::Bencher<'_>, mut f: impl FnMut() -> R) {
+    b.iter_custom(|iters| {
+        let origin = Instant::now();
+        let t0 = thread_time(origin);
+        for _ in 0..iters {
+            black_box(f());
+        }
+        thread_time(origin) - t0
+    })
+}
 
 /// `n` points on the floor, walls and a few boxes of a 6 x 5 x 2.5 m room.
 fn room_cloud(n: usize) -> Vec<[f32; 3]> {
@@ -111,7 +143,7 @@ fn bench_select(c: &mut Criterion) {
     };
     let mut t = 0f32;
     g.bench_function("stroke_dab_and_paint", |b| {
-        b.iter(|| {
+        cpu_iter(b, || {
             t += 3.0;
             if t > 1700.0 {
                 t = 0.0;
@@ -177,12 +209,13 @@ fn bench_undo(c: &mut Criterion) {
     g.sample_size(30);
     g.bench_function("undo_1M_point_operation", |b| {
         b.iter_custom(|iters| {
+            let origin = Instant::now();
             let mut total = Duration::ZERO;
             for _ in 0..iters {
                 history.redo(&mut layers);
-                let t = Instant::now();
+                let t = thread_time(origin);
                 black_box(history.undo(&mut layers).map(|c| c.len()));
-                total += t.elapsed();
+                total += thread_time(origin) - t;
             }
             total
         })

@@ -91,16 +91,17 @@ impl RegionGrower {
         visited[seed as usize] = true;
         let mut region = vec![seed];
         let mut queue = VecDeque::from([seed]);
+        let mut neighbours: Vec<u32> = Vec::new();
         while let Some(i) = queue.pop_front() {
-            let neighbours = self
-                .tree
+            neighbours.clear();
+            self.tree
                 .query(&positions[i as usize])
                 .within::<SquaredEuclidean<f32>>(r2)
                 .unsorted()
                 .without_distances()
-                .execute();
-            for j in neighbours {
-                let j = j.item as usize;
+                .visit(|r| neighbours.push(r.item));
+            for &j in &neighbours {
+                let j = j as usize;
                 if visited[j] {
                     continue;
                 }

@@ -9,6 +9,34 @@ use super::layers::LabelLayers;
 use super::AnnotateError;
 use crate::labels::{LabelId, UNLABELED};
 
+/// Selections at least this large are sorted before painting.
+const SORT_THRESHOLD: usize = 4096;
+
+/// `v` sorted ascending (LSD radix sort, three 11-bit digits).
+fn radix_sorted(v: &[u32]) -> Vec<u32> {
+    let mut a = v.to_vec();
+    let mut b = vec![0u32; v.len()];
+    for shift in [0u32, 11, 22] {
+        let mut count = [0usize; 2048];
+        for &x in &a {
+            count[((x >> shift) & 0x7FF) as usize] += 1;
+        }
+        let mut sum = 0;
+        for c in count.iter_mut() {
+            let n = *c;
+            *c = sum;
+            sum += n;
+        }
+        for &x in &a {
+            let d = ((x >> shift) & 0x7FF) as usize;
+            b[count[d]] = x;
+            count[d] += 1;
+        }
+        std::mem::swap(&mut a, &mut b);
+    }
+    a
+}
+
 /// New labels of an operation: one label for all points (paint, erase, fill) or one per point
 /// (copy prediction, import).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -148,8 +176,18 @@ impl History {
     ) -> Result<Option<Change<'_>>, AnnotateError> {
         LabelLayers::check_label(label)?;
         layers.check_indices(indices)?;
-        let mut changed = Vec::new();
-        let mut old = Vec::new();
+        // Large selections are written in index order: memory is then touched sequentially by
+        // the paint and by its undo / redo (a 1M-point fill undoes in a few ms).
+        let sorted;
+        let indices =
+            if indices.len() >= SORT_THRESHOLD && !indices.windows(2).all(|w| w[0] <= w[1]) {
+                sorted = radix_sorted(indices);
+                &sorted[..]
+            } else {
+                indices
+            };
+        let mut changed = Vec::with_capacity(indices.len());
+        let mut old = Vec::with_capacity(indices.len());
         for &i in indices {
             let current = layers.ground_truth()[i as usize];
             if current == label || (options.protect_labelled && current != UNLABELED) {
@@ -515,6 +553,32 @@ mod tests {
         assert_eq!(layers.ground_truth(), &[1, 2, 7]);
         h.undo(&mut layers);
         assert_eq!(layers.ground_truth(), &[0, 0, 7]);
+    }
+
+    #[test]
+    fn radix_sort_sorts() {
+        let v: Vec<u32> = (0..10_000u32)
+            .map(|k| k.wrapping_mul(2_654_435_761))
+            .collect();
+        let mut want = v.clone();
+        want.sort_unstable();
+        assert_eq!(radix_sorted(&v), want);
+    }
+
+    #[test]
+    fn large_paint_is_recorded_in_index_order_and_undoes() {
+        let n = 50_000u32;
+        let mut layers = LabelLayers::new(n as usize);
+        let mut h = History::new();
+        let idx: Vec<u32> = (0..10_000u32).map(|k| (k * 7919) % n).collect();
+        let ch = h
+            .paint(&mut layers, &idx, 2, PaintOptions::default(), "fill")
+            .unwrap()
+            .unwrap();
+        assert!(ch.indices.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(layers.count(2), 10_000);
+        h.undo(&mut layers);
+        assert_eq!(layers.count(0), n as u64);
     }
 
     #[test]
