@@ -4,9 +4,13 @@
 //! the GUI and the tests share it; see the README's architecture section for the layers.
 
 pub mod io;
+pub mod keywords;
 pub mod labels;
 pub mod progress;
 pub mod scene;
+pub mod subtitles;
 pub mod synthetic;
+pub mod tour;
+pub mod video;
 
 pub mod cli;

@@ -1,0 +1,100 @@
+//! `tourlabel keywords TOUR`: nouns of every cue mapped to labels, per cue and per frame;
+//! prints both tables and writes TOUR/keywords.json.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+use crate::keywords::{Keyword, KeywordsFile};
+use crate::tour::{StepOutcome, Tour};
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct KeywordsArgs {
+    /// The tour folder (after `frames` and `subtitles`).
+    pub tour: PathBuf,
+}
+
+pub fn run(args: &KeywordsArgs) -> Result<()> {
+    let tour = Tour::open(&args.tour)?;
+    let (outcome, file) = super::frames::with_progress_bar(|p| tour.run_keywords(p))?;
+    print!("{}", format_tables(&file));
+    let verb = match outcome {
+        StepOutcome::Ran => "wrote",
+        StepOutcome::Skipped => "up to date (inputs unchanged):",
+    };
+    println!("{verb} {}", tour.keywords_json().display());
+    Ok(())
+}
+
+fn keyword_cell(k: &Keyword) -> String {
+    match &k.label {
+        Some(l) => format!("{} -> {}", k.text, l.name),
+        None => format!("{} (unmapped)", k.text),
+    }
+}
+
+/// The per-cue and per-frame tables as text.
+pub fn format_tables(file: &KeywordsFile) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(s, "Cues");
+    let _ = writeln!(
+        s,
+        "{:>5}  {:>9}  {:>9}  {:<40}  keywords",
+        "cue", "start s", "end s", "text"
+    );
+    for c in &file.cues {
+        let text: String = c.text.replace('\n', " ").chars().take(40).collect();
+        let kws: Vec<String> = c.keywords.iter().map(keyword_cell).collect();
+        let _ = writeln!(
+            s,
+            "{:>5}  {:>9.3}  {:>9.3}  {:<40}  {}",
+            c.index,
+            c.start,
+            c.end,
+            text,
+            kws.join(", ")
+        );
+    }
+    let _ = writeln!(s, "\nFrames (cues within +/- {} s)", file.cue_window_s);
+    let _ = writeln!(
+        s,
+        "{:>6}  {:>9}  {:<12}  {:<36}  unmapped",
+        "frame", "time s", "cues", "labels"
+    );
+    for f in &file.frames {
+        let cues: Vec<String> = f
+            .cues
+            .iter()
+            .filter_map(|&p| file.cues.get(p))
+            .map(|c| c.index.to_string())
+            .collect();
+        let labels: Vec<String> = f
+            .labels
+            .iter()
+            .map(|l| format!("{} ({})", l.name, l.id))
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:>6}  {:>9.3}  {:<12}  {:<36}  {}",
+            f.number,
+            f.timestamp,
+            cues.join(","),
+            labels.join(", "),
+            f.unmapped.join(", ")
+        );
+    }
+    let labels: Vec<&str> = file
+        .vocabulary
+        .labels
+        .iter()
+        .map(|l| l.name.as_str())
+        .collect();
+    let _ = writeln!(
+        s,
+        "\nVideo vocabulary: labels {}; unmapped {}",
+        labels.join(", "),
+        file.vocabulary.unmapped.join(", ")
+    );
+    s
+}
