@@ -855,6 +855,7 @@ pub fn build_keywords_file(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -490,6 +490,7 @@ pub fn frame_cue_map(cues: &[Cue], timestamps: &[f64], window: f64) -> Vec<Vec<u
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -798,6 +798,7 @@ fn absolute(p: &Path) -> Result<PathBuf, TourError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

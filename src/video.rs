@@ -77,9 +77,13 @@ pub struct Ffmpeg {
 impl Ffmpeg {
     /// Find both tools on PATH.
     pub fn locate() -> Result<Self, VideoError> {
-        let path = std::env::var_os("PATH").unwrap_or_default();
+        Self::locate_in(&std::env::var_os("PATH").unwrap_or_default())
+    }
+
+    /// Find both tools in a PATH-style list of folders.
+    pub fn locate_in(path: &std::ffi::OsStr) -> Result<Self, VideoError> {
         let find = |tool: &'static str| {
-            std::env::split_paths(&path)
+            std::env::split_paths(path)
                 .map(|d| d.join(tool))
                 .find(|p| is_executable(p))
                 .ok_or(VideoError::ToolNotFound { tool })
@@ -866,6 +870,7 @@ pub fn import_frames(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -2,6 +2,8 @@
 //! sentence must give, unmapped keywords that must be found, and words that must not become
 //! keywords (verbs, adjectives, rooms).
 
+#![allow(clippy::unwrap_used)]
+
 use tourlabel::keywords::{singular, FoundBy, KeywordExtractor};
 use tourlabel::labels::LabelTable;
 

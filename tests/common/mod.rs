@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests: where ../shared and the test Python live, and
 //! fixtures built once per run (one file per area below).
-#![allow(dead_code)]
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 
@@ -13,7 +13,11 @@ pub fn root() -> PathBuf {
 /// need shared data must not skip silently in CI.
 pub fn shared(rel: &str) -> PathBuf {
     let p = root().join("..").join("shared").join(rel);
-    assert!(p.exists(), "test data {} is missing: ../shared must be beside the project", p.display());
+    assert!(
+        p.exists(),
+        "test data {} is missing: ../shared must be beside the project",
+        p.display()
+    );
     p
 }
 
@@ -25,7 +29,11 @@ pub fn python() -> PathBuf {
         return PathBuf::from(p);
     }
     let p = root().join(".venv/bin/python3");
-    assert!(p.exists(), "{} is missing: run scripts/setup-test-env", p.display());
+    assert!(
+        p.exists(),
+        "{} is missing: run scripts/setup-test-env",
+        p.display()
+    );
     p
 }
 
@@ -35,3 +43,4 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create fixture dir");
     dir
 }
+pub mod tour;
