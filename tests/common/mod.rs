@@ -2,6 +2,8 @@
 //! fixtures built once per run (one file per area below).
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
+pub mod ply;
+
 use std::path::{Path, PathBuf};
 
 /// The project root (where Cargo.toml is).
@@ -43,4 +45,5 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create fixture dir");
     dir
 }
+pub mod fox;
 pub mod tour;
