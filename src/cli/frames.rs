@@ -1,8 +1,7 @@
 //! `tourlabel frames TOUR`: extract (video) or import (images folder) the tour's frames, with a
-//! progress bar. Also holds the progress-bar helper the other tour subcommands share.
+//! progress bar.
 
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::Result;
 
@@ -17,7 +16,8 @@ pub struct FramesArgs {
 
 pub fn run(args: &FramesArgs) -> Result<()> {
     let tour = Tour::open(&args.tour)?;
-    let outcome = with_progress_bar(|p| tour.run_frames(p))?;
+    let progress = Progress::new();
+    let outcome = super::watch_progress(&progress, || tour.run_frames(&progress))?;
     let frames = tour.load_frames()?;
     let first = frames.frames.first().map(|f| f.timestamp).unwrap_or(0.0);
     let last = frames.frames.last().map(|f| f.timestamp).unwrap_or(0.0);
@@ -34,31 +34,3 @@ pub fn run(args: &FramesArgs) -> Result<()> {
     Ok(())
 }
 
-/// Run `work` on this thread while another draws its [`Progress`] as an indicatif bar (on
-/// stderr; hidden when stderr is not a terminal).
-pub fn with_progress_bar<T: Send>(work: impl FnOnce(&Progress) -> T + Send) -> T {
-    let progress = Progress::new();
-    let bar = indicatif::ProgressBar::new(1000);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg:24} [{bar:40}] {percent:>3}% {elapsed_precise}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    let done = std::sync::atomic::AtomicBool::new(false);
-    let result = std::thread::scope(|s| {
-        s.spawn(|| {
-            while !done.load(std::sync::atomic::Ordering::Relaxed) {
-                bar.set_message(progress.stage_text());
-                bar.set_position((progress.fraction() * 1000.0) as u64);
-                std::thread::sleep(Duration::from_millis(100));
-            }
-        });
-        let r = work(&progress);
-        done.store(true, std::sync::atomic::Ordering::Relaxed);
-        r
-    });
-    bar.finish_and_clear();
-    result
-}

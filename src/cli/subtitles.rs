@@ -27,7 +27,8 @@ pub fn run(args: &SubtitlesArgs) -> Result<()> {
         }
     }
     let source = tour.find_subtitle_source(None)?;
-    let outcome = super::frames::with_progress_bar(|p| tour.run_subtitles(None, p))?;
+    let progress = crate::progress::Progress::new();
+    let outcome = super::watch_progress(&progress, || tour.run_subtitles(None, &progress))?;
     let cues = tour.load_cues()?;
     let verb = match outcome {
         StepOutcome::Ran => "wrote",

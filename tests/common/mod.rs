@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests: where ../shared and the test Python live, and
 //! fixtures built once per run (one file per area below).
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+#![allow(dead_code)]
 
 pub mod ply;
 

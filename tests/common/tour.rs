@@ -1,5 +1,6 @@
 //! Fixtures for the tour/video tests: small videos built once per test run with the real
 //! ffmpeg from the first 8 ../shared/data/kitchen photos (scaled to 320 px) plus a subtitle track.
+#![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
