@@ -381,3 +381,41 @@ fn frames_step_without_ffmpeg_child() {
         "ffmpeg not found: install it with `apt-get install ffmpeg`"
     );
 }
+
+#[test]
+fn cli_subcommands_run_the_whole_chain() {
+    use tourlabel::cli::{frames, keywords, new, subtitles};
+    let fx = video_fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    new::run(&new::NewArgs {
+        input: fx.mp4.clone(),
+        out: out.clone(),
+        fps: Some(2.0),
+        every: None,
+        input_fps: None,
+        max_side: 160,
+        srt: Some(fx.srt.clone()),
+        colmap: None,
+        cue_window: Some(0.5),
+    })
+    .unwrap();
+    let tour = Tour::open(&out).unwrap();
+    assert_eq!(tour.config.settings.frames.fps, 2.0);
+    assert_eq!(tour.config.settings.frames.max_side, 160);
+    assert_eq!(tour.config.inputs.subtitles.as_deref(), Some(fx.srt.canonicalize().unwrap().as_path()));
+    frames::run(&frames::FramesArgs { tour: out.clone() }).unwrap();
+    subtitles::run(&subtitles::SubtitlesArgs { tour: out.clone(), srt: None }).unwrap();
+    keywords::run(&keywords::KeywordsArgs { tour: out.clone() }).unwrap();
+    let kw = tour.load_keywords().unwrap();
+    assert_eq!(kw.frames.len(), 8);
+    assert_eq!(kw.cue_window_s, 0.5);
+    // t = 3.5 s: only cue 2 (2.6 .. 3.4) is within 0.5 s.
+    assert_eq!(kw.frames[7].cues, [1]);
+    let table = keywords::format_tables(&kw);
+    assert!(table.contains("kitchen table -> table"), "{table}");
+    assert!(table.contains("plant (unmapped)"), "{table}");
+    // A tour that does not exist: a clear error.
+    let e = frames::run(&frames::FramesArgs { tour: dir.path().join("nope") }).unwrap_err().to_string();
+    assert!(e.contains("not a tour folder") && e.contains("tourlabel new"), "{e}");
+}

@@ -33,4 +33,3 @@ pub fn run(args: &FramesArgs) -> Result<()> {
     );
     Ok(())
 }
-
