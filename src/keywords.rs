@@ -212,7 +212,7 @@ pub fn singular(word: &str) -> String {
         return s.to_string();
     }
     if NOT_PLURAL.contains(&w)
-        || w.len() <= 3
+        || w.len() < 3
         || !w.ends_with('s')
         || w.ends_with("ss")
         || w.ends_with("us")
