@@ -403,9 +403,16 @@ fn cli_subcommands_run_the_whole_chain() {
     let tour = Tour::open(&out).unwrap();
     assert_eq!(tour.config.settings.frames.fps, 2.0);
     assert_eq!(tour.config.settings.frames.max_side, 160);
-    assert_eq!(tour.config.inputs.subtitles.as_deref(), Some(fx.srt.canonicalize().unwrap().as_path()));
+    assert_eq!(
+        tour.config.inputs.subtitles.as_deref(),
+        Some(fx.srt.canonicalize().unwrap().as_path())
+    );
     frames::run(&frames::FramesArgs { tour: out.clone() }).unwrap();
-    subtitles::run(&subtitles::SubtitlesArgs { tour: out.clone(), srt: None }).unwrap();
+    subtitles::run(&subtitles::SubtitlesArgs {
+        tour: out.clone(),
+        srt: None,
+    })
+    .unwrap();
     keywords::run(&keywords::KeywordsArgs { tour: out.clone() }).unwrap();
     let kw = tour.load_keywords().unwrap();
     assert_eq!(kw.frames.len(), 8);
@@ -416,6 +423,91 @@ fn cli_subcommands_run_the_whole_chain() {
     assert!(table.contains("kitchen table -> table"), "{table}");
     assert!(table.contains("plant (unmapped)"), "{table}");
     // A tour that does not exist: a clear error.
-    let e = frames::run(&frames::FramesArgs { tour: dir.path().join("nope") }).unwrap_err().to_string();
-    assert!(e.contains("not a tour folder") && e.contains("tourlabel new"), "{e}");
+    let e = frames::run(&frames::FramesArgs {
+        tour: dir.path().join("nope"),
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("not a tour folder") && e.contains("tourlabel new"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cancel_during_extraction_kills_ffmpeg_and_cleans_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let long = dir.path().join("long.mp4");
+    let made = std::process::Command::new("ffmpeg")
+        .args([
+            "-hide_banner",
+            "-loglevel",
+            "error",
+            "-nostdin",
+            "-y",
+            "-f",
+            "lavfi",
+            "-i",
+        ])
+        .args([
+            "testsrc=size=640x480:rate=25",
+            "-t",
+            "40",
+            "-c:v",
+            "libx264",
+            "-preset",
+            "ultrafast",
+        ])
+        .arg(&long)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let mut settings = TourSettings::default();
+    settings.frames.fps = 25.0;
+    let tour = Tour::create_with(&long, &dir.path().join("t"), settings).unwrap();
+    let p = Progress::new();
+    let watcher = {
+        let p = p.clone();
+        std::thread::spawn(move || {
+            let t0 = std::time::Instant::now();
+            while p.fraction() < 0.05 && t0.elapsed().as_secs() < 60 {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            let seen = p.fraction();
+            p.cancel();
+            seen
+        })
+    };
+    let t0 = std::time::Instant::now();
+    let e = tour.run_frames(&p).unwrap_err();
+    let seen = watcher.join().unwrap();
+    assert!(
+        matches!(e, TourError::Video(VideoError::Cancelled(_))),
+        "{e:?}"
+    );
+    assert!(seen > 0.0 && seen < 1.0, "cancelled at fraction {seen}");
+    assert!(t0.elapsed().as_secs() < 30);
+    let left: Vec<String> = std::fs::read_dir(tour.dir())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["tour.toml"], "left behind: {left:?}");
+}
+
+#[test]
+fn cancelled_import_leaves_nothing() {
+    let fx = video_fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let tour = Tour::create(&fx.images, &dir.path().join("t")).unwrap();
+    let p = Progress::new();
+    p.cancel();
+    assert!(matches!(
+        tour.run_frames(&p),
+        Err(TourError::Video(VideoError::Cancelled(_)))
+    ));
+    let left: Vec<String> = std::fs::read_dir(tour.dir())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["tour.toml"]);
 }
