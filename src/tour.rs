@@ -684,11 +684,8 @@ impl Tour {
             }
         }
         if let Some(video) = &self.config.inputs.video {
-            for ext in ["srt", "vtt", "SRT", "VTT"] {
-                let side = video.with_extension(ext);
-                if side.is_file() {
-                    return Ok(file(&side, "sidecar"));
-                }
+            if let Some(side) = find_sidecar(video) {
+                return Ok(file(&side, "sidecar"));
             }
             tried.push(format!(
                 "no {} next to the video",
@@ -783,6 +780,38 @@ impl SubtitleSource {
             }
         }
     }
+}
+
+/// A subtitle file beside `video` with the same stem: `house.srt`, `house.vtt`, or a
+/// language-tagged `house.en.srt` (the plain name first, then tagged ones in name order).
+pub fn find_sidecar(video: &Path) -> Option<PathBuf> {
+    for ext in ["srt", "vtt", "SRT", "VTT"] {
+        let side = video.with_extension(ext);
+        if side.is_file() {
+            return Some(side);
+        }
+    }
+    let stem = video.file_stem()?.to_string_lossy().into_owned();
+    let dir = video
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut tagged: Vec<PathBuf> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let lower = name.to_ascii_lowercase();
+            name.starts_with(&format!("{stem}."))
+                && (lower.ends_with(".srt") || lower.ends_with(".vtt"))
+                && p.is_file()
+        })
+        .collect();
+    tagged.sort();
+    tagged.into_iter().next()
 }
 
 fn absolute(p: &Path) -> Result<PathBuf, TourError> {

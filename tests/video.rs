@@ -237,6 +237,16 @@ fn sidecar_and_explicit_subtitles_win() {
     ));
     tour.run_subtitles(None, &p).unwrap();
     assert_eq!(tour.load_cues().unwrap()[0].text, "a sidecar bed");
+    // A language-tagged sidecar is found too.
+    std::fs::rename(
+        dir.path().join("house.srt"),
+        dir.path().join("house.en.srt"),
+    )
+    .unwrap();
+    assert_eq!(
+        tourlabel::tour::find_sidecar(&video).as_deref(),
+        Some(dir.path().join("house.en.srt").as_path())
+    );
     let vtt = dir.path().join("other.vtt");
     std::fs::write(
         &vtt,
