@@ -5,10 +5,14 @@
 
 pub mod eval;
 pub mod io;
+pub mod keywords;
 pub mod labels;
 pub mod progress;
 pub mod scene;
+pub mod subtitles;
 pub mod synthetic;
+pub mod tour;
+pub mod video;
 
 pub mod annotate;
 pub mod cli;

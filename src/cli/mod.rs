@@ -3,7 +3,11 @@
 
 mod convert;
 mod eval;
+mod frames;
 mod info;
+mod keywords;
+mod new;
+mod subtitles;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +30,14 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
     Eval(eval::EvalArgs),
+    /// Make a tour folder from a video or a folder of frames.
+    New(new::NewArgs),
+    /// Extract the tour's frames (ffmpeg) with their timestamps.
+    Frames(frames::FramesArgs),
+    /// Read the tour's subtitles: a sidecar .srt/.vtt, an embedded stream, or a transcript.
+    Subtitles(subtitles::SubtitlesArgs),
+    /// Nouns of every cue mapped to ADE20K classes and final labels, per cue and per frame.
+    Keywords(keywords::KeywordsArgs),
 }
 
 /// Run one subcommand.
@@ -35,6 +47,10 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Convert(a) => convert::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::New(a) => new::run(a),
+        Command::Frames(a) => frames::run(a),
+        Command::Subtitles(a) => subtitles::run(a),
+        Command::Keywords(a) => keywords::run(a),
     }
 }
 

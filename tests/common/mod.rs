@@ -48,3 +48,4 @@ pub fn fixture_dir(name: &str) -> PathBuf {
 pub mod fox;
 
 pub mod eval;
+pub mod tour;
