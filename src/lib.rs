@@ -7,6 +7,7 @@ pub mod io;
 pub mod labels;
 pub mod progress;
 pub mod scene;
+pub mod segment;
 pub mod synthetic;
 
 pub mod cli;

@@ -1,0 +1,134 @@
+//! Label-map PNG files: `masks/<segmenter>/<frame stem>.png` is an 8-bit greyscale PNG at frame
+//! resolution whose value is the final label id (0 = unlabeled, 1..=11); colour previews paint
+//! each id with its label colour. Not for source classes or imported foreign formats (see import).
+
+use std::path::Path;
+
+use image::{GrayImage, ImageBuffer, Luma, RgbImage};
+
+use super::SegmentError;
+use crate::labels::LabelTable;
+use crate::scene::LabelImage;
+
+fn encode_png<P: image::Pixel<Subpixel = u8> + image::PixelWithColorType>(
+    img: &ImageBuffer<P, Vec<u8>>,
+    path: &Path,
+) -> Result<Vec<u8>, SegmentError> {
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| SegmentError::Write { path: path.to_path_buf(), reason: e.to_string() })?;
+    Ok(bytes)
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SegmentError> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| SegmentError::Write { path: dir.to_path_buf(), reason: e.to_string() })?;
+    }
+    crate::io::atomic::write_bytes_atomic(path, bytes)
+        .map_err(|e| SegmentError::Write { path: path.to_path_buf(), reason: e.to_string() })
+}
+
+/// Write a label map as 8-bit grey PNG (value = final label id), atomically.
+pub fn write_label_map(path: &Path, labels: &LabelImage) -> Result<(), SegmentError> {
+    let img: GrayImage = ImageBuffer::from_raw(labels.width, labels.height, labels.labels.clone()).ok_or_else(|| {
+        SegmentError::Write { path: path.to_path_buf(), reason: "label map size does not match its data".into() }
+    })?;
+    write_atomic(path, &encode_png(&img, path)?)
+}
+
+/// Read a label map written by [`write_label_map`] (any 8-bit grey PNG; ids above the table's
+/// largest id are kept as they are and drawn black).
+pub fn read_label_map(path: &Path) -> Result<LabelImage, SegmentError> {
+    let img = image::ImageReader::open(path)
+        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .with_guessed_format()
+        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .decode()
+        .map_err(|e| SegmentError::Image { path: path.to_path_buf(), reason: e.to_string() })?;
+    match img {
+        image::DynamicImage::ImageLuma8(g) => {
+            Ok(LabelImage { width: g.width(), height: g.height(), labels: g.into_raw() })
+        }
+        other => Err(SegmentError::Mask {
+            path: path.to_path_buf(),
+            reason: format!("a label map must be 8-bit greyscale, this is {:?}", other.color()),
+        }),
+    }
+}
+
+/// Colour preview of a label map: each pixel painted with its label colour (unlabeled black).
+pub fn preview(labels: &LabelImage, table: &LabelTable) -> RgbImage {
+    let palette: Vec<[u8; 3]> = (0..=255u32).map(|id| table.color(id)).collect();
+    let mut data = Vec::with_capacity(labels.labels.len() * 3);
+    for &l in &labels.labels {
+        data.extend_from_slice(&palette[l as usize]);
+    }
+    RgbImage::from_raw(labels.width, labels.height, data).unwrap_or_else(|| RgbImage::new(labels.width, labels.height))
+}
+
+/// Write the colour preview of a label map as PNG, atomically.
+pub fn write_preview(path: &Path, labels: &LabelImage, table: &LabelTable) -> Result<(), SegmentError> {
+    write_atomic(path, &encode_png(&preview(labels, table), path)?)
+}
+
+/// Write any RGB image (overlay frames) as PNG or JPEG by extension, atomically.
+pub fn write_rgb(path: &Path, img: &RgbImage) -> Result<(), SegmentError> {
+    let format = image::ImageFormat::from_path(path).unwrap_or(image::ImageFormat::Png);
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), format)
+        .map_err(|e| SegmentError::Write { path: path.to_path_buf(), reason: e.to_string() })?;
+    write_atomic(path, &bytes)
+}
+
+/// Pixels per final label id (index = id).
+pub fn label_histogram(labels: &LabelImage) -> [usize; 256] {
+    let mut h = [0usize; 256];
+    for &l in &labels.labels {
+        h[l as usize] += 1;
+    }
+    h
+}
+
+/// Decode a frame image by content (frames may carry a misleading extension).
+pub fn read_frame(path: &Path) -> Result<RgbImage, SegmentError> {
+    let img = image::ImageReader::open(path)
+        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .with_guessed_format()
+        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .decode()
+        .map_err(|e| SegmentError::Image { path: path.to_path_buf(), reason: e.to_string() })?;
+    Ok(img.to_rgb8())
+}
+
+/// Grey image of a label map (for callers that want an `image` buffer).
+pub fn to_gray(labels: &LabelImage) -> GrayImage {
+    ImageBuffer::from_fn(labels.width, labels.height, |x, y| Luma([labels.get(x, y).unwrap_or(0)]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn label_map_round_trip_and_preview_colours() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut l = LabelImage::new(5, 3);
+        l.set(0, 0, 1);
+        l.set(4, 2, 11);
+        l.set(2, 1, 7);
+        let p = dir.path().join("m/a.png");
+        write_label_map(&p, &l).unwrap();
+        assert_eq!(read_label_map(&p).unwrap(), l);
+        let t = LabelTable::builtin();
+        let pv = preview(&l, &t);
+        assert_eq!(pv.get_pixel(0, 0).0, t.color(1));
+        assert_eq!(pv.get_pixel(4, 2).0, t.color(11));
+        assert_eq!(pv.get_pixel(1, 1).0, [0, 0, 0]);
+        let h = label_histogram(&l);
+        assert_eq!((h[0], h[1], h[7], h[11]), (12, 1, 1, 1));
+        std::fs::write(dir.path().join("bad.png"), b"not a png").unwrap();
+        let e = read_label_map(&dir.path().join("bad.png")).unwrap_err().to_string();
+        assert!(e.contains("bad.png"), "{e}");
+    }
+}

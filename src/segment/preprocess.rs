@@ -1,0 +1,464 @@
+//! Pixel arithmetic around a segmentation model: fitting a frame into the model input (stretch or
+//! letterbox, Pillow-compatible antialiased bilinear resize), normalising it into a tensor, and
+//! taking per-pixel argmax of bilinearly upsampled scores at frame resolution. No ONNX here.
+
+use image::RgbImage;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// How a frame is fitted into the model's input size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ResizePolicy {
+    /// Resize to exactly the input size (aspect ratio not kept).
+    #[default]
+    Stretch,
+    /// Keep the aspect ratio, centre the frame and pad the rest with the pad colour.
+    Letterbox,
+}
+
+/// Memory layout of an image-like tensor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Layout {
+    #[serde(alias = "nhwc")]
+    NHWC,
+    #[serde(alias = "nchw")]
+    NCHW,
+}
+
+/// Where the frame lands inside the model input, in input pixels (x0, y0, width, height).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub x0: f64,
+    pub y0: f64,
+    pub width: f64,
+    pub height: f64,
+}
+
+/// The frame resized (and padded) to the model input: RGB bytes, row-major HWC.
+#[derive(Debug, Clone)]
+pub struct FittedInput {
+    pub width: usize,
+    pub height: usize,
+    pub rgb: Vec<u8>,
+    pub placement: Placement,
+}
+
+/// One output sample's source taps: first index and normalised weights.
+struct Taps {
+    start: usize,
+    weights: Vec<f64>,
+}
+
+/// Pillow's antialiased bilinear ("triangle") filter coefficients for resizing `in_size` to `out_size`.
+fn triangle_taps(in_size: usize, out_size: usize) -> Vec<Taps> {
+    let scale = in_size as f64 / out_size as f64;
+    let filterscale = scale.max(1.0);
+    let support = filterscale;
+    (0..out_size)
+        .map(|i| {
+            let center = (i as f64 + 0.5) * scale;
+            let xmin = ((center - support + 0.5).floor().max(0.0)) as usize;
+            let xmax = ((center + support + 0.5).floor() as usize).min(in_size);
+            let mut weights: Vec<f64> = (xmin..xmax)
+                .map(|x| {
+                    let d = ((x as f64 - center + 0.5) / filterscale).abs();
+                    if d < 1.0 {
+                        1.0 - d
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let sum: f64 = weights.iter().sum();
+            if sum > 0.0 {
+                weights.iter_mut().for_each(|w| *w /= sum);
+            }
+            Taps { start: xmin, weights }
+        })
+        .collect()
+}
+
+fn round_u8(v: f64) -> u8 {
+    (v + 0.5).floor().clamp(0.0, 255.0) as u8
+}
+
+/// Resize RGB bytes (HWC) like Pillow's `Image.resize(size, Image.BILINEAR)`: separable triangle
+/// filter widened by the scale when shrinking, horizontal pass first, each pass rounded to 8 bits.
+pub fn resize_bilinear(rgb: &[u8], in_w: usize, in_h: usize, out_w: usize, out_h: usize) -> Vec<u8> {
+    if in_w == out_w && in_h == out_h {
+        return rgb.to_vec();
+    }
+    let xt = triangle_taps(in_w, out_w);
+    let yt = triangle_taps(in_h, out_h);
+    let mut horizontal = vec![0u8; in_h * out_w * 3];
+    horizontal.par_chunks_mut(out_w * 3).enumerate().for_each(|(y, row)| {
+        let src = &rgb[y * in_w * 3..(y + 1) * in_w * 3];
+        for (x, t) in xt.iter().enumerate() {
+            let mut acc = [0.0f64; 3];
+            for (k, &w) in t.weights.iter().enumerate() {
+                let p = &src[(t.start + k) * 3..(t.start + k) * 3 + 3];
+                acc[0] += p[0] as f64 * w;
+                acc[1] += p[1] as f64 * w;
+                acc[2] += p[2] as f64 * w;
+            }
+            row[x * 3] = round_u8(acc[0]);
+            row[x * 3 + 1] = round_u8(acc[1]);
+            row[x * 3 + 2] = round_u8(acc[2]);
+        }
+    });
+    let mut out = vec![0u8; out_h * out_w * 3];
+    out.par_chunks_mut(out_w * 3).enumerate().for_each(|(y, row)| {
+        let t = &yt[y];
+        let mut acc = vec![0.0f64; out_w * 3];
+        for (k, &w) in t.weights.iter().enumerate() {
+            let src = &horizontal[(t.start + k) * out_w * 3..(t.start + k + 1) * out_w * 3];
+            for (a, &s) in acc.iter_mut().zip(src) {
+                *a += s as f64 * w;
+            }
+        }
+        for (o, a) in row.iter_mut().zip(&acc) {
+            *o = round_u8(*a);
+        }
+    });
+    out
+}
+
+/// Fit a frame into a `width x height` model input by `policy`; letterbox padding uses `pad`.
+pub fn fit_frame(frame: &RgbImage, width: usize, height: usize, policy: ResizePolicy, pad: [u8; 3]) -> FittedInput {
+    let (fw, fh) = (frame.width() as usize, frame.height() as usize);
+    match policy {
+        ResizePolicy::Stretch => FittedInput {
+            width,
+            height,
+            rgb: resize_bilinear(frame.as_raw(), fw, fh, width, height),
+            placement: Placement { x0: 0.0, y0: 0.0, width: width as f64, height: height as f64 },
+        },
+        ResizePolicy::Letterbox => {
+            let s = (width as f64 / fw as f64).min(height as f64 / fh as f64);
+            let sw = ((fw as f64 * s).round() as usize).clamp(1, width);
+            let sh = ((fh as f64 * s).round() as usize).clamp(1, height);
+            let x0 = (width - sw) / 2;
+            let y0 = (height - sh) / 2;
+            let small = resize_bilinear(frame.as_raw(), fw, fh, sw, sh);
+            let mut rgb = Vec::with_capacity(width * height * 3);
+            for _ in 0..width * height {
+                rgb.extend_from_slice(&pad);
+            }
+            for y in 0..sh {
+                let dst = ((y0 + y) * width + x0) * 3;
+                rgb[dst..dst + sw * 3].copy_from_slice(&small[y * sw * 3..(y + 1) * sw * 3]);
+            }
+            FittedInput {
+                width,
+                height,
+                rgb,
+                placement: Placement { x0: x0 as f64, y0: y0 as f64, width: sw as f64, height: sh as f64 },
+            }
+        }
+    }
+}
+
+/// Float tensor `value = byte * scale[c] + offset[c]` in `layout` (batch 1).
+pub fn to_f32_tensor(input: &FittedInput, layout: Layout, scale: [f32; 3], offset: [f32; 3]) -> Vec<f32> {
+    let n = input.width * input.height;
+    match layout {
+        Layout::NHWC => {
+            let mut out = vec![0f32; n * 3];
+            out.par_chunks_mut(input.width * 3).zip(input.rgb.par_chunks(input.width * 3)).for_each(|(o, s)| {
+                for (i, (ov, &sv)) in o.iter_mut().zip(s).enumerate() {
+                    let c = i % 3;
+                    *ov = sv as f32 * scale[c] + offset[c];
+                }
+            });
+            out
+        }
+        Layout::NCHW => {
+            let mut out = vec![0f32; n * 3];
+            out.par_chunks_mut(n).enumerate().for_each(|(c, plane)| {
+                for (i, v) in plane.iter_mut().enumerate() {
+                    *v = input.rgb[i * 3 + c] as f32 * scale[c] + offset[c];
+                }
+            });
+            out
+        }
+    }
+}
+
+/// Byte tensor of the raw RGB values in `layout` (batch 1).
+pub fn to_u8_tensor(input: &FittedInput, layout: Layout) -> Vec<u8> {
+    match layout {
+        Layout::NHWC => input.rgb.clone(),
+        Layout::NCHW => {
+            let n = input.width * input.height;
+            let mut out = vec![0u8; n * 3];
+            for c in 0..3 {
+                for i in 0..n {
+                    out[c * n + i] = input.rgb[i * 3 + c];
+                }
+            }
+            out
+        }
+    }
+}
+
+/// A low-resolution score volume: `channels` scores per cell of a `width x height` grid, element
+/// (y, x, c) at `y * stride_y + x * stride_x + c * stride_c`.
+#[derive(Debug, Clone, Copy)]
+pub struct ScoreGrid<'a> {
+    pub data: &'a [f32],
+    pub width: usize,
+    pub height: usize,
+    pub channels: usize,
+    pub layout: Layout,
+}
+
+impl ScoreGrid<'_> {
+    fn strides(&self) -> (usize, usize, usize) {
+        match self.layout {
+            Layout::NHWC => (self.width * self.channels, self.channels, 1),
+            Layout::NCHW => (self.width, 1, self.width * self.height),
+        }
+    }
+}
+
+/// How the per-pixel confidence is derived from the scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Confidence {
+    /// Scores are logits: confidence = softmax probability of the chosen class (bilinearly
+    /// interpolated from the grid cells' probabilities).
+    Softmax,
+    /// Scores are already confidences (e.g. cosine similarities): the interpolated score.
+    Score,
+}
+
+/// Per frame pixel along one axis: the two grid cells and the weight of the second.
+fn axis_samples(frame_size: usize, grid_size: usize, input_size: usize, start: f64, extent: f64) -> Vec<(usize, usize, f32)> {
+    let r = grid_size as f64 / input_size as f64;
+    (0..frame_size)
+        .map(|x| {
+            let u = ((start + (x as f64 + 0.5) * extent / frame_size as f64) * r - 0.5).clamp(0.0, (grid_size - 1) as f64);
+            let i0 = u.floor() as usize;
+            let i1 = (i0 + 1).min(grid_size - 1);
+            (i0, i1, (u - i0 as f64) as f32)
+        })
+        .collect()
+}
+
+/// Result of upsampling: class and confidence per frame pixel, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UpsampledArgmax {
+    pub class: Vec<u16>,
+    pub confidence: Vec<f32>,
+}
+
+/// Argmax over channels of the scores bilinearly upsampled to `frame_w x frame_h` (half-pixel
+/// centres, edges clamped, like `align_corners=False`). `input_w/h` is the model input size the
+/// grid covers and `placement` where the frame lies in it. Exact shortcut: where the four grid
+/// cells around a pixel share their argmax, that class is the argmax of any convex blend of them.
+#[allow(clippy::too_many_arguments)]
+pub fn upsample_argmax(
+    grid: ScoreGrid<'_>,
+    input_w: usize,
+    input_h: usize,
+    placement: Placement,
+    frame_w: usize,
+    frame_h: usize,
+    confidence: Confidence,
+    min_score: Option<f32>,
+) -> UpsampledArgmax {
+    let (sy, sx, sc) = grid.strides();
+    let cells = grid.width * grid.height;
+    let ch = grid.channels;
+    // Per cell: argmax, max score and log-sum-exp (softmax) of the channel scores.
+    let stats: Vec<(u16, f32, f32)> = (0..cells)
+        .into_par_iter()
+        .map(|cell| {
+            let (y, x) = (cell / grid.width, cell % grid.width);
+            let base = y * sy + x * sx;
+            let mut best = 0usize;
+            let mut best_v = f32::NEG_INFINITY;
+            for c in 0..ch {
+                let v = grid.data[base + c * sc];
+                if v > best_v {
+                    best_v = v;
+                    best = c;
+                }
+            }
+            let lse = if confidence == Confidence::Softmax {
+                let s: f32 = (0..ch).map(|c| (grid.data[base + c * sc] - best_v).exp()).sum();
+                best_v + s.ln()
+            } else {
+                0.0
+            };
+            (best as u16, best_v, lse)
+        })
+        .collect();
+    let xs = axis_samples(frame_w, grid.width, input_w, placement.x0, placement.width);
+    let ys = axis_samples(frame_h, grid.height, input_h, placement.y0, placement.height);
+    let mut class = vec![0u16; frame_w * frame_h];
+    let mut conf = vec![0f32; frame_w * frame_h];
+    class.par_chunks_mut(frame_w).zip(conf.par_chunks_mut(frame_w)).enumerate().for_each(|(y, (crow, frow))| {
+        let (y0, y1, wy) = ys[y];
+        let mut scratch = vec![0f32; ch];
+        for (x, &(x0, x1, wx)) in xs.iter().enumerate() {
+            let idx = [y0 * grid.width + x0, y0 * grid.width + x1, y1 * grid.width + x0, y1 * grid.width + x1];
+            let w = [(1.0 - wy) * (1.0 - wx), (1.0 - wy) * wx, wy * (1.0 - wx), wy * wx];
+            let c0 = stats[idx[0]].0;
+            let (c, score) = if idx.iter().all(|&i| stats[i].0 == c0) {
+                let s: f32 = (0..4).map(|k| w[k] * stats[idx[k]].1).sum();
+                (c0 as usize, s)
+            } else {
+                scratch.iter_mut().for_each(|v| *v = 0.0);
+                for k in 0..4 {
+                    let cell = idx[k];
+                    let base = (cell / grid.width) * sy + (cell % grid.width) * sx;
+                    for (c, v) in scratch.iter_mut().enumerate() {
+                        *v += w[k] * grid.data[base + c * sc];
+                    }
+                }
+                let mut best = 0usize;
+                let mut best_v = f32::NEG_INFINITY;
+                for (c, &v) in scratch.iter().enumerate() {
+                    if v > best_v {
+                        best_v = v;
+                        best = c;
+                    }
+                }
+                (best, best_v)
+            };
+            let confidence_value = match confidence {
+                Confidence::Score => score,
+                Confidence::Softmax => (0..4)
+                    .map(|k| {
+                        let cell = idx[k];
+                        let base = (cell / grid.width) * sy + (cell % grid.width) * sx;
+                        w[k] * (grid.data[base + c * sc] - stats[cell].2).exp()
+                    })
+                    .sum(),
+            };
+            match min_score {
+                Some(t) if score < t => {
+                    crow[x] = u16::MAX;
+                    frow[x] = score;
+                }
+                _ => {
+                    crow[x] = c as u16;
+                    frow[x] = confidence_value;
+                }
+            }
+        }
+    });
+    UpsampledArgmax { class, confidence: conf }
+}
+
+#[allow(clippy::too_many_arguments)]
+/// Nearest-neighbour upsampling of a class map (`width x height`, row-major) to frame size.
+pub fn upsample_nearest(
+    classes: &[u16],
+    width: usize,
+    height: usize,
+    input_w: usize,
+    input_h: usize,
+    placement: Placement,
+    frame_w: usize,
+    frame_h: usize,
+) -> Vec<u16> {
+    let index = |frame_size: usize, grid: usize, input: usize, start: f64, extent: f64| -> Vec<usize> {
+        let r = grid as f64 / input as f64;
+        (0..frame_size)
+            .map(|x| {
+                let u = (start + (x as f64 + 0.5) * extent / frame_size as f64) * r;
+                (u.floor().max(0.0) as usize).min(grid - 1)
+            })
+            .collect()
+    };
+    let xs = index(frame_w, width, input_w, placement.x0, placement.width);
+    let ys = index(frame_h, height, input_h, placement.y0, placement.height);
+    let mut out = vec![0u16; frame_w * frame_h];
+    out.par_chunks_mut(frame_w).enumerate().for_each(|(y, row)| {
+        let src = &classes[ys[y] * width..(ys[y] + 1) * width];
+        for (o, &x) in row.iter_mut().zip(&xs) {
+            *o = src[x];
+        }
+    });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn identity_resize_and_box_average_when_halving() {
+        let rgb: Vec<u8> = (0..4 * 2 * 3).map(|i| (i * 10) as u8).collect();
+        assert_eq!(resize_bilinear(&rgb, 4, 2, 4, 2), rgb);
+        // Halving a constant image keeps the constant.
+        let c = vec![100u8; 8 * 8 * 3];
+        assert!(resize_bilinear(&c, 8, 8, 4, 4).iter().all(|&v| v == 100));
+        // Triangle taps at scale 2 span four pixels with weights 1/8, 3/8, 3/8, 1/8.
+        let t = triangle_taps(8, 4);
+        assert_eq!(t[1].start, 1);
+        let w: Vec<f64> = t[1].weights.iter().map(|w| (w * 8.0).round()).collect();
+        assert_eq!(w, vec![1.0, 3.0, 3.0, 1.0]);
+    }
+
+    #[test]
+    fn letterbox_places_frame_centred() {
+        let frame = RgbImage::from_pixel(20, 10, image::Rgb([200, 10, 10]));
+        let f = fit_frame(&frame, 8, 8, ResizePolicy::Letterbox, [1, 2, 3]);
+        assert_eq!(f.placement, Placement { x0: 0.0, y0: 2.0, width: 8.0, height: 4.0 });
+        assert_eq!(&f.rgb[0..3], &[1, 2, 3]);
+        assert_eq!(&f.rgb[(2 * 8) * 3..(2 * 8) * 3 + 3], &[200, 10, 10]);
+        let t = to_f32_tensor(&f, Layout::NCHW, [1.0; 3], [0.0, 0.0, -3.0]);
+        assert_eq!(t[0], 1.0);
+        assert_eq!(t[64], 2.0);
+        assert_eq!(t[128], 0.0);
+    }
+
+    #[test]
+    fn upsampled_argmax_matches_full_interpolation() {
+        // 3x2 grid, 3 channels, random-ish logits; compare with brute-force interpolation.
+        let data: Vec<f32> = (0..18).map(|i| ((i * 37 % 11) as f32) * 0.3 - 1.0).collect();
+        let grid = ScoreGrid { data: &data, width: 3, height: 2, channels: 3, layout: Layout::NHWC };
+        let pl = Placement { x0: 0.0, y0: 0.0, width: 3.0, height: 2.0 };
+        let out = upsample_argmax(grid, 3, 2, pl, 13, 7, Confidence::Softmax, None);
+        for y in 0..7 {
+            for x in 0..13 {
+                let u = (((x as f64 + 0.5) * 3.0 / 13.0) - 0.5).clamp(0.0, 2.0);
+                let v = (((y as f64 + 0.5) * 2.0 / 7.0) - 0.5).clamp(0.0, 1.0);
+                let (x0, y0) = (u.floor() as usize, v.floor() as usize);
+                let (x1, y1) = ((x0 + 1).min(2), (y0 + 1).min(1));
+                let (wx, wy) = ((u - x0 as f64) as f32, (v - y0 as f64) as f32);
+                let at = |yy: usize, xx: usize, c: usize| data[(yy * 3 + xx) * 3 + c];
+                let s: Vec<f32> = (0..3)
+                    .map(|c| {
+                        (1.0 - wy) * ((1.0 - wx) * at(y0, x0, c) + wx * at(y0, x1, c))
+                            + wy * ((1.0 - wx) * at(y1, x0, c) + wx * at(y1, x1, c))
+                    })
+                    .collect();
+                let best = (0..3).max_by(|&a, &b| s[a].total_cmp(&s[b])).unwrap();
+                assert_eq!(out.class[y * 13 + x] as usize, best, "pixel {x},{y}");
+                let c = out.confidence[y * 13 + x];
+                assert!(c > 0.0 && c <= 1.0);
+            }
+        }
+        // The same grid in NCHW gives the same answer.
+        let mut nchw = vec![0f32; 18];
+        for cell in 0..6 {
+            for c in 0..3 {
+                nchw[c * 6 + cell] = data[cell * 3 + c];
+            }
+        }
+        let g2 = ScoreGrid { data: &nchw, width: 3, height: 2, channels: 3, layout: Layout::NCHW };
+        assert_eq!(upsample_argmax(g2, 3, 2, pl, 13, 7, Confidence::Softmax, None), out);
+    }
+
+    #[test]
+    fn nearest_upsampling_of_class_maps() {
+        let classes = vec![1u16, 2, 3, 4];
+        let pl = Placement { x0: 0.0, y0: 0.0, width: 2.0, height: 2.0 };
+        let out = upsample_nearest(&classes, 2, 2, 2, 2, pl, 4, 2);
+        assert_eq!(out, vec![1, 1, 2, 2, 3, 3, 4, 4]);
+    }
+}

@@ -1,0 +1,255 @@
+//! Running a segmenter over a tour's frames with progress, ETA and cancellation, caching the
+//! results as `<out>/masks/<segmenter>/<stem>.png` (8-bit final label ids) + `preview/<stem>.png`
+//! + `<stem>.hash` (sha256 of frame bytes, segmenter settings and vocabulary): unchanged frames are skipped.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use super::labelmap::{read_frame, write_label_map, write_preview};
+use super::{sha256_hex, Frame, SegmentError, Segmenter, Vocabulary};
+use crate::labels::LabelTable;
+use crate::progress::Progress;
+
+/// One frame to segment: its image file and its vocabulary.
+#[derive(Debug, Clone)]
+pub struct FrameInput {
+    pub path: PathBuf,
+    pub vocabulary: Vocabulary,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunSummary {
+    /// Frames segmented now.
+    pub segmented: usize,
+    /// Frames whose cached mask was still valid.
+    pub skipped: usize,
+    /// The label map of every frame, in input order.
+    pub masks: Vec<PathBuf>,
+}
+
+/// Folder of a segmenter's label maps under a tour (or output) folder.
+pub fn masks_dir(out: &Path, segmenter: &str) -> PathBuf {
+    out.join("masks").join(segmenter)
+}
+
+/// The label map path of a frame.
+pub fn mask_path(out: &Path, segmenter: &str, frame: &Path) -> PathBuf {
+    masks_dir(out, segmenter).join(format!("{}.png", stem_of(frame)))
+}
+
+fn stem_of(p: &Path) -> String {
+    p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+fn format_eta(seconds: f64) -> String {
+    let s = seconds.round() as u64;
+    if s >= 3600 {
+        format!("{}h{:02}m", s / 3600, (s % 3600) / 60)
+    } else if s >= 60 {
+        format!("{}m{:02}s", s / 60, s % 60)
+    } else {
+        format!("{s}s")
+    }
+}
+
+/// Segment every frame (skipping cached ones), writing masks and previews under `out`.
+/// Progress stage text carries "frame i/n (stem), ETA ..."; cancelling stops between frames and
+/// leaves only complete masks behind (each file is written atomically, its hash last).
+pub fn segment_frames(
+    segmenter: &mut dyn Segmenter,
+    frames: &[FrameInput],
+    out: &Path,
+    table: &LabelTable,
+    progress: &Progress,
+) -> Result<RunSummary, SegmentError> {
+    let name = segmenter.name().to_string();
+    let dir = masks_dir(out, &name);
+    let preview_dir = dir.join("preview");
+    let settings = segmenter.settings_hash();
+    let mut summary = RunSummary::default();
+    let started = Instant::now();
+    progress.stage(format!("segmenting {} frames with {name}", frames.len()));
+    for (i, f) in frames.iter().enumerate() {
+        progress.check()?;
+        let stem = stem_of(&f.path);
+        let mask = dir.join(format!("{stem}.png"));
+        let hash_path = dir.join(format!("{stem}.hash"));
+        let bytes = std::fs::read(&f.path).map_err(|source| SegmentError::Read { path: f.path.clone(), source })?;
+        let vocab_json = serde_json::to_string(&f.vocabulary).unwrap_or_default();
+        let hash = sha256_hex(format!("{}\n{settings}\n{vocab_json}", sha256_hex(&bytes)).as_bytes());
+        let cached = mask.exists() && std::fs::read_to_string(&hash_path).is_ok_and(|h| h.trim() == hash);
+        if cached {
+            summary.skipped += 1;
+        } else {
+            let image = image::load_from_memory(&bytes)
+                .map(|i| i.to_rgb8())
+                .or_else(|_| read_frame(&f.path))?;
+            let seg = segmenter.segment(&Frame { stem: stem.clone(), image }, &f.vocabulary)?;
+            write_label_map(&mask, &seg.final_labels)?;
+            write_preview(&preview_dir.join(format!("{stem}.png")), &seg.final_labels, table)?;
+            crate::io::atomic::write_bytes_atomic(&hash_path, hash.as_bytes())
+                .map_err(|e| SegmentError::Write { path: hash_path.clone(), reason: e.to_string() })?;
+            summary.segmented += 1;
+        }
+        summary.masks.push(mask);
+        let elapsed = started.elapsed().as_secs_f64();
+        let done_new = summary.segmented.max(1) as f64;
+        let remaining = (frames.len() - i - 1) as f64 * elapsed / done_new;
+        // stage() resets the fraction, so set it after the text.
+        progress.stage(format!("frame {}/{} ({stem}), ETA {}", i + 1, frames.len(), format_eta(remaining)));
+        progress.set_done(i + 1, frames.len());
+    }
+    Ok(summary)
+}
+
+/// Frames of a folder: `*.jpg`, `*.jpeg`, `*.png` sorted by name.
+pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, SegmentError> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|source| SegmentError::Read { path: dir.to_path_buf(), source })?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "jpg" | "jpeg" | "png"))
+        })
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+fn words_of(v: &serde_json::Value) -> Vocabulary {
+    let mut words = Vec::new();
+    if let Some(items) = v.as_array() {
+        for it in items {
+            match it {
+                serde_json::Value::String(s) => words.push(super::VocabularyWord { keyword: s.trim().to_lowercase(), final_label: None }),
+                serde_json::Value::Object(o) => {
+                    let k = o.get("keyword").or_else(|| o.get("word")).and_then(|k| k.as_str());
+                    if let Some(k) = k {
+                        let label = o.get("label").or_else(|| o.get("final_label")).and_then(|l| l.as_u64()).map(|l| l as u32);
+                        words.push(super::VocabularyWord { keyword: k.trim().to_lowercase(), final_label: label });
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    Vocabulary { words }
+}
+
+/// Per-frame keywords from a keywords.json, keyed by frame stem. Accepted shapes:
+/// `{ "<frame>": ["bed", ...] }`, `{ "frames": { "<frame>": [...] } }` or
+/// `[ { "frame": "<frame>", "keywords": [...] } ]`; a keyword is a string or
+/// `{ "keyword": "bed", "label": 1 }`. Frame keys may be file names or stems.
+pub fn load_keywords(path: &Path) -> Result<BTreeMap<String, Vocabulary>, SegmentError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| SegmentError::Frame { frame: path.display().to_string(), reason: format!("not valid JSON: {e}") })?;
+    let stem = |k: &str| Path::new(k).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut out = BTreeMap::new();
+    let obj = v.get("frames").unwrap_or(&v);
+    match obj {
+        serde_json::Value::Object(map) => {
+            for (k, words) in map {
+                let w = if words.is_object() { words.get("keywords").unwrap_or(words) } else { words };
+                out.insert(stem(k), words_of(w));
+            }
+        }
+        serde_json::Value::Array(items) => {
+            for it in items {
+                let frame = it.get("frame").or_else(|| it.get("name")).and_then(|f| f.as_str());
+                if let (Some(f), Some(w)) = (frame, it.get("keywords")) {
+                    out.insert(stem(f), words_of(w));
+                }
+            }
+        }
+        _ => {
+            return Err(SegmentError::Frame {
+                frame: path.display().to_string(),
+                reason: "expected an object of frame -> keywords or a list of {frame, keywords}".into(),
+            })
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::LabelImage;
+
+    struct Counting {
+        calls: usize,
+    }
+
+    impl Segmenter for Counting {
+        fn name(&self) -> &str {
+            "counting"
+        }
+        fn settings_hash(&self) -> String {
+            "v1".into()
+        }
+        fn segment(&mut self, frame: &Frame, vocabulary: &Vocabulary) -> Result<super::super::Segmentation, SegmentError> {
+            self.calls += 1;
+            let (w, h) = frame.image.dimensions();
+            let mut l = LabelImage::new(w, h);
+            l.set(0, 0, vocabulary.words.len() as u8);
+            Ok(super::super::Segmentation {
+                width: w,
+                height: h,
+                final_labels: l,
+                source_class: vec![0; (w * h) as usize],
+                confidence: vec![1.0; (w * h) as usize],
+                source_names: vec!["x".into()],
+            })
+        }
+    }
+
+    #[test]
+    fn caches_by_input_hash_and_cancels() {
+        let dir = tempfile::tempdir().unwrap();
+        let frames_dir = dir.path().join("frames");
+        std::fs::create_dir_all(&frames_dir).unwrap();
+        for i in 0..3 {
+            image::RgbImage::from_pixel(4, 3, image::Rgb([i * 50, 0, 0])).save(frames_dir.join(format!("{i:05}.png"))).unwrap();
+        }
+        let paths = list_frames(&frames_dir).unwrap();
+        let mut frames: Vec<FrameInput> = paths.iter().map(|p| FrameInput { path: p.clone(), vocabulary: Vocabulary::default() }).collect();
+        let t = LabelTable::builtin();
+        let mut s = Counting { calls: 0 };
+        let p = Progress::new();
+        let r = segment_frames(&mut s, &frames, dir.path(), &t, &p).unwrap();
+        assert_eq!((r.segmented, r.skipped, s.calls), (3, 0, 3));
+        assert!(dir.path().join("masks/counting/00001.png").exists());
+        assert!(dir.path().join("masks/counting/preview/00001.png").exists());
+        assert!(p.stage_text().contains("3/3"));
+        let r = segment_frames(&mut s, &frames, dir.path(), &t, &p).unwrap();
+        assert_eq!((r.segmented, r.skipped, s.calls), (0, 3, 3));
+        frames[1].vocabulary = Vocabulary::from_keywords(&["bed"]);
+        let r = segment_frames(&mut s, &frames, dir.path(), &t, &p).unwrap();
+        assert_eq!((r.segmented, r.skipped), (1, 2));
+        let m = super::super::labelmap::read_label_map(&r.masks[1]).unwrap();
+        assert_eq!(m.get(0, 0), Some(1));
+        p.cancel();
+        frames[0].vocabulary = Vocabulary::from_keywords(&["rug"]);
+        assert!(matches!(segment_frames(&mut s, &frames, dir.path(), &t, &p), Err(SegmentError::Cancelled(_))));
+    }
+
+    #[test]
+    fn keyword_files_in_several_shapes() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("k.json");
+        std::fs::write(&p, r#"{"frames": {"00001.jpg": ["Bed", {"keyword": "sofa", "label": 4}]}}"#).unwrap();
+        let k = load_keywords(&p).unwrap();
+        assert_eq!(k["00001"].words.len(), 2);
+        assert_eq!(k["00001"].words[0].keyword, "bed");
+        assert_eq!(k["00001"].words[1].final_label, Some(4));
+        std::fs::write(&p, r#"[{"frame": "a.jpg", "keywords": ["rug"]}]"#).unwrap();
+        assert_eq!(load_keywords(&p).unwrap()["a"].words[0].keyword, "rug");
+        std::fs::write(&p, "nope").unwrap();
+        assert!(load_keywords(&p).unwrap_err().to_string().contains("k.json"));
+    }
+}
