@@ -28,6 +28,7 @@ pub struct VisionSection {
     /// D x E float32 .npy applied to every patch token (CLIP's visual_projection.weight transposed).
     pub projection: Option<String>,
     /// CLIP's post_layernorm weight and bias (.npy, D each), applied before the projection.
+    /// An empty string (in any of these three) means "none".
     pub layernorm_weight: Option<String>,
     pub layernorm_bias: Option<String>,
     pub layernorm_eps: f32,
@@ -126,6 +127,12 @@ impl ClipDescription {
         }
         let text = std::fs::read_to_string(&p).map_err(|source| SegmentError::Read { path: p.clone(), source })?;
         let d: Self = toml::from_str(&text).map_err(|e| SegmentError::Description { path: p.clone(), reason: e.to_string() })?;
+        let mut d = d;
+        for f in [&mut d.vision.projection, &mut d.vision.layernorm_weight, &mut d.vision.layernorm_bias] {
+            if f.as_deref() == Some("") {
+                *f = None;
+            }
+        }
         if d.vision.patch == 0 || d.vision.size % d.vision.patch != 0 {
             return Err(SegmentError::Description {
                 path: p,

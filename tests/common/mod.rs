@@ -35,3 +35,5 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create fixture dir");
     dir
 }
+
+pub mod segment;
