@@ -176,6 +176,51 @@ pub fn load_keywords(path: &Path) -> Result<BTreeMap<String, Vocabulary>, Segmen
     Ok(out)
 }
 
+/// Segment every frame of `frames_dir` (keywords from an optional keywords.json, matched by
+/// stem; frames without an entry get an empty vocabulary) into `out/masks/<segmenter>/`; with
+/// `overlays`, also write `out/overlays/<segmenter>/<stem>.png` at [`PAPER_ALPHA`](super::overlay::PAPER_ALPHA).
+pub fn segment_folder(
+    segmenter: &mut dyn Segmenter,
+    frames_dir: &Path,
+    keywords: Option<&Path>,
+    out: &Path,
+    table: &LabelTable,
+    progress: &Progress,
+    overlays: bool,
+) -> Result<RunSummary, SegmentError> {
+    let vocab = match keywords {
+        Some(k) => load_keywords(k)?,
+        None => BTreeMap::new(),
+    };
+    let frames: Vec<FrameInput> = list_frames(frames_dir)?
+        .into_iter()
+        .map(|path| {
+            let vocabulary = vocab.get(&stem_of(&path)).cloned().unwrap_or_default();
+            FrameInput { path, vocabulary }
+        })
+        .collect();
+    if frames.is_empty() {
+        return Err(SegmentError::Frame {
+            frame: frames_dir.display().to_string(),
+            reason: "no .jpg/.jpeg/.png frames in this folder".into(),
+        });
+    }
+    let summary = segment_frames(segmenter, &frames, out, table, progress)?;
+    if overlays {
+        let dir = out.join("overlays").join(segmenter.name());
+        progress.stage(format!("writing {} overlays", frames.len()));
+        for (i, (f, m)) in frames.iter().zip(&summary.masks).enumerate() {
+            progress.check()?;
+            let frame = read_frame(&f.path)?;
+            let labels = super::labelmap::read_label_map(m)?;
+            let o = super::overlay::overlay(&frame, &labels, table, super::overlay::PAPER_ALPHA)?;
+            super::labelmap::write_rgb(&dir.join(format!("{}.png", stem_of(&f.path))), &o)?;
+            progress.set_done(i + 1, frames.len());
+        }
+    }
+    Ok(summary)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
