@@ -166,6 +166,24 @@ fn u8_argmax_model_works_from_its_description_alone() {
     let s = seg.segment(&frame, &Vocabulary::from_keywords(&["chair"])).unwrap();
     assert_eq!(s.final_labels.get(3, 3), Some(0));
     assert_eq!(s.final_labels.get(20, 3), Some(4));
+
+    // The same model letterboxed: a 32x16 frame lands in rows 4..12 of the 16x16 input, and the
+    // class map is mapped back through that placement (padding never shows).
+    let dir = tempfile::tempdir().unwrap();
+    let model = common::segment::fixture_model("tiny-u8-argmax.onnx");
+    let text = std::fs::read_to_string(common::segment::fixture_model("tiny-u8-argmax.toml"))
+        .unwrap()
+        .replace("resize = \"stretch\"", "resize = \"letterbox\"\npad = [255, 0, 0]")
+        .replace("file = \"tiny-u8-argmax.onnx\"", &format!("file = {:?}", model.display().to_string()));
+    std::fs::write(dir.path().join("lb.toml"), text).unwrap();
+    let mut seg = ClosedSetSegmenter::load(&dir.path().join("lb.toml"), &table, 1).unwrap();
+    let s = seg.segment(&Frame { stem: "q".into(), image: quadrants(32, 16) }, &Vocabulary::default()).unwrap();
+    for y in 0..16u32 {
+        for x in 0..32u32 {
+            let want = [[5u16, 9], [20, 0]][(y / 8) as usize][(x / 16) as usize];
+            assert_eq!(s.source_class[(y * 32 + x) as usize], want, "letterboxed pixel {x},{y}");
+        }
+    }
 }
 
 #[cfg(feature = "onnx")]

@@ -221,6 +221,47 @@ pub fn segment_folder(
     Ok(summary)
 }
 
+/// The frames of a tour that have a mask from one segmenter, in frame order: what a GUI panel
+/// pages through (frame + label map, overlay via [`overlay`](super::overlay::overlay), histogram
+/// via [`label_histogram`](super::labelmap::label_histogram)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaskSet {
+    pub segmenter: String,
+    /// (frame image, label map) pairs.
+    pub entries: Vec<(PathBuf, PathBuf)>,
+}
+
+impl MaskSet {
+    /// Pair each frame of `frames_dir` with `out/masks/<segmenter>/<stem>.png` where it exists.
+    pub fn open(out: &Path, segmenter: &str, frames_dir: &Path) -> Result<Self, SegmentError> {
+        let entries = list_frames(frames_dir)?
+            .into_iter()
+            .filter_map(|f| {
+                let m = mask_path(out, segmenter, &f);
+                m.exists().then_some((f, m))
+            })
+            .collect();
+        Ok(Self { segmenter: segmenter.to_string(), entries })
+    }
+
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Frame pixels and label map of entry `i`.
+    pub fn load(&self, i: usize) -> Result<(image::RgbImage, crate::scene::LabelImage), SegmentError> {
+        let (f, m) = self.entries.get(i).ok_or_else(|| SegmentError::Frame {
+            frame: format!("#{i}"),
+            reason: format!("only {} frames have {} masks", self.entries.len(), self.segmenter),
+        })?;
+        Ok((read_frame(f)?, super::labelmap::read_label_map(m)?))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -278,6 +319,11 @@ mod tests {
         assert_eq!((r.segmented, r.skipped), (1, 2));
         let m = super::super::labelmap::read_label_map(&r.masks[1]).unwrap();
         assert_eq!(m.get(0, 0), Some(1));
+        let set = MaskSet::open(dir.path(), "counting", &frames_dir).unwrap();
+        assert_eq!(set.len(), 3);
+        let (img, labels) = set.load(1).unwrap();
+        assert_eq!((img.width(), labels.get(0, 0)), (4, Some(1)));
+        assert!(set.load(3).is_err());
         p.cancel();
         frames[0].vocabulary = Vocabulary::from_keywords(&["rug"]);
         assert!(matches!(segment_frames(&mut s, &frames, dir.path(), &t, &p), Err(SegmentError::Cancelled(_))));

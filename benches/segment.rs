@@ -1,0 +1,50 @@
+//! Per-frame time of the closed-set ADE20K segmenter (resize + normalise + ONNX Runtime +
+//! bilinear logit upsampling + argmax at frame resolution) on ../shared/data/kitchen/00.jpg.
+//! Compare with `scripts/bench_segment.py` at the same thread count (TOURLABEL_BENCH_THREADS,
+//! default 2). Needs ORT_DYLIB_PATH (or the user cache) for libonnxruntime.so.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use tourlabel::labels::LabelTable;
+use tourlabel::segment::closed_set::ClosedSetSegmenter;
+use tourlabel::segment::preprocess::{fit_frame, to_f32_tensor, Layout, ResizePolicy};
+use tourlabel::segment::{Frame, Segmenter, Vocabulary};
+
+fn shared(rel: &str) -> PathBuf {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared").join(rel);
+    assert!(p.exists(), "{} is missing", p.display());
+    p
+}
+
+fn bench(c: &mut Criterion) {
+    let threads: usize = std::env::var("TOURLABEL_BENCH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(2);
+    let table = LabelTable::builtin();
+    let model = shared("models/ade20k-deeplabv3-mnv2/model.onnx");
+    let mut seg = match ClosedSetSegmenter::load(&model, &table, threads) {
+        Ok(s) => s,
+        Err(e) => panic!("cannot load the ADE20K model: {e}"),
+    };
+    let image = match tourlabel::segment::labelmap::read_frame(&shared("data/kitchen/00.jpg")) {
+        Ok(i) => i,
+        Err(e) => panic!("{e}"),
+    };
+    let frame = Frame { stem: "00".into(), image };
+    let vocab = Vocabulary::default();
+    let mut g = c.benchmark_group("segment");
+    g.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(3));
+    g.bench_function(format!("ade20k_kitchen_1558x1039_threads{threads}"), |b| {
+        b.iter(|| seg.segment(&frame, &vocab).map(|s| s.source_class.len()).unwrap_or(0))
+    });
+    g.bench_function("preprocess_resize_normalise_513", |b| {
+        b.iter(|| {
+            let f = fit_frame(&frame.image, 513, 513, ResizePolicy::Stretch, [0, 0, 0]);
+            to_f32_tensor(&f, Layout::NHWC, [1.0 / 127.5; 3], [-1.0; 3]).len()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
