@@ -10,6 +10,7 @@ pub mod labels;
 pub mod progress;
 pub mod scene;
 pub mod subtitles;
+pub mod segment;
 pub mod synthetic;
 pub mod tour;
 pub mod video;

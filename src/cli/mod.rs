@@ -7,6 +7,8 @@ mod frames;
 mod info;
 mod keywords;
 mod new;
+mod segment;
+mod setup;
 mod subtitles;
 mod synth;
 
@@ -38,6 +40,10 @@ pub enum Command {
     Subtitles(subtitles::SubtitlesArgs),
     /// Nouns of every cue mapped to ADE20K classes and final labels, per cue and per frame.
     Keywords(keywords::KeywordsArgs),
+    /// 2D segmentation of every frame: closed-set ADE20K, open-vocabulary CLIP, or imported masks.
+    Segment(segment::SegmentArgs),
+    /// Fetch run-time pieces into the per-user cache (ONNX Runtime).
+    Setup(setup::SetupArgs),
 }
 
 /// Run one subcommand.
@@ -51,6 +57,8 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Frames(a) => frames::run(a),
         Command::Subtitles(a) => subtitles::run(a),
         Command::Keywords(a) => keywords::run(a),
+        Command::Segment(a) => segment::run(a),
+        Command::Setup(a) => setup::run(a),
     }
 }
 

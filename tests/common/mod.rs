@@ -49,3 +49,5 @@ pub mod fox;
 
 pub mod eval;
 pub mod tour;
+
+pub mod segment;
