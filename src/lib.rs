@@ -3,9 +3,12 @@
 //! The headless core (everything but `render` and `ui`) never imports egui or wgpu, so the CLI,
 //! the GUI and the tests share it; see the README's architecture section for the layers.
 
+pub mod backproject;
+pub mod classify;
 pub mod io;
 pub mod labels;
 pub mod progress;
+pub mod reconstruct;
 pub mod scene;
 pub mod synthetic;
 

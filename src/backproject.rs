@@ -1,0 +1,594 @@
+//! Back-projection (the paper's Figure 1): every 3D point of a COLMAP model takes the majority of
+//! the labels its track's keypoints see in the per-image label maps, optionally filtered by the
+//! labels the subtitles mention, keeping per-point vote provenance. Not segmentation, not I/O of models.
+//!
+//! Rules, in the order they are applied to each observation (image, point2D index) of a track:
+//! 1. the image has no label map -> dropped as [`DropReason::MissingMap`];
+//! 2. the image or keypoint does not exist in the model -> [`DropReason::BadTrack`];
+//! 3. the keypoint (COLMAP pixel coordinates, centre of the top-left pixel at (0.5, 0.5)) is
+//!    scaled to the map: `col = floor(x * map_w / cam_w)`, `row = floor(y * map_h / cam_h)`;
+//!    outside the map -> [`DropReason::OutOfBounds`];
+//! 4. label 0 (unlabeled) carries no information -> [`DropReason::Unlabeled`] (it never votes);
+//! 5. a label the subtitle filter does not allow for that image -> [`DropReason::Filtered`];
+//! 6. otherwise the label gets one vote.
+//!
+//! The point takes the label with the most votes; a tie goes to the **smallest label id** among
+//! the tied labels (deterministic, independent of track order). A point whose winning label has
+//! fewer than `min_votes` votes (or no votes at all) stays unlabeled (0).
+
+use std::collections::{BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+
+use indexmap::IndexMap;
+use rayon::prelude::*;
+
+use crate::labels::{LabelId, LabelTable, UNLABELED};
+use crate::scene::{ImageId, LabelImage, PointCloud, Reconstruction, TrackElement};
+
+/// Errors of loading label maps for back-projection.
+#[derive(Debug, thiserror::Error)]
+pub enum BackprojectError {
+    #[error("cannot read label map {path}: {reason}")]
+    ReadMap { path: PathBuf, reason: String },
+    #[error("label map {path} is {found}, expected an 8-bit grey PNG of final label ids")]
+    MapFormat { path: PathBuf, found: String },
+    #[error("no label map in {dir} matches any of the model's {images} images (expected <frame stem>.png)")]
+    NoMaps { dir: PathBuf, images: usize },
+}
+
+/// Which labels a keypoint may vote for, from the subtitles.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum SubtitleFilter {
+    /// Every label votes.
+    #[default]
+    None,
+    /// Only labels mentioned anywhere in the video.
+    WholeVideo(BTreeSet<LabelId>),
+    /// Only labels mentioned in each frame's cue window; an image without an entry allows nothing.
+    PerImage(HashMap<ImageId, BTreeSet<LabelId>>),
+}
+
+impl SubtitleFilter {
+    /// A per-image filter from frame names (as in the model's images, e.g. "0001.jpg", or their
+    /// stems "0001") to the labels allowed there. Names that match no image are ignored.
+    pub fn per_image_by_name(
+        reconstruction: &Reconstruction,
+        by_name: &HashMap<String, BTreeSet<LabelId>>,
+    ) -> Self {
+        let mut map = HashMap::new();
+        for image in reconstruction.images.values() {
+            let stem = Path::new(&image.name)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned());
+            let allowed = by_name
+                .get(&image.name)
+                .or_else(|| stem.as_ref().and_then(|s| by_name.get(s)));
+            if let Some(allowed) = allowed {
+                map.insert(image.id, allowed.clone());
+            }
+        }
+        SubtitleFilter::PerImage(map)
+    }
+
+    /// A short name for summaries: "none", "whole-video", "per-frame".
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SubtitleFilter::None => "none",
+            SubtitleFilter::WholeVideo(_) => "whole-video",
+            SubtitleFilter::PerImage(_) => "per-frame",
+        }
+    }
+}
+
+/// Settings of the vote.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BackprojectSettings {
+    /// A point needs at least this many votes for its winning label, else it stays unlabeled.
+    pub min_votes: u32,
+}
+
+impl Default for BackprojectSettings {
+    fn default() -> Self {
+        Self { min_votes: 1 }
+    }
+}
+
+/// Why an observation did not vote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DropReason {
+    /// The label is not allowed by the subtitle filter for this image.
+    Filtered,
+    /// The keypoint falls outside the label map (or the camera has no size).
+    OutOfBounds,
+    /// The label map says 0 (unlabeled) there.
+    Unlabeled,
+    /// The image has no label map.
+    MissingMap,
+    /// The track names an image or keypoint the model does not have.
+    BadTrack,
+}
+
+/// Vote provenance of one 3D point: what the UI shows when the point is clicked.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct PointVotes {
+    /// (label, votes), sorted by label id; only labels with at least one vote.
+    pub votes: Vec<(LabelId, u32)>,
+    /// Observations that voted.
+    pub used: u32,
+    pub dropped_filtered: u32,
+    pub dropped_out_of_bounds: u32,
+    pub dropped_unlabeled: u32,
+    pub dropped_missing_map: u32,
+    pub dropped_bad_track: u32,
+    /// The winning label had a tie (broken towards the smallest id).
+    pub tied: bool,
+}
+
+impl PointVotes {
+    pub fn dropped(&self) -> u32 {
+        self.dropped_filtered
+            + self.dropped_out_of_bounds
+            + self.dropped_unlabeled
+            + self.dropped_missing_map
+            + self.dropped_bad_track
+    }
+
+    fn drop(&mut self, reason: DropReason) {
+        match reason {
+            DropReason::Filtered => self.dropped_filtered += 1,
+            DropReason::OutOfBounds => self.dropped_out_of_bounds += 1,
+            DropReason::Unlabeled => self.dropped_unlabeled += 1,
+            DropReason::MissingMap => self.dropped_missing_map += 1,
+            DropReason::BadTrack => self.dropped_bad_track += 1,
+        }
+    }
+
+    fn vote(&mut self, label: LabelId) {
+        self.used += 1;
+        match self.votes.iter_mut().find(|(l, _)| *l == label) {
+            Some((_, n)) => *n += 1,
+            None => self.votes.push((label, 1)),
+        }
+    }
+
+    /// Majority with ties to the smallest id; unlabeled when below `min_votes`.
+    fn decide(&mut self, min_votes: u32) -> LabelId {
+        self.votes.sort_unstable_by_key(|&(l, _)| l);
+        let mut best: Option<(LabelId, u32)> = None;
+        self.tied = false;
+        for &(l, n) in &self.votes {
+            match best {
+                Some((_, bn)) if n < bn => {}
+                Some((_, bn)) if n == bn => self.tied = true,
+                _ => {
+                    best = Some((l, n));
+                    self.tied = false;
+                }
+            }
+        }
+        match best {
+            Some((l, n)) if n >= min_votes.max(1) => l,
+            _ => UNLABELED,
+        }
+    }
+}
+
+/// What one observation of a point saw (for the UI's per-observation list).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ObservationRecord {
+    pub image_id: ImageId,
+    pub image_name: String,
+    pub point2d_idx: u32,
+    /// Keypoint in image pixels (COLMAP convention), when the keypoint exists.
+    pub xy: Option<[f64; 2]>,
+    /// Label-map pixel (col, row) looked up, when inside the map.
+    pub map_pixel: Option<[u32; 2]>,
+    /// The label found there, when looked up.
+    pub label: Option<LabelId>,
+    /// `None` when it voted.
+    pub dropped: Option<DropReason>,
+}
+
+/// Result of back-projecting label maps onto a model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Backprojection {
+    /// One label per point, in the model's points3D order.
+    pub labels: Vec<LabelId>,
+    /// Provenance per point, same order.
+    pub votes: Vec<PointVotes>,
+}
+
+impl Backprojection {
+    /// Number of points per label.
+    pub fn label_counts(&self) -> std::collections::BTreeMap<LabelId, usize> {
+        let mut counts = std::collections::BTreeMap::new();
+        for &l in &self.labels {
+            *counts.entry(l).or_insert(0) += 1;
+        }
+        counts
+    }
+
+    /// The model's points with these labels, coloured with the label colours (as in the paper).
+    pub fn to_point_cloud(
+        &self,
+        reconstruction: &Reconstruction,
+        table: &LabelTable,
+    ) -> PointCloud {
+        labelled_cloud(reconstruction, &self.labels, table)
+    }
+}
+
+/// The model's points (in points3D order) with `labels`, coloured with the label colours.
+pub fn labelled_cloud(
+    reconstruction: &Reconstruction,
+    labels: &[LabelId],
+    table: &LabelTable,
+) -> PointCloud {
+    let mut cloud = reconstruction.to_point_cloud();
+    for (c, &l) in cloud.colors.iter_mut().zip(labels) {
+        *c = table.color(l);
+    }
+    cloud.labels = Some(labels.to_vec());
+    cloud
+}
+
+/// Per-image data prepared once: keypoints, the map and its scale, the allowed labels.
+struct ImageLookup<'a> {
+    keypoints: &'a [crate::scene::Keypoint],
+    map: Option<&'a LabelImage>,
+    scale_x: f64,
+    scale_y: f64,
+    /// allowed[label] for label 0..=255 (u8 maps).
+    allowed: [bool; 256],
+}
+
+struct Prepared<'a> {
+    images: HashMap<ImageId, ImageLookup<'a>>,
+}
+
+enum Outcome {
+    Vote(LabelId, [u32; 2]),
+    Drop(DropReason, Option<[u32; 2]>, Option<LabelId>),
+}
+
+impl<'a> Prepared<'a> {
+    fn new(
+        reconstruction: &'a Reconstruction,
+        maps: &'a IndexMap<ImageId, LabelImage>,
+        filter: &SubtitleFilter,
+    ) -> Self {
+        let mut images = HashMap::with_capacity(reconstruction.images.len());
+        for image in reconstruction.images.values() {
+            let map = maps.get(&image.id);
+            let (cam_w, cam_h) = reconstruction
+                .cameras
+                .get(&image.camera_id)
+                .map(|c| (c.width as f64, c.height as f64))
+                .unwrap_or((0.0, 0.0));
+            let (scale_x, scale_y) = match map {
+                Some(m) if cam_w > 0.0 && cam_h > 0.0 => {
+                    (m.width as f64 / cam_w, m.height as f64 / cam_h)
+                }
+                // No usable camera size: every lookup is out of bounds.
+                _ => (f64::NAN, f64::NAN),
+            };
+            let mut allowed = [false; 256];
+            match filter {
+                SubtitleFilter::None => allowed = [true; 256],
+                SubtitleFilter::WholeVideo(set) => mark(&mut allowed, set),
+                SubtitleFilter::PerImage(per) => {
+                    if let Some(set) = per.get(&image.id) {
+                        mark(&mut allowed, set);
+                    }
+                }
+            }
+            images.insert(
+                image.id,
+                ImageLookup {
+                    keypoints: &image.keypoints,
+                    map,
+                    scale_x,
+                    scale_y,
+                    allowed,
+                },
+            );
+        }
+        Prepared { images }
+    }
+
+    #[inline]
+    fn observe(&self, el: &TrackElement) -> Outcome {
+        let Some(im) = self.images.get(&el.image_id) else {
+            return Outcome::Drop(DropReason::BadTrack, None, None);
+        };
+        let Some(map) = im.map else {
+            return Outcome::Drop(DropReason::MissingMap, None, None);
+        };
+        let Some(kp) = im.keypoints.get(el.point2d_idx as usize) else {
+            return Outcome::Drop(DropReason::BadTrack, None, None);
+        };
+        let fx = (kp.xy.x * im.scale_x).floor();
+        let fy = (kp.xy.y * im.scale_y).floor();
+        // NaN comparisons are false, so a camera without size lands here too.
+        if !(fx >= 0.0 && fy >= 0.0 && fx < map.width as f64 && fy < map.height as f64) {
+            return Outcome::Drop(DropReason::OutOfBounds, None, None);
+        }
+        let (col, row) = (fx as u32, fy as u32);
+        let label = map.labels[row as usize * map.width as usize + col as usize];
+        let pixel = [col, row];
+        if label == 0 {
+            Outcome::Drop(DropReason::Unlabeled, Some(pixel), Some(UNLABELED))
+        } else if !im.allowed[label as usize] {
+            Outcome::Drop(DropReason::Filtered, Some(pixel), Some(label as LabelId))
+        } else {
+            Outcome::Vote(label as LabelId, pixel)
+        }
+    }
+}
+
+fn mark(allowed: &mut [bool; 256], set: &BTreeSet<LabelId>) {
+    for &l in set {
+        if let Some(a) = allowed.get_mut(l as usize) {
+            *a = true;
+        }
+    }
+}
+
+/// Back-project `maps` (label map per image id) onto every point of `reconstruction`.
+/// Runs in parallel over points; the result is in points3D order.
+pub fn backproject(
+    reconstruction: &Reconstruction,
+    maps: &IndexMap<ImageId, LabelImage>,
+    filter: &SubtitleFilter,
+    settings: &BackprojectSettings,
+) -> Backprojection {
+    let prepared = Prepared::new(reconstruction, maps, filter);
+    let points: Vec<_> = reconstruction.points3d.values().collect();
+    let (labels, votes): (Vec<LabelId>, Vec<PointVotes>) = points
+        .par_iter()
+        .with_min_len(1024)
+        .map(|p| {
+            let mut v = PointVotes::default();
+            for el in &p.track {
+                match prepared.observe(el) {
+                    Outcome::Vote(l, _) => v.vote(l),
+                    Outcome::Drop(reason, _, _) => v.drop(reason),
+                }
+            }
+            let label = v.decide(settings.min_votes);
+            (label, v)
+        })
+        .unzip();
+    Backprojection { labels, votes }
+}
+
+/// Every observation of one point with what it saw and whether it voted (for the UI); `None`
+/// when the point is not in the model. Same rules as [`backproject`].
+pub fn explain_point(
+    reconstruction: &Reconstruction,
+    maps: &IndexMap<ImageId, LabelImage>,
+    filter: &SubtitleFilter,
+    point_id: crate::scene::Point3DId,
+) -> Option<Vec<ObservationRecord>> {
+    let point = reconstruction.points3d.get(&point_id)?;
+    let prepared = Prepared::new(reconstruction, maps, filter);
+    let records = point
+        .track
+        .iter()
+        .map(|el| {
+            let image = reconstruction.images.get(&el.image_id);
+            let xy = image
+                .and_then(|im| im.keypoints.get(el.point2d_idx as usize))
+                .map(|k| [k.xy.x, k.xy.y]);
+            let (map_pixel, label, dropped) = match prepared.observe(el) {
+                Outcome::Vote(l, px) => (Some(px), Some(l), None),
+                Outcome::Drop(r, px, l) => (px, l, Some(r)),
+            };
+            ObservationRecord {
+                image_id: el.image_id,
+                image_name: image.map(|im| im.name.clone()).unwrap_or_default(),
+                point2d_idx: el.point2d_idx,
+                xy,
+                map_pixel,
+                label,
+                dropped,
+            }
+        })
+        .collect();
+    Some(records)
+}
+
+/// Read an 8-bit grey PNG label map (final label ids per pixel).
+pub fn read_label_map(path: &Path) -> Result<LabelImage, BackprojectError> {
+    let reader = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|e| BackprojectError::ReadMap {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    let img = reader.decode().map_err(|e| BackprojectError::ReadMap {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    match img {
+        image::DynamicImage::ImageLuma8(g) => {
+            let (width, height) = g.dimensions();
+            Ok(LabelImage {
+                width,
+                height,
+                labels: g.into_raw(),
+            })
+        }
+        other => Err(BackprojectError::MapFormat {
+            path: path.to_path_buf(),
+            found: format!("{:?}", other.color()),
+        }),
+    }
+}
+
+/// Load `masks_dir/<image stem>.png` for every image of the model. Images without a file get no
+/// map (their observations are dropped as missing-map); no map at all is an error.
+pub fn load_label_maps(
+    reconstruction: &Reconstruction,
+    masks_dir: &Path,
+) -> Result<IndexMap<ImageId, LabelImage>, BackprojectError> {
+    let wanted: Vec<(ImageId, PathBuf)> = reconstruction
+        .images
+        .values()
+        .filter_map(|im| {
+            let stem = Path::new(&im.name).file_stem()?;
+            let mut file = stem.to_os_string();
+            file.push(".png");
+            Some((im.id, masks_dir.join(file)))
+        })
+        .filter(|(_, p)| p.is_file())
+        .collect();
+    let loaded: Result<Vec<(ImageId, LabelImage)>, BackprojectError> = wanted
+        .par_iter()
+        .map(|(id, p)| read_label_map(p).map(|m| (*id, m)))
+        .collect();
+    let maps: IndexMap<ImageId, LabelImage> = loaded?.into_iter().collect();
+    if maps.is_empty() && !reconstruction.images.is_empty() {
+        return Err(BackprojectError::NoMaps {
+            dir: masks_dir.to_path_buf(),
+            images: reconstruction.images.len(),
+        });
+    }
+    Ok(maps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Camera, CameraId, CameraModel, Image, Keypoint, Point3D, Point3DId};
+    use glam::{DQuat, DVec2, DVec3};
+
+    /// One camera 100x50, one image with keypoints at given pixels, one point per keypoint.
+    fn tiny(keypoints: &[(f64, f64)]) -> Reconstruction {
+        let mut rec = Reconstruction::default();
+        rec.cameras.insert(
+            CameraId(1),
+            Camera {
+                id: CameraId(1),
+                model: CameraModel::Pinhole,
+                width: 100,
+                height: 50,
+                params: vec![50.0, 50.0, 50.0, 25.0],
+            },
+        );
+        let kps = keypoints
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y))| Keypoint {
+                xy: DVec2::new(x, y),
+                point3d_id: Some(Point3DId(i as u64)),
+            })
+            .collect();
+        rec.images.insert(
+            ImageId(1),
+            Image {
+                id: ImageId(1),
+                rotation: DQuat::IDENTITY,
+                translation: DVec3::ZERO,
+                camera_id: CameraId(1),
+                name: "a.jpg".into(),
+                keypoints: kps,
+            },
+        );
+        for i in 0..keypoints.len() {
+            rec.points3d.insert(
+                Point3DId(i as u64),
+                Point3D {
+                    id: Point3DId(i as u64),
+                    xyz: DVec3::ZERO,
+                    rgb: [1, 2, 3],
+                    error: 0.0,
+                    track: vec![TrackElement {
+                        image_id: ImageId(1),
+                        point2d_idx: i as u32,
+                    }],
+                },
+            );
+        }
+        rec
+    }
+
+    #[test]
+    fn scaling_uses_floor_of_scaled_coordinates() {
+        // Map at half resolution: 50x25. x = 99.9 -> col 49; x = 1.99 -> col 0; x = 2.0 -> col 1.
+        let rec = tiny(&[
+            (99.9, 49.9),
+            (1.99, 0.5),
+            (2.0, 2.0),
+            (100.0, 10.0),
+            (-0.01, 10.0),
+        ]);
+        let mut map = LabelImage::new(50, 25);
+        map.set(49, 24, 3);
+        map.set(0, 0, 4);
+        map.set(1, 1, 5);
+        let maps: IndexMap<_, _> = [(ImageId(1), map)].into_iter().collect();
+        let bp = backproject(
+            &rec,
+            &maps,
+            &SubtitleFilter::None,
+            &BackprojectSettings::default(),
+        );
+        assert_eq!(bp.labels, vec![3, 4, 5, 0, 0]);
+        assert_eq!(bp.votes[3].dropped_out_of_bounds, 1);
+        assert_eq!(bp.votes[4].dropped_out_of_bounds, 1);
+    }
+
+    #[test]
+    fn tie_goes_to_smallest_id_and_min_votes_applies() {
+        let mut v = PointVotes::default();
+        for l in [7, 3, 7, 3, 9] {
+            v.vote(l);
+        }
+        assert_eq!(v.decide(1), 3);
+        assert!(v.tied);
+        assert_eq!(v.decide(3), UNLABELED);
+        let mut w = PointVotes::default();
+        for l in [7, 3, 7] {
+            w.vote(l);
+        }
+        assert_eq!(w.decide(2), 7);
+        assert!(!w.tied);
+    }
+
+    #[test]
+    fn missing_map_and_bad_track_are_recorded() {
+        let mut rec = tiny(&[(10.0, 10.0)]);
+        if let Some(p) = rec.points3d.get_mut(&Point3DId(0)) {
+            p.track.push(TrackElement {
+                image_id: ImageId(1),
+                point2d_idx: 99,
+            });
+            p.track.push(TrackElement {
+                image_id: ImageId(42),
+                point2d_idx: 0,
+            });
+        }
+        let bp = backproject(
+            &rec,
+            &IndexMap::new(),
+            &SubtitleFilter::None,
+            &BackprojectSettings::default(),
+        );
+        assert_eq!(bp.labels, vec![0]);
+        assert_eq!(bp.votes[0].dropped_missing_map, 2);
+        assert_eq!(bp.votes[0].dropped_bad_track, 1);
+        let mut map = LabelImage::new(100, 50);
+        map.set(10, 10, 2);
+        let maps: IndexMap<_, _> = [(ImageId(1), map)].into_iter().collect();
+        let rec_ex =
+            explain_point(&rec, &maps, &SubtitleFilter::None, Point3DId(0)).unwrap_or_default();
+        assert_eq!(rec_ex.len(), 3);
+        assert_eq!(rec_ex[0].label, Some(2));
+        assert_eq!(rec_ex[0].dropped, None);
+        assert_eq!(rec_ex[0].map_pixel, Some([10, 10]));
+        assert_eq!(rec_ex[1].dropped, Some(DropReason::BadTrack));
+        assert_eq!(rec_ex[2].dropped, Some(DropReason::BadTrack));
+    }
+}
