@@ -13,7 +13,11 @@ pub fn root() -> PathBuf {
 /// need shared data must not skip silently in CI.
 pub fn shared(rel: &str) -> PathBuf {
     let p = root().join("..").join("shared").join(rel);
-    assert!(p.exists(), "test data {} is missing: ../shared must be beside the project", p.display());
+    assert!(
+        p.exists(),
+        "test data {} is missing: ../shared must be beside the project",
+        p.display()
+    );
     p
 }
 
@@ -25,7 +29,11 @@ pub fn python() -> PathBuf {
         return PathBuf::from(p);
     }
     let p = root().join(".venv/bin/python3");
-    assert!(p.exists(), "{} is missing: run scripts/setup-test-env", p.display());
+    assert!(
+        p.exists(),
+        "{} is missing: run scripts/setup-test-env",
+        p.display()
+    );
     p
 }
 

@@ -1,0 +1,378 @@
+//! Running COLMAP: fake `colmap` scripts that fail, hang, write garbage or a tiny model (errors,
+//! cancel of the process group, model choice, no half-written output), and one real COLMAP
+//! failure on 8 kitchen frames that must say what to do.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use tourlabel::progress::Progress;
+use tourlabel::reconstruct::{reconstruct, ColmapSettings, MatcherChoice, ReconstructError};
+
+/// ../shared, or $TOURLABEL_SHARED when the project is not beside it (e.g. a worktree).
+fn shared(rel: &str) -> PathBuf {
+    match std::env::var_os("TOURLABEL_SHARED") {
+        Some(dir) => {
+            let p = PathBuf::from(dir).join(rel);
+            assert!(p.exists(), "test data {} is missing", p.display());
+            p
+        }
+        None => common::shared(rel),
+    }
+}
+
+fn three_images(dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    for i in 0..3 {
+        let img = image::RgbImage::from_fn(16, 12, |x, y| {
+            image::Rgb([(x * 10) as u8, (y * 20) as u8, i * 50])
+        });
+        img.save(dir.join(format!("{i:04}.png"))).unwrap();
+    }
+}
+
+/// A bash script standing in for colmap.
+fn fake_colmap(dir: &Path, body: &str) -> PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let path = dir.join("colmap");
+    let script = format!(
+        "#!/bin/bash\nsub=$1; shift\nout=\"\"\nwhile [ $# -gt 0 ]; do if [ \"$1\" = --output_path ]; then out=$2; fi; shift; done\n{body}\n"
+    );
+    std::fs::write(&path, script).unwrap();
+    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
+    path
+}
+
+fn settings_for(colmap: PathBuf) -> ColmapSettings {
+    ColmapSettings {
+        colmap,
+        ..ColmapSettings::default()
+    }
+}
+
+/// Nothing but the images and the tool are left in `parent` besides `keep`.
+fn leftovers(parent: &Path) -> Vec<String> {
+    std::fs::read_dir(parent)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') || n == "out")
+        .collect()
+}
+
+#[test]
+fn missing_colmap_says_how_to_install_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let settings = settings_for(tmp.path().join("no-such-colmap"));
+    let err = reconstruct(
+        &tmp.path().join("images"),
+        &tmp.path().join("out"),
+        &settings,
+        &Progress::new(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, ReconstructError::ColmapMissing { .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("apt-get install colmap"), "{err}");
+    assert!(
+        leftovers(tmp.path()).is_empty(),
+        "{:?}",
+        leftovers(tmp.path())
+    );
+}
+
+#[test]
+fn failing_colmap_quotes_the_end_of_its_log() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let colmap = fake_colmap(
+        tmp.path(),
+        "for i in $(seq 1 40); do echo \"log line $i\"; done\necho 'F1214 sift.cc:42] Check failed: boom' >&2\nexit 3",
+    );
+    let err = reconstruct(
+        &tmp.path().join("images"),
+        &tmp.path().join("out"),
+        &settings_for(colmap),
+        &Progress::new(),
+    )
+    .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        matches!(
+            err,
+            ReconstructError::Failed {
+                stage: "feature extraction",
+                ..
+            }
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("exit code 3")
+            && text.contains("Check failed: boom")
+            && text.contains("log line 40"),
+        "{text}"
+    );
+    assert!(
+        !text.contains("log line 5\n"),
+        "only the last lines are quoted: {text}"
+    );
+    assert!(tmp.path().join("out.failed.log").is_file());
+    assert!(
+        leftovers(tmp.path()).is_empty(),
+        "{:?}",
+        leftovers(tmp.path())
+    );
+}
+
+#[test]
+fn garbage_model_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let colmap = fake_colmap(
+        tmp.path(),
+        "head -c 300 /dev/urandom\nif [ \"$sub\" = mapper ]; then mkdir -p \"$out/0\"; for f in cameras images points3D; do printf 'garbage!!!' > \"$out/0/$f.bin\"; done; fi\nexit 0",
+    );
+    let err = reconstruct(
+        &tmp.path().join("images"),
+        &tmp.path().join("out"),
+        &settings_for(colmap),
+        &Progress::new(),
+    )
+    .unwrap_err();
+    assert!(matches!(err, ReconstructError::BadModel { .. }), "{err}");
+    assert!(err.to_string().contains("images.bin"), "{err}");
+    assert!(
+        leftovers(tmp.path()).is_empty(),
+        "{:?}",
+        leftovers(tmp.path())
+    );
+}
+
+#[test]
+fn mapper_without_a_model_says_what_to_try() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let colmap = fake_colmap(
+        tmp.path(),
+        "if [ \"$sub\" = mapper ]; then echo 'Finding good initial image pair'; echo '  => No good initial image pair found.'; echo 'ERROR: failed to create sparse model'; exit 1; fi\nexit 0",
+    );
+    let err = reconstruct(
+        &tmp.path().join("images"),
+        &tmp.path().join("out"),
+        &settings_for(colmap),
+        &Progress::new(),
+    )
+    .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        matches!(err, ReconstructError::MapperGaveUp { images: 3, .. }),
+        "{text}"
+    );
+    for words in [
+        "No good initial image pair found",
+        "more frames",
+        "exhaustive",
+        "max image size",
+    ] {
+        assert!(text.contains(words), "{words:?} missing in: {text}");
+    }
+}
+
+fn alive(pid: u32) -> bool {
+    // A zombie (state Z) counts as dead.
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => {
+            stat.rsplit(')')
+                .next()
+                .and_then(|s| s.split_whitespace().next())
+                != Some("Z")
+        }
+        Err(_) => false,
+    }
+}
+
+#[test]
+fn cancel_kills_the_hanging_process_group_promptly() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let pids = tmp.path().join("pids");
+    let colmap = fake_colmap(
+        tmp.path(),
+        &format!(
+            "echo 'Processed file [1/3]'\nsleep 1000 &\necho \"$$ $!\" > {}\nwait",
+            pids.display()
+        ),
+    );
+    let progress = Progress::new();
+    let watcher = progress.clone();
+    let images = tmp.path().join("images");
+    let out = tmp.path().join("out");
+    let handle =
+        std::thread::spawn(move || reconstruct(&images, &out, &settings_for(colmap), &progress));
+    let start = Instant::now();
+    while !pids.exists() && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let text = std::fs::read_to_string(&pids).unwrap();
+    let ids: Vec<u32> = text
+        .split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect();
+    assert_eq!(ids.len(), 2);
+    // the log was streamed into the progress before cancelling
+    let t = Instant::now();
+    while watcher.stage_text() != "feature extraction 1/3" && t.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(watcher.stage_text(), "feature extraction 1/3");
+    let cancelled_at = Instant::now();
+    watcher.cancel();
+    let result = handle.join().unwrap();
+    let took = cancelled_at.elapsed();
+    assert!(
+        matches!(result, Err(ReconstructError::Cancelled)),
+        "{result:?}"
+    );
+    assert!(took < Duration::from_secs(3), "cancel took {took:?}");
+    let t = Instant::now();
+    while ids.iter().any(|&p| alive(p)) && t.elapsed() < Duration::from_secs(2) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for pid in ids {
+        assert!(
+            !alive(pid),
+            "process {pid} of the group survived the cancel"
+        );
+    }
+    assert!(
+        leftovers(tmp.path()).is_empty(),
+        "{:?}",
+        leftovers(tmp.path())
+    );
+}
+
+/// A record count header followed by zero padding (enough bytes for the count).
+fn header_script(path: &str, count: u8, pad: usize) -> String {
+    format!("{{ printf '\\x{count:02x}\\x00\\x00\\x00\\x00\\x00\\x00\\x00'; head -c {pad} /dev/zero; }} > \"{path}\"")
+}
+
+#[test]
+fn largest_model_is_chosen_and_the_output_appears_whole() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let mut mapper = String::from("if [ \"$sub\" = mapper ]; then\n");
+    // model 0: 2 images 900 points; model 1: 3 images 10 points; model 2: 3 images 20 points
+    for (m, imgs, pts) in [(0, 2u8, 90u8), (1, 3, 10), (2, 3, 20)] {
+        mapper += &format!("mkdir -p \"$out/{m}\"; touch \"$out/{m}/cameras.bin\"\n");
+        mapper += &header_script(&format!("$out/{m}/images.bin"), imgs, 64 * imgs as usize);
+        mapper += "\n";
+        mapper += &header_script(&format!("$out/{m}/points3D.bin"), pts, 43 * pts as usize);
+        mapper += "\n";
+        mapper += &format!("echo 'Registering image #{m} ({imgs})'\n");
+    }
+    mapper += "fi\n";
+    let colmap = fake_colmap(
+        tmp.path(),
+        &format!(
+            "echo \"$sub\" >> {}/calls\n{mapper}exit 0",
+            tmp.path().display()
+        ),
+    );
+    let out = tmp.path().join("out");
+    // an older complete result is replaced
+    std::fs::create_dir_all(out.join("old")).unwrap();
+    let progress = Progress::new();
+    let settings = ColmapSettings {
+        matcher: MatcherChoice::Sequential,
+        ..settings_for(colmap)
+    };
+    let result = reconstruct(&tmp.path().join("images"), &out, &settings, &progress).unwrap();
+    assert_eq!(result.model_dir, out.join("sparse/2"));
+    assert_eq!(
+        (result.registered_images, result.points, result.models),
+        (3, 20, 3)
+    );
+    assert!(out.join("reconstruct.json").is_file() && out.join("colmap.log").is_file());
+    assert!(!out.join("old").exists());
+    assert_eq!(tourlabel::reconstruct::read_output(&out).unwrap(), result);
+    let calls = std::fs::read_to_string(tmp.path().join("calls")).unwrap();
+    assert_eq!(calls, "feature_extractor\nsequential_matcher\nmapper\n");
+    let log = std::fs::read_to_string(out.join("colmap.log")).unwrap();
+    assert!(
+        log.contains("--SiftExtraction.use_gpu 0") && log.contains("--ImageReader.single_camera 1"),
+        "{log}"
+    );
+    assert!(
+        log.contains("--SequentialMatching.overlap 10") && log.contains("SIMPLE_RADIAL"),
+        "{log}"
+    );
+    assert!(
+        progress
+            .stage_text()
+            .starts_with("done: 3/3 images, 20 points"),
+        "{}",
+        progress.stage_text()
+    );
+    let hidden: Vec<_> = leftovers(tmp.path())
+        .into_iter()
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "{hidden:?}");
+}
+
+/// Real COLMAP 3.8: 8 of the kitchen photos (every third) at 800 px do not give the mapper an
+/// initial pair. The error must say so and what to try.
+#[test]
+fn real_colmap_gives_up_on_eight_kitchen_frames_with_advice() {
+    let tmp = tempfile::tempdir().unwrap();
+    let images = tmp.path().join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    for i in (0..24).step_by(3) {
+        let src = shared(&format!("data/kitchen/{i:02}.jpg"));
+        let img = image::ImageReader::open(&src)
+            .unwrap()
+            .with_guessed_format()
+            .unwrap()
+            .decode()
+            .unwrap();
+        img.resize(800, 800, image::imageops::FilterType::Triangle)
+            .to_rgb8()
+            .save(images.join(format!("{i:02}.jpg")))
+            .unwrap();
+    }
+    let settings = ColmapSettings {
+        max_image_size: 800,
+        matcher: MatcherChoice::Exhaustive,
+        ..ColmapSettings::default()
+    };
+    let start = Instant::now();
+    let err = reconstruct(
+        &images,
+        &tmp.path().join("out"),
+        &settings,
+        &Progress::new(),
+    )
+    .unwrap_err();
+    println!(
+        "real COLMAP on 8 kitchen frames gave up after {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
+    let text = err.to_string();
+    assert!(
+        matches!(err, ReconstructError::MapperGaveUp { images: 8, .. }),
+        "{text}"
+    );
+    for words in [
+        "No good initial image pair found",
+        "more frames",
+        "higher resolution",
+        "exhaustive matching",
+    ] {
+        assert!(text.contains(words), "{words:?} missing in: {text}");
+    }
+    assert!(!tmp.path().join("out").exists());
+}
