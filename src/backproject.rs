@@ -3,18 +3,25 @@
 //! labels the subtitles mention, keeping per-point vote provenance. Not segmentation, not I/O of models.
 //!
 //! Rules, in the order they are applied to each observation (image, point2D index) of a track:
-//! 1. the image has no label map -> dropped as [`DropReason::MissingMap`];
-//! 2. the image or keypoint does not exist in the model -> [`DropReason::BadTrack`];
-//! 3. the keypoint (COLMAP pixel coordinates, centre of the top-left pixel at (0.5, 0.5)) is
+//! 1. the image is not in the model -> dropped as [`DropReason::BadTrack`];
+//! 2. the image has no label map -> [`DropReason::MissingMap`];
+//! 3. the keypoint does not exist -> [`DropReason::BadTrack`];
+//! 4. the keypoint (COLMAP pixel coordinates, centre of the top-left pixel at (0.5, 0.5)) is
 //!    scaled to the map: `col = floor(x * map_w / cam_w)`, `row = floor(y * map_h / cam_h)`;
 //!    outside the map -> [`DropReason::OutOfBounds`];
-//! 4. label 0 (unlabeled) carries no information -> [`DropReason::Unlabeled`] (it never votes);
-//! 5. a label the subtitle filter does not allow for that image -> [`DropReason::Filtered`];
-//! 6. otherwise the label gets one vote.
+//! 5. label 0 (unlabeled: the segmenter saw wall, floor or another class outside the table) is a
+//!    vote for unlabeled by default ([`BackprojectSettings::count_unlabeled`]); the subtitle filter
+//!    never drops it. With `count_unlabeled = false` it is dropped as [`DropReason::Unlabeled`]
+//!    ("no information"), which measured far worse on the synthetic room with noisy masks (one
+//!    stray label on a wall point wins), so it is only an option;
+//! 6. a label the subtitle filter does not allow for that image -> [`DropReason::Filtered`]
+//!    (dropped, not turned into an unlabeled vote);
+//! 7. otherwise the label gets one vote.
 //!
 //! The point takes the label with the most votes; a tie goes to the **smallest label id** among
-//! the tied labels (deterministic, independent of track order). A point whose winning label has
-//! fewer than `min_votes` votes (or no votes at all) stays unlabeled (0).
+//! the tied labels (deterministic, independent of track order; so a tie with unlabeled leaves
+//! the point unlabeled). A point whose winning label has fewer than `min_votes` votes (or no
+//! votes at all) stays unlabeled (0).
 
 use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
@@ -85,11 +92,16 @@ impl SubtitleFilter {
 pub struct BackprojectSettings {
     /// A point needs at least this many votes for its winning label, else it stays unlabeled.
     pub min_votes: u32,
+    /// Label 0 in a map is a vote for unlabeled (true) or no information (false).
+    pub count_unlabeled: bool,
 }
 
 impl Default for BackprojectSettings {
     fn default() -> Self {
-        Self { min_votes: 1 }
+        Self {
+            min_votes: 1,
+            count_unlabeled: true,
+        }
     }
 }
 
@@ -101,7 +113,7 @@ pub enum DropReason {
     Filtered,
     /// The keypoint falls outside the label map (or the camera has no size).
     OutOfBounds,
-    /// The label map says 0 (unlabeled) there.
+    /// The label map says 0 (unlabeled) there and unlabeled votes are not counted.
     Unlabeled,
     /// The image has no label map.
     MissingMap,
@@ -112,7 +124,8 @@ pub enum DropReason {
 /// Vote provenance of one 3D point: what the UI shows when the point is clicked.
 #[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
 pub struct PointVotes {
-    /// (label, votes), sorted by label id; only labels with at least one vote.
+    /// (label, votes), sorted by label id; only labels with at least one vote (label 0 when
+    /// unlabeled votes are counted).
     pub votes: Vec<(LabelId, u32)>,
     /// Observations that voted.
     pub used: u32,
@@ -245,6 +258,7 @@ struct ImageLookup<'a> {
 
 struct Prepared<'a> {
     images: HashMap<ImageId, ImageLookup<'a>>,
+    count_unlabeled: bool,
 }
 
 enum Outcome {
@@ -257,6 +271,7 @@ impl<'a> Prepared<'a> {
         reconstruction: &'a Reconstruction,
         maps: &'a IndexMap<ImageId, LabelImage>,
         filter: &SubtitleFilter,
+        count_unlabeled: bool,
     ) -> Self {
         let mut images = HashMap::with_capacity(reconstruction.images.len());
         for image in reconstruction.images.values() {
@@ -294,7 +309,10 @@ impl<'a> Prepared<'a> {
                 },
             );
         }
-        Prepared { images }
+        Prepared {
+            images,
+            count_unlabeled,
+        }
     }
 
     #[inline]
@@ -318,7 +336,11 @@ impl<'a> Prepared<'a> {
         let label = map.labels[row as usize * map.width as usize + col as usize];
         let pixel = [col, row];
         if label == 0 {
-            Outcome::Drop(DropReason::Unlabeled, Some(pixel), Some(UNLABELED))
+            if self.count_unlabeled {
+                Outcome::Vote(UNLABELED, pixel)
+            } else {
+                Outcome::Drop(DropReason::Unlabeled, Some(pixel), Some(UNLABELED))
+            }
         } else if !im.allowed[label as usize] {
             Outcome::Drop(DropReason::Filtered, Some(pixel), Some(label as LabelId))
         } else {
@@ -343,7 +365,7 @@ pub fn backproject(
     filter: &SubtitleFilter,
     settings: &BackprojectSettings,
 ) -> Backprojection {
-    let prepared = Prepared::new(reconstruction, maps, filter);
+    let prepared = Prepared::new(reconstruction, maps, filter, settings.count_unlabeled);
     let points: Vec<_> = reconstruction.points3d.values().collect();
     let (labels, votes): (Vec<LabelId>, Vec<PointVotes>) = points
         .par_iter()
@@ -369,10 +391,11 @@ pub fn explain_point(
     reconstruction: &Reconstruction,
     maps: &IndexMap<ImageId, LabelImage>,
     filter: &SubtitleFilter,
+    settings: &BackprojectSettings,
     point_id: crate::scene::Point3DId,
 ) -> Option<Vec<ObservationRecord>> {
     let point = reconstruction.points3d.get(&point_id)?;
-    let prepared = Prepared::new(reconstruction, maps, filter);
+    let prepared = Prepared::new(reconstruction, maps, filter, settings.count_unlabeled);
     let records = point
         .track
         .iter()
@@ -582,8 +605,14 @@ mod tests {
         let mut map = LabelImage::new(100, 50);
         map.set(10, 10, 2);
         let maps: IndexMap<_, _> = [(ImageId(1), map)].into_iter().collect();
-        let rec_ex =
-            explain_point(&rec, &maps, &SubtitleFilter::None, Point3DId(0)).unwrap_or_default();
+        let rec_ex = explain_point(
+            &rec,
+            &maps,
+            &SubtitleFilter::None,
+            &BackprojectSettings::default(),
+            Point3DId(0),
+        )
+        .unwrap_or_default();
         assert_eq!(rec_ex.len(), 3);
         assert_eq!(rec_ex[0].label, Some(2));
         assert_eq!(rec_ex[0].dropped, None);

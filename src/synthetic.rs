@@ -13,7 +13,8 @@ use rayon::prelude::*;
 
 use crate::labels::{LabelId, LabelTable, UNLABELED};
 use crate::scene::{
-    Camera, CameraId, Image, ImageId, Keypoint, LabelImage, Point3D, Point3DId, Reconstruction, TrackElement,
+    Camera, CameraId, Image, ImageId, Keypoint, LabelImage, Point3D, Point3DId, Reconstruction,
+    TrackElement,
 };
 
 /// What to generate. `Default` is the scene the demo and most tests use.
@@ -83,29 +84,131 @@ pub struct SyntheticScene {
     pub table: LabelTable,
 }
 
-fn b(name: &'static str, label: LabelId, min: [f64; 3], max: [f64; 3], color: [u8; 3]) -> Primitive {
-    Primitive { name, label, min: DVec3::from(min), max: DVec3::from(max), color }
+fn b(
+    name: &'static str,
+    label: LabelId,
+    min: [f64; 3],
+    max: [f64; 3],
+    color: [u8; 3],
+) -> Primitive {
+    Primitive {
+        name,
+        label,
+        min: DVec3::from(min),
+        max: DVec3::from(max),
+        color,
+    }
 }
 
 /// The furnished room: one object per final label, plus floor and walls.
 pub fn room() -> Vec<Primitive> {
     vec![
-        b("floor", UNLABELED, [-3.0, -2.5, -0.1], [3.0, 2.5, 0.0], [150, 140, 125]),
-        b("wall west", UNLABELED, [-3.1, -2.5, 0.0], [-3.0, 2.5, 2.5], [220, 215, 205]),
-        b("wall east", UNLABELED, [3.0, -2.5, 0.0], [3.1, 2.5, 2.5], [215, 220, 210]),
-        b("wall south", UNLABELED, [-3.0, -2.6, 0.0], [3.0, -2.5, 2.5], [210, 210, 220]),
-        b("wall north", UNLABELED, [-3.0, 2.5, 0.0], [3.0, 2.6, 2.5], [225, 218, 200]),
-        b("rug", 11, [-1.2, -0.9, 0.0], [0.8, 0.6, 0.02], [120, 40, 50]),
-        b("table", 3, [-0.6, -0.4, 0.02], [0.4, 0.2, 0.75], [140, 95, 60]),
+        b(
+            "floor",
+            UNLABELED,
+            [-3.0, -2.5, -0.1],
+            [3.0, 2.5, 0.0],
+            [150, 140, 125],
+        ),
+        b(
+            "wall west",
+            UNLABELED,
+            [-3.1, -2.5, 0.0],
+            [-3.0, 2.5, 2.5],
+            [220, 215, 205],
+        ),
+        b(
+            "wall east",
+            UNLABELED,
+            [3.0, -2.5, 0.0],
+            [3.1, 2.5, 2.5],
+            [215, 220, 210],
+        ),
+        b(
+            "wall south",
+            UNLABELED,
+            [-3.0, -2.6, 0.0],
+            [3.0, -2.5, 2.5],
+            [210, 210, 220],
+        ),
+        b(
+            "wall north",
+            UNLABELED,
+            [-3.0, 2.5, 0.0],
+            [3.0, 2.6, 2.5],
+            [225, 218, 200],
+        ),
+        b(
+            "rug",
+            11,
+            [-1.2, -0.9, 0.0],
+            [0.8, 0.6, 0.02],
+            [120, 40, 50],
+        ),
+        b(
+            "table",
+            3,
+            [-0.6, -0.4, 0.02],
+            [0.4, 0.2, 0.75],
+            [140, 95, 60],
+        ),
         b("chair", 4, [0.6, -0.3, 0.0], [1.1, 0.2, 0.9], [90, 70, 50]),
-        b("bed", 1, [-2.9, 0.6, 0.0], [-1.1, 2.4, 0.55], [200, 200, 230]),
-        b("pillow", 8, [-2.6, 1.6, 0.55], [-1.8, 2.3, 0.7], [240, 240, 240]),
-        b("cabinet", 5, [1.8, 1.9, 0.0], [2.9, 2.45, 1.2], [160, 120, 80]),
-        b("shelf", 2, [2.55, -1.5, 0.0], [2.95, 0.5, 1.8], [110, 80, 55]),
-        b("lamp", 6, [-0.9, 1.9, 0.0], [-0.7, 2.1, 1.6], [230, 220, 150]),
-        b("screen", 7, [-0.5, -2.5, 1.0], [0.7, -2.44, 1.7], [30, 30, 35]),
-        b("painting", 9, [-3.0, -1.6, 1.2], [-2.96, -0.4, 1.9], [70, 110, 160]),
-        b("clock", 10, [0.2, 2.46, 1.8], [0.6, 2.5, 2.2], [245, 245, 235]),
+        b(
+            "bed",
+            1,
+            [-2.9, 0.6, 0.0],
+            [-1.1, 2.4, 0.55],
+            [200, 200, 230],
+        ),
+        b(
+            "pillow",
+            8,
+            [-2.6, 1.6, 0.55],
+            [-1.8, 2.3, 0.7],
+            [240, 240, 240],
+        ),
+        b(
+            "cabinet",
+            5,
+            [1.8, 1.9, 0.0],
+            [2.9, 2.45, 1.2],
+            [160, 120, 80],
+        ),
+        b(
+            "shelf",
+            2,
+            [2.55, -1.5, 0.0],
+            [2.95, 0.5, 1.8],
+            [110, 80, 55],
+        ),
+        b(
+            "lamp",
+            6,
+            [-0.9, 1.9, 0.0],
+            [-0.7, 2.1, 1.6],
+            [230, 220, 150],
+        ),
+        b(
+            "screen",
+            7,
+            [-0.5, -2.5, 1.0],
+            [0.7, -2.44, 1.7],
+            [30, 30, 35],
+        ),
+        b(
+            "painting",
+            9,
+            [-3.0, -1.6, 1.2],
+            [-2.96, -0.4, 1.9],
+            [70, 110, 160],
+        ),
+        b(
+            "clock",
+            10,
+            [0.2, 2.46, 1.8],
+            [0.6, 2.5, 2.2],
+            [245, 245, 235],
+        ),
     ]
 }
 
@@ -163,19 +266,46 @@ pub fn generate(config: &SyntheticConfig) -> SyntheticScene {
     let table = LabelTable::builtin();
     let (w, h) = (config.width, config.height);
     let f = 0.6 * w as f64;
-    let camera = Camera::pinhole(CameraId(1), w as u64, h as u64, f, f, w as f64 / 2.0, h as f64 / 2.0);
+    let camera = Camera::pinhole(
+        CameraId(1),
+        w as u64,
+        h as u64,
+        f,
+        f,
+        w as f64 / 2.0,
+        h as f64 / 2.0,
+    );
 
     // Cameras on a jittered circle inside the room, looking across it.
     let mut images: IndexMap<ImageId, Image> = IndexMap::new();
     for k in 0..config.num_images {
-        let angle = std::f64::consts::TAU * k as f64 / config.num_images as f64 + rng.random_range(-0.05..0.05);
+        let angle = std::f64::consts::TAU * k as f64 / config.num_images as f64
+            + rng.random_range(-0.05..0.05);
         let radius = 1.9 + rng.random_range(-0.1..0.1);
-        let centre = DVec3::new(radius * angle.cos(), radius * 0.8 * angle.sin(), 1.5 + rng.random_range(-0.1..0.1));
-        let target = DVec3::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), 1.0);
+        let centre = DVec3::new(
+            radius * angle.cos(),
+            radius * 0.8 * angle.sin(),
+            1.5 + rng.random_range(-0.1..0.1),
+        );
+        let target = DVec3::new(
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.3..0.3),
+            1.0,
+        );
         let (rotation, translation) = look_at(centre, target);
         let id = ImageId(k as u32 + 1);
         let name = format!("frame_{:04}.png", k + 1);
-        images.insert(id, Image { id, rotation, translation, camera_id: camera.id, name, keypoints: Vec::new() });
+        images.insert(
+            id,
+            Image {
+                id,
+                rotation,
+                translation,
+                camera_id: camera.id,
+                name,
+                keypoints: Vec::new(),
+            },
+        );
     }
 
     let project = |im: &Image, p: DVec3| -> Option<DVec2> {
@@ -183,7 +313,10 @@ pub fn generate(config: &SyntheticConfig) -> SyntheticScene {
         if c.z <= 1e-6 {
             return None;
         }
-        let px = DVec2::new(f * c.x / c.z + w as f64 / 2.0, f * c.y / c.z + h as f64 / 2.0);
+        let px = DVec2::new(
+            f * c.x / c.z + w as f64 / 2.0,
+            f * c.y / c.z + h as f64 / 2.0,
+        );
         (px.x >= 0.0 && px.y >= 0.0 && px.x < w as f64 && px.y < h as f64).then_some(px)
     };
 
@@ -197,7 +330,11 @@ pub fn generate(config: &SyntheticConfig) -> SyntheticScene {
             let mut map = LabelImage::new(w, h);
             for y in 0..h {
                 for x in 0..w {
-                    let ray_cam = DVec3::new((x as f64 + 0.5 - w as f64 / 2.0) / f, (y as f64 + 0.5 - h as f64 / 2.0) / f, 1.0);
+                    let ray_cam = DVec3::new(
+                        (x as f64 + 0.5 - w as f64 / 2.0) / f,
+                        (y as f64 + 0.5 - h as f64 / 2.0) / f,
+                        1.0,
+                    );
                     let dir = to_world * ray_cam;
                     if let Some((_, i)) = cast(&prims, centre, dir) {
                         map.set(x, y, prims[i].label as u8);
@@ -252,11 +389,26 @@ pub fn generate(config: &SyntheticConfig) -> SyntheticScene {
         let mut track = Vec::with_capacity(obs.len());
         for (image_id, px) in obs {
             if let Some(im) = images.get_mut(&image_id) {
-                track.push(TrackElement { image_id, point2d_idx: im.keypoints.len() as u32 });
-                im.keypoints.push(Keypoint { xy: px, point3d_id: Some(id) });
+                track.push(TrackElement {
+                    image_id,
+                    point2d_idx: im.keypoints.len() as u32,
+                });
+                im.keypoints.push(Keypoint {
+                    xy: px,
+                    point3d_id: Some(id),
+                });
             }
         }
-        points3d.insert(id, Point3D { id, xyz: *p, rgb, error: 0.0, track });
+        points3d.insert(
+            id,
+            Point3D {
+                id,
+                xyz: *p,
+                rgb,
+                error: 0.0,
+                track,
+            },
+        );
         point_labels.push(prims[*prim].label);
     }
 
@@ -264,15 +416,25 @@ pub fn generate(config: &SyntheticConfig) -> SyntheticScene {
     for im in images.values_mut() {
         let extra = (im.keypoints.len() as f64 * config.unmatched_keypoint_share).round() as usize;
         for _ in 0..extra {
-            let xy = DVec2::new(rng.random_range(0.0..w as f64), rng.random_range(0.0..h as f64));
-            im.keypoints.push(Keypoint { xy, point3d_id: None });
+            let xy = DVec2::new(
+                rng.random_range(0.0..w as f64),
+                rng.random_range(0.0..h as f64),
+            );
+            im.keypoints.push(Keypoint {
+                xy,
+                point3d_id: None,
+            });
         }
     }
 
     let mut cameras = IndexMap::new();
     cameras.insert(camera.id, camera);
     SyntheticScene {
-        reconstruction: Reconstruction { cameras, images, points3d },
+        reconstruction: Reconstruction {
+            cameras,
+            images,
+            points3d,
+        },
         point_labels,
         label_images,
         primitives: prims,
@@ -285,7 +447,13 @@ mod tests {
     use super::*;
 
     fn small() -> SyntheticConfig {
-        SyntheticConfig { num_images: 12, width: 160, height: 120, points_per_m2: 60.0, ..Default::default() }
+        SyntheticConfig {
+            num_images: 12,
+            width: 160,
+            height: 120,
+            points_per_m2: 60.0,
+            ..Default::default()
+        }
     }
 
     #[test]
@@ -362,6 +530,9 @@ mod default_scene_tests {
         }
         eprintln!("label counts: {counts:?}");
         assert!(counts.iter().all(|&c| c >= 10), "{counts:?}");
-        assert!(stats.points > 5_000 && stats.mean_track_length > 3.0, "{stats:?}");
+        assert!(
+            stats.points > 5_000 && stats.mean_track_length > 3.0,
+            "{stats:?}"
+        );
     }
 }
