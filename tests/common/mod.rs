@@ -2,6 +2,8 @@
 //! fixtures built once per run (one file per area below).
 #![allow(dead_code)]
 
+pub mod ply;
+
 use std::path::{Path, PathBuf};
 
 /// The project root (where Cargo.toml is).
