@@ -482,6 +482,7 @@ pub fn load_label_maps(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::scene::{Camera, CameraId, CameraModel, Image, Keypoint, Point3D, Point3DId};

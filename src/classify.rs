@@ -225,6 +225,7 @@ pub fn blend_recovery_share(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -7,6 +7,7 @@ pub mod backproject;
 pub mod classify;
 pub mod io;
 pub mod labels;
+pub mod methods;
 pub mod progress;
 pub mod reconstruct;
 pub mod scene;

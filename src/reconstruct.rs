@@ -712,6 +712,7 @@ fn count_records(dir: &Path, stem: &str, lines_per_record: usize) -> Result<u64,
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

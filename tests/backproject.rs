@@ -2,6 +2,8 @@
 //! under randomised mask pixels, the subtitle filters dropping exactly the unmentioned labels,
 //! provenance that accounts for every observation, and label maps at another resolution.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::collections::{BTreeSet, HashMap};

@@ -2,6 +2,8 @@
 //! cancel of the process group, model choice, no half-written output), and one real COLMAP
 //! failure on 8 kitchen frames that must say what to do.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::path::{Path, PathBuf};

@@ -1,0 +1,389 @@
+//! The paper's four method combinations as core functions over explicit inputs:
+//! {csail, ovseg} x {colour classification of a model built from overlay frames ("-colmap"),
+//! back-projection of label maps onto the model of the original frames ("-bp")}, and the result
+//! folder each writes (`<method>.ply`, `<method>.labels.txt`, `summary.json`). Not the tour
+//! bookkeeping (which model, which masks, caching): the caller passes those paths.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::backproject::{
+    backproject, labelled_cloud, BackprojectSettings, Backprojection, SubtitleFilter,
+};
+use crate::classify::{ColorClassifier, PreparedClassifier};
+use crate::labels::{LabelId, LabelTable};
+use crate::progress::Progress;
+use crate::reconstruct::StageTiming;
+use crate::scene::{ImageId, LabelImage, Reconstruction};
+
+/// Errors of running a method.
+#[derive(Debug, thiserror::Error)]
+pub enum MethodError {
+    #[error(
+        "unknown method {0:?}: expected csail-colmap, csail-bp, ovseg-colmap, ovseg-bp or all"
+    )]
+    UnknownMethod(String),
+    #[error(transparent)]
+    Backproject(#[from] crate::backproject::BackprojectError),
+    #[error("cannot write {path}: {reason}")]
+    Write { path: PathBuf, reason: String },
+    #[error("cancelled")]
+    Cancelled,
+}
+
+/// Which 2D segmenter made the labels: the paper's closed-set (CSAIL's ADE20K models) or
+/// open-vocabulary (OVSeg) role.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum SegmenterRole {
+    Csail,
+    Ovseg,
+}
+
+/// How 2D labels reach the 3D points.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Approach {
+    /// COLMAP on the overlay frames, then colour classification of the points.
+    ColmapOnOverlays,
+    /// Back-projection onto the model of the original frames.
+    Backprojection,
+}
+
+/// One of the four methods.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub struct Method {
+    pub segmenter: SegmenterRole,
+    pub approach: Approach,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [
+        Method {
+            segmenter: SegmenterRole::Csail,
+            approach: Approach::ColmapOnOverlays,
+        },
+        Method {
+            segmenter: SegmenterRole::Csail,
+            approach: Approach::Backprojection,
+        },
+        Method {
+            segmenter: SegmenterRole::Ovseg,
+            approach: Approach::ColmapOnOverlays,
+        },
+        Method {
+            segmenter: SegmenterRole::Ovseg,
+            approach: Approach::Backprojection,
+        },
+    ];
+
+    /// "csail-colmap", "csail-bp", "ovseg-colmap", "ovseg-bp" (also the results folder name).
+    pub fn name(self) -> &'static str {
+        match (self.segmenter, self.approach) {
+            (SegmenterRole::Csail, Approach::ColmapOnOverlays) => "csail-colmap",
+            (SegmenterRole::Csail, Approach::Backprojection) => "csail-bp",
+            (SegmenterRole::Ovseg, Approach::ColmapOnOverlays) => "ovseg-colmap",
+            (SegmenterRole::Ovseg, Approach::Backprojection) => "ovseg-bp",
+        }
+    }
+
+    /// Parse a `--method` value; "all" gives the four.
+    pub fn parse_list(text: &str) -> Result<Vec<Method>, MethodError> {
+        let mut out = Vec::new();
+        for part in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            if part == "all" {
+                out.extend(Method::ALL);
+            } else {
+                let m = Method::ALL
+                    .into_iter()
+                    .find(|m| m.name() == part)
+                    .ok_or_else(|| MethodError::UnknownMethod(part.to_string()))?;
+                out.push(m);
+            }
+        }
+        out.sort();
+        out.dedup();
+        if out.is_empty() {
+            return Err(MethodError::UnknownMethod(text.to_string()));
+        }
+        Ok(out)
+    }
+}
+
+/// What `summary.json` of a result folder holds.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MethodSummary {
+    pub method: String,
+    /// The COLMAP model the points come from.
+    pub model_dir: PathBuf,
+    pub points: usize,
+    pub images: usize,
+    /// Points per label name (every label of the table, zeros included).
+    pub label_counts: BTreeMap<String, usize>,
+    /// Method settings (classifier, or filter kind and vote settings, masks folder).
+    pub settings: serde_json::Value,
+    /// Wall time per stage, in order.
+    pub timings: Vec<StageTiming>,
+    /// Back-projection only: observations used, and dropped per reason, over all points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observations: Option<BTreeMap<String, u64>>,
+}
+
+/// Paths of a method's result folder.
+pub fn result_paths(out_dir: &Path, method: &str) -> (PathBuf, PathBuf, PathBuf) {
+    (
+        out_dir.join(format!("{method}.ply")),
+        out_dir.join(format!("{method}.labels.txt")),
+        out_dir.join("summary.json"),
+    )
+}
+
+fn label_counts(labels: &[LabelId], table: &LabelTable) -> BTreeMap<String, usize> {
+    let mut counts: BTreeMap<String, usize> =
+        table.labels().iter().map(|l| (l.name.clone(), 0)).collect();
+    for &l in labels {
+        *counts.entry(table.name(l)).or_insert(0) += 1;
+    }
+    counts
+}
+
+/// Write `<method>.ply` (label colours, label ids, points3D order), `<method>.labels.txt` (one
+/// label id per line, same order) and `summary.json`, each atomically; summary.json last, so its
+/// presence marks a complete result.
+fn write_results(
+    out_dir: &Path,
+    reconstruction: &Reconstruction,
+    labels: &[LabelId],
+    table: &LabelTable,
+    summary: &MethodSummary,
+) -> Result<(), MethodError> {
+    let (ply, txt, json) = result_paths(out_dir, &summary.method);
+    let write_err = |path: &Path, reason: String| MethodError::Write {
+        path: path.to_path_buf(),
+        reason,
+    };
+    std::fs::create_dir_all(out_dir).map_err(|e| write_err(out_dir, e.to_string()))?;
+    let _ = std::fs::remove_file(&json);
+    let cloud = labelled_cloud(reconstruction, labels, table);
+    crate::io::ply::write_ply_path(&ply, &cloud).map_err(|e| write_err(&ply, e.to_string()))?;
+    let mut text = String::with_capacity(labels.len() * 3);
+    for l in labels {
+        text.push_str(&l.to_string());
+        text.push('\n');
+    }
+    crate::io::atomic::write_bytes_atomic(&txt, text.as_bytes())
+        .map_err(|e| write_err(&txt, e.to_string()))?;
+    let body = serde_json::to_vec_pretty(summary).map_err(|e| write_err(&json, e.to_string()))?;
+    crate::io::atomic::write_bytes_atomic(&json, &body)
+        .map_err(|e| write_err(&json, e.to_string()))?;
+    Ok(())
+}
+
+/// A "-bp" method: back-project `maps` onto `reconstruction` (read from `model_dir`) and write
+/// the result folder. `timings` are earlier stages (e.g. reading the model) to record first.
+#[allow(clippy::too_many_arguments)]
+pub fn run_backprojection(
+    method: &str,
+    reconstruction: &Reconstruction,
+    model_dir: &Path,
+    maps: &indexmap::IndexMap<ImageId, LabelImage>,
+    masks_dir: &Path,
+    filter: &SubtitleFilter,
+    settings: &BackprojectSettings,
+    table: &LabelTable,
+    out_dir: &Path,
+    mut timings: Vec<StageTiming>,
+    progress: &Progress,
+) -> Result<(Backprojection, MethodSummary), MethodError> {
+    progress.stage(format!("{method}: back-projection"));
+    progress.check().map_err(|_| MethodError::Cancelled)?;
+    let t = Instant::now();
+    let bp = backproject(reconstruction, maps, filter, settings);
+    timings.push(StageTiming {
+        stage: "back-projection".into(),
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    progress.check().map_err(|_| MethodError::Cancelled)?;
+    let mut observations: BTreeMap<String, u64> = BTreeMap::new();
+    for v in &bp.votes {
+        for (k, n) in [
+            ("used", v.used),
+            ("dropped-filtered", v.dropped_filtered),
+            ("dropped-out-of-bounds", v.dropped_out_of_bounds),
+            ("dropped-unlabeled", v.dropped_unlabeled),
+            ("dropped-missing-map", v.dropped_missing_map),
+            ("dropped-bad-track", v.dropped_bad_track),
+        ] {
+            *observations.entry(k.to_string()).or_insert(0) += u64::from(n);
+        }
+    }
+    let tied = bp.votes.iter().filter(|v| v.tied).count();
+    let allowed = match filter {
+        SubtitleFilter::None => serde_json::Value::Null,
+        SubtitleFilter::WholeVideo(set) => {
+            serde_json::json!(set.iter().map(|&l| table.name(l)).collect::<Vec<_>>())
+        }
+        SubtitleFilter::PerImage(per) => serde_json::json!(per.len()),
+    };
+    let mut summary = MethodSummary {
+        method: method.to_string(),
+        model_dir: model_dir.to_path_buf(),
+        points: reconstruction.points3d.len(),
+        images: reconstruction.images.len(),
+        label_counts: label_counts(&bp.labels, table),
+        settings: serde_json::json!({
+            "approach": "back-projection",
+            "masks_dir": masks_dir,
+            "label_maps": maps.len(),
+            "subtitle_filter": filter.kind(),
+            "allowed": allowed,
+            "min_votes": settings.min_votes,
+            "count_unlabeled": settings.count_unlabeled,
+            "tie_rule": "smallest label id",
+            "tied_points": tied,
+        }),
+        timings,
+        observations: Some(observations),
+    };
+    let t = Instant::now();
+    write_results(out_dir, reconstruction, &bp.labels, table, &summary)?;
+    summary.timings.push(StageTiming {
+        stage: "writing results".into(),
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    // rewrite the summary with the write time (the files above are already complete)
+    let (_, _, json) = result_paths(out_dir, method);
+    let body = serde_json::to_vec_pretty(&summary).map_err(|e| MethodError::Write {
+        path: json.clone(),
+        reason: e.to_string(),
+    })?;
+    crate::io::atomic::write_bytes_atomic(&json, &body).map_err(|e| MethodError::Write {
+        path: json.clone(),
+        reason: e.to_string(),
+    })?;
+    Ok((bp, summary))
+}
+
+/// A "-colmap" method: classify the colours of the points of a model built from overlay frames.
+pub fn run_overlay_classification(
+    method: &str,
+    reconstruction: &Reconstruction,
+    model_dir: &Path,
+    classifier: ColorClassifier,
+    table: &LabelTable,
+    out_dir: &Path,
+    mut timings: Vec<StageTiming>,
+    progress: &Progress,
+) -> Result<(Vec<LabelId>, MethodSummary), MethodError> {
+    progress.stage(format!("{method}: colour classification"));
+    progress.check().map_err(|_| MethodError::Cancelled)?;
+    let t = Instant::now();
+    let colors: Vec<[u8; 3]> = reconstruction.points3d.values().map(|p| p.rgb).collect();
+    let labels = PreparedClassifier::new(classifier, table).classify_all(&colors);
+    timings.push(StageTiming {
+        stage: "colour classification".into(),
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    let summary = MethodSummary {
+        method: method.to_string(),
+        model_dir: model_dir.to_path_buf(),
+        points: reconstruction.points3d.len(),
+        images: reconstruction.images.len(),
+        label_counts: label_counts(&labels, table),
+        settings: serde_json::json!({ "approach": "colmap-on-overlays", "classifier": classifier }),
+        timings,
+        observations: None,
+    };
+    write_results(out_dir, reconstruction, &labels, table, &summary)?;
+    Ok((labels, summary))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::synthetic::{generate, SyntheticConfig};
+
+    #[test]
+    fn method_names_parse() {
+        assert_eq!(Method::parse_list("all").unwrap().len(), 4);
+        let two = Method::parse_list("ovseg-bp,csail-colmap").unwrap();
+        assert_eq!(
+            two.iter().map(|m| m.name()).collect::<Vec<_>>(),
+            ["csail-colmap", "ovseg-bp"]
+        );
+        assert!(Method::parse_list("csail")
+            .unwrap_err()
+            .to_string()
+            .contains("csail-bp"));
+    }
+
+    #[test]
+    fn result_folders_line_up_with_the_model() {
+        let s = generate(&SyntheticConfig {
+            num_images: 8,
+            ..SyntheticConfig::default()
+        });
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("csail-bp");
+        let (bp, summary) = run_backprojection(
+            "csail-bp",
+            &s.reconstruction,
+            Path::new("model"),
+            &s.label_images,
+            Path::new("masks"),
+            &SubtitleFilter::None,
+            &BackprojectSettings::default(),
+            &s.table,
+            &out,
+            Vec::new(),
+            &Progress::new(),
+        )
+        .unwrap();
+        assert_eq!(bp.labels, s.point_labels);
+        let cloud = crate::io::ply::read_ply_path(&out.join("csail-bp.ply")).unwrap();
+        assert_eq!(cloud.labels.as_deref(), Some(&s.point_labels[..]));
+        assert_eq!(cloud.len(), s.reconstruction.points3d.len());
+        let txt = std::fs::read_to_string(out.join("csail-bp.labels.txt")).unwrap();
+        let ids: Vec<LabelId> = txt.lines().map(|l| l.parse().unwrap()).collect();
+        assert_eq!(ids, s.point_labels);
+        let back: MethodSummary =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(back, summary);
+        assert_eq!(
+            summary.label_counts.values().sum::<usize>(),
+            s.point_labels.len()
+        );
+        assert_eq!(
+            summary
+                .timings
+                .iter()
+                .map(|t| t.stage.as_str())
+                .collect::<Vec<_>>(),
+            ["back-projection", "writing results"]
+        );
+
+        let out2 = dir.path().join("csail-colmap");
+        let (labels, summary2) = run_overlay_classification(
+            "csail-colmap",
+            &s.reconstruction,
+            Path::new("model"),
+            ColorClassifier::Cosine,
+            &s.table,
+            &out2,
+            Vec::new(),
+            &Progress::new(),
+        )
+        .unwrap();
+        assert_eq!(labels.len(), s.point_labels.len());
+        assert_eq!(summary2.settings["classifier"]["kind"], "cosine");
+        assert!(out2.join("csail-colmap.ply").is_file());
+    }
+}
