@@ -6,11 +6,15 @@
 pub mod backproject;
 pub mod classify;
 pub mod io;
+pub mod keywords;
 pub mod labels;
 pub mod methods;
 pub mod progress;
 pub mod reconstruct;
 pub mod scene;
+pub mod subtitles;
 pub mod synthetic;
+pub mod tour;
+pub mod video;
 
 pub mod cli;
