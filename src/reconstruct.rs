@@ -33,6 +33,7 @@ pub enum MatcherChoice {
 
 /// Settings of a COLMAP run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct ColmapSettings {
     /// The `colmap` program: a name looked up on PATH or a path (e.g. a CUDA build).
     pub colmap: PathBuf,

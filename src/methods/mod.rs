@@ -1,8 +1,9 @@
 //! The paper's four method combinations as core functions over explicit inputs:
 //! {csail, ovseg} x {colour classification of a model built from overlay frames ("-colmap"),
 //! back-projection of label maps onto the model of the original frames ("-bp")}, and the result
-//! folder each writes (`<method>.ply`, `<method>.labels.txt`, `summary.json`). Not the tour
-//! bookkeeping (which model, which masks, caching): the caller passes those paths.
+//! folder each writes (`<method>.ply`, `<method>.labels.txt`, `summary.json`); and the same as
+//! tour steps (which model, which masks, cached reconstructions). Not segmentation: the tour's
+//! masks/ and overlays/ must exist.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -30,6 +31,32 @@ pub enum MethodError {
     Write { path: PathBuf, reason: String },
     #[error("cancelled")]
     Cancelled,
+    #[error(transparent)]
+    Tour(#[from] crate::tour::TourError),
+    #[error(transparent)]
+    Reconstruct(#[from] crate::reconstruct::ReconstructError),
+    // STEPS-PENDING-COLMAP-IO #[error(transparent)]
+    // STEPS-PENDING-COLMAP-IO Model(#[from] crate::io::colmap::ColmapError),
+    #[error("unknown reconstruction input {0:?}: expected original or overlay:SEGMENTER")]
+    UnknownInput(String),
+    #[error("tour {tour}: no label maps in {dir} for {method}: run `tourlabel segment {tour} --segmenter {segmenter}` first")]
+    NoMasks {
+        tour: PathBuf,
+        dir: PathBuf,
+        method: String,
+        segmenter: String,
+    },
+    #[error("tour {tour}: no overlay frames in {dir} for {method}: run `tourlabel segment {tour} --segmenter {segmenter}` (it writes overlays) first")]
+    NoOverlays {
+        tour: PathBuf,
+        dir: PathBuf,
+        method: String,
+        segmenter: String,
+    },
+    #[error("tour {tour}: the subtitle filter needs keywords.json: run `tourlabel keywords {tour}` first, or use --filter none")]
+    NoKeywords { tour: PathBuf },
+    #[error("tour {tour}: [colmap] settings in tour.toml: {reason}")]
+    ColmapSettings { tour: PathBuf, reason: String },
 }
 
 /// Which 2D segmenter made the labels: the paper's closed-set (CSAIL's ADE20K models) or
@@ -62,6 +89,16 @@ pub enum Approach {
 pub struct Method {
     pub segmenter: SegmenterRole,
     pub approach: Approach,
+}
+
+impl SegmenterRole {
+    /// The segmenter's folder name under masks/ and overlays/.
+    pub fn dir_name(self) -> &'static str {
+        match self {
+            SegmenterRole::Csail => "csail",
+            SegmenterRole::Ovseg => "ovseg",
+        }
+    }
 }
 
 impl Method {
@@ -304,6 +341,8 @@ pub fn run_overlay_classification(
     write_results(out_dir, reconstruction, &labels, table, &summary)?;
     Ok((labels, summary))
 }
+
+// STEPS-PENDING-COLMAP-IO pub mod steps;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]

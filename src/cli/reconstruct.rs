@@ -1,0 +1,102 @@
+//! `tourlabel reconstruct TOUR [--input original|overlay:SEG]`: run COLMAP on the tour's frames
+//! (or a segmenter's overlay frames) into TOUR/colmap/<variant>/, skipped when nothing changed.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+use crate::methods::{reconstruct_step, tour_colmap_settings, ReconstructInput};
+use crate::reconstruct::{ColmapSettings, MatcherChoice};
+use crate::tour::{StepOutcome, Tour};
+
+/// COLMAP options shared by `reconstruct` and `run` (each overrides tour.toml's `[colmap]`).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ColmapArgs {
+    /// The colmap program to run (default `colmap` on PATH), e.g. a CUDA build.
+    #[arg(long = "colmap-bin")]
+    pub colmap_bin: Option<PathBuf>,
+    /// Use COLMAP's GPU SIFT (needs a CUDA build).
+    #[arg(long)]
+    pub gpu: bool,
+    /// Longer image side for SIFT, in pixels (COLMAP's default 1600).
+    #[arg(long)]
+    pub max_image_size: Option<u32>,
+    /// auto (exhaustive below 30 images, else sequential), sequential or exhaustive.
+    #[arg(long, value_parser = parse_matcher)]
+    pub matcher: Option<MatcherChoice>,
+    /// Neighbours each frame is matched with by the sequential matcher (default 10).
+    #[arg(long)]
+    pub overlap: Option<u32>,
+    /// COLMAP camera model (default SIMPLE_RADIAL).
+    #[arg(long)]
+    pub camera_model: Option<String>,
+}
+
+fn parse_matcher(text: &str) -> Result<MatcherChoice, String> {
+    match text {
+        "auto" => Ok(MatcherChoice::Auto),
+        "sequential" => Ok(MatcherChoice::Sequential),
+        "exhaustive" => Ok(MatcherChoice::Exhaustive),
+        other => Err(format!("{other:?}: expected auto, sequential or exhaustive")),
+    }
+}
+
+impl ColmapArgs {
+    /// `base` with the options given on the command line.
+    pub fn apply(&self, mut base: ColmapSettings) -> ColmapSettings {
+        if let Some(p) = &self.colmap_bin {
+            base.colmap = p.clone();
+        }
+        if self.gpu {
+            base.use_gpu = true;
+        }
+        if let Some(s) = self.max_image_size {
+            base.max_image_size = s;
+        }
+        if let Some(m) = self.matcher {
+            base.matcher = m;
+        }
+        if let Some(o) = self.overlap {
+            base.sequential_overlap = o;
+        }
+        if let Some(c) = &self.camera_model {
+            base.camera_model = c.clone();
+        }
+        base
+    }
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReconstructArgs {
+    /// The tour folder (after `frames`; for overlays after `segment`).
+    pub tour: PathBuf,
+    /// Which frames: `original` (frames/) or `overlay:SEGMENTER` (overlays/SEGMENTER/).
+    #[arg(long, default_value = "original")]
+    pub input: String,
+    #[command(flatten)]
+    pub colmap: ColmapArgs,
+}
+
+pub fn run(args: &ReconstructArgs) -> Result<()> {
+    let tour = Tour::open(&args.tour)?;
+    let input = ReconstructInput::parse(&args.input)?;
+    let settings = args.colmap.apply(tour_colmap_settings(&tour)?);
+    let (outcome, done) = super::frames::with_progress_bar(|p| reconstruct_step(&tour, &input, &settings, p))?;
+    let verb = match outcome {
+        StepOutcome::Ran => "reconstructed",
+        StepOutcome::Skipped => "up to date (inputs unchanged):",
+    };
+    println!(
+        "{verb} {}/{} images, {} points ({} model(s), {:?} matching) -> {}",
+        done.registered_images,
+        done.input_images,
+        done.points,
+        done.models,
+        done.matcher,
+        done.model_dir.display()
+    );
+    for t in &done.timings {
+        println!("  {:<20} {:>8.1} s", t.stage, t.seconds);
+    }
+    Ok(())
+}

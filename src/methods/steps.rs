@@ -1,0 +1,241 @@
+//! The method combinations as tour steps: which model (the tour's own, or a cached COLMAP run
+//! of frames/ or overlays/<segmenter>/), which masks, which subtitle filter (keywords.json), and
+//! results/<method>/. Segmentation itself is not run here.
+
+use std::collections::{BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use super::{run_backprojection, run_overlay_classification, Approach, Method, MethodError, MethodSummary};
+use crate::backproject::{load_label_maps, BackprojectSettings, SubtitleFilter};
+use crate::classify::ColorClassifier;
+use crate::keywords::KeywordsFile;
+use crate::labels::LabelId;
+use crate::progress::Progress;
+use crate::reconstruct::{check_images, read_output, reconstruct, ColmapSettings, ReconstructOutput, StageTiming};
+use crate::scene::Reconstruction;
+use crate::tour::{InputHasher, StepOutcome, Tour};
+
+/// Which frames a reconstruction is built from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ReconstructInput {
+    /// frames/ (shared by both back-projection methods)
+    Original,
+    /// overlays/<segmenter>/
+    Overlay(String),
+}
+
+impl ReconstructInput {
+    /// "original" or "overlay:SEGMENTER".
+    pub fn parse(text: &str) -> Result<Self, MethodError> {
+        match text.split_once(':') {
+            None if text == "original" => Ok(ReconstructInput::Original),
+            Some(("overlay", seg)) if !seg.is_empty() && !seg.contains(['/', '\\']) => {
+                Ok(ReconstructInput::Overlay(seg.to_string()))
+            }
+            _ => Err(MethodError::UnknownInput(text.to_string())),
+        }
+    }
+
+    /// The folder name under colmap/: "original" or "overlay-<segmenter>".
+    pub fn variant(&self) -> String {
+        match self {
+            ReconstructInput::Original => "original".into(),
+            ReconstructInput::Overlay(seg) => format!("overlay-{seg}"),
+        }
+    }
+
+    pub fn images_dir(&self, tour: &Tour) -> PathBuf {
+        match self {
+            ReconstructInput::Original => tour.frames_dir(),
+            ReconstructInput::Overlay(seg) => overlays_dir(tour, seg),
+        }
+    }
+}
+
+/// overlays/<segmenter>/ of a tour (the alpha-0.5 overlay frames the segment step writes).
+pub fn overlays_dir(tour: &Tour, segmenter: &str) -> PathBuf {
+    tour.dir().join("overlays").join(segmenter)
+}
+
+/// COLMAP settings of a tour: the `[colmap]` table of tour.toml over the defaults.
+pub fn tour_colmap_settings(tour: &Tour) -> Result<ColmapSettings, MethodError> {
+    match tour.config.settings.other.get("colmap") {
+        None => Ok(ColmapSettings::default()),
+        Some(value) => value
+            .clone()
+            .try_into()
+            .map_err(|e: toml::de::Error| MethodError::ColmapSettings { tour: tour.dir().to_path_buf(), reason: e.to_string() }),
+    }
+}
+
+/// Reconstruct `input` into colmap/<variant>/ unless its inputs (every image and the settings)
+/// are unchanged since the last complete run.
+pub fn reconstruct_step(
+    tour: &Tour,
+    input: &ReconstructInput,
+    settings: &ColmapSettings,
+    progress: &Progress,
+) -> Result<(StepOutcome, ReconstructOutput), MethodError> {
+    let images_dir = input.images_dir(tour);
+    let out = tour.colmap_dir(&input.variant());
+    let images = check_images(&images_dir)?;
+    let step = format!("reconstruct {}", input.variant());
+    let mut h = InputHasher::new(&step);
+    // The program path and GPU switch do not change the result enough to redo a run.
+    let mut hashed = settings.clone();
+    hashed.colmap = PathBuf::new();
+    h.add_serialized("settings", &hashed);
+    for image in &images {
+        let name = image.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        h.add_file(&format!("image {name}"), image)?;
+    }
+    let record = h.finish(&step);
+    if Tour::is_fresh(&out, &record) {
+        if let Ok(done) = read_output(&out) {
+            return Ok((StepOutcome::Skipped, done));
+        }
+    }
+    Tour::clear_record(&out)?;
+    let done = reconstruct(&images_dir, &out, settings, progress)?;
+    Tour::write_record(&out, &record)?;
+    Ok((StepOutcome::Ran, done))
+}
+
+/// How the subtitles filter the back-projected labels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FilterMode {
+    /// No filter.
+    None,
+    /// Labels mentioned anywhere in the video.
+    Video,
+    /// Labels mentioned in each frame's cue window.
+    Frame,
+}
+
+/// The subtitle filter for `reconstruction` from keywords.json.
+pub fn filter_from_keywords(keywords: &KeywordsFile, reconstruction: &Reconstruction, mode: FilterMode) -> SubtitleFilter {
+    match mode {
+        FilterMode::None => SubtitleFilter::None,
+        FilterMode::Video => SubtitleFilter::WholeVideo(keywords.vocabulary.labels.iter().map(|l| l.id).collect()),
+        FilterMode::Frame => {
+            let mut by_name: HashMap<String, BTreeSet<LabelId>> = HashMap::new();
+            for frame in &keywords.frames {
+                let set: BTreeSet<LabelId> = frame.labels.iter().map(|l| l.id).collect();
+                let name = Path::new(&frame.file).file_name().map(|n| n.to_string_lossy().into_owned());
+                by_name.insert(name.unwrap_or_else(|| frame.file.clone()), set);
+            }
+            SubtitleFilter::per_image_by_name(reconstruction, &by_name)
+        }
+    }
+}
+
+/// Options of [`run_method_in_tour`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    pub filter: FilterMode,
+    pub backproject: BackprojectSettings,
+    pub classifier: ColorClassifier,
+    pub colmap: ColmapSettings,
+}
+
+fn timed<T>(timings: &mut Vec<StageTiming>, stage: &str, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let r = f();
+    timings.push(StageTiming { stage: stage.to_string(), seconds: t.elapsed().as_secs_f64() });
+    r
+}
+
+/// Run one method on a tour and write results/<method>/. Reconstructions are reused when their
+/// inputs are unchanged (both "-bp" methods share colmap/original, or the tour's own model when
+/// it was made with `--colmap`). Segmentation must already be there (masks/ and overlays/).
+pub fn run_method_in_tour(
+    tour: &Tour,
+    method: Method,
+    options: &RunOptions,
+    progress: &Progress,
+) -> Result<MethodSummary, MethodError> {
+    let (table, _) = tour.label_table()?;
+    let seg = method.segmenter.dir_name();
+    let out_dir = tour.results_dir().join(method.name());
+    let mut timings = Vec::new();
+    let tour_dir = tour.dir().to_path_buf();
+    match method.approach {
+        Approach::Backprojection => {
+            let masks = tour.masks_dir(seg);
+            if !masks.is_dir() {
+                return Err(MethodError::NoMasks { tour: tour_dir, dir: masks, method: method.name().into(), segmenter: seg.into() });
+            }
+            let model_dir = match &tour.config.inputs.colmap_model {
+                Some(model) => model.clone(),
+                None => {
+                    let t = Instant::now();
+                    let (outcome, done) = reconstruct_step(tour, &ReconstructInput::Original, &options.colmap, progress)?;
+                    let stage = match outcome {
+                        StepOutcome::Ran => "COLMAP (original frames)",
+                        StepOutcome::Skipped => "COLMAP (original frames, cached)",
+                    };
+                    timings.push(StageTiming { stage: stage.into(), seconds: t.elapsed().as_secs_f64() });
+                    done.model_dir
+                }
+            };
+            progress.stage(format!("{}: reading the model", method.name()));
+            let rec = timed(&mut timings, "reading model", || crate::io::colmap::read_model(&model_dir))?;
+            progress.stage(format!("{}: reading label maps", method.name()));
+            let maps = timed(&mut timings, "reading label maps", || load_label_maps(&rec, &masks))?;
+            let filter = match options.filter {
+                FilterMode::None => SubtitleFilter::None,
+                mode => {
+                    if !tour.keywords_json().is_file() {
+                        return Err(MethodError::NoKeywords { tour: tour_dir });
+                    }
+                    let keywords = tour.load_keywords()?;
+                    filter_from_keywords(&keywords, &rec, mode)
+                }
+            };
+            let (_, summary) = run_backprojection(
+                method.name(),
+                &rec,
+                &model_dir,
+                &maps,
+                &masks,
+                &filter,
+                &options.backproject,
+                &table,
+                &out_dir,
+                timings,
+                progress,
+            )?;
+            Ok(summary)
+        }
+        Approach::ColmapOnOverlays => {
+            let overlays = overlays_dir(tour, seg);
+            if !overlays.is_dir() {
+                return Err(MethodError::NoOverlays { tour: tour_dir, dir: overlays, method: method.name().into(), segmenter: seg.into() });
+            }
+            let t = Instant::now();
+            let input = ReconstructInput::Overlay(seg.to_string());
+            let (outcome, done) = reconstruct_step(tour, &input, &options.colmap, progress)?;
+            let stage = match outcome {
+                StepOutcome::Ran => "COLMAP (overlay frames)",
+                StepOutcome::Skipped => "COLMAP (overlay frames, cached)",
+            };
+            timings.push(StageTiming { stage: stage.into(), seconds: t.elapsed().as_secs_f64() });
+            progress.stage(format!("{}: reading the model", method.name()));
+            let rec = timed(&mut timings, "reading model", || crate::io::colmap::read_model(&done.model_dir))?;
+            let (_, summary) = run_overlay_classification(
+                method.name(),
+                &rec,
+                &done.model_dir,
+                options.classifier,
+                &table,
+                &out_dir,
+                timings,
+                progress,
+            )?;
+            Ok(summary)
+        }
+    }
+}
+
