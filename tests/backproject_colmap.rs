@@ -1,58 +1,16 @@
-//! Real end to end: 12 fox frames at 800 px -> real COLMAP 3.8 through `reconstruct` -> the
-//! model read back -> back-projection of label maps (derived deterministically from the frames
-//! by colour quantisation, at a quarter of the frame size) -> every point has a vote record and
-//! its label equals an independent Python/NumPy implementation over COLMAP's text export.
+//! Real end to end on the fox COLMAP fixture (12 real frames at 800 px, real COLMAP 3.8): the
+//! model read back, back-projection of label maps (derived deterministically from the frames by
+//! colour quantisation, at a quarter of the frame size: the segment step's ADE20K maps were not
+//! on this branch), every point has a vote record, and every label equals an independent
+//! Python/NumPy implementation over COLMAP's text export of the same model and the same PNGs.
 
 #![allow(clippy::unwrap_used)]
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::Path;
 
 use tourlabel::backproject::{backproject, load_label_maps, BackprojectSettings, SubtitleFilter};
-use tourlabel::progress::Progress;
-use tourlabel::reconstruct::{reconstruct, ColmapSettings, MatcherChoice};
-
-fn shared(rel: &str) -> PathBuf {
-    match std::env::var_os("TOURLABEL_SHARED") {
-        Some(dir) => {
-            let p = PathBuf::from(dir).join(rel);
-            assert!(p.exists(), "test data {} is missing", p.display());
-            p
-        }
-        None => common::shared(rel),
-    }
-}
-
-/// Every second fox frame (12), longer side 800 px, as JPEG.
-fn fox_frames(dir: &Path) -> Vec<PathBuf> {
-    std::fs::create_dir_all(dir).unwrap();
-    let src = shared("data/fox");
-    let mut names: Vec<_> = std::fs::read_dir(&src)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".jpg"))
-        .collect();
-    names.sort();
-    let mut out = Vec::new();
-    for name in names.iter().step_by(2) {
-        let img = image::ImageReader::open(src.join(name))
-            .unwrap()
-            .with_guessed_format()
-            .unwrap()
-            .decode()
-            .unwrap();
-        let path = dir.join(name);
-        img.resize(800, 800, image::imageops::FilterType::Triangle)
-            .to_rgb8()
-            .save(&path)
-            .unwrap();
-        out.push(path);
-    }
-    assert_eq!(out.len(), 12);
-    out
-}
 
 /// Label 0 for low-saturation pixels, else 1 + hue sector (11 sectors), on a quarter-size map.
 fn quantised_label_map(frame: &Path) -> image::GrayImage {
@@ -79,45 +37,26 @@ fn quantised_label_map(frame: &Path) -> image::GrayImage {
 
 #[test]
 fn fox_backprojection_matches_numpy_over_colmaps_text_export() {
+    let fox = common::fox::fox_model();
     let tmp = tempfile::tempdir().unwrap();
-    let frames_dir = tmp.path().join("frames");
-    let frames = fox_frames(&frames_dir);
     let masks = tmp.path().join("masks");
     std::fs::create_dir_all(&masks).unwrap();
-    for f in &frames {
+    let mut frames = 0;
+    for entry in std::fs::read_dir(&fox.images_dir).unwrap() {
+        let f = entry.unwrap().path();
         let stem = f.file_stem().unwrap().to_string_lossy().into_owned();
-        quantised_label_map(f)
+        quantised_label_map(&f)
             .save(masks.join(format!("{stem}.png")))
             .unwrap();
+        frames += 1;
     }
-
-    let settings = ColmapSettings {
-        max_image_size: 800,
-        matcher: MatcherChoice::Exhaustive,
-        ..ColmapSettings::default()
-    };
-    let progress = Progress::new();
-    let start = Instant::now();
-    let out = reconstruct(
-        &frames_dir,
-        &tmp.path().join("colmap"),
-        &settings,
-        &progress,
-    )
-    .unwrap();
-    println!(
-        "real COLMAP on 12 fox frames: {:.1} s, {}/12 images, {} points, stages {:?}",
-        start.elapsed().as_secs_f64(),
-        out.registered_images,
-        out.points,
-        out.timings
+    assert_eq!(frames, 12);
+    let rec = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
+    assert!(
+        rec.images.len() >= 10 && rec.points3d.len() > 1000,
+        "{:?}",
+        rec.stats()
     );
-    assert!(out.registered_images >= 10, "{out:?}");
-    assert!(out.points > 1000, "{out:?}");
-
-    let rec = tourlabel::io::colmap::read_model(&out.model_dir).unwrap();
-    assert_eq!(rec.points3d.len() as u64, out.points);
-    assert_eq!(rec.images.len() as u64, out.registered_images);
     let maps = load_label_maps(&rec, &masks).unwrap();
     assert_eq!(maps.len(), rec.images.len());
     let bp = backproject(
@@ -133,7 +72,7 @@ fn fox_backprojection_matches_numpy_over_colmaps_text_export() {
     std::fs::create_dir_all(&txt).unwrap();
     let status = std::process::Command::new("colmap")
         .args(["model_converter", "--input_path"])
-        .arg(&out.model_dir)
+        .arg(&fox.sparse_dir)
         .arg("--output_path")
         .arg(&txt)
         .args(["--output_type", "TXT"])

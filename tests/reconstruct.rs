@@ -7,22 +7,11 @@
 mod common;
 
 use std::path::{Path, PathBuf};
+
 use std::time::{Duration, Instant};
 
 use tourlabel::progress::Progress;
 use tourlabel::reconstruct::{reconstruct, ColmapSettings, MatcherChoice, ReconstructError};
-
-/// ../shared, or $TOURLABEL_SHARED when the project is not beside it (e.g. a worktree).
-fn shared(rel: &str) -> PathBuf {
-    match std::env::var_os("TOURLABEL_SHARED") {
-        Some(dir) => {
-            let p = PathBuf::from(dir).join(rel);
-            assert!(p.exists(), "test data {} is missing", p.display());
-            p
-        }
-        None => common::shared(rel),
-    }
-}
 
 fn three_images(dir: &Path) {
     std::fs::create_dir_all(dir).unwrap();
@@ -92,7 +81,7 @@ fn failing_colmap_quotes_the_end_of_its_log() {
     three_images(&tmp.path().join("images"));
     let colmap = fake_colmap(
         tmp.path(),
-        "for i in $(seq 1 40); do echo \"log line $i\"; done\necho 'F1214 sift.cc:42] Check failed: boom' >&2\nexit 3",
+        "for i in $(seq 1 40); do echo \"log line $i\"; done\nsleep 0.3\necho 'F1214 sift.cc:42] Check failed: boom' >&2\nexit 3",
     );
     let err = reconstruct(
         &tmp.path().join("images"),
@@ -257,26 +246,56 @@ fn cancel_kills_the_hanging_process_group_promptly() {
     );
 }
 
-/// A record count header followed by zero padding (enough bytes for the count).
-fn header_script(path: &str, count: u8, pad: usize) -> String {
-    format!("{{ printf '\\x{count:02x}\\x00\\x00\\x00\\x00\\x00\\x00\\x00'; head -c {pad} /dev/zero; }} > \"{path}\"")
+/// A valid tiny model: `images` images (no keypoints) and `points` points (empty tracks).
+fn tiny_model(dir: &Path, images: u32, points: u64) {
+    use tourlabel::scene::{Camera, CameraId, Image, ImageId, Point3D, Point3DId, Reconstruction};
+    let mut rec = Reconstruction::default();
+    rec.cameras.insert(
+        CameraId(1),
+        Camera::pinhole(CameraId(1), 16, 12, 10.0, 10.0, 8.0, 6.0),
+    );
+    for i in 1..=images {
+        rec.images.insert(
+            ImageId(i),
+            Image {
+                id: ImageId(i),
+                rotation: glam::DQuat::IDENTITY,
+                translation: glam::DVec3::ZERO,
+                camera_id: CameraId(1),
+                name: format!("{i:04}.png"),
+                keypoints: Vec::new(),
+            },
+        );
+    }
+    for p in 1..=points {
+        let id = Point3DId(p);
+        rec.points3d.insert(
+            id,
+            Point3D {
+                id,
+                xyz: glam::DVec3::ZERO,
+                rgb: [0; 3],
+                error: 0.0,
+                track: Vec::new(),
+            },
+        );
+    }
+    tourlabel::io::colmap::write_model_bin(dir, &rec).unwrap();
 }
 
 #[test]
 fn largest_model_is_chosen_and_the_output_appears_whole() {
     let tmp = tempfile::tempdir().unwrap();
     three_images(&tmp.path().join("images"));
-    let mut mapper = String::from("if [ \"$sub\" = mapper ]; then\n");
-    // model 0: 2 images 900 points; model 1: 3 images 10 points; model 2: 3 images 20 points
-    for (m, imgs, pts) in [(0, 2u8, 90u8), (1, 3, 10), (2, 3, 20)] {
-        mapper += &format!("mkdir -p \"$out/{m}\"; touch \"$out/{m}/cameras.bin\"\n");
-        mapper += &header_script(&format!("$out/{m}/images.bin"), imgs, 64 * imgs as usize);
-        mapper += "\n";
-        mapper += &header_script(&format!("$out/{m}/points3D.bin"), pts, 43 * pts as usize);
-        mapper += "\n";
-        mapper += &format!("echo 'Registering image #{m} ({imgs})'\n");
+    // model 0: 2 images 90 points; model 1: 3 images 10 points; model 2: 3 images 20 points
+    let templates = tmp.path().join("templates");
+    for (m, imgs, pts) in [(0, 2, 90), (1, 3, 10), (2, 3, 20)] {
+        tiny_model(&templates.join(m.to_string()), imgs, pts);
     }
-    mapper += "fi\n";
+    let mapper = format!(
+        "if [ \"$sub\" = mapper ]; then cp -r {}/* \"$out/\"; echo 'Registering image #3 (2)'; fi\n",
+        templates.display()
+    );
     let colmap = fake_colmap(
         tmp.path(),
         &format!(
@@ -334,7 +353,7 @@ fn real_colmap_gives_up_on_eight_kitchen_frames_with_advice() {
     let images = tmp.path().join("images");
     std::fs::create_dir_all(&images).unwrap();
     for i in (0..24).step_by(3) {
-        let src = shared(&format!("data/kitchen/{i:02}.jpg"));
+        let src = common::shared(&format!("data/kitchen/{i:02}.jpg"));
         let img = image::ImageReader::open(&src)
             .unwrap()
             .with_guessed_format()
@@ -377,4 +396,71 @@ fn real_colmap_gives_up_on_eight_kitchen_frames_with_advice() {
         assert!(text.contains(words), "{words:?} missing in: {text}");
     }
     assert!(!tmp.path().join("out").exists());
+}
+
+/// Real COLMAP 3.8 through `reconstruct` on the fox fixture's 12 frames (800 px): every stage
+/// streams into the progress, the model registers the frames and reads back with the counts
+/// the runner reported.
+#[test]
+fn real_colmap_reconstructs_the_fox_frames() {
+    let fox = common::fox::fox_model();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("original");
+    let settings = ColmapSettings {
+        max_image_size: 800,
+        ..ColmapSettings::default()
+    };
+    let progress = Progress::new();
+    let seen = std::sync::Mutex::new(std::collections::BTreeSet::new());
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let start = Instant::now();
+    let result = std::thread::scope(|s| {
+        s.spawn(|| {
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                let stage = progress.stage_text();
+                let kind = stage.split([' ', ':']).next().unwrap_or("").to_string();
+                seen.lock().unwrap().insert(kind);
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        });
+        let r = reconstruct(&fox.images_dir, &out, &settings, &progress);
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        r
+    })
+    .unwrap();
+    println!(
+        "real COLMAP on the 12 fox frames: {:.1} s, {}/{} images, {} points, {:?}",
+        start.elapsed().as_secs_f64(),
+        result.registered_images,
+        result.input_images,
+        result.points,
+        result.timings
+    );
+    assert_eq!(
+        result.matcher,
+        MatcherChoice::Exhaustive,
+        "auto picks exhaustive below 30 images"
+    );
+    assert!(
+        result.registered_images >= 10 && result.points > 1000,
+        "{result:?}"
+    );
+    let rec = tourlabel::io::colmap::read_model(&result.model_dir).unwrap();
+    assert_eq!(
+        (rec.images.len() as u64, rec.points3d.len() as u64),
+        (result.registered_images, result.points)
+    );
+    let mut seen = seen.into_inner().unwrap();
+    seen.insert(
+        progress
+            .stage_text()
+            .split([' ', ':'])
+            .next()
+            .unwrap_or("")
+            .to_string(),
+    );
+    for stage in ["feature", "matching", "mapping", "done"] {
+        assert!(seen.contains(stage), "stage {stage} never shown: {seen:?}");
+    }
+    assert_eq!(result.timings.len(), 3);
 }

@@ -3,4 +3,6 @@
 pub mod frames;
 pub mod keywords;
 pub mod new;
+pub mod reconstruct;
+pub mod run;
 pub mod subtitles;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::methods::{reconstruct_step, tour_colmap_settings, ReconstructInput};
+use crate::methods::steps::{reconstruct_step, tour_colmap_settings, ReconstructInput};
 use crate::reconstruct::{ColmapSettings, MatcherChoice};
 use crate::tour::{StepOutcome, Tour};
 
@@ -37,7 +37,9 @@ fn parse_matcher(text: &str) -> Result<MatcherChoice, String> {
         "auto" => Ok(MatcherChoice::Auto),
         "sequential" => Ok(MatcherChoice::Sequential),
         "exhaustive" => Ok(MatcherChoice::Exhaustive),
-        other => Err(format!("{other:?}: expected auto, sequential or exhaustive")),
+        other => Err(format!(
+            "{other:?}: expected auto, sequential or exhaustive"
+        )),
     }
 }
 
@@ -81,7 +83,8 @@ pub fn run(args: &ReconstructArgs) -> Result<()> {
     let tour = Tour::open(&args.tour)?;
     let input = ReconstructInput::parse(&args.input)?;
     let settings = args.colmap.apply(tour_colmap_settings(&tour)?);
-    let (outcome, done) = super::frames::with_progress_bar(|p| reconstruct_step(&tour, &input, &settings, p))?;
+    let (outcome, done) =
+        super::frames::with_progress_bar(|p| reconstruct_step(&tour, &input, &settings, p))?;
     let verb = match outcome {
         StepOutcome::Ran => "reconstructed",
         StepOutcome::Skipped => "up to date (inputs unchanged):",

@@ -8,7 +8,8 @@ use anyhow::Result;
 
 use crate::backproject::BackprojectSettings;
 use crate::classify::ColorClassifier;
-use crate::methods::{run_method_in_tour, tour_colmap_settings, FilterMode, Method, RunOptions};
+use crate::methods::steps::{run_method_in_tour, tour_colmap_settings, FilterMode, RunOptions};
+use crate::methods::Method;
 use crate::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
@@ -58,7 +59,10 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let methods = Method::parse_list(&args.method)?;
     let options = RunOptions {
         filter: args.filter,
-        backproject: BackprojectSettings { min_votes: args.min_votes, count_unlabeled: !args.ignore_unlabeled },
+        backproject: BackprojectSettings {
+            min_votes: args.min_votes,
+            count_unlabeled: !args.ignore_unlabeled,
+        },
         classifier: args.classifier,
         colmap: args.colmap.apply(tour_colmap_settings(&tour)?),
     };
@@ -66,8 +70,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
     for method in methods {
         match super::frames::with_progress_bar(|p| run_method_in_tour(&tour, method, &options, p)) {
             Ok(summary) => {
-                let labelled: usize =
-                    summary.label_counts.iter().filter(|(name, _)| name.as_str() != "unlabeled").map(|(_, n)| n).sum();
+                let labelled: usize = summary
+                    .label_counts
+                    .iter()
+                    .filter(|(name, _)| name.as_str() != "unlabeled")
+                    .map(|(_, n)| n)
+                    .sum();
                 let total: f64 = summary.timings.iter().map(|t| t.seconds).sum();
                 println!(
                     "{:<13} {} points, {} labelled, {:.1} s -> {}",
@@ -88,7 +96,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
     }
     if !failed.is_empty() {
-        anyhow::bail!("{} of the methods failed: {}", failed.len(), failed.join(", "));
+        anyhow::bail!(
+            "{} of the methods failed: {}",
+            failed.len(),
+            failed.join(", ")
+        );
     }
     Ok(())
 }

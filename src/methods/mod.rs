@@ -35,8 +35,8 @@ pub enum MethodError {
     Tour(#[from] crate::tour::TourError),
     #[error(transparent)]
     Reconstruct(#[from] crate::reconstruct::ReconstructError),
-    // STEPS-PENDING-COLMAP-IO #[error(transparent)]
-    // STEPS-PENDING-COLMAP-IO Model(#[from] crate::io::colmap::ColmapError),
+    #[error(transparent)]
+    Model(#[from] crate::io::colmap::ColmapError),
     #[error("unknown reconstruction input {0:?}: expected original or overlay:SEGMENTER")]
     UnknownInput(String),
     #[error("tour {tour}: no label maps in {dir} for {method}: run `tourlabel segment {tour} --segmenter {segmenter}` first")]
@@ -342,7 +342,7 @@ pub fn run_overlay_classification(
     Ok((labels, summary))
 }
 
-// STEPS-PENDING-COLMAP-IO pub mod steps;
+pub mod steps;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]

@@ -6,13 +6,17 @@ use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::{run_backprojection, run_overlay_classification, Approach, Method, MethodError, MethodSummary};
+use super::{
+    run_backprojection, run_overlay_classification, Approach, Method, MethodError, MethodSummary,
+};
 use crate::backproject::{load_label_maps, BackprojectSettings, SubtitleFilter};
 use crate::classify::ColorClassifier;
 use crate::keywords::KeywordsFile;
 use crate::labels::LabelId;
 use crate::progress::Progress;
-use crate::reconstruct::{check_images, read_output, reconstruct, ColmapSettings, ReconstructOutput, StageTiming};
+use crate::reconstruct::{
+    check_images, read_output, reconstruct, ColmapSettings, ReconstructOutput, StageTiming,
+};
 use crate::scene::Reconstruction;
 use crate::tour::{InputHasher, StepOutcome, Tour};
 
@@ -62,10 +66,15 @@ pub fn overlays_dir(tour: &Tour, segmenter: &str) -> PathBuf {
 pub fn tour_colmap_settings(tour: &Tour) -> Result<ColmapSettings, MethodError> {
     match tour.config.settings.other.get("colmap") {
         None => Ok(ColmapSettings::default()),
-        Some(value) => value
-            .clone()
-            .try_into()
-            .map_err(|e: toml::de::Error| MethodError::ColmapSettings { tour: tour.dir().to_path_buf(), reason: e.to_string() }),
+        Some(value) => {
+            value
+                .clone()
+                .try_into()
+                .map_err(|e: toml::de::Error| MethodError::ColmapSettings {
+                    tour: tour.dir().to_path_buf(),
+                    reason: e.to_string(),
+                })
+        }
     }
 }
 
@@ -87,7 +96,10 @@ pub fn reconstruct_step(
     hashed.colmap = PathBuf::new();
     h.add_serialized("settings", &hashed);
     for image in &images {
-        let name = image.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = image
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         h.add_file(&format!("image {name}"), image)?;
     }
     let record = h.finish(&step);
@@ -115,15 +127,23 @@ pub enum FilterMode {
 }
 
 /// The subtitle filter for `reconstruction` from keywords.json.
-pub fn filter_from_keywords(keywords: &KeywordsFile, reconstruction: &Reconstruction, mode: FilterMode) -> SubtitleFilter {
+pub fn filter_from_keywords(
+    keywords: &KeywordsFile,
+    reconstruction: &Reconstruction,
+    mode: FilterMode,
+) -> SubtitleFilter {
     match mode {
         FilterMode::None => SubtitleFilter::None,
-        FilterMode::Video => SubtitleFilter::WholeVideo(keywords.vocabulary.labels.iter().map(|l| l.id).collect()),
+        FilterMode::Video => {
+            SubtitleFilter::WholeVideo(keywords.vocabulary.labels.iter().map(|l| l.id).collect())
+        }
         FilterMode::Frame => {
             let mut by_name: HashMap<String, BTreeSet<LabelId>> = HashMap::new();
             for frame in &keywords.frames {
                 let set: BTreeSet<LabelId> = frame.labels.iter().map(|l| l.id).collect();
-                let name = Path::new(&frame.file).file_name().map(|n| n.to_string_lossy().into_owned());
+                let name = Path::new(&frame.file)
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned());
                 by_name.insert(name.unwrap_or_else(|| frame.file.clone()), set);
             }
             SubtitleFilter::per_image_by_name(reconstruction, &by_name)
@@ -143,7 +163,10 @@ pub struct RunOptions {
 fn timed<T>(timings: &mut Vec<StageTiming>, stage: &str, f: impl FnOnce() -> T) -> T {
     let t = Instant::now();
     let r = f();
-    timings.push(StageTiming { stage: stage.to_string(), seconds: t.elapsed().as_secs_f64() });
+    timings.push(StageTiming {
+        stage: stage.to_string(),
+        seconds: t.elapsed().as_secs_f64(),
+    });
     r
 }
 
@@ -165,25 +188,42 @@ pub fn run_method_in_tour(
         Approach::Backprojection => {
             let masks = tour.masks_dir(seg);
             if !masks.is_dir() {
-                return Err(MethodError::NoMasks { tour: tour_dir, dir: masks, method: method.name().into(), segmenter: seg.into() });
+                return Err(MethodError::NoMasks {
+                    tour: tour_dir,
+                    dir: masks,
+                    method: method.name().into(),
+                    segmenter: seg.into(),
+                });
             }
             let model_dir = match &tour.config.inputs.colmap_model {
                 Some(model) => model.clone(),
                 None => {
                     let t = Instant::now();
-                    let (outcome, done) = reconstruct_step(tour, &ReconstructInput::Original, &options.colmap, progress)?;
+                    let (outcome, done) = reconstruct_step(
+                        tour,
+                        &ReconstructInput::Original,
+                        &options.colmap,
+                        progress,
+                    )?;
                     let stage = match outcome {
                         StepOutcome::Ran => "COLMAP (original frames)",
                         StepOutcome::Skipped => "COLMAP (original frames, cached)",
                     };
-                    timings.push(StageTiming { stage: stage.into(), seconds: t.elapsed().as_secs_f64() });
+                    timings.push(StageTiming {
+                        stage: stage.into(),
+                        seconds: t.elapsed().as_secs_f64(),
+                    });
                     done.model_dir
                 }
             };
             progress.stage(format!("{}: reading the model", method.name()));
-            let rec = timed(&mut timings, "reading model", || crate::io::colmap::read_model(&model_dir))?;
+            let rec = timed(&mut timings, "reading model", || {
+                crate::io::colmap::read_model(&model_dir)
+            })?;
             progress.stage(format!("{}: reading label maps", method.name()));
-            let maps = timed(&mut timings, "reading label maps", || load_label_maps(&rec, &masks))?;
+            let maps = timed(&mut timings, "reading label maps", || {
+                load_label_maps(&rec, &masks)
+            })?;
             let filter = match options.filter {
                 FilterMode::None => SubtitleFilter::None,
                 mode => {
@@ -212,7 +252,12 @@ pub fn run_method_in_tour(
         Approach::ColmapOnOverlays => {
             let overlays = overlays_dir(tour, seg);
             if !overlays.is_dir() {
-                return Err(MethodError::NoOverlays { tour: tour_dir, dir: overlays, method: method.name().into(), segmenter: seg.into() });
+                return Err(MethodError::NoOverlays {
+                    tour: tour_dir,
+                    dir: overlays,
+                    method: method.name().into(),
+                    segmenter: seg.into(),
+                });
             }
             let t = Instant::now();
             let input = ReconstructInput::Overlay(seg.to_string());
@@ -221,9 +266,14 @@ pub fn run_method_in_tour(
                 StepOutcome::Ran => "COLMAP (overlay frames)",
                 StepOutcome::Skipped => "COLMAP (overlay frames, cached)",
             };
-            timings.push(StageTiming { stage: stage.into(), seconds: t.elapsed().as_secs_f64() });
+            timings.push(StageTiming {
+                stage: stage.into(),
+                seconds: t.elapsed().as_secs_f64(),
+            });
             progress.stage(format!("{}: reading the model", method.name()));
-            let rec = timed(&mut timings, "reading model", || crate::io::colmap::read_model(&done.model_dir))?;
+            let rec = timed(&mut timings, "reading model", || {
+                crate::io::colmap::read_model(&done.model_dir)
+            })?;
             let (_, summary) = run_overlay_classification(
                 method.name(),
                 &rec,
@@ -238,4 +288,3 @@ pub fn run_method_in_tour(
         }
     }
 }
-
