@@ -405,6 +405,11 @@ fn run_in(
             reason: "no model".into(),
         });
     };
+    // The whole model must read back (the headers alone may look fine).
+    crate::io::colmap::read_model(&best_dir).map_err(|e| ReconstructError::BadModel {
+        path: best_dir.clone(),
+        reason: e.to_string(),
+    })?;
     let rel = best_dir
         .strip_prefix(work)
         .map(Path::to_path_buf)

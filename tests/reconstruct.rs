@@ -464,3 +464,24 @@ fn real_colmap_reconstructs_the_fox_frames() {
     }
     assert_eq!(result.timings.len(), 3);
 }
+
+#[test]
+fn plausible_headers_with_a_garbage_body_are_caught_by_the_full_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    // counts 1 camera / 1 image / 1 point, then 0xff bytes (camera model id -1)
+    let colmap = fake_colmap(
+        tmp.path(),
+        "if [ \"$sub\" = mapper ]; then mkdir -p \"$out/0\"; for f in cameras images points3D; do { printf '\\x01\\x00\\x00\\x00\\x00\\x00\\x00\\x00'; head -c 200 /dev/zero | tr '\\0' '\\377'; } > \"$out/0/$f.bin\"; done; fi\nexit 0",
+    );
+    let err = reconstruct(
+        &tmp.path().join("images"),
+        &tmp.path().join("out"),
+        &settings_for(colmap),
+        &Progress::new(),
+    )
+    .unwrap_err();
+    assert!(matches!(err, ReconstructError::BadModel { .. }), "{err}");
+    assert!(err.to_string().contains("cannot be read"), "{err}");
+    assert!(!tmp.path().join("out").exists());
+}
