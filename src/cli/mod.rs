@@ -7,6 +7,8 @@ mod frames;
 mod info;
 mod keywords;
 mod new;
+mod reconstruct;
+mod run;
 mod segment;
 mod setup;
 mod subtitles;
@@ -42,6 +44,10 @@ pub enum Command {
     Keywords(keywords::KeywordsArgs),
     /// 2D segmentation of every frame: closed-set ADE20K, open-vocabulary CLIP, or imported masks.
     Segment(segment::SegmentArgs),
+    /// Run COLMAP on the tour's original or overlay frames.
+    Reconstruct(reconstruct::ReconstructArgs),
+    /// Run the paper's methods end to end, reusing what is cached.
+    Run(run::RunArgs),
     /// Fetch run-time pieces into the per-user cache (ONNX Runtime).
     Setup(setup::SetupArgs),
 }
@@ -58,6 +64,8 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Subtitles(a) => subtitles::run(a),
         Command::Keywords(a) => keywords::run(a),
         Command::Segment(a) => segment::run(a),
+        Command::Reconstruct(a) => reconstruct::run(a),
+        Command::Run(a) => run::run(a),
         Command::Setup(a) => setup::run(a),
     }
 }
@@ -75,8 +83,15 @@ pub fn error_chain(error: &anyhow::Error) -> String {
     text
 }
 
+/// Run `work` with a fresh [`Progress`] shown as a bar (see [`watch_progress`]).
+pub(crate) fn with_progress_bar<T: Send>(
+    work: impl FnOnce(&crate::progress::Progress) -> T + Send,
+) -> T {
+    let progress = crate::progress::Progress::new();
+    watch_progress(&progress, || work(&progress))
+}
+
 /// A bar for long CLI work, driven by a core `Progress` from another thread.
-#[allow(dead_code)] // used by the subcommands that run long core work
 pub(crate) fn watch_progress<T: Send>(
     progress: &crate::progress::Progress,
     work: impl FnOnce() -> T + Send,
