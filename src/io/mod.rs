@@ -3,4 +3,6 @@
 
 pub mod atomic;
 pub mod colmap;
+pub mod label_file;
+pub mod label_files;
 pub mod ply;

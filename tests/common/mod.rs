@@ -46,3 +46,7 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create fixture dir");
     dir
 }
+pub mod eval;
+pub mod tour;
+
+pub mod segment;
