@@ -3,6 +3,8 @@
 //! and bad input (truncations at many cut points, random corruption) that must give errors
 //! naming the file, never a panic.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::collections::BTreeMap;
@@ -146,7 +148,7 @@ fn awkward_floats_round_trip_exactly() {
         [f32::MAX, f32::MIN, f32::EPSILON],
         [f32::INFINITY, f32::NEG_INFINITY, 123456.79],
         [1.0 / 3.0, 2.0f32.sqrt(), -7.5e-20],
-        [3.4028235e38, 1.17549435e-38, 16777217.0],
+        [3.402_823_5e38, f32::MIN_POSITIVE, 16_777_215.0],
         [0.0, 0.0, 0.0],
     ];
     cloud.colors = vec![

@@ -1309,6 +1309,7 @@ pub fn write_ply_path_as(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
