@@ -3,6 +3,7 @@
 //! The headless core (everything but `render` and `ui`) never imports egui or wgpu, so the CLI,
 //! the GUI and the tests share it; see the README's architecture section for the layers.
 
+pub mod eval;
 pub mod io;
 pub mod keywords;
 pub mod labels;
@@ -13,4 +14,5 @@ pub mod synthetic;
 pub mod tour;
 pub mod video;
 
+pub mod annotate;
 pub mod cli;

@@ -2,6 +2,7 @@
 //! per subcommand. Every GUI action that computes something has a twin here.
 
 mod convert;
+mod eval;
 pub mod frames;
 mod info;
 pub mod keywords;
@@ -27,6 +28,8 @@ pub enum Command {
     Convert(convert::ConvertArgs),
     /// Write a synthetic furnished room: COLMAP model, ground-truth PLY and label maps.
     Synth(synth::SynthArgs),
+    /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
+    Eval(eval::EvalArgs),
 }
 
 /// Run one subcommand.
@@ -35,6 +38,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Synth(a) => synth::run(a),
+        Command::Eval(a) => eval::run(a),
     }
 }
 

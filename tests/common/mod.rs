@@ -46,4 +46,6 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     dir
 }
 pub mod fox;
+
+pub mod eval;
 pub mod tour;
