@@ -215,11 +215,17 @@ impl Tail {
     }
 }
 
-fn spawn(tool: &Path, args: &[String]) -> Result<Child, VideoError> {
+/// Start a tool with stderr piped; stdout piped only when the caller reads it (an unread
+/// pipe could fill up and stall the tool).
+fn spawn(tool: &Path, args: &[String], read_stdout: bool) -> Result<Child, VideoError> {
     Command::new(tool)
         .args(args)
         .stdin(Stdio::null())
-        .stdout(Stdio::piped())
+        .stdout(if read_stdout {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        })
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|source| VideoError::Spawn {
@@ -506,7 +512,7 @@ fn extract_into(
         "image2".into(),
         tmp.join("%06d.jpg").display().to_string(),
     ];
-    let mut child = spawn(&tools.ffmpeg, &args)?;
+    let mut child = spawn(&tools.ffmpeg, &args, false)?;
     let stderr = child.stderr.take();
     let (tx, rx) = std::sync::mpsc::channel::<String>();
     let reader = std::thread::spawn(move || {
@@ -674,7 +680,7 @@ pub fn extract_subtitle_stream(
         "srt".into(),
         "pipe:1".into(),
     ];
-    let mut child = spawn(&tools.ffmpeg, &args)?;
+    let mut child = spawn(&tools.ffmpeg, &args, true)?;
     let mut stdout = child.stdout.take();
     let mut stderr = child.stderr.take();
     let err_reader = std::thread::spawn(move || {
