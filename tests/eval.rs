@@ -2,6 +2,8 @@
 //! confusion against full recomputation, Sim(3) recovery with outliers, cross-reconstruction
 //! transfer, and paper-mode IoU on clouds whose answer is worked out by hand.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::process::Command;
@@ -199,7 +201,10 @@ fn standard_iou_on_scannet_equals_numpy() {
 }
 
 /// Points 0..n with labels 0..num_labels, and a list of random edits of either layer.
-fn edit_case() -> impl Strategy<Value = (Vec<u32>, Vec<u32>, Vec<(bool, usize, u32)>, Vec<usize>)> {
+/// Ground truth, prediction, edits (ground-truth layer?, point, new label) and batch sizes.
+type EditCase = (Vec<u32>, Vec<u32>, Vec<(bool, usize, u32)>, Vec<usize>);
+
+fn edit_case() -> impl Strategy<Value = EditCase> {
     (50usize..400).prop_flat_map(|n| {
         (
             prop::collection::vec(0u32..12, n),
@@ -374,13 +379,15 @@ fn align_reconstructions_by_frame_name_with_outlier_cameras() {
     assert_eq!(fit.inliers, 23);
     assert_recovered(&fit.sim3, &truth);
 
-    let mut few = Reconstruction::default();
-    few.images = gt
-        .images
-        .iter()
-        .take(2)
-        .map(|(k, v)| (*k, v.clone()))
-        .collect::<IndexMap<_, _>>();
+    let few = Reconstruction {
+        images: gt
+            .images
+            .iter()
+            .take(2)
+            .map(|(k, v)| (*k, v.clone()))
+            .collect::<IndexMap<_, _>>(),
+        ..Default::default()
+    };
     let e = align_reconstructions(&few, &pred, &RansacConfig::default()).unwrap_err();
     assert!(
         matches!(

@@ -99,7 +99,7 @@ pub fn umeyama(src: &[DVec3], dst: &[DVec3]) -> Result<Sim3, EvalError> {
     let cov_eig = jacobi_eigen(cov).0;
     let mut ev = cov_eig;
     ev.sort_by(|a, b| b.total_cmp(a));
-    if !(ev[0] > 0.0) || ev[1] <= 1e-12 * ev[0] {
+    if ev[0].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || ev[1] <= 1e-12 * ev[0] {
         return Err(EvalError::Degenerate { what: what() });
     }
     let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = s;
@@ -164,18 +164,15 @@ fn jacobi_eigen<const N: usize>(mut a: [[f64; N]; N]) -> ([f64; N], [[f64; N]; N
                 let t = if theta == 0.0 { 1.0 } else { t };
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
-                for k in 0..N {
-                    let akp = a[k][p];
-                    let akq = a[k][q];
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
+                for row in a.iter_mut() {
+                    let akp = row[p];
+                    let akq = row[q];
+                    row[p] = c * akp - s * akq;
+                    row[q] = s * akp + c * akq;
                 }
-                for k in 0..N {
-                    let apk = a[p][k];
-                    let aqk = a[q][k];
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
+                let (rp, rq) = (a[p], a[q]);
+                a[p] = std::array::from_fn(|k| c * rp[k] - s * rq[k]);
+                a[q] = std::array::from_fn(|k| s * rp[k] + c * rq[k]);
                 for row in v.iter_mut() {
                     let vkp = row[p];
                     let vkq = row[q];
@@ -400,6 +397,7 @@ pub fn align_reconstructions(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

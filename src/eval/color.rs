@@ -78,6 +78,7 @@ impl CosineClassifier {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

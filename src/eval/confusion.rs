@@ -242,6 +242,7 @@ impl IncrementalConfusion {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -101,6 +101,7 @@ pub fn is_labelled(label: LabelId) -> bool {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -194,6 +194,7 @@ pub fn save_png(path: &Path, img: &RgbImage) -> Result<(), EvalError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::eval::iou::Scores;

@@ -254,6 +254,7 @@ impl Table1 {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::eval::iou::standard_iou;
@@ -291,11 +292,13 @@ mod tests {
                 method: "csail-bp".into(),
                 report: Some(r),
                 missing: None,
+                note: None,
             },
             Table1Row {
                 method: "ovseg-bp".into(),
                 report: None,
                 missing: Some("no result file".into()),
+                note: None,
             },
         ]);
         let md = table.to_markdown();

@@ -138,6 +138,7 @@ pub fn score_clouds(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use glam::{DQuat, DVec3};

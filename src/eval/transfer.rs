@@ -96,6 +96,7 @@ pub fn transfer_labels(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -133,6 +133,7 @@ pub fn read_label_file(path: &Path) -> Result<Vec<LabelId>, LabelFileError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
