@@ -29,8 +29,9 @@ pub const DEFAULT_COLOR: [u8; 3] = [128, 128, 128];
 /// Longest header accepted (bytes). Real headers are a few hundred bytes.
 const MAX_HEADER_BYTES: usize = 1 << 20;
 
-/// Bytes of vertex records read and decoded per step in the binary fast path.
-const CHUNK_BYTES: usize = 8 << 20;
+/// Bytes of vertex records read and decoded per step in the binary fast path: small enough to
+/// stay in cache between the read copy and the decode (1 MiB measured ~10% less CPU than 8 MiB).
+const CHUNK_BYTES: usize = 1 << 20;
 
 /// Vertices reserved up front when the input size is unknown (the vectors grow beyond it).
 const UNSIZED_RESERVE: usize = 1 << 20;
@@ -50,6 +51,16 @@ impl PlyFormat {
             PlyFormat::Ascii => "ascii",
             PlyFormat::BinaryLittleEndian => "binary_little_endian",
             PlyFormat::BinaryBigEndian => "binary_big_endian",
+        }
+    }
+
+    /// Parse a user-facing name: the header names, or `binary`/`le`/`binary_le` (little-endian),
+    /// `be`/`binary_be` (big-endian).
+    pub fn from_user_name(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "binary" | "le" | "binary_le" => Some(PlyFormat::BinaryLittleEndian),
+            "be" | "binary_be" => Some(PlyFormat::BinaryBigEndian),
+            other => Self::from_header_name(other),
         }
     }
 
@@ -629,8 +640,8 @@ fn decode_fixed_chunk<const BE: bool>(
     if let Some(labels) = cloud.labels.as_mut() {
         labels.resize(start + n, 0);
     }
-    // Work items of ~64k records each.
-    const PIECE: usize = 1 << 16;
+    // Work items of 16k records (~300 KB of a typical 19-byte layout) each.
+    const PIECE: usize = 1 << 14;
     let stride = layout.stride;
     let positions = &mut cloud.positions[start..];
     let colors = &mut cloud.colors[start..];
@@ -1252,6 +1263,32 @@ pub fn write_ply(writer: impl Write, cloud: &PointCloud, format: PlyFormat) -> i
     w.flush()
 }
 
+impl std::str::FromStr for PlyFormat {
+    type Err = String;
+
+    /// See [`PlyFormat::from_user_name`]; for clap's `value_parser`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::from_user_name(s).ok_or_else(|| {
+            format!("unknown PLY format {s:?} (expected ascii, binary_little_endian/binary/le or binary_big_endian/be)")
+        })
+    }
+}
+
+impl std::fmt::Display for PlyFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.header_name())
+    }
+}
+
+/// Re-encode a PLY file as `format` (e.g. for `tourlabel convert`): the vertices' positions,
+/// colours and labels are kept, in order; other properties and elements are dropped. Returns
+/// the number of points written. The output is written atomically.
+pub fn convert_ply_path(input: &Path, output: &Path, format: PlyFormat) -> Result<usize, PlyError> {
+    let cloud = read_ply_path(input)?;
+    write_ply_path_as(output, &cloud, format)?;
+    Ok(cloud.len())
+}
+
 /// Write `cloud` atomically as binary little-endian PLY.
 pub fn write_ply_path(path: &Path, cloud: &PointCloud) -> Result<(), PlyError> {
     write_ply_path_as(path, cloud, PlyFormat::BinaryLittleEndian)
@@ -1326,6 +1363,23 @@ mod tests {
             err.contains("line 2") && err.contains("binary_middle_endian"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn format_names_parse() {
+        for f in [
+            PlyFormat::Ascii,
+            PlyFormat::BinaryLittleEndian,
+            PlyFormat::BinaryBigEndian,
+        ] {
+            assert_eq!(f.to_string().parse::<PlyFormat>(), Ok(f));
+        }
+        assert_eq!("BE".parse::<PlyFormat>(), Ok(PlyFormat::BinaryBigEndian));
+        assert_eq!(
+            "binary".parse::<PlyFormat>(),
+            Ok(PlyFormat::BinaryLittleEndian)
+        );
+        assert!("utf8".parse::<PlyFormat>().is_err());
     }
 
     #[test]

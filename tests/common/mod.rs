@@ -48,3 +48,6 @@ pub fn fixture_dir(name: &str) -> PathBuf {
 pub mod fox;
 
 pub mod eval;
+pub mod tour;
+
+pub mod segment;
