@@ -782,4 +782,27 @@ fn tour_table1_through_the_cli() {
         err.contains("has 100 points") && err.contains("--transfer"),
         "{err}"
     );
+
+    // Painting saves to a sidecar beside the ground-truth PLY: it wins over the PLY's labels.
+    use tourlabel::io::label_files::{sidecar_path, table_rows, write_sidecar, LabelSidecar};
+    let saved = LabelSidecar {
+        generation: 1,
+        labels: bp_labels.clone(),
+        point_ids: None,
+        table: table_rows(t),
+    };
+    write_sidecar(&sidecar_path(&tour.join("labels/ground_truth.ply")), &saved).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .arg("eval")
+        .arg(tour)
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(table["rows"][1]["report"]["miou"].as_f64(), Some(1.0));
 }

@@ -14,6 +14,7 @@ use crate::eval::{
 };
 use crate::io::atomic::write_bytes_atomic;
 use crate::io::label_file::{read_label_file, LabelFileKind};
+use crate::io::label_files::{read_sidecar, sidecar_path};
 use crate::labels::LabelTable;
 use crate::scene::{PointCloud, Reconstruction};
 
@@ -53,8 +54,9 @@ pub enum LabelSourceArg {
 /// Score a labelled cloud against ground truth, or a whole tour (Table 1).
 #[derive(Debug, Clone, clap::Args)]
 pub struct EvalArgs {
-    /// The prediction: a PLY with a `label` property, a KITTI .label file or a text label file
-    /// (one id per line). Or a tour folder, when GT is left out.
+    /// The prediction: a PLY with a `label` property (or a painting sidecar `<ply>.labels` beside
+    /// it), a KITTI .label file, a text label file (.txt, one id per line) or a sidecar. Or a
+    /// tour folder, when GT is left out.
     pub pred: PathBuf,
     /// The ground truth, in the same forms.
     pub gt: Option<PathBuf>,
@@ -128,8 +130,24 @@ fn label_table(args: &EvalArgs, tour: Option<&Path>) -> Result<LabelTable> {
     Ok(LabelTable::builtin())
 }
 
-/// A PLY, or a label file as a cloud with labels and no positions.
+/// Whether a path is a painting sidecar (`<cloud>.labels`, `labels.tourlabel`).
+fn is_sidecar(path: &Path) -> bool {
+    matches!(
+        path.extension().and_then(|e| e.to_str()),
+        Some("labels" | "tourlabel")
+    )
+}
+
+/// A PLY, or a label file (KITTI, text, sidecar) as a cloud with labels and no positions. A PLY
+/// with a painting sidecar beside it takes its labels from the sidecar (where painting saves).
 fn load_cloud(path: &Path) -> Result<PointCloud> {
+    if is_sidecar(path) {
+        let sidecar = read_sidecar(path)?;
+        return Ok(PointCloud {
+            labels: Some(sidecar.labels),
+            ..PointCloud::default()
+        });
+    }
     if LabelFileKind::of(path).is_some() {
         let labels = read_label_file(path)?;
         return Ok(PointCloud {
@@ -137,7 +155,22 @@ fn load_cloud(path: &Path) -> Result<PointCloud> {
             ..PointCloud::default()
         });
     }
-    Ok(crate::io::ply::read_ply_path(path)?)
+    let mut cloud = crate::io::ply::read_ply_path(path)?;
+    let sidecar = sidecar_path(path);
+    if sidecar.is_file() {
+        let saved = read_sidecar(&sidecar)?;
+        if saved.labels.len() != cloud.len() {
+            bail!(
+                "{} has {} labels but {} has {} points",
+                sidecar.display(),
+                saved.labels.len(),
+                path.display(),
+                cloud.len()
+            );
+        }
+        cloud.labels = Some(saved.labels);
+    }
+    Ok(cloud)
 }
 
 fn map_labels(cloud: &mut PointCloud, mapping: MappingArg, table: &LabelTable) {
@@ -269,12 +302,12 @@ fn tour_ground_truth(tour: &Path) -> Result<(PointCloud, PathBuf)> {
     let dir = tour.join("labels");
     let ply = dir.join("ground_truth.ply");
     if ply.is_file() {
-        return Ok((crate::io::ply::read_ply_path(&ply)?, ply));
+        return Ok((load_cloud(&ply)?, ply));
     }
     for ext in ["label", "txt", "labels"] {
         let p = dir.join(format!("ground_truth.{ext}"));
         if p.is_file() {
-            let labels = read_label_file(&p)?;
+            let labels = load_cloud(&p)?.labels.unwrap_or_default();
             let model = find_model(&tour.join("colmap").join("original"))?.with_context(|| {
                 format!(
                     "{}: a label file needs the points of colmap/original, which has no model",

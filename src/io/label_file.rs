@@ -1,6 +1,7 @@
 //! Per-point label files without positions: SemanticKITTI `.label` (little-endian uint32 per
 //! point, lower 16 bits = class, upper 16 = instance) and ScanNet-style text (one integer label
-//! per line, as evaluate_semantic_label.py reads). Labelled PLYs are `io::ply`.
+//! per line, as evaluate_semantic_label.py reads). Labelled PLYs are `io::ply`; the painting
+//! sidecar (`.labels`) and CSV are `io::label_files`.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -33,7 +34,7 @@ pub enum LabelFileError {
 pub enum LabelFileKind {
     /// `.label`: SemanticKITTI binary.
     Kitti,
-    /// `.txt` / `.labels`: one label per line.
+    /// `.txt`: one label per line.
     Text,
 }
 
@@ -42,7 +43,7 @@ impl LabelFileKind {
     pub fn of(path: &Path) -> Option<Self> {
         match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
             "label" => Some(Self::Kitti),
-            "txt" | "labels" => Some(Self::Text),
+            "txt" => Some(Self::Text),
             _ => None,
         }
     }
