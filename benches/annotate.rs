@@ -8,7 +8,7 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
 use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -89,9 +89,12 @@ fn bench_select(c: &mut Criterion) {
     let vp = view_proj();
     let opts = ProjectionOptions::default();
     let mut g = c.benchmark_group("select_10M");
+    g.sampling_mode(SamplingMode::Flat);
     g.sample_size(10).measurement_time(Duration::from_secs(15));
     g.bench_function("project_view", |b| {
-        b.iter(|| black_box(ProjectedView::new(&positions, None, vp, VIEWPORT, &opts)))
+        cpu_iter(b, || {
+            ProjectedView::new(&positions, None, vp, VIEWPORT, &opts)
+        })
     });
     let view = ProjectedView::new(&positions, None, vp, VIEWPORT, &opts);
     eprintln!(
@@ -102,6 +105,7 @@ fn bench_select(c: &mut Criterion) {
     g.finish();
 
     let mut g = c.benchmark_group("brush_dab_r30_10M");
+    g.sampling_mode(SamplingMode::Flat);
     g.sample_size(50);
     let mut out = Vec::new();
     let centres: Vec<Vec2> = (0..64)
@@ -116,7 +120,7 @@ fn bench_select(c: &mut Criterion) {
         let mut k = 0;
         let mut sizes = 0usize;
         g.bench_function(format!("select_{mode:?}"), |b| {
-            b.iter(|| {
+            cpu_iter(b, || {
                 out.clear();
                 k = (k + 1) % centres.len();
                 view.select_into(
@@ -127,11 +131,11 @@ fn bench_select(c: &mut Criterion) {
                     mode,
                     &mut out,
                 );
-                sizes = out.len();
+                sizes = sizes.max(out.len());
                 black_box(out.len())
             })
         });
-        eprintln!("{mode:?}: last dab selected {sizes} points");
+        eprintln!("{mode:?}: dabs selected up to {sizes} points");
     }
     // A full stroke update: dab, dedupe against the stroke, paint the new points (one operation).
     let mut layers = LabelLayers::new(positions.len());
@@ -167,21 +171,31 @@ fn bench_select(c: &mut Criterion) {
 }
 
 fn bench_grow(c: &mut Criterion) {
-    // A 1000 x 1000 grid, 1 cm spacing, one colour: grow stops at 100k points.
+    // A 1000 x 1000 grid, 1 cm spacing jittered by up to 2 mm (as a scanned floor), one
+    // colour: grow stops at 100k points.
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
     let positions: Vec<[f32; 3]> = (0..1_000_000)
-        .map(|i| [(i % 1000) as f32 * 0.01, (i / 1000) as f32 * 0.01, 0.0])
+        .map(|i| {
+            let j = |r: &mut ChaCha8Rng| r.random_range(-0.002f32..0.002);
+            [
+                (i % 1000) as f32 * 0.01 + j(&mut rng),
+                (i / 1000) as f32 * 0.01 + j(&mut rng),
+                j(&mut rng),
+            ]
+        })
         .collect();
     let colors = vec![[120u8, 100, 90]; positions.len()];
     let grower = RegionGrower::new(&positions).expect("tree");
     let params = GrowParams {
-        radius: 0.0105,
+        radius: 0.015,
         max_color_distance: 30.0,
         max_count: 100_000,
     };
     let mut g = c.benchmark_group("region_grow");
+    g.sampling_mode(SamplingMode::Flat);
     g.sample_size(20);
     g.bench_function("grow_100k", |b| {
-        b.iter(|| {
+        cpu_iter(b, || {
             let r = grower
                 .grow(&positions, &colors, 500_500, &params, None)
                 .expect("grow");
@@ -206,6 +220,7 @@ fn bench_undo(c: &mut Criterion) {
         .map(|c| c.len());
     assert_eq!(changed, Some(1_000_000));
     let mut g = c.benchmark_group("history");
+    g.sampling_mode(SamplingMode::Flat);
     g.sample_size(30);
     g.bench_function("undo_1M_point_operation", |b| {
         b.iter_custom(|iters| {

@@ -1,6 +1,7 @@
 //! Crash safety of the autosave journal: a child process journals edits until it is killed with
 //! SIGKILL; recovery then has every edit older than 1 s before the kill. Cut-off and damaged
 //! tails are ignored with a warning; saving the sidecar restarts the journal.
+#![allow(clippy::unwrap_used)]
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
@@ -50,12 +51,9 @@ fn new_sidecar(path: &Path) -> LabelSidecar {
     let table = LabelTable::builtin().labels().to_vec();
     let base: Vec<u32> = (0..N as u32).map(|i| i % 3).collect();
     let generation = save_labels(path, &base, None, &table, 0, None).unwrap();
-    read_sidecar(path)
-        .map(|s| {
-            assert_eq!(s.generation, generation);
-            s
-        })
-        .unwrap()
+    let saved = read_sidecar(path).unwrap();
+    assert_eq!(saved.generation, generation);
+    saved
 }
 
 /// Not a test on its own: the writer process of `sigkill_loses_at_most_the_last_second`.

@@ -1,6 +1,7 @@
 //! Label file round trips (sidecar with and without COLMAP ids, SemanticKITTI, CSV, label
 //! table, counts) and refusal of corrupt or wrong-length files, naming the file and the
 //! expected / actual point counts, with the labels in memory untouched.
+#![allow(clippy::unwrap_used)]
 
 use std::path::Path;
 

@@ -1,6 +1,7 @@
 //! Screen-space selection on the synthetic scene from a known camera: the brush, rectangle and
 //! lasso / polygon selections equal sets computed independently here (f64 pinhole projection,
 //! brute-force nearest depth per pixel for "visible only").
+#![allow(clippy::unwrap_used)]
 
 use std::collections::BTreeSet;
 

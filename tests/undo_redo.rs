@@ -2,6 +2,7 @@
 //! merged stroke dabs, per-point sets, copy prediction, interleaved undo / redo) checked against
 //! a model that keeps a full snapshot per step; undo all restores the original labels, redo all
 //! the final ones, counts always match a recount, and every reported change replays exactly.
+#![allow(clippy::unwrap_used)]
 
 use proptest::prelude::*;
 use tourlabel::annotate::{Change, History, LabelLayers, PaintOptions};
@@ -153,9 +154,7 @@ proptest! {
                 }
                 Edit::Undo => {
                     let ch = history.undo(&mut layers).map(|c| replay(&before, &c));
-                    if cursor > 0 {
-                        cursor -= 1;
-                    }
+                    cursor = cursor.saturating_sub(1);
                     open_stroke = None;
                     (Some(snapshots[cursor].clone()), ch)
                 }

@@ -202,6 +202,7 @@ impl LabelVisibility {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

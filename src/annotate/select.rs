@@ -490,6 +490,7 @@ impl StrokeSelection {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use glam::Vec3;

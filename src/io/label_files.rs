@@ -770,16 +770,13 @@ impl JournalWriter {
         let shared = Arc::clone(&state);
         let thread = std::thread::Builder::new()
             .name("journal-flush".into())
-            .spawn(move || loop {
-                match rx.recv_timeout(JOURNAL_FLUSH_INTERVAL) {
-                    Err(RecvTimeoutError::Timeout) => {
-                        if let Ok(mut s) = shared.lock() {
-                            if let Err(e) = flush_state(&mut s) {
-                                s.error = Some(e.to_string());
-                            }
+            .spawn(move || {
+                while let Err(RecvTimeoutError::Timeout) = rx.recv_timeout(JOURNAL_FLUSH_INTERVAL) {
+                    if let Ok(mut s) = shared.lock() {
+                        if let Err(e) = flush_state(&mut s) {
+                            s.error = Some(e.to_string());
                         }
                     }
-                    _ => break,
                 }
             })
             .map_err(io_err(path))?;
@@ -1164,6 +1161,7 @@ pub fn import_labels(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
