@@ -2,5 +2,7 @@
 //! `Read`, writers write atomically (temp file, fsync, rename) so a crash never leaves half a file.
 
 pub mod atomic;
+pub mod colmap;
+pub mod label_file;
 pub mod label_files;
 pub mod ply;

@@ -45,3 +45,9 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create fixture dir");
     dir
 }
+pub mod fox;
+
+pub mod eval;
+pub mod tour;
+
+pub mod segment;
