@@ -1,18 +1,18 @@
 //! The command line: a clap tree whose subcommands are thin layers over the core, one file
 //! per subcommand. Every GUI action that computes something has a twin here.
 
-mod convert;
-mod eval;
-mod frames;
-mod info;
-mod keywords;
-mod new;
-mod reconstruct;
-mod run;
-mod segment;
-mod setup;
-mod subtitles;
-mod synth;
+pub mod convert;
+pub mod eval;
+pub mod frames;
+pub mod info;
+pub mod keywords;
+pub mod new;
+pub mod reconstruct;
+pub mod run;
+pub mod segment;
+pub mod setup;
+pub mod subtitles;
+pub mod synth;
 
 use clap::{Parser, Subcommand};
 
