@@ -13,13 +13,18 @@ use tourlabel::segment::preprocess::{fit_frame, to_f32_tensor, Layout, ResizePol
 use tourlabel::segment::{Frame, Segmenter, Vocabulary};
 
 fn shared(rel: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared").join(rel);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared")
+        .join(rel);
     assert!(p.exists(), "{} is missing", p.display());
     p
 }
 
 fn bench(c: &mut Criterion) {
-    let threads: usize = std::env::var("TOURLABEL_BENCH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(2);
+    let threads: usize = std::env::var("TOURLABEL_BENCH_THREADS")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(2);
     let table = LabelTable::builtin();
     let model = shared("models/ade20k-deeplabv3-mnv2/model.onnx");
     let mut seg = match ClosedSetSegmenter::load(&model, &table, threads) {
@@ -30,12 +35,21 @@ fn bench(c: &mut Criterion) {
         Ok(i) => i,
         Err(e) => panic!("{e}"),
     };
-    let frame = Frame { stem: "00".into(), image };
+    let frame = Frame {
+        stem: "00".into(),
+        image,
+    };
     let vocab = Vocabulary::default();
     let mut g = c.benchmark_group("segment");
-    g.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(3));
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(20))
+        .warm_up_time(Duration::from_secs(3));
     g.bench_function(format!("ade20k_kitchen_1558x1039_threads{threads}"), |b| {
-        b.iter(|| seg.segment(&frame, &vocab).map(|s| s.source_class.len()).unwrap_or(0))
+        b.iter(|| {
+            seg.segment(&frame, &vocab)
+                .map(|s| s.source_class.len())
+                .unwrap_or(0)
+        })
     });
     g.bench_function("preprocess_resize_normalise_513", |b| {
         b.iter(|| {

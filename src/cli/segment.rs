@@ -50,10 +50,15 @@ pub struct SegmentArgs {
 }
 
 /// Build the segmenter the arguments name.
-pub fn make_segmenter(args: &SegmentArgs, table: &LabelTable) -> anyhow::Result<Box<dyn Segmenter>> {
+pub fn make_segmenter(
+    args: &SegmentArgs,
+    table: &LabelTable,
+) -> anyhow::Result<Box<dyn Segmenter>> {
     if let Some(dir) = args.segmenter.strip_prefix("import:") {
         let dir = PathBuf::from(dir);
-        return Ok(Box::new(MaskImporter::open(&dir, table).with_context(|| format!("importing masks from {}", dir.display()))?));
+        return Ok(Box::new(MaskImporter::open(&dir, table).with_context(
+            || format!("importing masks from {}", dir.display()),
+        )?));
     }
     match args.segmenter.as_str() {
         #[cfg(feature = "onnx")]
@@ -61,7 +66,8 @@ pub fn make_segmenter(args: &SegmentArgs, table: &LabelTable) -> anyhow::Result<
             let Some(model) = &args.model else {
                 bail!("--segmenter closed-set needs --model PATH (a description .toml or an .onnx file)")
             };
-            let mut s = crate::segment::closed_set::ClosedSetSegmenter::load(model, table, args.threads)?;
+            let mut s =
+                crate::segment::closed_set::ClosedSetSegmenter::load(model, table, args.threads)?;
             if args.keep_only_keyword_labels {
                 s.set_keep_only_keyword_labels(true);
             }
@@ -70,12 +76,19 @@ pub fn make_segmenter(args: &SegmentArgs, table: &LabelTable) -> anyhow::Result<
         #[cfg(feature = "onnx")]
         "open-vocab" => {
             let Some(dir) = &args.clip_model else {
-                bail!("--segmenter open-vocab needs --clip-model DIR; {}", crate::segment::open_vocab::HOW_TO_GET_CLIP)
+                bail!(
+                    "--segmenter open-vocab needs --clip-model DIR; {}",
+                    crate::segment::open_vocab::HOW_TO_GET_CLIP
+                )
             };
-            Ok(Box::new(crate::segment::open_vocab::OpenVocabSegmenter::load(dir, table, args.threads)?))
+            Ok(Box::new(
+                crate::segment::open_vocab::OpenVocabSegmenter::load(dir, table, args.threads)?,
+            ))
         }
         #[cfg(not(feature = "onnx"))]
-        "closed-set" | "open-vocab" => bail!("this tourlabel was built without feature `onnx`; rebuild with --features onnx"),
+        "closed-set" | "open-vocab" => {
+            bail!("this tourlabel was built without feature `onnx`; rebuild with --features onnx")
+        }
         other => bail!("unknown segmenter {other:?}: use closed-set, open-vocab or import:DIR"),
     }
 }
@@ -86,17 +99,28 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
         Some(p) => LabelTable::load(p)?,
         None => LabelTable::builtin(),
     };
-    let frames = args.frames.clone().unwrap_or_else(|| args.tour.join("frames"));
+    let frames = args
+        .frames
+        .clone()
+        .unwrap_or_else(|| args.tour.join("frames"));
     if !frames.is_dir() {
-        bail!("no frames folder {} (extract frames first, or give --frames DIR)", frames.display());
+        bail!(
+            "no frames folder {} (extract frames first, or give --frames DIR)",
+            frames.display()
+        );
     }
-    let keywords = args.keywords.clone().or_else(|| Some(args.tour.join("keywords.json")).filter(|p| p.exists()));
+    let keywords = args
+        .keywords
+        .clone()
+        .or_else(|| Some(args.tour.join("keywords.json")).filter(|p| p.exists()));
     let mut segmenter = make_segmenter(args, &table)?;
     let progress = Progress::new();
     let bar = indicatif::ProgressBar::new(1000);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% {msg} (elapsed {elapsed}, ETA {eta})")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% {msg} (elapsed {elapsed}, ETA {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let watcher = {
         let progress = progress.clone();
@@ -110,7 +134,15 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
             std::thread::sleep(Duration::from_millis(200));
         })
     };
-    let result = segment_folder(segmenter.as_mut(), &frames, keywords.as_deref(), &args.tour, &table, &progress, args.overlays);
+    let result = segment_folder(
+        segmenter.as_mut(),
+        &frames,
+        keywords.as_deref(),
+        &args.tour,
+        &table,
+        &progress,
+        args.overlays,
+    );
     bar.finish_and_clear();
     let _ = watcher.join();
     let summary = result?;

@@ -7,7 +7,9 @@ use std::process::Command;
 
 use anyhow::{bail, Context};
 
-use crate::segment::runtime::{cache_dir, LIBRARY_PREFIX, ONNXRUNTIME_FALLBACK_VERSION, ONNXRUNTIME_VERSION};
+use crate::segment::runtime::{
+    cache_dir, LIBRARY_PREFIX, ONNXRUNTIME_FALLBACK_VERSION, ONNXRUNTIME_VERSION,
+};
 
 /// Arguments of `tourlabel setup`.
 #[derive(clap::Args, Debug, Clone)]
@@ -34,7 +36,8 @@ pub enum SetupWhat {
 pub fn run(args: &SetupArgs) -> anyhow::Result<()> {
     match &args.what {
         SetupWhat::Onnxruntime { python, wheel } => {
-            let dest = cache_dir().context("neither XDG_CACHE_HOME nor HOME is set: cannot place the cache")?;
+            let dest = cache_dir()
+                .context("neither XDG_CACHE_HOME nor HOME is set: cannot place the cache")?;
             let lib = setup_onnxruntime(python, wheel.as_deref(), &dest)?;
             println!("ONNX Runtime installed: {}", lib.display());
             Ok(())
@@ -58,15 +61,27 @@ pub fn unpack_wheel(python: &Path, wheel: &Path, dest: &Path) -> anyhow::Result<
         .output()
         .with_context(|| format!("running {}", python.display()))?;
     if !out.status.success() {
-        bail!("unpacking {} failed: {}", wheel.display(), String::from_utf8_lossy(&out.stderr).trim());
+        bail!(
+            "unpacking {} failed: {}",
+            wheel.display(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
     }
     let text = String::from_utf8_lossy(&out.stdout);
-    let lib = text.lines().map(PathBuf::from).max().context("the wheel held no library")?;
+    let lib = text
+        .lines()
+        .map(PathBuf::from)
+        .max()
+        .context("the wheel held no library")?;
     Ok(lib)
 }
 
 /// `pip download onnxruntime==VERSION --no-deps` (pinned, then the fallback) and unpack it.
-pub fn setup_onnxruntime(python: &Path, wheel: Option<&Path>, dest: &Path) -> anyhow::Result<PathBuf> {
+pub fn setup_onnxruntime(
+    python: &Path,
+    wheel: Option<&Path>,
+    dest: &Path,
+) -> anyhow::Result<PathBuf> {
     if let Some(w) = wheel {
         return unpack_wheel(python, w, dest);
     }
@@ -75,21 +90,38 @@ pub fn setup_onnxruntime(python: &Path, wheel: Option<&Path>, dest: &Path) -> an
     let mut errors = Vec::new();
     for version in [ONNXRUNTIME_VERSION, ONNXRUNTIME_FALLBACK_VERSION] {
         let status = Command::new(python)
-            .args(["-m", "pip", "download", &format!("onnxruntime=={version}"), "--no-deps", "--only-binary=:all:", "-d"])
+            .args([
+                "-m",
+                "pip",
+                "download",
+                &format!("onnxruntime=={version}"),
+                "--no-deps",
+                "--only-binary=:all:",
+                "-d",
+            ])
             .arg(&tmp)
             .status()
             .with_context(|| format!("running {} -m pip (is pip installed?)", python.display()))?;
         if !status.success() {
-            errors.push(format!("pip download onnxruntime=={version} failed ({status})"));
+            errors.push(format!(
+                "pip download onnxruntime=={version} failed ({status})"
+            ));
             continue;
         }
         let wheel = std::fs::read_dir(&tmp)?
             .filter_map(Result::ok)
             .map(|e| e.path())
-            .find(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(&format!("onnxruntime-{version}")) && n.ends_with(".whl")));
+            .find(|p| {
+                p.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
+                    n.starts_with(&format!("onnxruntime-{version}")) && n.ends_with(".whl")
+                })
+            });
         let result = match wheel {
             Some(w) => unpack_wheel(python, &w, dest),
-            None => Err(anyhow::anyhow!("pip reported success but no onnxruntime-{version}*.whl is in {}", tmp.display())),
+            None => Err(anyhow::anyhow!(
+                "pip reported success but no onnxruntime-{version}*.whl is in {}",
+                tmp.display()
+            )),
         };
         let _ = std::fs::remove_dir_all(&tmp);
         return result;

@@ -50,13 +50,20 @@ fn pre_tokenize(text: &str) -> Vec<String> {
         let c = chars[i];
         let rest: String = chars[i..].iter().take(16).collect();
         if rest.starts_with(START_OF_TEXT) || rest.starts_with(END_OF_TEXT) {
-            let t = if rest.starts_with(START_OF_TEXT) { START_OF_TEXT } else { END_OF_TEXT };
+            let t = if rest.starts_with(START_OF_TEXT) {
+                START_OF_TEXT
+            } else {
+                END_OF_TEXT
+            };
             out.push(t.to_string());
             i += t.chars().count();
             continue;
         }
         if c == '\'' {
-            if let Some(s) = ["'s", "'t", "'re", "'ve", "'m", "'ll", "'d"].iter().find(|s| rest.starts_with(**s)) {
+            if let Some(s) = ["'s", "'t", "'re", "'ve", "'m", "'ll", "'d"]
+                .iter()
+                .find(|s| rest.starts_with(**s))
+            {
                 out.push((*s).to_string());
                 i += s.len();
                 continue;
@@ -65,7 +72,9 @@ fn pre_tokenize(text: &str) -> Vec<String> {
         if c.is_whitespace() {
             i += 1;
         } else if c.is_alphabetic() {
-            let j = (i..chars.len()).find(|&j| !chars[j].is_alphabetic()).unwrap_or(chars.len());
+            let j = (i..chars.len())
+                .find(|&j| !chars[j].is_alphabetic())
+                .unwrap_or(chars.len());
             out.push(chars[i..j].iter().collect());
             i = j;
         } else if c.is_numeric() {
@@ -88,16 +97,27 @@ fn pre_tokenize(text: &str) -> Vec<String> {
 impl ClipTokenizer {
     /// Load `vocab.json` and `merges.txt`.
     pub fn load(vocab_path: &Path, merges_path: &Path) -> Result<Self, SegmentError> {
-        let read = |p: &Path| std::fs::read_to_string(p).map_err(|source| SegmentError::Read { path: p.to_path_buf(), source });
-        let vocab: HashMap<String, i64> = serde_json::from_str(&read(vocab_path)?).map_err(|e| SegmentError::Tokenizer {
-            path: vocab_path.to_path_buf(),
-            reason: format!("not a JSON object of token -> id: {e}"),
-        })?;
+        let read = |p: &Path| {
+            std::fs::read_to_string(p).map_err(|source| SegmentError::Read {
+                path: p.to_path_buf(),
+                source,
+            })
+        };
+        let vocab: HashMap<String, i64> =
+            serde_json::from_str(&read(vocab_path)?).map_err(|e| SegmentError::Tokenizer {
+                path: vocab_path.to_path_buf(),
+                reason: format!("not a JSON object of token -> id: {e}"),
+            })?;
         Self::from_parts(vocab, &read(merges_path)?, vocab_path, merges_path)
     }
 
     /// Build from a vocabulary and merges text (first line may be a `#version` comment).
-    pub fn from_parts(vocab: HashMap<String, i64>, merges: &str, vocab_path: &Path, merges_path: &Path) -> Result<Self, SegmentError> {
+    pub fn from_parts(
+        vocab: HashMap<String, i64>,
+        merges: &str,
+        vocab_path: &Path,
+        merges_path: &Path,
+    ) -> Result<Self, SegmentError> {
         let mut ranks = HashMap::new();
         for (n, line) in merges.lines().enumerate() {
             if line.starts_with("#version") || line.trim().is_empty() {
@@ -118,14 +138,23 @@ impl ClipTokenizer {
             }
         }
         let special = |t: &str| {
-            vocab.get(t).copied().ok_or_else(|| SegmentError::Tokenizer {
-                path: vocab_path.to_path_buf(),
-                reason: format!("the vocabulary has no {t} token"),
-            })
+            vocab
+                .get(t)
+                .copied()
+                .ok_or_else(|| SegmentError::Tokenizer {
+                    path: vocab_path.to_path_buf(),
+                    reason: format!("the vocabulary has no {t} token"),
+                })
         };
         let start = special(START_OF_TEXT)?;
         let end = special(END_OF_TEXT)?;
-        Ok(Self { vocab, ranks, byte_chars: bytes_to_unicode(), start, end })
+        Ok(Self {
+            vocab,
+            ranks,
+            byte_chars: bytes_to_unicode(),
+            start,
+            end,
+        })
     }
 
     pub fn end_of_text(&self) -> i64 {
@@ -133,7 +162,10 @@ impl ClipTokenizer {
     }
 
     fn bpe(&self, word: &str) -> Vec<String> {
-        let mut symbols: Vec<String> = word.bytes().map(|b| self.byte_chars[b as usize].to_string()).collect();
+        let mut symbols: Vec<String> = word
+            .bytes()
+            .map(|b| self.byte_chars[b as usize].to_string())
+            .collect();
         if let Some(last) = symbols.last_mut() {
             last.push_str("</w>");
         }
@@ -141,7 +173,11 @@ impl ClipTokenizer {
             let best = symbols
                 .windows(2)
                 .enumerate()
-                .filter_map(|(i, w)| self.ranks.get(&(w[0].clone(), w[1].clone())).map(|&r| (r, i)))
+                .filter_map(|(i, w)| {
+                    self.ranks
+                        .get(&(w[0].clone(), w[1].clone()))
+                        .map(|&r| (r, i))
+                })
                 .min();
             let Some((_, at)) = best else { break };
             let (a, b) = (symbols[at].clone(), symbols[at + 1].clone());
@@ -163,15 +199,25 @@ impl ClipTokenizer {
 
     /// Token ids of `text` without start/end markers; symbols missing from the vocabulary are an error.
     pub fn encode_words(&self, text: &str) -> Result<Vec<i64>, String> {
-        let clean = text.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase();
+        let clean = text
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ")
+            .to_lowercase();
         let mut ids = Vec::new();
         for word in pre_tokenize(&clean) {
-            if let Some(&id) = self.vocab.get(&word).filter(|_| word == START_OF_TEXT || word == END_OF_TEXT) {
+            if let Some(&id) = self
+                .vocab
+                .get(&word)
+                .filter(|_| word == START_OF_TEXT || word == END_OF_TEXT)
+            {
                 ids.push(id);
                 continue;
             }
             for sym in self.bpe(&word) {
-                let id = self.vocab.get(&sym).ok_or_else(|| format!("symbol {sym:?} of {word:?} is not in the vocabulary"))?;
+                let id = self.vocab.get(&sym).ok_or_else(|| {
+                    format!("symbol {sym:?} of {word:?} is not in the vocabulary")
+                })?;
                 ids.push(*id);
             }
         }
@@ -180,7 +226,11 @@ impl ClipTokenizer {
 
     /// `<|startoftext|> text <|endoftext|>`, cut or padded (with end-of-text) to `context_length`;
     /// returns the ids and the attention mask.
-    pub fn encode(&self, text: &str, context_length: usize) -> Result<(Vec<i64>, Vec<i64>), String> {
+    pub fn encode(
+        &self,
+        text: &str,
+        context_length: usize,
+    ) -> Result<(Vec<i64>, Vec<i64>), String> {
         let mut ids = vec![self.start];
         ids.extend(self.encode_words(text)?);
         ids.truncate(context_length.saturating_sub(1).max(1));
@@ -195,6 +245,7 @@ impl ClipTokenizer {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -210,7 +261,16 @@ mod tests {
             vocab.insert(format!("{c}</w>"), next);
             next += 1;
         }
-        for t in ["ph", "pho", "phot", "photo</w>", "be", "bed</w>", "of</w>", "a</w>"] {
+        for t in [
+            "ph",
+            "pho",
+            "phot",
+            "photo</w>",
+            "be",
+            "bed</w>",
+            "of</w>",
+            "a</w>",
+        ] {
             vocab.insert(t.to_string(), next);
             next += 1;
         }
@@ -222,7 +282,10 @@ mod tests {
 
     #[test]
     fn pre_tokenizer_splits_like_clip() {
-        assert_eq!(pre_tokenize("a photo of a bed."), vec!["a", "photo", "of", "a", "bed", "."]);
+        assert_eq!(
+            pre_tokenize("a photo of a bed."),
+            vec!["a", "photo", "of", "a", "bed", "."]
+        );
         assert_eq!(pre_tokenize("it's 42!!"), vec!["it", "'s", "4", "2", "!!"]);
     }
 

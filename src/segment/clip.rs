@@ -94,7 +94,10 @@ pub struct PromptSection {
 
 impl Default for PromptSection {
     fn default() -> Self {
-        Self { template: "a photo of a {}.".into(), threshold: 0.2 }
+        Self {
+            template: "a photo of a {}.".into(),
+            threshold: 0.2,
+        }
     }
 }
 
@@ -125,10 +128,20 @@ impl ClipDescription {
         if !p.exists() {
             return Ok((Self::default(), String::new()));
         }
-        let text = std::fs::read_to_string(&p).map_err(|source| SegmentError::Read { path: p.clone(), source })?;
-        let d: Self = toml::from_str(&text).map_err(|e| SegmentError::Description { path: p.clone(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(&p).map_err(|source| SegmentError::Read {
+            path: p.clone(),
+            source,
+        })?;
+        let d: Self = toml::from_str(&text).map_err(|e| SegmentError::Description {
+            path: p.clone(),
+            reason: e.to_string(),
+        })?;
         let mut d = d;
-        for f in [&mut d.vision.projection, &mut d.vision.layernorm_weight, &mut d.vision.layernorm_bias] {
+        for f in [
+            &mut d.vision.projection,
+            &mut d.vision.layernorm_weight,
+            &mut d.vision.layernorm_bias,
+        ] {
             if f.as_deref() == Some("") {
                 *f = None;
             }
@@ -136,7 +149,10 @@ impl ClipDescription {
         if d.vision.patch == 0 || d.vision.size % d.vision.patch != 0 {
             return Err(SegmentError::Description {
                 path: p,
-                reason: format!("vision.size {} must be a multiple of vision.patch {}", d.vision.size, d.vision.patch),
+                reason: format!(
+                    "vision.size {} must be a multiple of vision.patch {}",
+                    d.vision.size, d.vision.patch
+                ),
             });
         }
         Ok((d, text))
@@ -144,8 +160,20 @@ impl ClipDescription {
 
     /// Files this description needs, relative to `dir`.
     pub fn files(&self, dir: &Path) -> Vec<PathBuf> {
-        let mut v = vec![dir.join(&self.vision.file), dir.join(&self.text.file), dir.join(&self.text.vocab), dir.join(&self.text.merges)];
-        for f in [&self.vision.projection, &self.vision.layernorm_weight, &self.vision.layernorm_bias].into_iter().flatten() {
+        let mut v = vec![
+            dir.join(&self.vision.file),
+            dir.join(&self.text.file),
+            dir.join(&self.text.vocab),
+            dir.join(&self.text.merges),
+        ];
+        for f in [
+            &self.vision.projection,
+            &self.vision.layernorm_weight,
+            &self.vision.layernorm_bias,
+        ]
+        .into_iter()
+        .flatten()
+        {
             v.push(dir.join(f));
         }
         v
@@ -159,7 +187,10 @@ impl ClipDescription {
                 let (w, b) = (read_npy(&wp)?, read_npy(&bp)?);
                 for (a, p) in [(&w, &wp), (&b, &bp)] {
                     if a.data.len() != dim {
-                        return Err(SegmentError::Model { path: p.clone(), reason: format!("has {} values, the tokens have {dim}", a.data.len()) });
+                        return Err(SegmentError::Model {
+                            path: p.clone(),
+                            reason: format!("has {} values, the tokens have {dim}", a.data.len()),
+                        });
                     }
                 }
                 Some((w.data, b.data, self.vision.layernorm_eps))
@@ -173,7 +204,10 @@ impl ClipDescription {
                 if a.shape.len() != 2 || a.shape[0] != dim {
                     return Err(SegmentError::Model {
                         path: p,
-                        reason: format!("projection shape {:?} must be [{dim}, E] (token width {dim})", a.shape),
+                        reason: format!(
+                            "projection shape {:?} must be [{dim}, E] (token width {dim})",
+                            a.shape
+                        ),
                     });
                 }
                 Some(a)
@@ -181,7 +215,12 @@ impl ClipDescription {
             None => None,
         };
         let embed_dim = projection.as_ref().map(|p| p.shape[1]).unwrap_or(dim);
-        Ok(PatchHead { dim, embed_dim, layernorm, projection })
+        Ok(PatchHead {
+            dim,
+            embed_dim,
+            layernorm,
+            projection,
+        })
     }
 }
 
@@ -230,12 +269,14 @@ pub fn patch_similarities(head: &PatchHead, tokens: &[f32], texts: &[Vec<f32>]) 
     use rayon::prelude::*;
     let k = texts.len();
     let mut out = vec![0f32; tokens.len() / head.dim.max(1) * k];
-    out.par_chunks_mut(k.max(1)).zip(tokens.par_chunks(head.dim.max(1))).for_each(|(o, tok)| {
-        let e = head.embed(tok);
-        for (j, t) in texts.iter().enumerate() {
-            o[j] = e.iter().zip(t).map(|(a, b)| a * b).sum();
-        }
-    });
+    out.par_chunks_mut(k.max(1))
+        .zip(tokens.par_chunks(head.dim.max(1)))
+        .for_each(|(o, tok)| {
+            let e = head.embed(tok);
+            for (j, t) in texts.iter().enumerate() {
+                o[j] = e.iter().zip(t).map(|(a, b)| a * b).sum();
+            }
+        });
     out
 }
 
@@ -255,6 +296,7 @@ pub fn ensemble(embeddings: &[Vec<f32>]) -> Vec<f32> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -264,11 +306,18 @@ mod tests {
             dim: 2,
             embed_dim: 3,
             layernorm: None,
-            projection: Some(NpyArray { shape: vec![2, 3], data: vec![1., 0., 0., 0., 2., 0.] }),
+            projection: Some(NpyArray {
+                shape: vec![2, 3],
+                data: vec![1., 0., 0., 0., 2., 0.],
+            }),
         };
         let e = head.embed(&[3.0, 2.0]);
         assert!((e[0] - 0.6).abs() < 1e-6 && (e[1] - 0.8).abs() < 1e-6 && e[2] == 0.0);
-        let s = patch_similarities(&head, &[1.0, 0.0, 0.0, 1.0], &[vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0]]);
+        let s = patch_similarities(
+            &head,
+            &[1.0, 0.0, 0.0, 1.0],
+            &[vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0]],
+        );
         assert_eq!(s, vec![1.0, 0.0, 0.0, 1.0]);
         let m = ensemble(&[vec![2.0, 0.0], vec![0.0, 5.0]]);
         assert!((m[0] - m[1]).abs() < 1e-6);

@@ -8,7 +8,10 @@ use ort::session::Session;
 use ort::value::{TensorElementType, TensorRef, ValueType};
 
 use super::description::{load_description, InputDtype, LoadedDescription, OutputKind};
-use super::preprocess::{fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence, Layout, ScoreGrid};
+use super::preprocess::{
+    fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence, Layout,
+    ScoreGrid,
+};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
 use crate::labels::{LabelTable, UNLABELED};
 use crate::scene::LabelImage;
@@ -16,7 +19,9 @@ use crate::scene::LabelImage;
 /// Shape and element type of a session input or output, for messages.
 pub(crate) fn describe(dtype: &ValueType) -> String {
     match dtype {
-        ValueType::Tensor { ty, shape, .. } => format!("{ty:?} {:?}", shape.iter().collect::<Vec<_>>()),
+        ValueType::Tensor { ty, shape, .. } => {
+            format!("{ty:?} {:?}", shape.iter().collect::<Vec<_>>())
+        }
         other => format!("{other:?}"),
     }
 }
@@ -31,19 +36,39 @@ pub(crate) fn tensor_info(dtype: &ValueType) -> Option<(TensorElementType, Vec<i
 /// Open an ONNX model file in a session with `threads` intra-op threads (0 = all cores).
 pub(crate) fn open_session(path: &Path, threads: usize) -> Result<Session, SegmentError> {
     let env = super::runtime::environment()?;
-    let bytes = std::fs::read(path).map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?;
-    let model_err = |reason: String| SegmentError::Model { path: path.to_path_buf(), reason };
-    let threads = if threads == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { threads };
+    let bytes = std::fs::read(path).map_err(|source| SegmentError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let model_err = |reason: String| SegmentError::Model {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let threads = if threads == 0 {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    } else {
+        threads
+    };
     let builder = Session::builder(&env).map_err(|e| model_err(e.to_string()))?;
-    let mut builder = builder.with_intra_threads(threads).map_err(|e| model_err(e.to_string()))?;
-    builder
-        .commit_from_memory(&bytes)
-        .map_err(|e| model_err(format!("ONNX Runtime cannot load it (not a valid ONNX model?): {e}")))
+    let mut builder = builder
+        .with_intra_threads(threads)
+        .map_err(|e| model_err(e.to_string()))?;
+    builder.commit_from_memory(&bytes).map_err(|e| {
+        model_err(format!(
+            "ONNX Runtime cannot load it (not a valid ONNX model?): {e}"
+        ))
+    })
 }
 
 /// Available names of a session's inputs or outputs with their types, for messages.
 pub(crate) fn list_outlets(outlets: &[ort::value::Outlet]) -> String {
-    outlets.iter().map(|o| format!("{} {}", o.name(), describe(o.dtype()))).collect::<Vec<_>>().join(", ")
+    outlets
+        .iter()
+        .map(|o| format!("{} {}", o.name(), describe(o.dtype())))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A closed-set segmenter: ONNX session + description.
@@ -57,7 +82,10 @@ pub struct ClosedSetSegmenter {
 
 impl std::fmt::Debug for ClosedSetSegmenter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ClosedSetSegmenter").field("model", &self.loaded.model_path).field("origin", &self.loaded.origin).finish()
+        f.debug_struct("ClosedSetSegmenter")
+            .field("model", &self.loaded.model_path)
+            .field("origin", &self.loaded.origin)
+            .finish()
     }
 }
 
@@ -67,27 +95,46 @@ impl ClosedSetSegmenter {
     pub fn load(path: &Path, table: &LabelTable, threads: usize) -> Result<Self, SegmentError> {
         let loaded = load_description(path, table)?;
         let d = &loaded.description;
-        let threads = if threads == 0 { d.settings.threads } else { threads };
+        let threads = if threads == 0 {
+            d.settings.threads
+        } else {
+            threads
+        };
         let session = open_session(&loaded.model_path, threads)?;
         let origin = loaded.origin.clone();
-        let desc_err = |reason: String| SegmentError::Description { path: origin.clone().into(), reason };
+        let desc_err = |reason: String| SegmentError::Description {
+            path: origin.clone().into(),
+            reason,
+        };
         // Input: name, element type and shape.
-        let input = session.inputs().iter().find(|o| o.name() == d.input.name).ok_or_else(|| {
+        let input = session
+            .inputs()
+            .iter()
+            .find(|o| o.name() == d.input.name)
+            .ok_or_else(|| {
+                desc_err(format!(
+                    "model {} has no input named {:?}; its inputs are: {}",
+                    loaded.model_path.display(),
+                    d.input.name,
+                    list_outlets(session.inputs())
+                ))
+            })?;
+        let (ty, shape) = tensor_info(input.dtype()).ok_or_else(|| {
             desc_err(format!(
-                "model {} has no input named {:?}; its inputs are: {}",
-                loaded.model_path.display(),
+                "input {:?} is not a tensor: {}",
                 d.input.name,
-                list_outlets(session.inputs())
+                describe(input.dtype())
             ))
         })?;
-        let (ty, shape) = tensor_info(input.dtype())
-            .ok_or_else(|| desc_err(format!("input {:?} is not a tensor: {}", d.input.name, describe(input.dtype()))))?;
         let want_ty = match d.input.dtype {
             InputDtype::F32 => TensorElementType::Float32,
             InputDtype::U8 => TensorElementType::Uint8,
         };
         if ty != want_ty {
-            return Err(desc_err(format!("input {:?} is {ty:?} in the model but the description says {:?}", d.input.name, d.input.dtype)));
+            return Err(desc_err(format!(
+                "input {:?} is {ty:?} in the model but the description says {:?}",
+                d.input.name, d.input.dtype
+            )));
         }
         let want_shape: [i64; 4] = match d.input.layout {
             Layout::NHWC => [1, d.input.height as i64, d.input.width as i64, 3],
@@ -101,23 +148,33 @@ impl ClosedSetSegmenter {
             )));
         }
         // Output: name, kind and class count.
-        let output = session.outputs().iter().find(|o| o.name() == d.output.name).ok_or_else(|| {
-            desc_err(format!(
-                "model {} has no output named {:?}; its outputs are: {}",
-                loaded.model_path.display(),
-                d.output.name,
-                list_outlets(session.outputs())
-            ))
-        })?;
+        let output = session
+            .outputs()
+            .iter()
+            .find(|o| o.name() == d.output.name)
+            .ok_or_else(|| {
+                desc_err(format!(
+                    "model {} has no output named {:?}; its outputs are: {}",
+                    loaded.model_path.display(),
+                    d.output.name,
+                    list_outlets(session.outputs())
+                ))
+            })?;
         let (oty, oshape) = tensor_info(output.dtype())
             .ok_or_else(|| desc_err(format!("output {:?} is not a tensor", d.output.name)))?;
         match d.output.kind {
             OutputKind::Logits => {
                 if oty != TensorElementType::Float32 {
-                    return Err(desc_err(format!("logits output {:?} is {oty:?}, expected Float32", d.output.name)));
+                    return Err(desc_err(format!(
+                        "logits output {:?} is {oty:?}, expected Float32",
+                        d.output.name
+                    )));
                 }
                 if oshape.len() != 4 {
-                    return Err(desc_err(format!("logits output {:?} has shape {oshape:?}, expected 4 dimensions", d.output.name)));
+                    return Err(desc_err(format!(
+                        "logits output {:?} has shape {oshape:?}, expected 4 dimensions",
+                        d.output.name
+                    )));
                 }
                 let channels = match d.output.layout {
                     Layout::NHWC => oshape[3],
@@ -133,16 +190,30 @@ impl ClosedSetSegmenter {
             OutputKind::ClassMap => {
                 if !matches!(
                     oty,
-                    TensorElementType::Int64 | TensorElementType::Int32 | TensorElementType::Uint8 | TensorElementType::Uint16 | TensorElementType::Int16 | TensorElementType::Int8
+                    TensorElementType::Int64
+                        | TensorElementType::Int32
+                        | TensorElementType::Uint8
+                        | TensorElementType::Uint16
+                        | TensorElementType::Int16
+                        | TensorElementType::Int8
                 ) {
-                    return Err(desc_err(format!("class map output {:?} is {oty:?}, expected an integer type", d.output.name)));
+                    return Err(desc_err(format!(
+                        "class map output {:?} is {oty:?}, expected an integer type",
+                        d.output.name
+                    )));
                 }
             }
         }
         let model_hash = super::sha256_file(&loaded.model_path)?;
         let settings_hash = super::sha256_hex(format!("{model_hash}\n{}", loaded.text).as_bytes());
         let keep = d.settings.keep_only_keyword_labels;
-        Ok(Self { session, loaded, settings_hash, keep_only_keyword_labels: keep, table: table.clone() })
+        Ok(Self {
+            session,
+            loaded,
+            settings_hash,
+            keep_only_keyword_labels: keep,
+            table: table.clone(),
+        })
     }
 
     /// Keep only the final labels the frame's keywords name.
@@ -156,7 +227,10 @@ impl ClosedSetSegmenter {
 
     fn run_model(&mut self, frame: &Frame) -> Result<(Vec<u16>, Vec<f32>), SegmentError> {
         let d = &self.loaded.description;
-        let model_err = |reason: String| SegmentError::Model { path: self.loaded.model_path.clone(), reason };
+        let model_err = |reason: String| SegmentError::Model {
+            path: self.loaded.model_path.clone(),
+            reason,
+        };
         let (w, h) = (d.input.width, d.input.height);
         let fitted = fit_frame(&frame.image, w, h, d.input.resize, d.input.pad);
         let shape: [usize; 4] = match d.input.layout {
@@ -170,11 +244,15 @@ impl ClosedSetSegmenter {
             InputDtype::F32 => {
                 let (scale, offset) = d.affine();
                 f32_data = to_f32_tensor(&fitted, d.input.layout, scale, offset);
-                TensorRef::from_array_view((shape, f32_data.as_slice())).map_err(|e| model_err(e.to_string()))?.into()
+                TensorRef::from_array_view((shape, f32_data.as_slice()))
+                    .map_err(|e| model_err(e.to_string()))?
+                    .into()
             }
             InputDtype::U8 => {
                 u8_data = to_u8_tensor(&fitted, d.input.layout);
-                TensorRef::from_array_view((shape, u8_data.as_slice())).map_err(|e| model_err(e.to_string()))?.into()
+                TensorRef::from_array_view((shape, u8_data.as_slice()))
+                    .map_err(|e| model_err(e.to_string()))?
+                    .into()
             }
         };
         let input_name = d.input.name.clone();
@@ -184,36 +262,61 @@ impl ClosedSetSegmenter {
         let count = d.classes.count;
         let placement = fitted.placement;
         let model_path = self.loaded.model_path.clone();
-        let model_err = |reason: String| SegmentError::Model { path: model_path.clone(), reason };
+        let model_err = |reason: String| SegmentError::Model {
+            path: model_path.clone(),
+            reason,
+        };
         let outputs = self
             .session
             .run(ort::inputs![input_name.as_str() => input_value])
             .map_err(|e| model_err(format!("inference failed: {e}")))?;
-        let value = outputs.get(&output_name).ok_or_else(|| model_err(format!("no output {output_name:?} after inference")))?;
+        let value = outputs
+            .get(&output_name)
+            .ok_or_else(|| model_err(format!("no output {output_name:?} after inference")))?;
         match kind {
             OutputKind::Logits => {
-                let (oshape, data) = value.try_extract_tensor::<f32>().map_err(|e| model_err(e.to_string()))?;
+                let (oshape, data) = value
+                    .try_extract_tensor::<f32>()
+                    .map_err(|e| model_err(e.to_string()))?;
                 let dims: Vec<usize> = oshape.iter().map(|&d| d.max(0) as usize).collect();
                 let (gh, gw, ch) = match layout {
                     Layout::NHWC => (dims[1], dims[2], dims[3]),
                     Layout::NCHW => (dims[2], dims[3], dims[1]),
                 };
                 if ch != count {
-                    return Err(model_err(format!("output has {ch} channels, classes.count is {count}")));
+                    return Err(model_err(format!(
+                        "output has {ch} channels, classes.count is {count}"
+                    )));
                 }
-                let grid = ScoreGrid { data, width: gw, height: gh, channels: ch, layout };
+                let grid = ScoreGrid {
+                    data,
+                    width: gw,
+                    height: gh,
+                    channels: ch,
+                    layout,
+                };
                 let up = upsample_argmax(grid, w, h, placement, fw, fh, Confidence::Softmax, None);
                 Ok((up.class, up.confidence))
             }
             OutputKind::ClassMap => {
                 let (oshape, classes) = extract_classes(value).map_err(model_err)?;
-                let dims: Vec<usize> = oshape.iter().map(|&d| d.max(0) as usize).filter(|&d| d != 1).collect();
+                let dims: Vec<usize> = oshape
+                    .iter()
+                    .map(|&d| d.max(0) as usize)
+                    .filter(|&d| d != 1)
+                    .collect();
                 let (gh, gw) = match dims.as_slice() {
                     [a, b] => (*a, *b),
-                    _ => return Err(model_err(format!("class map output has shape {oshape:?}, expected [1, H, W] or similar"))),
+                    _ => {
+                        return Err(model_err(format!(
+                            "class map output has shape {oshape:?}, expected [1, H, W] or similar"
+                        )))
+                    }
                 };
                 if let Some(&bad) = classes.iter().find(|&&c| c as usize >= count) {
-                    return Err(model_err(format!("class map holds class {bad}, but classes.count is {count}")));
+                    return Err(model_err(format!(
+                        "class map holds class {bad}, but classes.count is {count}"
+                    )));
                 }
                 let up = upsample_nearest(&classes, gw, gh, w, h, placement, fw, fh);
                 let n = up.len();
@@ -227,7 +330,12 @@ fn extract_classes(value: &ort::value::DynValue) -> Result<(Vec<i64>, Vec<u16>),
     macro_rules! try_type {
         ($t:ty) => {
             if let Ok((s, d)) = value.try_extract_tensor::<$t>() {
-                return Ok((s.iter().copied().collect(), d.iter().map(|&c| (c as i64).clamp(0, u16::MAX as i64) as u16).collect()));
+                return Ok((
+                    s.iter().copied().collect(),
+                    d.iter()
+                        .map(|&c| (c as i64).clamp(0, u16::MAX as i64) as u16)
+                        .collect(),
+                ));
             }
         };
     }
@@ -246,13 +354,25 @@ impl Segmenter for ClosedSetSegmenter {
     }
 
     fn settings_hash(&self) -> String {
-        super::sha256_hex(format!("{}\nkeep={}", self.settings_hash, self.keep_only_keyword_labels).as_bytes())
+        super::sha256_hex(
+            format!(
+                "{}\nkeep={}",
+                self.settings_hash, self.keep_only_keyword_labels
+            )
+            .as_bytes(),
+        )
     }
 
-    fn segment(&mut self, frame: &Frame, vocabulary: &Vocabulary) -> Result<Segmentation, SegmentError> {
+    fn segment(
+        &mut self,
+        frame: &Frame,
+        vocabulary: &Vocabulary,
+    ) -> Result<Segmentation, SegmentError> {
         let (class, confidence) = self.run_model(frame)?;
         let (w, h) = frame.image.dimensions();
-        let keep = self.keep_only_keyword_labels.then(|| vocabulary.named_labels(&self.table));
+        let keep = self
+            .keep_only_keyword_labels
+            .then(|| vocabulary.named_labels(&self.table));
         let to_final = &self.loaded.classes.to_final;
         let labels: Vec<u8> = class
             .iter()
@@ -267,7 +387,11 @@ impl Segmenter for ClosedSetSegmenter {
         Ok(Segmentation {
             width: w,
             height: h,
-            final_labels: LabelImage { width: w, height: h, labels },
+            final_labels: LabelImage {
+                width: w,
+                height: h,
+                labels,
+            },
             source_class: class,
             confidence,
             source_names: self.loaded.classes.names.clone(),

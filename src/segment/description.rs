@@ -15,8 +15,10 @@ use crate::labels::{LabelId, LabelTable, UNLABELED};
 pub const ADE20K_MNV2_TOML: &str = include_str!("../../assets/models/ade20k-deeplabv3-mnv2.toml");
 
 /// Built-in presets: (sha256 of the .onnx file, description text).
-pub const PRESETS: &[(&str, &str)] =
-    &[("01aba480f44fadace5ffe2090e76ea15c6655371c2c0cc07cdae8c65253c850f", ADE20K_MNV2_TOML)];
+pub const PRESETS: &[(&str, &str)] = &[(
+    "01aba480f44fadace5ffe2090e76ea15c6655371c2c0cc07cdae8c65253c850f",
+    ADE20K_MNV2_TOML,
+)];
 
 /// Element type of the input tensor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -160,24 +162,34 @@ pub struct LoadedDescription {
 impl ModelDescription {
     /// Parse description text; `path` is only used in messages.
     pub fn parse(text: &str, path: &Path) -> Result<Self, SegmentError> {
-        let d: ModelDescription = toml::from_str(text)
-            .map_err(|e| SegmentError::Description { path: path.to_path_buf(), reason: e.to_string() })?;
+        let d: ModelDescription = toml::from_str(text).map_err(|e| SegmentError::Description {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
         d.check(path)?;
         Ok(d)
     }
 
     fn check(&self, path: &Path) -> Result<(), SegmentError> {
-        let bad = |reason: String| SegmentError::Description { path: path.to_path_buf(), reason };
+        let bad = |reason: String| SegmentError::Description {
+            path: path.to_path_buf(),
+            reason,
+        };
         if self.input.width == 0 || self.input.height == 0 {
             return Err(bad("input width and height must be positive".into()));
         }
         if self.classes.count == 0 || self.classes.count > u16::MAX as usize {
-            return Err(bad(format!("classes.count {} must be in 1..=65535", self.classes.count)));
+            return Err(bad(format!(
+                "classes.count {} must be in 1..=65535",
+                self.classes.count
+            )));
         }
         let has_affine = self.input.scale.is_some() || self.input.offset.is_some();
         let has_meanstd = self.input.mean.is_some() || self.input.std.is_some();
         if has_affine && has_meanstd {
-            return Err(bad("give either scale/offset or mean/std for the input, not both".into()));
+            return Err(bad(
+                "give either scale/offset or mean/std for the input, not both".into(),
+            ));
         }
         if self.input.mean.is_some() != self.input.std.is_some() {
             return Err(bad("input mean and std must be given together".into()));
@@ -188,25 +200,41 @@ impl ModelDescription {
             }
         }
         if self.input.dtype == InputDtype::U8 && (has_affine || has_meanstd) {
-            return Err(bad("u8 inputs take raw bytes: remove scale/offset/mean/std".into()));
+            return Err(bad(
+                "u8 inputs take raw bytes: remove scale/offset/mean/std".into(),
+            ));
         }
         if self.classes.names.is_some() && self.classes.names_file.is_some() {
-            return Err(bad("give classes.names or classes.names_file, not both".into()));
+            return Err(bad(
+                "give classes.names or classes.names_file, not both".into()
+            ));
         }
         if let Some(names) = &self.classes.names {
             if names.len() != self.classes.count {
-                return Err(bad(format!("classes.names has {} entries but classes.count is {}", names.len(), self.classes.count)));
+                return Err(bad(format!(
+                    "classes.names has {} entries but classes.count is {}",
+                    names.len(),
+                    self.classes.count
+                )));
             }
         }
         if let Some(b) = self.classes.background {
             if b >= self.classes.count {
-                return Err(bad(format!("classes.background {b} is not below classes.count {}", self.classes.count)));
+                return Err(bad(format!(
+                    "classes.background {b} is not below classes.count {}",
+                    self.classes.count
+                )));
             }
         }
         for k in self.classes.final_labels.keys() {
             match k.parse::<usize>() {
                 Ok(i) if i < self.classes.count => {}
-                _ => return Err(bad(format!("classes.final key {k:?} is not a class index below {}", self.classes.count))),
+                _ => {
+                    return Err(bad(format!(
+                        "classes.final key {k:?} is not a class index below {}",
+                        self.classes.count
+                    )))
+                }
             }
         }
         Ok(())
@@ -225,8 +253,16 @@ impl ModelDescription {
     }
 
     /// Names and final labels of the classes; `dir` is where `names_file` lives.
-    pub fn resolve_classes(&self, dir: &Path, table: &LabelTable, path: &Path) -> Result<ResolvedClasses, SegmentError> {
-        let bad = |reason: String| SegmentError::Description { path: path.to_path_buf(), reason };
+    pub fn resolve_classes(
+        &self,
+        dir: &Path,
+        table: &LabelTable,
+        path: &Path,
+    ) -> Result<ResolvedClasses, SegmentError> {
+        let bad = |reason: String| SegmentError::Description {
+            path: path.to_path_buf(),
+            reason,
+        };
         let n = self.classes.count;
         let mut names: Vec<String> = (0..n).map(|i| format!("class {i}")).collect();
         let mut to_final = vec![UNLABELED; n];
@@ -234,11 +270,23 @@ impl ModelDescription {
             (Some(v), _) => Some(v.clone()),
             (None, Some(f)) => {
                 let p = dir.join(f);
-                let text = std::fs::read_to_string(&p)
-                    .map_err(|e| bad(format!("cannot read classes.names_file {}: {e}", p.display())))?;
-                let v: Vec<String> = text.lines().map(|l| l.trim().to_string()).filter(|l| !l.is_empty()).collect();
+                let text = std::fs::read_to_string(&p).map_err(|e| {
+                    bad(format!(
+                        "cannot read classes.names_file {}: {e}",
+                        p.display()
+                    ))
+                })?;
+                let v: Vec<String> = text
+                    .lines()
+                    .map(|l| l.trim().to_string())
+                    .filter(|l| !l.is_empty())
+                    .collect();
                 if v.len() != n {
-                    return Err(bad(format!("{} lists {} classes but classes.count is {n}", p.display(), v.len())));
+                    return Err(bad(format!(
+                        "{} lists {} classes but classes.count is {n}",
+                        p.display(),
+                        v.len()
+                    )));
                 }
                 Some(v)
             }
@@ -263,18 +311,24 @@ impl ModelDescription {
                     to_final[i] = if let Some(f) = table.label_by_name(&l) {
                         f.id
                     } else {
-                        table.ade_class_by_name(&l).map(|c| table.ade_to_final(c.index)).unwrap_or(UNLABELED)
+                        table
+                            .ade_class_by_name(&l)
+                            .map(|c| table.ade_to_final(c.index))
+                            .unwrap_or(UNLABELED)
                     };
                 }
                 names[i] = l;
             }
         }
         for (k, v) in &self.classes.final_labels {
-            let i: usize = k.parse().map_err(|_| bad(format!("classes.final key {k:?} is not a class index")))?;
-            let id = table
-                .label_by_name(v)
-                .map(|l| l.id)
-                .ok_or_else(|| bad(format!("classes.final maps class {k} to unknown final label {v:?}")))?;
+            let i: usize = k
+                .parse()
+                .map_err(|_| bad(format!("classes.final key {k:?} is not a class index")))?;
+            let id = table.label_by_name(v).map(|l| l.id).ok_or_else(|| {
+                bad(format!(
+                    "classes.final maps class {k} to unknown final label {v:?}"
+                ))
+            })?;
             to_final[i] = id;
         }
         if let Some(b) = self.classes.background {
@@ -286,31 +340,54 @@ impl ModelDescription {
 
 /// Load the description for `path`: a .toml description, or an .onnx file whose description is
 /// the .toml of the same stem beside it, else a built-in preset recognised by the file's sha256.
-pub fn load_description(path: &Path, table: &LabelTable) -> Result<LoadedDescription, SegmentError> {
+pub fn load_description(
+    path: &Path,
+    table: &LabelTable,
+) -> Result<LoadedDescription, SegmentError> {
     if !path.exists() {
         return Err(SegmentError::Model {
             path: path.to_path_buf(),
             reason: "file does not exist (give a model description .toml or an .onnx file)".into(),
         });
     }
-    let is_toml = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let is_toml = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
     if is_toml {
-        let text = std::fs::read_to_string(path).map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SegmentError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let description = ModelDescription::parse(&text, path)?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let file = description.model.file.clone().ok_or_else(|| SegmentError::Description {
-            path: path.to_path_buf(),
-            reason: "[model] file is missing: name the .onnx file (relative to this description)".into(),
-        })?;
+        let file = description
+            .model
+            .file
+            .clone()
+            .ok_or_else(|| SegmentError::Description {
+                path: path.to_path_buf(),
+                reason:
+                    "[model] file is missing: name the .onnx file (relative to this description)"
+                        .into(),
+            })?;
         let model_path = dir.join(&file);
         if !model_path.exists() {
             return Err(SegmentError::Description {
                 path: path.to_path_buf(),
-                reason: format!("model file {} named by [model] file = {file:?} does not exist", model_path.display()),
+                reason: format!(
+                    "model file {} named by [model] file = {file:?} does not exist",
+                    model_path.display()
+                ),
             });
         }
         let classes = description.resolve_classes(&dir, table, path)?;
-        return Ok(LoadedDescription { description, model_path, origin: path.display().to_string(), text, classes });
+        return Ok(LoadedDescription {
+            description,
+            model_path,
+            origin: path.display().to_string(),
+            text,
+            classes,
+        });
     }
     let beside = path.with_extension("toml");
     if beside.exists() {
@@ -343,6 +420,7 @@ pub fn load_description(path: &Path, table: &LabelTable) -> Result<LoadedDescrip
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -353,7 +431,9 @@ mod tests {
         assert_eq!(d.input.name, "sub_7");
         let (s, o) = d.affine();
         assert!((255.0 * s[0] + o[0] - 1.0).abs() < 1e-6 && o[1] == -1.0);
-        let r = d.resolve_classes(Path::new("."), &t, Path::new("ade.toml")).unwrap();
+        let r = d
+            .resolve_classes(Path::new("."), &t, Path::new("ade.toml"))
+            .unwrap();
         assert_eq!(r.names.len(), 151);
         assert_eq!(r.names[0], "other");
         assert_eq!(r.names[8], "bed");
@@ -367,13 +447,20 @@ mod tests {
     fn bad_descriptions_say_what_is_wrong() {
         let p = Path::new("my.toml");
         let base = ADE20K_MNV2_TOML.to_string();
-        let e = ModelDescription::parse(&base.replace("layout = \"NHWC\"\nwidth", "layout = \"NWHC\"\nwidth"), p)
+        let e = ModelDescription::parse(
+            &base.replace("layout = \"NHWC\"\nwidth", "layout = \"NWHC\"\nwidth"),
+            p,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("my.toml") && e.contains("NWHC"), "{e}");
+        let e = ModelDescription::parse(&base.replace("background = 0 ", "background = 151 "), p)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("my.toml") && e.contains("NWHC"), "{e}");
-        let e = ModelDescription::parse(&base.replace("background = 0 ", "background = 151 "), p).unwrap_err().to_string();
         assert!(e.contains("background 151"), "{e}");
-        let e = ModelDescription::parse(&format!("{base}\nmean = [0.5, 0.5, 0.5]\n"), p).unwrap_err().to_string();
+        let e = ModelDescription::parse(&format!("{base}\nmean = [0.5, 0.5, 0.5]\n"), p)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("my.toml"), "{e}");
     }
 }

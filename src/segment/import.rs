@@ -31,7 +31,10 @@ pub struct MaskImporter {
 impl MaskImporter {
     /// Index the PNG files of `dir` by stem and read `classes.txt` if present.
     pub fn open(dir: &Path, table: &LabelTable) -> Result<Self, SegmentError> {
-        let entries = std::fs::read_dir(dir).map_err(|source| SegmentError::Read { path: dir.to_path_buf(), source })?;
+        let entries = std::fs::read_dir(dir).map_err(|source| SegmentError::Read {
+            path: dir.to_path_buf(),
+            source,
+        })?;
         let mut files = BTreeMap::new();
         let mut hash_input = String::new();
         for e in entries.filter_map(Result::ok) {
@@ -44,10 +47,17 @@ impl MaskImporter {
         }
         let classes_path = dir.join("classes.txt");
         let class_names = if classes_path.exists() {
-            let text = std::fs::read_to_string(&classes_path)
-                .map_err(|source| SegmentError::Read { path: classes_path.clone(), source })?;
+            let text =
+                std::fs::read_to_string(&classes_path).map_err(|source| SegmentError::Read {
+                    path: classes_path.clone(),
+                    source,
+                })?;
             hash_input.push_str(&text);
-            Some(text.lines().map(|l| l.trim().to_string()).collect::<Vec<_>>())
+            Some(
+                text.lines()
+                    .map(|l| l.trim().to_string())
+                    .collect::<Vec<_>>(),
+            )
         } else {
             None
         };
@@ -56,11 +66,21 @@ impl MaskImporter {
             .map(|names| {
                 names
                     .iter()
-                    .map(|n| if n.is_empty() { UNLABELED } else { keyword_final_label(n, table) })
+                    .map(|n| {
+                        if n.is_empty() {
+                            UNLABELED
+                        } else {
+                            keyword_final_label(n, table)
+                        }
+                    })
                     .collect()
             })
             .unwrap_or_default();
-        let dir_name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("masks").to_string();
+        let dir_name = dir
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("masks")
+            .to_string();
         hash_input.push_str(&dir.display().to_string());
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -79,28 +99,54 @@ impl MaskImporter {
     }
 
     /// Decode one mask file into a segmentation of `width x height` (nearest-neighbour resized).
-    pub fn read_mask(&self, path: &Path, width: u32, height: u32) -> Result<Segmentation, SegmentError> {
-        let bad = |reason: String| SegmentError::Mask { path: path.to_path_buf(), reason };
+    pub fn read_mask(
+        &self,
+        path: &Path,
+        width: u32,
+        height: u32,
+    ) -> Result<Segmentation, SegmentError> {
+        let bad = |reason: String| SegmentError::Mask {
+            path: path.to_path_buf(),
+            reason,
+        };
         let img = image::ImageReader::open(path)
-            .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+            .map_err(|source| SegmentError::Read {
+                path: path.to_path_buf(),
+                source,
+            })?
             .with_guessed_format()
-            .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+            .map_err(|source| SegmentError::Read {
+                path: path.to_path_buf(),
+                source,
+            })?
             .decode()
-            .map_err(|e| SegmentError::Image { path: path.to_path_buf(), reason: e.to_string() })?;
+            .map_err(|e| SegmentError::Image {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
         let (mw, mh) = (img.width(), img.height());
         let mut source: Vec<u16> = Vec::with_capacity((mw * mh) as usize);
         let mut finals: Vec<u8> = Vec::with_capacity((mw * mh) as usize);
         let names: Vec<String> = match &img {
-            DynamicImage::ImageLuma8(_) | DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA8(_) | DynamicImage::ImageLumaA16(_) => {
+            DynamicImage::ImageLuma8(_)
+            | DynamicImage::ImageLuma16(_)
+            | DynamicImage::ImageLumaA8(_)
+            | DynamicImage::ImageLumaA16(_) => {
                 let g = img.to_luma16();
-                let is16 = matches!(img, DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_));
+                let is16 = matches!(
+                    img,
+                    DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_)
+                );
                 for p in g.pixels() {
                     // to_luma16 scales 8-bit values by 257; undo that for 8-bit masks.
                     let id = if is16 { p.0[0] } else { p.0[0] / 257 };
                     let fin = match &self.class_names {
                         Some(n) => {
                             if (id as usize) >= n.len() {
-                                return Err(bad(format!("class id {id} but classes.txt lists only {} classes", n.len())));
+                                return Err(bad(format!(
+                                    "class id {id} but classes.txt lists only {} classes",
+                                    n.len()
+                                )));
                             }
                             self.class_to_final[id as usize]
                         }
@@ -129,12 +175,18 @@ impl MaskImporter {
                     let (best, dist) = labels
                         .iter()
                         .map(|l| {
-                            let d: u32 = (0..3).map(|k| (p.0[k] as i32 - l.color[k] as i32).unsigned_abs()).sum();
+                            let d: u32 = (0..3)
+                                .map(|k| (p.0[k] as i32 - l.color[k] as i32).unsigned_abs())
+                                .sum();
                             (l.id, d)
                         })
                         .min_by_key(|&(_, d)| d)
                         .unwrap_or((UNLABELED, 0));
-                    let id = if dist <= COLOUR_TOLERANCE { best } else { UNLABELED };
+                    let id = if dist <= COLOUR_TOLERANCE {
+                        best
+                    } else {
+                        UNLABELED
+                    };
                     source.push(id as u16);
                     finals.push(id as u8);
                 }
@@ -160,7 +212,11 @@ impl MaskImporter {
         Ok(Segmentation {
             width,
             height,
-            final_labels: LabelImage { width, height, labels: finals },
+            final_labels: LabelImage {
+                width,
+                height,
+                labels: finals,
+            },
             source_class: source,
             confidence: vec![1.0; n],
             source_names: names,
@@ -177,17 +233,25 @@ impl Segmenter for MaskImporter {
         self.settings_hash.clone()
     }
 
-    fn segment(&mut self, frame: &Frame, _vocabulary: &Vocabulary) -> Result<Segmentation, SegmentError> {
-        let path = self.files.get(&frame.stem).ok_or_else(|| SegmentError::Frame {
-            frame: frame.stem.clone(),
-            reason: format!("no mask {}.png in {}", frame.stem, self.dir.display()),
-        })?;
+    fn segment(
+        &mut self,
+        frame: &Frame,
+        _vocabulary: &Vocabulary,
+    ) -> Result<Segmentation, SegmentError> {
+        let path = self
+            .files
+            .get(&frame.stem)
+            .ok_or_else(|| SegmentError::Frame {
+                frame: frame.stem.clone(),
+                reason: format!("no mask {}.png in {}", frame.stem, self.dir.display()),
+            })?;
         let path = path.clone();
         self.read_mask(&path, frame.image.width(), frame.image.height())
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -195,26 +259,45 @@ mod tests {
     fn grey_with_classes_and_colour_masks() {
         let dir = tempfile::tempdir().unwrap();
         let t = LabelTable::builtin();
-        std::fs::write(dir.path().join("classes.txt"), "background\nbed\nsofa\nvase\n").unwrap();
+        std::fs::write(
+            dir.path().join("classes.txt"),
+            "background\nbed\nsofa\nvase\n",
+        )
+        .unwrap();
         let g = image::GrayImage::from_fn(4, 2, |x, _| image::Luma([x as u8]));
         g.save(dir.path().join("f1.png")).unwrap();
         let mut imp = MaskImporter::open(dir.path(), &t).unwrap();
-        let frame = Frame { stem: "f1".into(), image: image::RgbImage::new(4, 2) };
+        let frame = Frame {
+            stem: "f1".into(),
+            image: image::RgbImage::new(4, 2),
+        };
         let s = imp.segment(&frame, &Vocabulary::default()).unwrap();
         assert_eq!(s.source_class, vec![0, 1, 2, 3, 0, 1, 2, 3]);
         assert_eq!(s.final_labels.labels, vec![0, 1, 4, 0, 0, 1, 4, 0]);
-        let missing = Frame { stem: "f2".into(), image: image::RgbImage::new(4, 2) };
-        assert!(imp.segment(&missing, &Vocabulary::default()).unwrap_err().to_string().contains("f2.png"));
+        let missing = Frame {
+            stem: "f2".into(),
+            image: image::RgbImage::new(4, 2),
+        };
+        assert!(imp
+            .segment(&missing, &Vocabulary::default())
+            .unwrap_err()
+            .to_string()
+            .contains("f2.png"));
 
         let dir2 = tempfile::tempdir().unwrap();
-        let c = image::RgbImage::from_fn(3, 1, |x, _| image::Rgb(match x {
-            0 => [250, 5, 3],
-            1 => t.color(11),
-            _ => [128, 128, 128],
-        }));
+        let c = image::RgbImage::from_fn(3, 1, |x, _| {
+            image::Rgb(match x {
+                0 => [250, 5, 3],
+                1 => t.color(11),
+                _ => [128, 128, 128],
+            })
+        });
         c.save(dir2.path().join("f1.png")).unwrap();
         let mut imp2 = MaskImporter::open(dir2.path(), &t).unwrap();
-        let frame = Frame { stem: "f1".into(), image: image::RgbImage::new(6, 2) };
+        let frame = Frame {
+            stem: "f1".into(),
+            image: image::RgbImage::new(6, 2),
+        };
         let s = imp2.segment(&frame, &Vocabulary::default()).unwrap();
         assert_eq!(&s.final_labels.labels[0..6], &[1, 1, 11, 11, 0, 0]);
     }

@@ -15,25 +15,37 @@ fn encode_png<P: image::Pixel<Subpixel = u8> + image::PixelWithColorType>(
     path: &Path,
 ) -> Result<Vec<u8>, SegmentError> {
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| SegmentError::Write { path: path.to_path_buf(), reason: e.to_string() })?;
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| SegmentError::Write {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
     Ok(bytes)
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SegmentError> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| SegmentError::Write { path: dir.to_path_buf(), reason: e.to_string() })?;
+        std::fs::create_dir_all(dir).map_err(|e| SegmentError::Write {
+            path: dir.to_path_buf(),
+            reason: e.to_string(),
+        })?;
     }
-    crate::io::atomic::write_bytes_atomic(path, bytes)
-        .map_err(|e| SegmentError::Write { path: path.to_path_buf(), reason: e.to_string() })
+    crate::io::atomic::write_bytes_atomic(path, bytes).map_err(|e| SegmentError::Write {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
 }
 
 /// Write a label map as 8-bit grey PNG (value = final label id), atomically.
 pub fn write_label_map(path: &Path, labels: &LabelImage) -> Result<(), SegmentError> {
-    let img: GrayImage = ImageBuffer::from_raw(labels.width, labels.height, labels.labels.clone()).ok_or_else(|| {
-        SegmentError::Write { path: path.to_path_buf(), reason: "label map size does not match its data".into() }
-    })?;
+    let img: GrayImage = ImageBuffer::from_raw(labels.width, labels.height, labels.labels.clone())
+        .ok_or_else(|| SegmentError::Write {
+            path: path.to_path_buf(),
+            reason: "label map size does not match its data".into(),
+        })?;
     write_atomic(path, &encode_png(&img, path)?)
 }
 
@@ -41,18 +53,32 @@ pub fn write_label_map(path: &Path, labels: &LabelImage) -> Result<(), SegmentEr
 /// largest id are kept as they are and drawn black).
 pub fn read_label_map(path: &Path) -> Result<LabelImage, SegmentError> {
     let img = image::ImageReader::open(path)
-        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .map_err(|source| SegmentError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?
         .with_guessed_format()
-        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .map_err(|source| SegmentError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?
         .decode()
-        .map_err(|e| SegmentError::Image { path: path.to_path_buf(), reason: e.to_string() })?;
+        .map_err(|e| SegmentError::Image {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
     match img {
-        image::DynamicImage::ImageLuma8(g) => {
-            Ok(LabelImage { width: g.width(), height: g.height(), labels: g.into_raw() })
-        }
+        image::DynamicImage::ImageLuma8(g) => Ok(LabelImage {
+            width: g.width(),
+            height: g.height(),
+            labels: g.into_raw(),
+        }),
         other => Err(SegmentError::Mask {
             path: path.to_path_buf(),
-            reason: format!("a label map must be 8-bit greyscale, this is {:?}", other.color()),
+            reason: format!(
+                "a label map must be 8-bit greyscale, this is {:?}",
+                other.color()
+            ),
         }),
     }
 }
@@ -64,11 +90,16 @@ pub fn preview(labels: &LabelImage, table: &LabelTable) -> RgbImage {
     for &l in &labels.labels {
         data.extend_from_slice(&palette[l as usize]);
     }
-    RgbImage::from_raw(labels.width, labels.height, data).unwrap_or_else(|| RgbImage::new(labels.width, labels.height))
+    RgbImage::from_raw(labels.width, labels.height, data)
+        .unwrap_or_else(|| RgbImage::new(labels.width, labels.height))
 }
 
 /// Write the colour preview of a label map as PNG, atomically.
-pub fn write_preview(path: &Path, labels: &LabelImage, table: &LabelTable) -> Result<(), SegmentError> {
+pub fn write_preview(
+    path: &Path,
+    labels: &LabelImage,
+    table: &LabelTable,
+) -> Result<(), SegmentError> {
     write_atomic(path, &encode_png(&preview(labels, table), path)?)
 }
 
@@ -77,7 +108,10 @@ pub fn write_rgb(path: &Path, img: &RgbImage) -> Result<(), SegmentError> {
     let format = image::ImageFormat::from_path(path).unwrap_or(image::ImageFormat::Png);
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), format)
-        .map_err(|e| SegmentError::Write { path: path.to_path_buf(), reason: e.to_string() })?;
+        .map_err(|e| SegmentError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
     write_atomic(path, &bytes)
 }
 
@@ -93,20 +127,32 @@ pub fn label_histogram(labels: &LabelImage) -> [usize; 256] {
 /// Decode a frame image by content (frames may carry a misleading extension).
 pub fn read_frame(path: &Path) -> Result<RgbImage, SegmentError> {
     let img = image::ImageReader::open(path)
-        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .map_err(|source| SegmentError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?
         .with_guessed_format()
-        .map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?
+        .map_err(|source| SegmentError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?
         .decode()
-        .map_err(|e| SegmentError::Image { path: path.to_path_buf(), reason: e.to_string() })?;
+        .map_err(|e| SegmentError::Image {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
     Ok(img.to_rgb8())
 }
 
 /// Grey image of a label map (for callers that want an `image` buffer).
 pub fn to_gray(labels: &LabelImage) -> GrayImage {
-    ImageBuffer::from_fn(labels.width, labels.height, |x, y| Luma([labels.get(x, y).unwrap_or(0)]))
+    ImageBuffer::from_fn(labels.width, labels.height, |x, y| {
+        Luma([labels.get(x, y).unwrap_or(0)])
+    })
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -128,7 +174,9 @@ mod tests {
         let h = label_histogram(&l);
         assert_eq!((h[0], h[1], h[7], h[11]), (12, 1, 1, 1));
         std::fs::write(dir.path().join("bad.png"), b"not a png").unwrap();
-        let e = read_label_map(&dir.path().join("bad.png")).unwrap_err().to_string();
+        let e = read_label_map(&dir.path().join("bad.png"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("bad.png"), "{e}");
     }
 }

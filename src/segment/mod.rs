@@ -33,7 +33,10 @@ pub use runner::{segment_frames, FrameInput, RunSummary};
 #[derive(Debug, thiserror::Error)]
 pub enum SegmentError {
     #[error("cannot read {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("cannot write {path}: {reason}")]
     Write { path: PathBuf, reason: String },
     #[error("cannot decode image {path}: {reason}")]
@@ -75,7 +78,10 @@ impl Vocabulary {
         Self {
             words: keywords
                 .iter()
-                .map(|k| VocabularyWord { keyword: k.as_ref().trim().to_lowercase(), final_label: None })
+                .map(|k| VocabularyWord {
+                    keyword: k.as_ref().trim().to_lowercase(),
+                    final_label: None,
+                })
                 .collect(),
         }
     }
@@ -87,12 +93,21 @@ impl Vocabulary {
     /// Final label of each word: the given one, else the final label of that name, else through the
     /// table's keyword synonyms or ADE20K class names; unmapped words get [`UNLABELED`].
     pub fn resolved_labels(&self, table: &LabelTable) -> Vec<LabelId> {
-        self.words.iter().map(|w| w.final_label.unwrap_or_else(|| keyword_final_label(&w.keyword, table))).collect()
+        self.words
+            .iter()
+            .map(|w| {
+                w.final_label
+                    .unwrap_or_else(|| keyword_final_label(&w.keyword, table))
+            })
+            .collect()
     }
 
     /// The set of final labels the words name (without unlabeled).
     pub fn named_labels(&self, table: &LabelTable) -> BTreeSet<LabelId> {
-        self.resolved_labels(table).into_iter().filter(|&l| l != UNLABELED).collect()
+        self.resolved_labels(table)
+            .into_iter()
+            .filter(|&l| l != UNLABELED)
+            .collect()
     }
 }
 
@@ -112,7 +127,10 @@ pub fn keyword_final_label(keyword: &str, table: &LabelTable) -> LabelId {
             }
         }
     }
-    table.ade_class_by_name(&k).map(|a| table.ade_to_final(a.index)).unwrap_or(UNLABELED)
+    table
+        .ade_class_by_name(&k)
+        .map(|a| table.ade_to_final(a.index))
+        .unwrap_or(UNLABELED)
 }
 
 /// One frame handed to a segmenter: its file stem (for matching imported masks) and pixels.
@@ -155,7 +173,11 @@ impl Segmentation {
             .enumerate()
             .filter(|(_, &n)| n > 0)
             .map(|(i, &n)| {
-                let name = self.source_names.get(i).cloned().unwrap_or_else(|| format!("class {i}"));
+                let name = self
+                    .source_names
+                    .get(i)
+                    .cloned()
+                    .unwrap_or_else(|| format!("class {i}"));
                 (name, n as f64 / total)
             })
             .collect();
@@ -170,7 +192,11 @@ pub trait Segmenter {
     fn name(&self) -> &str;
     /// Hash (hex) of the model files and settings; part of every cached mask's input hash.
     fn settings_hash(&self) -> String;
-    fn segment(&mut self, frame: &Frame, vocabulary: &Vocabulary) -> Result<Segmentation, SegmentError>;
+    fn segment(
+        &mut self,
+        frame: &Frame,
+        vocabulary: &Vocabulary,
+    ) -> Result<Segmentation, SegmentError>;
 }
 
 /// Hex sha256 of some bytes.
@@ -182,11 +208,15 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 
 /// Hex sha256 of a file's contents.
 pub fn sha256_file(path: &std::path::Path) -> Result<String, SegmentError> {
-    let bytes = std::fs::read(path).map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| SegmentError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
     Ok(sha256_hex(&bytes))
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -202,6 +232,9 @@ mod tests {
         let mut v = Vocabulary::from_keywords(&["bed", "vase", "rug"]);
         v.words[1].final_label = Some(9);
         assert_eq!(v.resolved_labels(&t), vec![1, 9, 11]);
-        assert_eq!(v.named_labels(&t).into_iter().collect::<Vec<_>>(), vec![1, 9, 11]);
+        assert_eq!(
+            v.named_labels(&t).into_iter().collect::<Vec<_>>(),
+            vec![1, 9, 11]
+        );
     }
 }

@@ -14,7 +14,10 @@ pub struct NpyArray {
 
 /// Parse `.npy` bytes; `path` is only used in messages.
 pub fn parse_npy(bytes: &[u8], path: &Path) -> Result<NpyArray, SegmentError> {
-    let bad = |reason: String| SegmentError::Model { path: path.to_path_buf(), reason };
+    let bad = |reason: String| SegmentError::Model {
+        path: path.to_path_buf(),
+        reason,
+    };
     if bytes.len() < 10 || &bytes[0..6] != b"\x93NUMPY" {
         return Err(bad("not a .npy file (missing \\x93NUMPY magic)".into()));
     }
@@ -25,7 +28,10 @@ pub fn parse_npy(bytes: &[u8], path: &Path) -> Result<NpyArray, SegmentError> {
         if bytes.len() < 12 {
             return Err(bad("truncated .npy header".into()));
         }
-        (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
+        (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        )
     };
     let header = bytes
         .get(start..start + header_len)
@@ -39,37 +45,61 @@ pub fn parse_npy(bytes: &[u8], path: &Path) -> Result<NpyArray, SegmentError> {
     };
     let descr = field("descr").ok_or_else(|| bad("header has no 'descr'".into()))?;
     if !(descr.starts_with("'<f4'") || descr.starts_with("'float32'")) {
-        return Err(bad(format!("only little-endian float32 arrays are supported, found descr {}", descr.split(',').next().unwrap_or(""))));
+        return Err(bad(format!(
+            "only little-endian float32 arrays are supported, found descr {}",
+            descr.split(',').next().unwrap_or("")
+        )));
     }
-    let fortran = field("fortran_order").ok_or_else(|| bad("header has no 'fortran_order'".into()))?;
+    let fortran =
+        field("fortran_order").ok_or_else(|| bad("header has no 'fortran_order'".into()))?;
     if fortran.starts_with("True") {
-        return Err(bad("Fortran-order arrays are not supported (save with np.ascontiguousarray)".into()));
+        return Err(bad(
+            "Fortran-order arrays are not supported (save with np.ascontiguousarray)".into(),
+        ));
     }
     let shape_text = field("shape").ok_or_else(|| bad("header has no 'shape'".into()))?;
-    let open = shape_text.find('(').ok_or_else(|| bad("malformed shape".into()))?;
-    let close = shape_text.find(')').ok_or_else(|| bad("malformed shape".into()))?;
+    let open = shape_text
+        .find('(')
+        .ok_or_else(|| bad("malformed shape".into()))?;
+    let close = shape_text
+        .find(')')
+        .ok_or_else(|| bad("malformed shape".into()))?;
     let shape: Vec<usize> = shape_text[open + 1..close]
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| bad(format!("malformed shape entry {s:?}"))))
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| bad(format!("malformed shape entry {s:?}")))
+        })
         .collect::<Result<_, _>>()?;
     let n: usize = shape.iter().product();
     let body = &bytes[start + header_len..];
     if body.len() != n * 4 {
-        return Err(bad(format!("shape {shape:?} needs {} data bytes, the file has {}", n * 4, body.len())));
+        return Err(bad(format!(
+            "shape {shape:?} needs {} data bytes, the file has {}",
+            n * 4,
+            body.len()
+        )));
     }
-    let data = body.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    let data = body
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
     Ok(NpyArray { shape, data })
 }
 
 /// Read a `.npy` file.
 pub fn read_npy(path: &Path) -> Result<NpyArray, SegmentError> {
-    let bytes = std::fs::read(path).map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| SegmentError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
     parse_npy(&bytes, path)
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -91,17 +121,35 @@ mod tests {
     #[test]
     fn reads_float32_and_rejects_others() {
         let p = Path::new("w.npy");
-        let a = parse_npy(&npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }", &[1., 2., 3., 4., 5., 6.]), p)
-            .unwrap();
+        let a = parse_npy(
+            &npy(
+                "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }",
+                &[1., 2., 3., 4., 5., 6.],
+            ),
+            p,
+        )
+        .unwrap();
         assert_eq!(a.shape, vec![2, 3]);
         assert_eq!(a.data[5], 6.0);
-        let e = parse_npy(&npy("{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }", &[0., 0.]), p)
-            .unwrap_err()
-            .to_string();
+        let e = parse_npy(
+            &npy(
+                "{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }",
+                &[0., 0.],
+            ),
+            p,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("w.npy") && e.contains("float32"), "{e}");
-        let e = parse_npy(&npy("{'descr': '<f4', 'fortran_order': False, 'shape': (4,), }", &[1.0]), p)
-            .unwrap_err()
-            .to_string();
+        let e = parse_npy(
+            &npy(
+                "{'descr': '<f4', 'fortran_order': False, 'shape': (4,), }",
+                &[1.0],
+            ),
+            p,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("needs 16"), "{e}");
         assert!(parse_npy(b"junk", p).is_err());
     }

@@ -37,7 +37,9 @@ pub struct OpenVocabSegmenter {
 
 impl std::fmt::Debug for OpenVocabSegmenter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("OpenVocabSegmenter").field("dir", &self.dir).finish()
+        f.debug_struct("OpenVocabSegmenter")
+            .field("dir", &self.dir)
+            .finish()
     }
 }
 
@@ -49,31 +51,39 @@ impl OpenVocabSegmenter {
         let mut hash_input = text;
         for f in description.files(dir) {
             if !f.exists() {
-                return Err(SegmentError::Model { path: f, reason: format!("missing from the CLIP folder; {HOW_TO_GET_CLIP}") });
+                return Err(SegmentError::Model {
+                    path: f,
+                    reason: format!("missing from the CLIP folder; {HOW_TO_GET_CLIP}"),
+                });
             }
             hash_input.push_str(&super::sha256_file(&f)?);
         }
-        let threads = if threads == 0 { description.threads } else { threads };
+        let threads = if threads == 0 {
+            description.threads
+        } else {
+            threads
+        };
         let vision_path = dir.join(&description.vision.file);
         let text_path = dir.join(&description.text.file);
         let vision = open_session(&vision_path, threads)?;
         let text = open_session(&text_path, threads)?;
-        let need = |s: &Session, name: &str, inputs: bool, path: &Path| -> Result<(), SegmentError> {
-            let outlets = if inputs { s.inputs() } else { s.outputs() };
-            if outlets.iter().any(|o| o.name() == name) {
-                Ok(())
-            } else {
-                Err(SegmentError::Description {
-                    path: dir.join("clip.toml"),
-                    reason: format!(
-                        "{} has no {} named {name:?}; it has: {}",
-                        path.display(),
-                        if inputs { "input" } else { "output" },
-                        list_outlets(outlets)
-                    ),
-                })
-            }
-        };
+        let need =
+            |s: &Session, name: &str, inputs: bool, path: &Path| -> Result<(), SegmentError> {
+                let outlets = if inputs { s.inputs() } else { s.outputs() };
+                if outlets.iter().any(|o| o.name() == name) {
+                    Ok(())
+                } else {
+                    Err(SegmentError::Description {
+                        path: dir.join("clip.toml"),
+                        reason: format!(
+                            "{} has no {} named {name:?}; it has: {}",
+                            path.display(),
+                            if inputs { "input" } else { "output" },
+                            list_outlets(outlets)
+                        ),
+                    })
+                }
+            };
         need(&vision, &description.vision.input, true, &vision_path)?;
         need(&vision, &description.vision.output, false, &vision_path)?;
         need(&text, &description.text.input_ids, true, &text_path)?;
@@ -83,8 +93,14 @@ impl OpenVocabSegmenter {
             .attention_mask
             .as_ref()
             .is_some_and(|m| text.inputs().iter().any(|o| o.name() == m));
-        let tokenizer = ClipTokenizer::load(&dir.join(&description.text.vocab), &dir.join(&description.text.merges))?;
-        let name = description.name.clone().unwrap_or_else(|| "open-vocab".into());
+        let tokenizer = ClipTokenizer::load(
+            &dir.join(&description.text.vocab),
+            &dir.join(&description.text.merges),
+        )?;
+        let name = description
+            .name
+            .clone()
+            .unwrap_or_else(|| "open-vocab".into());
         Ok(Self {
             dir: dir.to_path_buf(),
             description,
@@ -107,25 +123,38 @@ impl OpenVocabSegmenter {
         }
         let t = &self.description.text;
         let text_path = self.dir.join(&t.file);
-        let err = |reason: String| SegmentError::Model { path: text_path.clone(), reason };
+        let err = |reason: String| SegmentError::Model {
+            path: text_path.clone(),
+            reason,
+        };
         let (ids, mask) = self
             .tokenizer
             .encode(prompt, t.context_length)
-            .map_err(|reason| SegmentError::Tokenizer { path: self.dir.join(&t.vocab), reason })?;
+            .map_err(|reason| SegmentError::Tokenizer {
+                path: self.dir.join(&t.vocab),
+                reason,
+            })?;
         let shape = [1usize, ids.len()];
         let ids_name = t.input_ids.clone();
         let out_name = t.output.clone();
-        let ids_value = TensorRef::from_array_view((shape, ids.as_slice())).map_err(|e| err(e.to_string()))?;
+        let ids_value =
+            TensorRef::from_array_view((shape, ids.as_slice())).map_err(|e| err(e.to_string()))?;
         let outputs = if self.use_attention_mask {
             let mask_name = t.attention_mask.clone().unwrap_or_default();
-            let mask_value = TensorRef::from_array_view((shape, mask.as_slice())).map_err(|e| err(e.to_string()))?;
-            self.text.run(ort::inputs![ids_name.as_str() => ids_value, mask_name.as_str() => mask_value])
+            let mask_value = TensorRef::from_array_view((shape, mask.as_slice()))
+                .map_err(|e| err(e.to_string()))?;
+            self.text
+                .run(ort::inputs![ids_name.as_str() => ids_value, mask_name.as_str() => mask_value])
         } else {
             self.text.run(ort::inputs![ids_name.as_str() => ids_value])
         }
         .map_err(|e| err(format!("inference failed: {e}")))?;
-        let v = outputs.get(&out_name).ok_or_else(|| err(format!("no output {out_name:?}")))?;
-        let (_, data) = v.try_extract_tensor::<f32>().map_err(|e| err(e.to_string()))?;
+        let v = outputs
+            .get(&out_name)
+            .ok_or_else(|| err(format!("no output {out_name:?}")))?;
+        let (_, data) = v
+            .try_extract_tensor::<f32>()
+            .map_err(|e| err(e.to_string()))?;
         let e = ensemble(&[data.to_vec()]);
         self.text_cache.insert(prompt.to_string(), e.clone());
         Ok(e)
@@ -139,13 +168,22 @@ impl OpenVocabSegmenter {
             words.extend(syn.iter().cloned());
         }
         words.dedup();
-        words.into_iter().map(|w| template.replace("{}", &w)).collect()
+        words
+            .into_iter()
+            .map(|w| template.replace("{}", &w))
+            .collect()
     }
 
-    fn patch_tokens(&mut self, frame: &Frame) -> Result<(Vec<f32>, usize, usize, super::preprocess::Placement), SegmentError> {
+    fn patch_tokens(
+        &mut self,
+        frame: &Frame,
+    ) -> Result<(Vec<f32>, usize, usize, super::preprocess::Placement), SegmentError> {
         let v = &self.description.vision;
         let path = self.dir.join(&v.file);
-        let err = |reason: String| SegmentError::Model { path: path.clone(), reason };
+        let err = |reason: String| SegmentError::Model {
+            path: path.clone(),
+            reason,
+        };
         let fitted = fit_frame(&frame.image, v.size, v.size, v.resize, [0, 0, 0]);
         let scale = std::array::from_fn(|c| 1.0 / (255.0 * v.std[c]));
         let offset = std::array::from_fn(|c| -v.mean[c] / v.std[c]);
@@ -155,13 +193,18 @@ impl OpenVocabSegmenter {
         let output_name = v.output.clone();
         let grid = v.size / v.patch;
         let prefix = v.prefix_tokens;
-        let value = TensorRef::from_array_view((shape, data.as_slice())).map_err(|e| err(e.to_string()))?;
+        let value =
+            TensorRef::from_array_view((shape, data.as_slice())).map_err(|e| err(e.to_string()))?;
         let outputs = self
             .vision
             .run(ort::inputs![input_name.as_str() => value])
             .map_err(|e| err(format!("inference failed: {e}")))?;
-        let out = outputs.get(&output_name).ok_or_else(|| err(format!("no output {output_name:?}")))?;
-        let (oshape, tokens) = out.try_extract_tensor::<f32>().map_err(|e| err(e.to_string()))?;
+        let out = outputs
+            .get(&output_name)
+            .ok_or_else(|| err(format!("no output {output_name:?}")))?;
+        let (oshape, tokens) = out
+            .try_extract_tensor::<f32>()
+            .map_err(|e| err(e.to_string()))?;
         let dims: Vec<i64> = oshape.iter().copied().collect();
         if dims.len() != 3 || dims[1] as usize != prefix + grid * grid {
             return Err(err(format!(
@@ -183,7 +226,11 @@ impl Segmenter for OpenVocabSegmenter {
         self.settings_hash.clone()
     }
 
-    fn segment(&mut self, frame: &Frame, vocabulary: &Vocabulary) -> Result<Segmentation, SegmentError> {
+    fn segment(
+        &mut self,
+        frame: &Frame,
+        vocabulary: &Vocabulary,
+    ) -> Result<Segmentation, SegmentError> {
         let (w, h) = frame.image.dimensions();
         let n = (w * h) as usize;
         let mut names = vec!["background".to_string()];
@@ -211,20 +258,42 @@ impl Segmenter for OpenVocabSegmenter {
         if self.head.as_ref().map(|hd| hd.dim) != Some(dim) {
             self.head = Some(self.description.patch_head(&self.dir, dim)?);
         }
-        let head = self.head.as_ref().ok_or_else(|| SegmentError::Model { path: self.dir.clone(), reason: "no patch head".into() })?;
+        let head = self.head.as_ref().ok_or_else(|| SegmentError::Model {
+            path: self.dir.clone(),
+            reason: "no patch head".into(),
+        })?;
         if let Some(t) = texts.first() {
             if t.len() != head.embed_dim {
                 return Err(SegmentError::Model {
                     path: self.dir.clone(),
-                    reason: format!("text embeddings have {} values but projected patch tokens have {}", t.len(), head.embed_dim),
+                    reason: format!(
+                        "text embeddings have {} values but projected patch tokens have {}",
+                        t.len(),
+                        head.embed_dim
+                    ),
                 });
             }
         }
         let sims = patch_similarities(head, &tokens, &texts);
         let size = self.description.vision.size;
-        let grid_scores = ScoreGrid { data: &sims, width: grid, height: grid, channels: texts.len(), layout: Layout::NHWC };
+        let grid_scores = ScoreGrid {
+            data: &sims,
+            width: grid,
+            height: grid,
+            channels: texts.len(),
+            layout: Layout::NHWC,
+        };
         let threshold = self.description.prompt.threshold;
-        let up = upsample_argmax(grid_scores, size, size, placement, w as usize, h as usize, Confidence::Score, Some(threshold));
+        let up = upsample_argmax(
+            grid_scores,
+            size,
+            size,
+            placement,
+            w as usize,
+            h as usize,
+            Confidence::Score,
+            Some(threshold),
+        );
         let finals = vocabulary.resolved_labels(&self.table);
         let mut source = Vec::with_capacity(n);
         let mut labels = Vec::with_capacity(n);
@@ -240,7 +309,11 @@ impl Segmenter for OpenVocabSegmenter {
         Ok(Segmentation {
             width: w,
             height: h,
-            final_labels: LabelImage { width: w, height: h, labels },
+            final_labels: LabelImage {
+                width: w,
+                height: h,
+                labels,
+            },
             source_class: source,
             confidence: up.confidence.iter().map(|c| c.clamp(0.0, 1.0)).collect(),
             source_names: names,

@@ -12,11 +12,19 @@ use crate::scene::LabelImage;
 pub const PAPER_ALPHA: f32 = 0.5;
 
 /// Blend label colours over `frame` with opacity `alpha` (0..=1); unlabeled pixels stay as they are.
-pub fn overlay(frame: &RgbImage, labels: &LabelImage, table: &LabelTable, alpha: f32) -> Result<RgbImage, SegmentError> {
+pub fn overlay(
+    frame: &RgbImage,
+    labels: &LabelImage,
+    table: &LabelTable,
+    alpha: f32,
+) -> Result<RgbImage, SegmentError> {
     if frame.width() != labels.width || frame.height() != labels.height {
         return Err(SegmentError::Frame {
             frame: format!("{}x{}", frame.width(), frame.height()),
-            reason: format!("label map is {}x{}, the frame must have the same size", labels.width, labels.height),
+            reason: format!(
+                "label map is {}x{}, the frame must have the same size",
+                labels.width, labels.height
+            ),
         });
     }
     let a = alpha.clamp(0.0, 1.0);
@@ -36,13 +44,16 @@ pub fn overlay(frame: &RgbImage, labels: &LabelImage, table: &LabelTable, alpha:
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
     #[test]
     fn half_alpha_is_rounded_mean_and_unlabeled_untouched() {
         let t = LabelTable::builtin();
-        let frame = RgbImage::from_fn(12, 2, |x, y| image::Rgb([(x * 21) as u8, (y * 100 + 3) as u8, 77]));
+        let frame = RgbImage::from_fn(12, 2, |x, y| {
+            image::Rgb([(x * 21) as u8, (y * 100 + 3) as u8, 77])
+        });
         let mut labels = LabelImage::new(12, 2);
         for x in 0..12 {
             labels.set(x, 0, x as u8);
@@ -54,7 +65,7 @@ mod tests {
             let want: [u8; 3] = if x == 0 {
                 f
             } else {
-                std::array::from_fn(|k| ((f[k] as u32 + c[k] as u32 + 1) / 2) as u8)
+                std::array::from_fn(|k| (f[k] as u32 + c[k] as u32).div_ceil(2) as u8)
             };
             assert_eq!(o.get_pixel(x, 0).0, want, "pixel {x}");
             assert_eq!(o.get_pixel(x, 1), frame.get_pixel(x, 1));

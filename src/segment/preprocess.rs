@@ -74,7 +74,10 @@ fn triangle_taps(in_size: usize, out_size: usize) -> Vec<Taps> {
             if sum > 0.0 {
                 weights.iter_mut().for_each(|w| *w /= sum);
             }
-            Taps { start: xmin, weights }
+            Taps {
+                start: xmin,
+                weights,
+            }
         })
         .collect()
 }
@@ -85,54 +88,76 @@ fn round_u8(v: f64) -> u8 {
 
 /// Resize RGB bytes (HWC) like Pillow's `Image.resize(size, Image.BILINEAR)`: separable triangle
 /// filter widened by the scale when shrinking, horizontal pass first, each pass rounded to 8 bits.
-pub fn resize_bilinear(rgb: &[u8], in_w: usize, in_h: usize, out_w: usize, out_h: usize) -> Vec<u8> {
+pub fn resize_bilinear(
+    rgb: &[u8],
+    in_w: usize,
+    in_h: usize,
+    out_w: usize,
+    out_h: usize,
+) -> Vec<u8> {
     if in_w == out_w && in_h == out_h {
         return rgb.to_vec();
     }
     let xt = triangle_taps(in_w, out_w);
     let yt = triangle_taps(in_h, out_h);
     let mut horizontal = vec![0u8; in_h * out_w * 3];
-    horizontal.par_chunks_mut(out_w * 3).enumerate().for_each(|(y, row)| {
-        let src = &rgb[y * in_w * 3..(y + 1) * in_w * 3];
-        for (x, t) in xt.iter().enumerate() {
-            let mut acc = [0.0f64; 3];
-            for (k, &w) in t.weights.iter().enumerate() {
-                let p = &src[(t.start + k) * 3..(t.start + k) * 3 + 3];
-                acc[0] += p[0] as f64 * w;
-                acc[1] += p[1] as f64 * w;
-                acc[2] += p[2] as f64 * w;
+    horizontal
+        .par_chunks_mut(out_w * 3)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let src = &rgb[y * in_w * 3..(y + 1) * in_w * 3];
+            for (x, t) in xt.iter().enumerate() {
+                let mut acc = [0.0f64; 3];
+                for (k, &w) in t.weights.iter().enumerate() {
+                    let p = &src[(t.start + k) * 3..(t.start + k) * 3 + 3];
+                    acc[0] += p[0] as f64 * w;
+                    acc[1] += p[1] as f64 * w;
+                    acc[2] += p[2] as f64 * w;
+                }
+                row[x * 3] = round_u8(acc[0]);
+                row[x * 3 + 1] = round_u8(acc[1]);
+                row[x * 3 + 2] = round_u8(acc[2]);
             }
-            row[x * 3] = round_u8(acc[0]);
-            row[x * 3 + 1] = round_u8(acc[1]);
-            row[x * 3 + 2] = round_u8(acc[2]);
-        }
-    });
+        });
     let mut out = vec![0u8; out_h * out_w * 3];
-    out.par_chunks_mut(out_w * 3).enumerate().for_each(|(y, row)| {
-        let t = &yt[y];
-        let mut acc = vec![0.0f64; out_w * 3];
-        for (k, &w) in t.weights.iter().enumerate() {
-            let src = &horizontal[(t.start + k) * out_w * 3..(t.start + k + 1) * out_w * 3];
-            for (a, &s) in acc.iter_mut().zip(src) {
-                *a += s as f64 * w;
+    out.par_chunks_mut(out_w * 3)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let t = &yt[y];
+            let mut acc = vec![0.0f64; out_w * 3];
+            for (k, &w) in t.weights.iter().enumerate() {
+                let src = &horizontal[(t.start + k) * out_w * 3..(t.start + k + 1) * out_w * 3];
+                for (a, &s) in acc.iter_mut().zip(src) {
+                    *a += s as f64 * w;
+                }
             }
-        }
-        for (o, a) in row.iter_mut().zip(&acc) {
-            *o = round_u8(*a);
-        }
-    });
+            for (o, a) in row.iter_mut().zip(&acc) {
+                *o = round_u8(*a);
+            }
+        });
     out
 }
 
 /// Fit a frame into a `width x height` model input by `policy`; letterbox padding uses `pad`.
-pub fn fit_frame(frame: &RgbImage, width: usize, height: usize, policy: ResizePolicy, pad: [u8; 3]) -> FittedInput {
+pub fn fit_frame(
+    frame: &RgbImage,
+    width: usize,
+    height: usize,
+    policy: ResizePolicy,
+    pad: [u8; 3],
+) -> FittedInput {
     let (fw, fh) = (frame.width() as usize, frame.height() as usize);
     match policy {
         ResizePolicy::Stretch => FittedInput {
             width,
             height,
             rgb: resize_bilinear(frame.as_raw(), fw, fh, width, height),
-            placement: Placement { x0: 0.0, y0: 0.0, width: width as f64, height: height as f64 },
+            placement: Placement {
+                x0: 0.0,
+                y0: 0.0,
+                width: width as f64,
+                height: height as f64,
+            },
         },
         ResizePolicy::Letterbox => {
             let s = (width as f64 / fw as f64).min(height as f64 / fh as f64);
@@ -153,24 +178,36 @@ pub fn fit_frame(frame: &RgbImage, width: usize, height: usize, policy: ResizePo
                 width,
                 height,
                 rgb,
-                placement: Placement { x0: x0 as f64, y0: y0 as f64, width: sw as f64, height: sh as f64 },
+                placement: Placement {
+                    x0: x0 as f64,
+                    y0: y0 as f64,
+                    width: sw as f64,
+                    height: sh as f64,
+                },
             }
         }
     }
 }
 
 /// Float tensor `value = byte * scale[c] + offset[c]` in `layout` (batch 1).
-pub fn to_f32_tensor(input: &FittedInput, layout: Layout, scale: [f32; 3], offset: [f32; 3]) -> Vec<f32> {
+pub fn to_f32_tensor(
+    input: &FittedInput,
+    layout: Layout,
+    scale: [f32; 3],
+    offset: [f32; 3],
+) -> Vec<f32> {
     let n = input.width * input.height;
     match layout {
         Layout::NHWC => {
             let mut out = vec![0f32; n * 3];
-            out.par_chunks_mut(input.width * 3).zip(input.rgb.par_chunks(input.width * 3)).for_each(|(o, s)| {
-                for (i, (ov, &sv)) in o.iter_mut().zip(s).enumerate() {
-                    let c = i % 3;
-                    *ov = sv as f32 * scale[c] + offset[c];
-                }
-            });
+            out.par_chunks_mut(input.width * 3)
+                .zip(input.rgb.par_chunks(input.width * 3))
+                .for_each(|(o, s)| {
+                    for (i, (ov, &sv)) in o.iter_mut().zip(s).enumerate() {
+                        let c = i % 3;
+                        *ov = sv as f32 * scale[c] + offset[c];
+                    }
+                });
             out
         }
         Layout::NCHW => {
@@ -233,11 +270,18 @@ pub enum Confidence {
 }
 
 /// Per frame pixel along one axis: the two grid cells and the weight of the second.
-fn axis_samples(frame_size: usize, grid_size: usize, input_size: usize, start: f64, extent: f64) -> Vec<(usize, usize, f32)> {
+fn axis_samples(
+    frame_size: usize,
+    grid_size: usize,
+    input_size: usize,
+    start: f64,
+    extent: f64,
+) -> Vec<(usize, usize, f32)> {
     let r = grid_size as f64 / input_size as f64;
     (0..frame_size)
         .map(|x| {
-            let u = ((start + (x as f64 + 0.5) * extent / frame_size as f64) * r - 0.5).clamp(0.0, (grid_size - 1) as f64);
+            let u = ((start + (x as f64 + 0.5) * extent / frame_size as f64) * r - 0.5)
+                .clamp(0.0, (grid_size - 1) as f64);
             let i0 = u.floor() as usize;
             let i1 = (i0 + 1).min(grid_size - 1);
             (i0, i1, (u - i0 as f64) as f32)
@@ -286,7 +330,9 @@ pub fn upsample_argmax(
                 }
             }
             let lse = if confidence == Confidence::Softmax {
-                let s: f32 = (0..ch).map(|c| (grid.data[base + c * sc] - best_v).exp()).sum();
+                let s: f32 = (0..ch)
+                    .map(|c| (grid.data[base + c * sc] - best_v).exp())
+                    .sum();
                 best_v + s.ln()
             } else {
                 0.0
@@ -295,61 +341,84 @@ pub fn upsample_argmax(
         })
         .collect();
     let xs = axis_samples(frame_w, grid.width, input_w, placement.x0, placement.width);
-    let ys = axis_samples(frame_h, grid.height, input_h, placement.y0, placement.height);
+    let ys = axis_samples(
+        frame_h,
+        grid.height,
+        input_h,
+        placement.y0,
+        placement.height,
+    );
     let mut class = vec![0u16; frame_w * frame_h];
     let mut conf = vec![0f32; frame_w * frame_h];
-    class.par_chunks_mut(frame_w).zip(conf.par_chunks_mut(frame_w)).enumerate().for_each(|(y, (crow, frow))| {
-        let (y0, y1, wy) = ys[y];
-        let mut scratch = vec![0f32; ch];
-        for (x, &(x0, x1, wx)) in xs.iter().enumerate() {
-            let idx = [y0 * grid.width + x0, y0 * grid.width + x1, y1 * grid.width + x0, y1 * grid.width + x1];
-            let w = [(1.0 - wy) * (1.0 - wx), (1.0 - wy) * wx, wy * (1.0 - wx), wy * wx];
-            let c0 = stats[idx[0]].0;
-            let (c, score) = if idx.iter().all(|&i| stats[i].0 == c0) {
-                let s: f32 = (0..4).map(|k| w[k] * stats[idx[k]].1).sum();
-                (c0 as usize, s)
-            } else {
-                scratch.iter_mut().for_each(|v| *v = 0.0);
-                for k in 0..4 {
-                    let cell = idx[k];
-                    let base = (cell / grid.width) * sy + (cell % grid.width) * sx;
-                    for (c, v) in scratch.iter_mut().enumerate() {
-                        *v += w[k] * grid.data[base + c * sc];
-                    }
-                }
-                let mut best = 0usize;
-                let mut best_v = f32::NEG_INFINITY;
-                for (c, &v) in scratch.iter().enumerate() {
-                    if v > best_v {
-                        best_v = v;
-                        best = c;
-                    }
-                }
-                (best, best_v)
-            };
-            let confidence_value = match confidence {
-                Confidence::Score => score,
-                Confidence::Softmax => (0..4)
-                    .map(|k| {
+    class
+        .par_chunks_mut(frame_w)
+        .zip(conf.par_chunks_mut(frame_w))
+        .enumerate()
+        .for_each(|(y, (crow, frow))| {
+            let (y0, y1, wy) = ys[y];
+            let mut scratch = vec![0f32; ch];
+            for (x, &(x0, x1, wx)) in xs.iter().enumerate() {
+                let idx = [
+                    y0 * grid.width + x0,
+                    y0 * grid.width + x1,
+                    y1 * grid.width + x0,
+                    y1 * grid.width + x1,
+                ];
+                let w = [
+                    (1.0 - wy) * (1.0 - wx),
+                    (1.0 - wy) * wx,
+                    wy * (1.0 - wx),
+                    wy * wx,
+                ];
+                let c0 = stats[idx[0]].0;
+                let (c, score) = if idx.iter().all(|&i| stats[i].0 == c0) {
+                    let s: f32 = (0..4).map(|k| w[k] * stats[idx[k]].1).sum();
+                    (c0 as usize, s)
+                } else {
+                    scratch.iter_mut().for_each(|v| *v = 0.0);
+                    for k in 0..4 {
                         let cell = idx[k];
                         let base = (cell / grid.width) * sy + (cell % grid.width) * sx;
-                        w[k] * (grid.data[base + c * sc] - stats[cell].2).exp()
-                    })
-                    .sum(),
-            };
-            match min_score {
-                Some(t) if score < t => {
-                    crow[x] = u16::MAX;
-                    frow[x] = score;
-                }
-                _ => {
-                    crow[x] = c as u16;
-                    frow[x] = confidence_value;
+                        for (c, v) in scratch.iter_mut().enumerate() {
+                            *v += w[k] * grid.data[base + c * sc];
+                        }
+                    }
+                    let mut best = 0usize;
+                    let mut best_v = f32::NEG_INFINITY;
+                    for (c, &v) in scratch.iter().enumerate() {
+                        if v > best_v {
+                            best_v = v;
+                            best = c;
+                        }
+                    }
+                    (best, best_v)
+                };
+                let confidence_value = match confidence {
+                    Confidence::Score => score,
+                    Confidence::Softmax => (0..4)
+                        .map(|k| {
+                            let cell = idx[k];
+                            let base = (cell / grid.width) * sy + (cell % grid.width) * sx;
+                            w[k] * (grid.data[base + c * sc] - stats[cell].2).exp()
+                        })
+                        .sum(),
+                };
+                match min_score {
+                    Some(t) if score < t => {
+                        crow[x] = u16::MAX;
+                        frow[x] = score;
+                    }
+                    _ => {
+                        crow[x] = c as u16;
+                        frow[x] = confidence_value;
+                    }
                 }
             }
-        }
-    });
-    UpsampledArgmax { class, confidence: conf }
+        });
+    UpsampledArgmax {
+        class,
+        confidence: conf,
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -364,28 +433,32 @@ pub fn upsample_nearest(
     frame_w: usize,
     frame_h: usize,
 ) -> Vec<u16> {
-    let index = |frame_size: usize, grid: usize, input: usize, start: f64, extent: f64| -> Vec<usize> {
-        let r = grid as f64 / input as f64;
-        (0..frame_size)
-            .map(|x| {
-                let u = (start + (x as f64 + 0.5) * extent / frame_size as f64) * r;
-                (u.floor().max(0.0) as usize).min(grid - 1)
-            })
-            .collect()
-    };
+    let index =
+        |frame_size: usize, grid: usize, input: usize, start: f64, extent: f64| -> Vec<usize> {
+            let r = grid as f64 / input as f64;
+            (0..frame_size)
+                .map(|x| {
+                    let u = (start + (x as f64 + 0.5) * extent / frame_size as f64) * r;
+                    (u.floor().max(0.0) as usize).min(grid - 1)
+                })
+                .collect()
+        };
     let xs = index(frame_w, width, input_w, placement.x0, placement.width);
     let ys = index(frame_h, height, input_h, placement.y0, placement.height);
     let mut out = vec![0u16; frame_w * frame_h];
-    out.par_chunks_mut(frame_w).enumerate().for_each(|(y, row)| {
-        let src = &classes[ys[y] * width..(ys[y] + 1) * width];
-        for (o, &x) in row.iter_mut().zip(&xs) {
-            *o = src[x];
-        }
-    });
+    out.par_chunks_mut(frame_w)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let src = &classes[ys[y] * width..(ys[y] + 1) * width];
+            for (o, &x) in row.iter_mut().zip(&xs) {
+                *o = src[x];
+            }
+        });
     out
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -407,7 +480,15 @@ mod tests {
     fn letterbox_places_frame_centred() {
         let frame = RgbImage::from_pixel(20, 10, image::Rgb([200, 10, 10]));
         let f = fit_frame(&frame, 8, 8, ResizePolicy::Letterbox, [1, 2, 3]);
-        assert_eq!(f.placement, Placement { x0: 0.0, y0: 2.0, width: 8.0, height: 4.0 });
+        assert_eq!(
+            f.placement,
+            Placement {
+                x0: 0.0,
+                y0: 2.0,
+                width: 8.0,
+                height: 4.0
+            }
+        );
         assert_eq!(&f.rgb[0..3], &[1, 2, 3]);
         assert_eq!(&f.rgb[(2 * 8) * 3..(2 * 8) * 3 + 3], &[200, 10, 10]);
         let t = to_f32_tensor(&f, Layout::NCHW, [1.0; 3], [0.0, 0.0, -3.0]);
@@ -419,9 +500,22 @@ mod tests {
     #[test]
     fn upsampled_argmax_matches_full_interpolation() {
         // 3x2 grid, 3 channels, random-ish logits; compare with brute-force interpolation.
-        let data: Vec<f32> = (0..18).map(|i| ((i * 37 % 11) as f32) * 0.3 - 1.0).collect();
-        let grid = ScoreGrid { data: &data, width: 3, height: 2, channels: 3, layout: Layout::NHWC };
-        let pl = Placement { x0: 0.0, y0: 0.0, width: 3.0, height: 2.0 };
+        let data: Vec<f32> = (0..18)
+            .map(|i| ((i * 37 % 11) as f32) * 0.3 - 1.0)
+            .collect();
+        let grid = ScoreGrid {
+            data: &data,
+            width: 3,
+            height: 2,
+            channels: 3,
+            layout: Layout::NHWC,
+        };
+        let pl = Placement {
+            x0: 0.0,
+            y0: 0.0,
+            width: 3.0,
+            height: 2.0,
+        };
         let out = upsample_argmax(grid, 3, 2, pl, 13, 7, Confidence::Softmax, None);
         for y in 0..7 {
             for x in 0..13 {
@@ -450,14 +544,28 @@ mod tests {
                 nchw[c * 6 + cell] = data[cell * 3 + c];
             }
         }
-        let g2 = ScoreGrid { data: &nchw, width: 3, height: 2, channels: 3, layout: Layout::NCHW };
-        assert_eq!(upsample_argmax(g2, 3, 2, pl, 13, 7, Confidence::Softmax, None), out);
+        let g2 = ScoreGrid {
+            data: &nchw,
+            width: 3,
+            height: 2,
+            channels: 3,
+            layout: Layout::NCHW,
+        };
+        assert_eq!(
+            upsample_argmax(g2, 3, 2, pl, 13, 7, Confidence::Softmax, None),
+            out
+        );
     }
 
     #[test]
     fn nearest_upsampling_of_class_maps() {
         let classes = vec![1u16, 2, 3, 4];
-        let pl = Placement { x0: 0.0, y0: 0.0, width: 2.0, height: 2.0 };
+        let pl = Placement {
+            x0: 0.0,
+            y0: 0.0,
+            width: 2.0,
+            height: 2.0,
+        };
         let out = upsample_nearest(&classes, 2, 2, 2, 2, pl, 4, 2);
         assert_eq!(out, vec![1, 1, 2, 2, 3, 3, 4, 4]);
     }

@@ -40,7 +40,9 @@ pub fn mask_path(out: &Path, segmenter: &str, frame: &Path) -> PathBuf {
 }
 
 fn stem_of(p: &Path) -> String {
-    p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+    p.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 fn format_eta(seconds: f64) -> String {
@@ -76,21 +78,40 @@ pub fn segment_frames(
         let stem = stem_of(&f.path);
         let mask = dir.join(format!("{stem}.png"));
         let hash_path = dir.join(format!("{stem}.hash"));
-        let bytes = std::fs::read(&f.path).map_err(|source| SegmentError::Read { path: f.path.clone(), source })?;
+        let bytes = std::fs::read(&f.path).map_err(|source| SegmentError::Read {
+            path: f.path.clone(),
+            source,
+        })?;
         let vocab_json = serde_json::to_string(&f.vocabulary).unwrap_or_default();
-        let hash = sha256_hex(format!("{}\n{settings}\n{vocab_json}", sha256_hex(&bytes)).as_bytes());
-        let cached = mask.exists() && std::fs::read_to_string(&hash_path).is_ok_and(|h| h.trim() == hash);
+        let hash =
+            sha256_hex(format!("{}\n{settings}\n{vocab_json}", sha256_hex(&bytes)).as_bytes());
+        let cached =
+            mask.exists() && std::fs::read_to_string(&hash_path).is_ok_and(|h| h.trim() == hash);
         if cached {
             summary.skipped += 1;
         } else {
             let image = image::load_from_memory(&bytes)
                 .map(|i| i.to_rgb8())
                 .or_else(|_| read_frame(&f.path))?;
-            let seg = segmenter.segment(&Frame { stem: stem.clone(), image }, &f.vocabulary)?;
+            let seg = segmenter.segment(
+                &Frame {
+                    stem: stem.clone(),
+                    image,
+                },
+                &f.vocabulary,
+            )?;
             write_label_map(&mask, &seg.final_labels)?;
-            write_preview(&preview_dir.join(format!("{stem}.png")), &seg.final_labels, table)?;
-            crate::io::atomic::write_bytes_atomic(&hash_path, hash.as_bytes())
-                .map_err(|e| SegmentError::Write { path: hash_path.clone(), reason: e.to_string() })?;
+            write_preview(
+                &preview_dir.join(format!("{stem}.png")),
+                &seg.final_labels,
+                table,
+            )?;
+            crate::io::atomic::write_bytes_atomic(&hash_path, hash.as_bytes()).map_err(|e| {
+                SegmentError::Write {
+                    path: hash_path.clone(),
+                    reason: e.to_string(),
+                }
+            })?;
             summary.segmented += 1;
         }
         summary.masks.push(mask);
@@ -98,7 +119,12 @@ pub fn segment_frames(
         let done_new = summary.segmented.max(1) as f64;
         let remaining = (frames.len() - i - 1) as f64 * elapsed / done_new;
         // stage() resets the fraction, so set it after the text.
-        progress.stage(format!("frame {}/{} ({stem}), ETA {}", i + 1, frames.len(), format_eta(remaining)));
+        progress.stage(format!(
+            "frame {}/{} ({stem}), ETA {}",
+            i + 1,
+            frames.len(),
+            format_eta(remaining)
+        ));
         progress.set_done(i + 1, frames.len());
     }
     Ok(summary)
@@ -107,7 +133,10 @@ pub fn segment_frames(
 /// Frames of a folder: `*.jpg`, `*.jpeg`, `*.png` sorted by name.
 pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, SegmentError> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|source| SegmentError::Read { path: dir.to_path_buf(), source })?
+        .map_err(|source| SegmentError::Read {
+            path: dir.to_path_buf(),
+            source,
+        })?
         .filter_map(Result::ok)
         .map(|e| e.path())
         .filter(|p| {
@@ -125,12 +154,25 @@ fn words_of(v: &serde_json::Value) -> Vocabulary {
     if let Some(items) = v.as_array() {
         for it in items {
             match it {
-                serde_json::Value::String(s) => words.push(super::VocabularyWord { keyword: s.trim().to_lowercase(), final_label: None }),
+                serde_json::Value::String(s) => words.push(super::VocabularyWord {
+                    keyword: s.trim().to_lowercase(),
+                    final_label: None,
+                }),
                 serde_json::Value::Object(o) => {
-                    let k = o.get("keyword").or_else(|| o.get("word")).and_then(|k| k.as_str());
+                    let k = o
+                        .get("keyword")
+                        .or_else(|| o.get("word"))
+                        .and_then(|k| k.as_str());
                     if let Some(k) = k {
-                        let label = o.get("label").or_else(|| o.get("final_label")).and_then(|l| l.as_u64()).map(|l| l as u32);
-                        words.push(super::VocabularyWord { keyword: k.trim().to_lowercase(), final_label: label });
+                        let label = o
+                            .get("label")
+                            .or_else(|| o.get("final_label"))
+                            .and_then(|l| l.as_u64())
+                            .map(|l| l as u32);
+                        words.push(super::VocabularyWord {
+                            keyword: k.trim().to_lowercase(),
+                            final_label: label,
+                        });
                     }
                 }
                 _ => {}
@@ -145,22 +187,39 @@ fn words_of(v: &serde_json::Value) -> Vocabulary {
 /// `[ { "frame": "<frame>", "keywords": [...] } ]`; a keyword is a string or
 /// `{ "keyword": "bed", "label": 1 }`. Frame keys may be file names or stems.
 pub fn load_keywords(path: &Path) -> Result<BTreeMap<String, Vocabulary>, SegmentError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SegmentError::Read { path: path.to_path_buf(), source })?;
-    let v: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| SegmentError::Frame { frame: path.display().to_string(), reason: format!("not valid JSON: {e}") })?;
-    let stem = |k: &str| Path::new(k).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let text = std::fs::read_to_string(path).map_err(|source| SegmentError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| SegmentError::Frame {
+        frame: path.display().to_string(),
+        reason: format!("not valid JSON: {e}"),
+    })?;
+    let stem = |k: &str| {
+        Path::new(k)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
     let mut out = BTreeMap::new();
     let obj = v.get("frames").unwrap_or(&v);
     match obj {
         serde_json::Value::Object(map) => {
             for (k, words) in map {
-                let w = if words.is_object() { words.get("keywords").unwrap_or(words) } else { words };
+                let w = if words.is_object() {
+                    words.get("keywords").unwrap_or(words)
+                } else {
+                    words
+                };
                 out.insert(stem(k), words_of(w));
             }
         }
         serde_json::Value::Array(items) => {
             for it in items {
-                let frame = it.get("frame").or_else(|| it.get("name")).and_then(|f| f.as_str());
+                let frame = it
+                    .get("frame")
+                    .or_else(|| it.get("name"))
+                    .and_then(|f| f.as_str());
                 if let (Some(f), Some(w)) = (frame, it.get("keywords")) {
                     out.insert(stem(f), words_of(w));
                 }
@@ -169,7 +228,8 @@ pub fn load_keywords(path: &Path) -> Result<BTreeMap<String, Vocabulary>, Segmen
         _ => {
             return Err(SegmentError::Frame {
                 frame: path.display().to_string(),
-                reason: "expected an object of frame -> keywords or a list of {frame, keywords}".into(),
+                reason: "expected an object of frame -> keywords or a list of {frame, keywords}"
+                    .into(),
             })
         }
     }
@@ -241,7 +301,10 @@ impl MaskSet {
                 m.exists().then_some((f, m))
             })
             .collect();
-        Ok(Self { segmenter: segmenter.to_string(), entries })
+        Ok(Self {
+            segmenter: segmenter.to_string(),
+            entries,
+        })
     }
 
     pub fn len(&self) -> usize {
@@ -253,16 +316,24 @@ impl MaskSet {
     }
 
     /// Frame pixels and label map of entry `i`.
-    pub fn load(&self, i: usize) -> Result<(image::RgbImage, crate::scene::LabelImage), SegmentError> {
+    pub fn load(
+        &self,
+        i: usize,
+    ) -> Result<(image::RgbImage, crate::scene::LabelImage), SegmentError> {
         let (f, m) = self.entries.get(i).ok_or_else(|| SegmentError::Frame {
             frame: format!("#{i}"),
-            reason: format!("only {} frames have {} masks", self.entries.len(), self.segmenter),
+            reason: format!(
+                "only {} frames have {} masks",
+                self.entries.len(),
+                self.segmenter
+            ),
         })?;
         Ok((read_frame(f)?, super::labelmap::read_label_map(m)?))
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::scene::LabelImage;
@@ -278,7 +349,11 @@ mod tests {
         fn settings_hash(&self) -> String {
             "v1".into()
         }
-        fn segment(&mut self, frame: &Frame, vocabulary: &Vocabulary) -> Result<super::super::Segmentation, SegmentError> {
+        fn segment(
+            &mut self,
+            frame: &Frame,
+            vocabulary: &Vocabulary,
+        ) -> Result<super::super::Segmentation, SegmentError> {
             self.calls += 1;
             let (w, h) = frame.image.dimensions();
             let mut l = LabelImage::new(w, h);
@@ -300,10 +375,18 @@ mod tests {
         let frames_dir = dir.path().join("frames");
         std::fs::create_dir_all(&frames_dir).unwrap();
         for i in 0..3 {
-            image::RgbImage::from_pixel(4, 3, image::Rgb([i * 50, 0, 0])).save(frames_dir.join(format!("{i:05}.png"))).unwrap();
+            image::RgbImage::from_pixel(4, 3, image::Rgb([i * 50, 0, 0]))
+                .save(frames_dir.join(format!("{i:05}.png")))
+                .unwrap();
         }
         let paths = list_frames(&frames_dir).unwrap();
-        let mut frames: Vec<FrameInput> = paths.iter().map(|p| FrameInput { path: p.clone(), vocabulary: Vocabulary::default() }).collect();
+        let mut frames: Vec<FrameInput> = paths
+            .iter()
+            .map(|p| FrameInput {
+                path: p.clone(),
+                vocabulary: Vocabulary::default(),
+            })
+            .collect();
         let t = LabelTable::builtin();
         let mut s = Counting { calls: 0 };
         let p = Progress::new();
@@ -326,14 +409,21 @@ mod tests {
         assert!(set.load(3).is_err());
         p.cancel();
         frames[0].vocabulary = Vocabulary::from_keywords(&["rug"]);
-        assert!(matches!(segment_frames(&mut s, &frames, dir.path(), &t, &p), Err(SegmentError::Cancelled(_))));
+        assert!(matches!(
+            segment_frames(&mut s, &frames, dir.path(), &t, &p),
+            Err(SegmentError::Cancelled(_))
+        ));
     }
 
     #[test]
     fn keyword_files_in_several_shapes() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("k.json");
-        std::fs::write(&p, r#"{"frames": {"00001.jpg": ["Bed", {"keyword": "sofa", "label": 4}]}}"#).unwrap();
+        std::fs::write(
+            &p,
+            r#"{"frames": {"00001.jpg": ["Bed", {"keyword": "sofa", "label": 4}]}}"#,
+        )
+        .unwrap();
         let k = load_keywords(&p).unwrap();
         assert_eq!(k["00001"].words.len(), 2);
         assert_eq!(k["00001"].words[0].keyword, "bed");
@@ -341,6 +431,9 @@ mod tests {
         std::fs::write(&p, r#"[{"frame": "a.jpg", "keywords": ["rug"]}]"#).unwrap();
         assert_eq!(load_keywords(&p).unwrap()["a"].words[0].keyword, "rug");
         std::fs::write(&p, "nope").unwrap();
-        assert!(load_keywords(&p).unwrap_err().to_string().contains("k.json"));
+        assert!(load_keywords(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("k.json"));
     }
 }

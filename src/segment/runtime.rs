@@ -29,7 +29,12 @@ fn library_in(dir: &Path) -> Option<PathBuf> {
         .ok()?
         .filter_map(Result::ok)
         .map(|e| e.path())
-        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(LIBRARY_PREFIX)) && p.is_file())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(LIBRARY_PREFIX))
+                && p.is_file()
+        })
         .collect();
     found.sort();
     found.pop()
@@ -40,7 +45,14 @@ fn system_dirs() -> Vec<PathBuf> {
     let mut dirs: Vec<PathBuf> = std::env::var_os("LD_LIBRARY_PATH")
         .map(|v| std::env::split_paths(&v).collect())
         .unwrap_or_default();
-    for d in ["/usr/local/lib", "/usr/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/opt/onnxruntime/lib"] {
+    for d in [
+        "/usr/local/lib",
+        "/usr/lib",
+        "/usr/lib/x86_64-linux-gnu",
+        "/usr/lib/aarch64-linux-gnu",
+        "/usr/lib64",
+        "/opt/onnxruntime/lib",
+    ] {
         dirs.push(PathBuf::from(d));
     }
     dirs
@@ -48,7 +60,9 @@ fn system_dirs() -> Vec<PathBuf> {
 
 /// What to do when no library is found.
 pub fn how_to_get() -> String {
-    let cache = cache_dir().map(|d| d.display().to_string()).unwrap_or_else(|| "~/.cache/tourlabel/onnxruntime".into());
+    let cache = cache_dir()
+        .map(|d| d.display().to_string())
+        .unwrap_or_else(|| "~/.cache/tourlabel/onnxruntime".into());
     format!(
         "run `tourlabel setup onnxruntime` (or scripts/setup-onnxruntime), which downloads the PyPI wheel \
          onnxruntime=={ONNXRUNTIME_VERSION} with pip and unpacks onnxruntime/capi/{LIBRARY_PREFIX}.{ONNXRUNTIME_VERSION} \
@@ -64,7 +78,11 @@ pub fn find_library() -> Result<PathBuf, SegmentError> {
         return if p.is_file() {
             Ok(p)
         } else {
-            Err(SegmentError::Runtime(format!("ORT_DYLIB_PATH={} is not a file; {}", p.display(), how_to_get())))
+            Err(SegmentError::Runtime(format!(
+                "ORT_DYLIB_PATH={} is not a file; {}",
+                p.display(),
+                how_to_get()
+            )))
         };
     }
     if let Some(found) = cache_dir().as_deref().and_then(library_in) {
@@ -75,11 +93,15 @@ pub fn find_library() -> Result<PathBuf, SegmentError> {
             return Ok(found);
         }
     }
-    Err(SegmentError::Runtime(format!("no {LIBRARY_PREFIX} found; {}", how_to_get())))
+    Err(SegmentError::Runtime(format!(
+        "no {LIBRARY_PREFIX} found; {}",
+        how_to_get()
+    )))
 }
 
 #[cfg(feature = "onnx")]
-static ENVIRONMENT: std::sync::OnceLock<Result<ort::environment::Environment, String>> = std::sync::OnceLock::new();
+static ENVIRONMENT: std::sync::OnceLock<Result<ort::environment::Environment, String>> =
+    std::sync::OnceLock::new();
 
 /// The process-wide ort environment, loading the library on first use (ort allows one per process).
 #[cfg(feature = "onnx")]
@@ -87,17 +109,24 @@ pub fn environment() -> Result<ort::environment::Environment, SegmentError> {
     ENVIRONMENT
         .get_or_init(|| {
             let lib = find_library().map_err(|e| e.to_string())?;
-            let builder = ort::init_from(&lib).map_err(|e| format!("cannot load {}: {e}; {}", lib.display(), how_to_get()))?;
+            let builder = ort::init_from(&lib)
+                .map_err(|e| format!("cannot load {}: {e}; {}", lib.display(), how_to_get()))?;
             builder
                 .with_name("tourlabel")
                 .build()
                 .map_err(|e| format!("cannot start ONNX Runtime from {}: {e}", lib.display()))
         })
         .clone()
-        .map_err(|e| SegmentError::Runtime(e.trim_start_matches("ONNX Runtime is not available: ").to_string()))
+        .map_err(|e| {
+            SegmentError::Runtime(
+                e.trim_start_matches("ONNX Runtime is not available: ")
+                    .to_string(),
+            )
+        })
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -108,7 +137,10 @@ mod tests {
         std::fs::write(dir.path().join("libonnxruntime.so"), b"x").unwrap();
         std::fs::write(dir.path().join("libonnxruntime.so.1.32.0"), b"x").unwrap();
         std::fs::write(dir.path().join("other.so"), b"x").unwrap();
-        assert_eq!(library_in(dir.path()), Some(dir.path().join("libonnxruntime.so.1.32.0")));
+        assert_eq!(
+            library_in(dir.path()),
+            Some(dir.path().join("libonnxruntime.so.1.32.0"))
+        );
         assert!(how_to_get().contains("tourlabel setup onnxruntime"));
         assert!(how_to_get().contains(ONNXRUNTIME_VERSION));
     }

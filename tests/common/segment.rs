@@ -16,12 +16,20 @@ pub fn use_test_onnxruntime() {
         let found = std::fs::read_dir(&lib_dir).ok().and_then(|rd| {
             rd.filter_map(Result::ok).find_map(|py| {
                 let capi = py.path().join("site-packages/onnxruntime/capi");
-                std::fs::read_dir(&capi).ok()?.filter_map(Result::ok).map(|e| e.path()).find(|p| {
-                    p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("libonnxruntime.so."))
-                })
+                std::fs::read_dir(&capi)
+                    .ok()?
+                    .filter_map(Result::ok)
+                    .map(|e| e.path())
+                    .find(|p| {
+                        p.file_name()
+                            .and_then(|n| n.to_str())
+                            .is_some_and(|n| n.starts_with("libonnxruntime.so."))
+                    })
             })
         });
-        let lib = found.expect("no libonnxruntime.so.* in .venv: run scripts/setup-test-env or set ORT_DYLIB_PATH");
+        let lib = found.expect(
+            "no libonnxruntime.so.* in .venv: run scripts/setup-test-env or set ORT_DYLIB_PATH",
+        );
         std::env::set_var("ORT_DYLIB_PATH", lib);
     });
 }
@@ -29,6 +37,10 @@ pub fn use_test_onnxruntime() {
 /// tests/fixtures/models/<rel> (made by scripts/make_fixture_models.py, committed).
 pub fn fixture_model(rel: &str) -> PathBuf {
     let p = super::root().join("tests/fixtures/models").join(rel);
-    assert!(p.exists(), "{} is missing: run scripts/make_fixture_models.py", p.display());
+    assert!(
+        p.exists(),
+        "{} is missing: run scripts/make_fixture_models.py",
+        p.display()
+    );
     p
 }
