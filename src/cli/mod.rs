@@ -1,4 +1,104 @@
-//! The command line: one file per subcommand, each a thin layer over the core.
+//! The command line: a clap tree whose subcommands are thin layers over the core, one file
+//! per subcommand. Every GUI action that computes something has a twin here.
 
-pub mod segment;
-pub mod setup;
+mod convert;
+mod eval;
+mod frames;
+mod info;
+mod keywords;
+mod new;
+mod segment;
+mod setup;
+mod subtitles;
+mod synth;
+
+use clap::{Parser, Subcommand};
+
+/// House-tour videos to semantically labelled 3D point clouds.
+#[derive(Debug, Parser)]
+#[command(name = "tourlabel", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Counts, bounding box and label histogram of a COLMAP model folder or a PLY file.
+    Info(info::InfoArgs),
+    /// Convert COLMAP bin <-> txt, COLMAP -> PLY, PLY ascii <-> binary.
+    Convert(convert::ConvertArgs),
+    /// Write a synthetic furnished room: COLMAP model, ground-truth PLY and label maps.
+    Synth(synth::SynthArgs),
+    /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
+    Eval(eval::EvalArgs),
+    /// Make a tour folder from a video or a folder of frames.
+    New(new::NewArgs),
+    /// Extract the tour's frames (ffmpeg) with their timestamps.
+    Frames(frames::FramesArgs),
+    /// Read the tour's subtitles: a sidecar .srt/.vtt, an embedded stream, or a transcript.
+    Subtitles(subtitles::SubtitlesArgs),
+    /// Nouns of every cue mapped to ADE20K classes and final labels, per cue and per frame.
+    Keywords(keywords::KeywordsArgs),
+    /// Segment the tour's frames (closed-set ONNX, open-vocabulary CLIP, or import:DIR masks).
+    Segment(segment::SegmentArgs),
+    /// Install run-time pieces (the ONNX Runtime library) into the user cache.
+    Setup(setup::SetupArgs),
+}
+
+/// Run one subcommand.
+pub fn run(command: &Command) -> anyhow::Result<()> {
+    match command {
+        Command::Info(a) => info::run(a),
+        Command::Convert(a) => convert::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::New(a) => new::run(a),
+        Command::Frames(a) => frames::run(a),
+        Command::Subtitles(a) => subtitles::run(a),
+        Command::Keywords(a) => keywords::run(a),
+        Command::Segment(a) => segment::run(a),
+        Command::Setup(a) => setup::run(a),
+    }
+}
+
+/// One line for an error and its causes, skipping causes the message already quotes.
+pub fn error_chain(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1) {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            text.push_str(": ");
+            text.push_str(&c);
+        }
+    }
+    text
+}
+
+/// A bar for long CLI work, driven by a core `Progress` from another thread.
+#[allow(dead_code)] // used by the subcommands that run long core work
+pub(crate) fn watch_progress<T: Send>(
+    progress: &crate::progress::Progress,
+    work: impl FnOnce() -> T + Send,
+) -> T {
+    use indicatif::{ProgressBar, ProgressStyle};
+    let bar = ProgressBar::new(1000);
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} {msg:32} [{bar:30}] {percent:>3}% eta {eta}")
+    {
+        bar.set_style(style);
+    }
+    std::thread::scope(|s| {
+        let handle = s.spawn(work);
+        while !handle.is_finished() {
+            bar.set_message(progress.stage_text());
+            bar.set_position((progress.fraction() * 1000.0) as u64);
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        bar.finish_and_clear();
+        match handle.join() {
+            Ok(v) => v,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
+}

@@ -187,7 +187,7 @@ impl Segmentation {
 }
 
 /// A 2D segmenter: frame + its vocabulary -> per-pixel labels at frame resolution.
-pub trait Segmenter {
+pub trait Segmenter: Send {
     /// Short name, used as the cache folder `masks/<name>/`.
     fn name(&self) -> &str;
     /// Hash (hex) of the model files and settings; part of every cached mask's input hash.

@@ -161,7 +161,7 @@ fn words_of(v: &serde_json::Value) -> Vocabulary {
                 serde_json::Value::Object(o) => {
                     let k = o
                         .get("keyword")
-                        .or_else(|| o.get("word"))
+                        .or_else(|| o.get("text"))
                         .and_then(|k| k.as_str());
                     if let Some(k) = k {
                         let label = o
@@ -184,7 +184,9 @@ fn words_of(v: &serde_json::Value) -> Vocabulary {
 
 /// Per-frame keywords from a keywords.json, keyed by frame stem. Accepted shapes:
 /// `{ "<frame>": ["bed", ...] }`, `{ "frames": { "<frame>": [...] } }` or
-/// `[ { "frame": "<frame>", "keywords": [...] } ]`; a keyword is a string or
+/// `[ { "frame": "<frame>", "keywords": [...] } ]`, or the keywords step's own file
+/// ([`KeywordsFile`](crate::keywords::KeywordsFile): frames[].file + keywords[].text/label.id);
+/// a keyword is a string or
 /// `{ "keyword": "bed", "label": 1 }`. Frame keys may be file names or stems.
 pub fn load_keywords(path: &Path) -> Result<BTreeMap<String, Vocabulary>, SegmentError> {
     let text = std::fs::read_to_string(path).map_err(|source| SegmentError::Read {
@@ -195,6 +197,32 @@ pub fn load_keywords(path: &Path) -> Result<BTreeMap<String, Vocabulary>, Segmen
         frame: path.display().to_string(),
         reason: format!("not valid JSON: {e}"),
     })?;
+    // The keywords step's own file (crate::keywords::KeywordsFile).
+    if let Ok(file) = serde_json::from_str::<crate::keywords::KeywordsFile>(&text) {
+        let mut out = BTreeMap::new();
+        for f in &file.frames {
+            let mut words: Vec<super::VocabularyWord> = Vec::new();
+            for k in &f.keywords {
+                if !words.iter().any(|w| w.keyword == k.text) {
+                    words.push(super::VocabularyWord {
+                        keyword: k.text.clone(),
+                        final_label: Some(
+                            k.label
+                                .as_ref()
+                                .map(|l| l.id)
+                                .unwrap_or(crate::labels::UNLABELED),
+                        ),
+                    });
+                }
+            }
+            let stem = Path::new(&f.file)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            out.insert(stem, Vocabulary { words });
+        }
+        return Ok(out);
+    }
     let stem = |k: &str| {
         Path::new(k)
             .file_stem()
@@ -218,6 +246,7 @@ pub fn load_keywords(path: &Path) -> Result<BTreeMap<String, Vocabulary>, Segmen
             for it in items {
                 let frame = it
                     .get("frame")
+                    .or_else(|| it.get("file"))
                     .or_else(|| it.get("name"))
                     .and_then(|f| f.as_str());
                 if let (Some(f), Some(w)) = (frame, it.get("keywords")) {
@@ -430,6 +459,16 @@ mod tests {
         assert_eq!(k["00001"].words[1].final_label, Some(4));
         std::fs::write(&p, r#"[{"frame": "a.jpg", "keywords": ["rug"]}]"#).unwrap();
         assert_eq!(load_keywords(&p).unwrap()["a"].words[0].keyword, "rug");
+        let real = r#"{"version":1,"cue_window_s":2.0,"cues":[],"frames":[{"number":1,"file":"000001.jpg",
+            "timestamp":0.0,"cues":[],"keywords":[{"text":"bed","said":"beds","ade20k":[{"index":8,"name":"bed"}],
+            "label":{"id":1,"name":"bed"},"found_by":"label_table"},{"text":"vase","said":"vase","ade20k":[],
+            "label":null,"found_by":"lexicon"}],"labels":[],"unmapped":[]}],
+            "vocabulary":{"keywords":[],"labels":[],"unmapped":[]}}"#;
+        std::fs::write(&p, real).unwrap();
+        let k = load_keywords(&p).unwrap();
+        let w = &k["000001"].words;
+        assert_eq!((w[0].keyword.as_str(), w[0].final_label), ("bed", Some(1)));
+        assert_eq!((w[1].keyword.as_str(), w[1].final_label), ("vase", Some(0)));
         std::fs::write(&p, "nope").unwrap();
         assert!(load_keywords(&p)
             .unwrap_err()
