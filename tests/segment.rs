@@ -2,6 +2,8 @@
 //! description errors, the fixture models (u8/argmax closed-set, dense CLIP) with exact answers,
 //! overlays at alpha 0.5 and mask import round trips.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::path::Path;
@@ -389,7 +391,7 @@ fn overlay_at_half_alpha_is_exact_on_a_synthetic_frame() {
             let want: [u8; 3] = if l == 0 {
                 f
             } else {
-                std::array::from_fn(|k| ((f[k] as u32 + c[k] as u32 + 1) / 2) as u8)
+                std::array::from_fn(|k| (f[k] as u32 + c[k] as u32).div_ceil(2) as u8)
             };
             assert_eq!(o.get_pixel(x, y).0, want, "pixel {x},{y} label {l}");
         }

@@ -3,7 +3,6 @@
 //! showing a progress bar with ETA. A thin layer over `crate::segment`.
 
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::{bail, Context};
 
@@ -115,36 +114,20 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
         .or_else(|| Some(args.tour.join("keywords.json")).filter(|p| p.exists()));
     let mut segmenter = make_segmenter(args, &table)?;
     let progress = Progress::new();
-    let bar = indicatif::ProgressBar::new(1000);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {percent:>3}% {msg} (elapsed {elapsed}, ETA {eta})",
+    let tour = args.tour.clone();
+    let overlays = args.overlays;
+    let seg = segmenter.as_mut();
+    let result = super::watch_progress(&progress, || {
+        segment_folder(
+            seg,
+            &frames,
+            keywords.as_deref(),
+            &tour,
+            &table,
+            &progress,
+            overlays,
         )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let watcher = {
-        let progress = progress.clone();
-        let bar = bar.clone();
-        std::thread::spawn(move || loop {
-            bar.set_position((progress.fraction() * 1000.0) as u64);
-            bar.set_message(progress.stage_text());
-            if bar.is_finished() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(200));
-        })
-    };
-    let result = segment_folder(
-        segmenter.as_mut(),
-        &frames,
-        keywords.as_deref(),
-        &args.tour,
-        &table,
-        &progress,
-        args.overlays,
-    );
-    bar.finish_and_clear();
-    let _ = watcher.join();
+    });
     let summary = result?;
     println!(
         "{}: {} frames segmented, {} unchanged (cached); label maps in {}",

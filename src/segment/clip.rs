@@ -296,6 +296,7 @@ pub fn ensemble(embeddings: &[Vec<f32>]) -> Vec<f32> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -420,6 +420,7 @@ pub fn load_description(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

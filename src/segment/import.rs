@@ -251,6 +251,7 @@ impl Segmenter for MaskImporter {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

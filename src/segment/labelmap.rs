@@ -152,6 +152,7 @@ pub fn to_gray(labels: &LabelImage) -> GrayImage {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -99,6 +99,7 @@ pub fn read_npy(path: &Path) -> Result<NpyArray, SegmentError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -44,6 +44,7 @@ pub fn overlay(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -64,7 +65,7 @@ mod tests {
             let want: [u8; 3] = if x == 0 {
                 f
             } else {
-                std::array::from_fn(|k| ((f[k] as u32 + c[k] as u32 + 1) / 2) as u8)
+                std::array::from_fn(|k| (f[k] as u32 + c[k] as u32).div_ceil(2) as u8)
             };
             assert_eq!(o.get_pixel(x, 0).0, want, "pixel {x}");
             assert_eq!(o.get_pixel(x, 1), frame.get_pixel(x, 1));

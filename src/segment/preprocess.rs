@@ -458,6 +458,7 @@ pub fn upsample_nearest(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -126,6 +126,7 @@ pub fn environment() -> Result<ort::environment::Environment, SegmentError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -2,8 +2,6 @@
 //! fixtures built once per run (one file per area below).
 #![allow(dead_code)]
 
-pub mod fox;
-pub mod ply;
 
 use std::path::{Path, PathBuf};
 
@@ -46,7 +44,9 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create fixture dir");
     dir
 }
-pub mod eval;
-pub mod tour;
 
+pub mod eval;
+pub mod fox;
+pub mod ply;
 pub mod segment;
+pub mod tour;
