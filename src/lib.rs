@@ -3,8 +3,11 @@
 //! The headless core (everything but `render` and `ui`) never imports egui or wgpu, so the CLI,
 //! the GUI and the tests share it; see the README's architecture section for the layers.
 
+pub mod annotate;
 pub mod backproject;
 pub mod classify;
+pub mod cli;
+pub mod eval;
 pub mod io;
 pub mod keywords;
 pub mod labels;
@@ -12,9 +15,8 @@ pub mod methods;
 pub mod progress;
 pub mod reconstruct;
 pub mod scene;
+pub mod segment;
 pub mod subtitles;
 pub mod synthetic;
 pub mod tour;
 pub mod video;
-
-pub mod cli;

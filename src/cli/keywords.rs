@@ -16,7 +16,8 @@ pub struct KeywordsArgs {
 
 pub fn run(args: &KeywordsArgs) -> Result<()> {
     let tour = Tour::open(&args.tour)?;
-    let (outcome, file) = super::frames::with_progress_bar(|p| tour.run_keywords(p))?;
+    let progress = crate::progress::Progress::new();
+    let (outcome, file) = super::watch_progress(&progress, || tour.run_keywords(&progress))?;
     print!("{}", format_tables(&file));
     let verb = match outcome {
         StepOutcome::Ran => "wrote",

@@ -84,7 +84,7 @@ pub fn run(args: &ReconstructArgs) -> Result<()> {
     let input = ReconstructInput::parse(&args.input)?;
     let settings = args.colmap.apply(tour_colmap_settings(&tour)?);
     let (outcome, done) =
-        super::frames::with_progress_bar(|p| reconstruct_step(&tour, &input, &settings, p))?;
+        super::with_progress_bar(|p| reconstruct_step(&tour, &input, &settings, p))?;
     let verb = match outcome {
         StepOutcome::Ran => "reconstructed",
         StepOutcome::Skipped => "up to date (inputs unchanged):",

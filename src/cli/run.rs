@@ -68,7 +68,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     };
     let mut failed = Vec::new();
     for method in methods {
-        match super::frames::with_progress_bar(|p| run_method_in_tour(&tour, method, &options, p)) {
+        match super::with_progress_bar(|p| run_method_in_tour(&tour, method, &options, p)) {
             Ok(summary) => {
                 let labelled: usize = summary
                     .label_counts

@@ -46,3 +46,8 @@ pub fn fixture_dir(name: &str) -> PathBuf {
     dir
 }
 pub mod fox;
+
+pub mod eval;
+pub mod tour;
+
+pub mod segment;
