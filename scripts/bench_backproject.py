@@ -55,7 +55,8 @@ def vectorised(a):
     ok = (col >= 0) & (col < mw) & (row >= 0) & (row < mh)
     point = np.repeat(np.arange(n), np.diff(poff))
     lab = maps[oimg[ok], row[ok], col[ok]].astype(np.int64)
-    counts = np.bincount(point[ok] * 256 + lab, minlength=n * 256).reshape(n, 256)
+    k = int(maps.max()) + 1
+    counts = np.bincount(point[ok] * k + lab, minlength=n * k).reshape(n, k)
     out = counts.argmax(axis=1).astype(np.uint32)  # argmax takes the first = smallest id on ties
     out[counts.max(axis=1) == 0] = 0
     return out

@@ -257,9 +257,15 @@ struct ImageLookup<'a> {
 }
 
 struct Prepared<'a> {
-    images: HashMap<ImageId, ImageLookup<'a>>,
+    images: Vec<ImageLookup<'a>>,
+    /// Image id -> index into `images`: dense (by id) for the usual small ids, else hashed.
+    dense: Vec<u32>,
+    sparse: HashMap<ImageId, u32>,
     count_unlabeled: bool,
 }
+
+/// Largest image id indexed densely (a 64 MiB table at most).
+const DENSE_IDS: u32 = 1 << 24;
 
 enum Outcome {
     Vote(LabelId, [u32; 2]),
@@ -273,7 +279,19 @@ impl<'a> Prepared<'a> {
         filter: &SubtitleFilter,
         count_unlabeled: bool,
     ) -> Self {
-        let mut images = HashMap::with_capacity(reconstruction.images.len());
+        let mut images = Vec::with_capacity(reconstruction.images.len());
+        let max_id = reconstruction
+            .images
+            .keys()
+            .map(|id| id.0)
+            .max()
+            .unwrap_or(0);
+        let mut dense = if max_id < DENSE_IDS {
+            vec![u32::MAX; max_id as usize + 1]
+        } else {
+            Vec::new()
+        };
+        let mut sparse = HashMap::new();
         for image in reconstruction.images.values() {
             let map = maps.get(&image.id);
             let (cam_w, cam_h) = reconstruction
@@ -298,26 +316,39 @@ impl<'a> Prepared<'a> {
                     }
                 }
             }
-            images.insert(
-                image.id,
-                ImageLookup {
-                    keypoints: &image.keypoints,
-                    map,
-                    scale_x,
-                    scale_y,
-                    allowed,
-                },
-            );
+            let slot = images.len() as u32;
+            match dense.get_mut(image.id.0 as usize) {
+                Some(d) => *d = slot,
+                None => {
+                    sparse.insert(image.id, slot);
+                }
+            }
+            images.push(ImageLookup {
+                keypoints: &image.keypoints,
+                map,
+                scale_x,
+                scale_y,
+                allowed,
+            });
         }
         Prepared {
             images,
+            dense,
+            sparse,
             count_unlabeled,
         }
     }
 
     #[inline]
     fn observe(&self, el: &TrackElement) -> Outcome {
-        let Some(im) = self.images.get(&el.image_id) else {
+        let slot = match self.dense.get(el.image_id.0 as usize) {
+            Some(&d) => d,
+            None if self.dense.is_empty() => {
+                self.sparse.get(&el.image_id).copied().unwrap_or(u32::MAX)
+            }
+            None => u32::MAX,
+        };
+        let Some(im) = self.images.get(slot as usize) else {
             return Outcome::Drop(DropReason::BadTrack, None, None);
         };
         let Some(map) = im.map else {

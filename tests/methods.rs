@@ -43,6 +43,7 @@ fn backprojection_in_a_tour_with_its_own_model() {
             .unwrap();
     }
     let options = RunOptions {
+        segmenters: Default::default(),
         filter: FilterMode::None,
         backproject: Default::default(),
         classifier: Default::default(),

@@ -9,7 +9,7 @@ use anyhow::Result;
 use crate::backproject::BackprojectSettings;
 use crate::classify::ColorClassifier;
 use crate::methods::steps::{run_method_in_tour, tour_colmap_settings, FilterMode, RunOptions};
-use crate::methods::Method;
+use crate::methods::{Method, SegmenterRole};
 use crate::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
@@ -33,6 +33,12 @@ pub struct RunArgs {
     /// expected overlay colour with a chroma threshold).
     #[arg(long, default_value = "cosine", value_parser = parse_classifier)]
     pub classifier: ColorClassifier,
+    /// Folder name under masks/ and overlays/ of the closed-set (CSAIL role) segmenter.
+    #[arg(long, default_value = "csail")]
+    pub csail_segmenter: String,
+    /// Folder name under masks/ and overlays/ of the open-vocabulary (OVSeg role) segmenter.
+    #[arg(long, default_value = "ovseg")]
+    pub ovseg_segmenter: String,
     #[command(flatten)]
     pub colmap: super::reconstruct::ColmapArgs,
 }
@@ -58,6 +64,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let tour = Tour::open(&args.tour)?;
     let methods = Method::parse_list(&args.method)?;
     let options = RunOptions {
+        segmenters: [
+            (SegmenterRole::Csail, args.csail_segmenter.clone()),
+            (SegmenterRole::Ovseg, args.ovseg_segmenter.clone()),
+        ]
+        .into_iter()
+        .collect(),
         filter: args.filter,
         backproject: BackprojectSettings {
             min_votes: args.min_votes,

@@ -308,6 +308,7 @@ pub fn run_backprojection(
     Ok((bp, summary))
 }
 
+#[allow(clippy::too_many_arguments)]
 /// A "-colmap" method: classify the colours of the points of a model built from overlay frames.
 pub fn run_overlay_classification(
     method: &str,

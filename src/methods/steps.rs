@@ -2,12 +2,13 @@
 //! of frames/ or overlays/<segmenter>/), which masks, which subtitle filter (keywords.json), and
 //! results/<method>/. Segmentation itself is not run here.
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::{
     run_backprojection, run_overlay_classification, Approach, Method, MethodError, MethodSummary,
+    SegmenterRole,
 };
 use crate::backproject::{load_label_maps, BackprojectSettings, SubtitleFilter};
 use crate::classify::ColorClassifier;
@@ -154,6 +155,10 @@ pub fn filter_from_keywords(
 /// Options of [`run_method_in_tour`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunOptions {
+    /// Folder name under masks/ and overlays/ of the segmenter playing each role (the segment
+    /// step names them after the model, e.g. "ade20k-deeplabv3-mnv2"); a role without an entry
+    /// uses [`SegmenterRole::dir_name`].
+    pub segmenters: BTreeMap<SegmenterRole, String>,
     pub filter: FilterMode,
     pub backproject: BackprojectSettings,
     pub classifier: ColorClassifier,
@@ -180,7 +185,11 @@ pub fn run_method_in_tour(
     progress: &Progress,
 ) -> Result<MethodSummary, MethodError> {
     let (table, _) = tour.label_table()?;
-    let seg = method.segmenter.dir_name();
+    let seg = options
+        .segmenters
+        .get(&method.segmenter)
+        .map(String::as_str)
+        .unwrap_or(method.segmenter.dir_name());
     let out_dir = tour.results_dir().join(method.name());
     let mut timings = Vec::new();
     let tour_dir = tour.dir().to_path_buf();

@@ -305,13 +305,14 @@ impl ClosedSetSegmenter {
                     .map(|&d| d.max(0) as usize)
                     .filter(|&d| d != 1)
                     .collect();
-                let (gh, gw) =
-                    match dims.as_slice() {
-                        [a, b] => (*a, *b),
-                        _ => return Err(model_err(format!(
+                let (gh, gw) = match dims.as_slice() {
+                    [a, b] => (*a, *b),
+                    _ => {
+                        return Err(model_err(format!(
                             "class map output has shape {oshape:?}, expected [1, H, W] or similar"
-                        ))),
-                    };
+                        )))
+                    }
+                };
                 if let Some(&bad) = classes.iter().find(|&&c| c as usize >= count) {
                     return Err(model_err(format!(
                         "class map holds class {bad}, but classes.count is {count}"
