@@ -439,22 +439,31 @@ fn decode_entities(s: &str) -> String {
         .replace("&quot;", "\"")
         .replace("&apos;", "'")
         .replace("&#39;", "'")
+        .replace("&#123;", "{")
         .replace("&lrm;", "")
         .replace("&rlm;", "")
         .replace("&amp;", "&")
 }
 
-/// Write cues as SRT (numbered 1.. in the given order, "hh:mm:ss,mmm").
+/// Write cues as SRT (numbered 1.. in the given order, "hh:mm:ss,mmm"). Text that would read
+/// back as markup is escaped ("-->" as "--&gt;", "&" and "<" as entities), so that parsing the
+/// result gives the same cues.
 pub fn to_srt(cues: &[Cue]) -> String {
     let mut s = String::new();
     for (k, c) in cues.iter().enumerate() {
+        let text = c
+            .text
+            .replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('{', "&#123;")
+            .replace("-->", "--&gt;");
         let _ = write!(
             s,
             "{}\n{} --> {}\n{}\n\n",
             k + 1,
             srt_time(c.start),
             srt_time(c.end),
-            c.text
+            text
         );
     }
     s

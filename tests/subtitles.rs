@@ -192,6 +192,33 @@ fn srt_round_trip() {
 }
 
 #[test]
+fn text_that_looks_like_markup_survives_writing() {
+    // Found by the fuzz target: cue text that reads as a timing line once its tag is stripped.
+    let c = srt("1\n00:00:01,000 --> 00:00:02,000\n0:00:01,000 --> 00:00:02</pi>\n\n");
+    assert_eq!(c.len(), 1);
+    assert_eq!(c[0].text, "0:00:01,000 --> 00:00:02");
+    let text =
+        "1\n00:00:01,000 --> 00:00:02,000\n&lt;i&gt; is a tag, {\\an8} too, &amp;lt; an entity\n";
+    let c = srt(text);
+    assert_eq!(c[0].text, "<i> is a tag, too, &lt; an entity");
+    for cues in [
+        c,
+        srt("1\n00:00:01,000 --> 00:00:02,000\n0:00:01,000 --> 00:00:02</pi>\n"),
+    ] {
+        let again = srt(&to_srt(&cues));
+        assert_eq!(
+            again,
+            cues.iter()
+                .map(|c| Cue {
+                    index: 1,
+                    ..c.clone()
+                })
+                .collect::<Vec<_>>()
+        );
+    }
+}
+
+#[test]
 fn frame_cue_map_uses_the_window() {
     let c =
         srt("1\n00:00:10,000 --> 00:00:12,000\nbed\n\n2\n00:00:20,000 --> 00:00:21,000\nlamp\n");
@@ -234,6 +261,7 @@ proptest! {
                 "[0-9]{1,3}",
                 "[0-9:.,]{0,14} ?--> ?[0-9:.,]{0,14}( [a-z:%0-9]{0,10})?",
                 "[<>{}\\\\a-z &;/]{0,20}",
+                "[0-9:.,]{0,14} ?--> ?[0-9:.,]{0,14}<[/a-z]{0,4}>",
             ],
             0..30,
         )
@@ -245,9 +273,14 @@ proptest! {
             for c in &cues {
                 prop_assert!(c.start <= c.end);
             }
-            // What parses re-parses to the same times.
+            // What parses re-parses to the same cues.
             let again = parse_srt(&to_srt(&cues), Path::new("p.srt"));
             prop_assert!(again.is_ok());
+            let again = again.unwrap();
+            prop_assert_eq!(again.len(), cues.len());
+            for (a, b) in again.iter().zip(&cues) {
+                prop_assert_eq!((a.start, a.end, &a.text), (b.start, b.end, &b.text));
+            }
         }
     }
 }
