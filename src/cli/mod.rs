@@ -3,11 +3,15 @@
 
 mod convert;
 mod eval;
-pub mod frames;
+mod frames;
 mod info;
-pub mod keywords;
-pub mod new;
-pub mod subtitles;
+mod keywords;
+mod new;
+mod reconstruct;
+mod run;
+mod segment;
+mod setup;
+mod subtitles;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +34,22 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
     Eval(eval::EvalArgs),
+    /// Make a tour folder from a video or a folder of frames.
+    New(new::NewArgs),
+    /// Extract the tour's frames (ffmpeg) with their timestamps.
+    Frames(frames::FramesArgs),
+    /// Read the tour's subtitles: a sidecar .srt/.vtt, an embedded stream, or a transcript.
+    Subtitles(subtitles::SubtitlesArgs),
+    /// Nouns of every cue mapped to ADE20K classes and final labels, per cue and per frame.
+    Keywords(keywords::KeywordsArgs),
+    /// 2D segmentation of every frame: closed-set ADE20K, open-vocabulary CLIP, or imported masks.
+    Segment(segment::SegmentArgs),
+    /// Run COLMAP on the tour's original or overlay frames.
+    Reconstruct(reconstruct::ReconstructArgs),
+    /// Run the paper's methods end to end, reusing what is cached.
+    Run(run::RunArgs),
+    /// Fetch run-time pieces into the per-user cache (ONNX Runtime).
+    Setup(setup::SetupArgs),
 }
 
 /// Run one subcommand.
@@ -39,6 +59,14 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Convert(a) => convert::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::New(a) => new::run(a),
+        Command::Frames(a) => frames::run(a),
+        Command::Subtitles(a) => subtitles::run(a),
+        Command::Keywords(a) => keywords::run(a),
+        Command::Segment(a) => segment::run(a),
+        Command::Reconstruct(a) => reconstruct::run(a),
+        Command::Run(a) => run::run(a),
+        Command::Setup(a) => setup::run(a),
     }
 }
 
@@ -55,8 +83,15 @@ pub fn error_chain(error: &anyhow::Error) -> String {
     text
 }
 
+/// Run `work` with a fresh [`Progress`] shown as a bar (see [`watch_progress`]).
+pub(crate) fn with_progress_bar<T: Send>(
+    work: impl FnOnce(&crate::progress::Progress) -> T + Send,
+) -> T {
+    let progress = crate::progress::Progress::new();
+    watch_progress(&progress, || work(&progress))
+}
+
 /// A bar for long CLI work, driven by a core `Progress` from another thread.
-#[allow(dead_code)] // used by the subcommands that run long core work
 pub(crate) fn watch_progress<T: Send>(
     progress: &crate::progress::Progress,
     work: impl FnOnce() -> T + Send,
