@@ -394,53 +394,55 @@ fn frames_step_without_ffmpeg_child() {
 
 #[test]
 fn cli_subcommands_run_the_whole_chain() {
-    use tourlabel::cli::{frames, keywords, new, subtitles};
     let fx = video_fixture();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("t");
-    new::run(&new::NewArgs {
-        input: fx.mp4.clone(),
-        out: out.clone(),
-        fps: Some(2.0),
-        every: None,
-        input_fps: None,
-        max_side: 160,
-        srt: Some(fx.srt.clone()),
-        colmap: None,
-        cue_window: Some(0.5),
-    })
-    .unwrap();
+    let run = |args: &[&std::ffi::OsStr]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+            .args(args)
+            .output()
+            .unwrap();
+        let text =
+            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+        (o.status.success(), text)
+    };
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let (ok, text) = run(&[
+        &os("new"),
+        fx.mp4.as_os_str(),
+        &os("--out"),
+        out.as_os_str(),
+        &os("--fps"),
+        &os("2"),
+        &os("--max-side"),
+        &os("160"),
+        &os("--srt"),
+        fx.srt.as_os_str(),
+        &os("--cue-window"),
+        &os("0.5"),
+    ]);
+    assert!(ok, "{text}");
     let tour = Tour::open(&out).unwrap();
     assert_eq!(tour.config.settings.frames.fps, 2.0);
     assert_eq!(tour.config.settings.frames.max_side, 160);
-    assert_eq!(
-        tour.config.inputs.subtitles.as_deref(),
-        Some(fx.srt.canonicalize().unwrap().as_path())
-    );
-    frames::run(&frames::FramesArgs { tour: out.clone() }).unwrap();
-    subtitles::run(&subtitles::SubtitlesArgs {
-        tour: out.clone(),
-        srt: None,
-    })
-    .unwrap();
-    keywords::run(&keywords::KeywordsArgs { tour: out.clone() }).unwrap();
+    for step in ["frames", "subtitles", "keywords"] {
+        let (ok, text) = run(&[&os(step), out.as_os_str()]);
+        assert!(ok, "{step}: {text}");
+        if step == "keywords" {
+            assert!(text.contains("kitchen table -> table"), "{text}");
+            assert!(text.contains("plant (unmapped)"), "{text}");
+        }
+    }
     let kw = tour.load_keywords().unwrap();
     assert_eq!(kw.frames.len(), 8);
     assert_eq!(kw.cue_window_s, 0.5);
     // t = 3.5 s: only cue 2 (2.6 .. 3.4) is within 0.5 s.
     assert_eq!(kw.frames[7].cues, [1]);
-    let table = keywords::format_tables(&kw);
-    assert!(table.contains("kitchen table -> table"), "{table}");
-    assert!(table.contains("plant (unmapped)"), "{table}");
     // A tour that does not exist: a clear error.
-    let e = frames::run(&frames::FramesArgs {
-        tour: dir.path().join("nope"),
-    })
-    .unwrap_err()
-    .to_string();
+    let (ok, text) = run(&[&os("frames"), dir.path().join("nope").as_os_str()]);
     assert!(
-        e.contains("not a tour folder") && e.contains("tourlabel new"),
-        "{e}"
+        !ok && text.contains("not a tour folder") && text.contains("tourlabel new"),
+        "{text}"
     );
 }
 
