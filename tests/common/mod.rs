@@ -2,7 +2,6 @@
 //! fixtures built once per run (one file per area below).
 #![allow(dead_code)]
 
-
 use std::path::{Path, PathBuf};
 
 /// The project root (where Cargo.toml is).
