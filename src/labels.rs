@@ -20,9 +20,15 @@ pub const BUILTIN_TOML: &str = include_str!("../assets/labels.toml");
 #[derive(Debug, thiserror::Error)]
 pub enum LabelTableError {
     #[error("cannot read label table {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("label table {path}: {source}")]
-    Parse { path: PathBuf, source: Box<toml::de::Error> },
+    Parse {
+        path: PathBuf,
+        source: Box<toml::de::Error>,
+    },
     #[error("label table {path}: {reason}")]
     Invalid { path: PathBuf, reason: String },
 }
@@ -83,25 +89,35 @@ impl LabelTable {
     pub fn builtin() -> Self {
         // The built-in table is checked by a unit test, so this cannot fail at run time.
         #[allow(clippy::expect_used)]
-        Self::parse(BUILTIN_TOML, Path::new("assets/labels.toml")).expect("built-in label table is valid")
+        Self::parse(BUILTIN_TOML, Path::new("assets/labels.toml"))
+            .expect("built-in label table is valid")
     }
 
     /// Load a user-edited table.
     pub fn load(path: &Path) -> Result<Self, LabelTableError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| LabelTableError::Read { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| LabelTableError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::parse(&text, path)
     }
 
     /// Parse and check table text; `path` is only used in messages.
     pub fn parse(text: &str, path: &Path) -> Result<Self, LabelTableError> {
-        let raw: RawTable = toml::from_str(text)
-            .map_err(|e| LabelTableError::Parse { path: path.to_path_buf(), source: Box::new(e) })?;
-        let invalid = |reason: String| LabelTableError::Invalid { path: path.to_path_buf(), reason };
+        let raw: RawTable = toml::from_str(text).map_err(|e| LabelTableError::Parse {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        })?;
+        let invalid = |reason: String| LabelTableError::Invalid {
+            path: path.to_path_buf(),
+            reason,
+        };
         let mut labels = raw.label;
         labels.sort_by_key(|l| l.id);
         if labels.first().map(|l| l.id) != Some(UNLABELED) {
-            return Err(invalid("there must be a label with id 0 (unlabeled)".into()));
+            return Err(invalid(
+                "there must be a label with id 0 (unlabeled)".into(),
+            ));
         }
         for w in labels.windows(2) {
             if w[0].id == w[1].id {
@@ -122,25 +138,40 @@ impl LabelTable {
             }
             if let Some(f) = &c.final_label {
                 let id = by_name(f).ok_or_else(|| {
-                    invalid(format!("ADE20K class {} ({}) maps to unknown label {f:?}", c.index, c.name()))
+                    invalid(format!(
+                        "ADE20K class {} ({}) maps to unknown label {f:?}",
+                        c.index,
+                        c.name()
+                    ))
                 })?;
                 ade_to_final[c.index as usize] = id;
             }
         }
         let mut nyu40_to_final = BTreeMap::new();
         for (k, v) in &raw.nyu40 {
-            let class: u32 = k.parse().map_err(|_| invalid(format!("nyu40 key {k:?} is not a class id")))?;
-            let id = by_name(v).ok_or_else(|| invalid(format!("nyu40 class {k} maps to unknown label {v:?}")))?;
+            let class: u32 = k
+                .parse()
+                .map_err(|_| invalid(format!("nyu40 key {k:?} is not a class id")))?;
+            let id = by_name(v)
+                .ok_or_else(|| invalid(format!("nyu40 class {k} maps to unknown label {v:?}")))?;
             nyu40_to_final.insert(class, id);
         }
         for (word, classes) in &raw.keywords {
             for c in classes {
                 if !ade20k.iter().any(|a| a.name() == c) {
-                    return Err(invalid(format!("keyword {word:?} names unknown ADE20K class {c:?}")));
+                    return Err(invalid(format!(
+                        "keyword {word:?} names unknown ADE20K class {c:?}"
+                    )));
                 }
             }
         }
-        Ok(LabelTable { labels, ade20k, ade_to_final, nyu40_to_final, keywords: raw.keywords })
+        Ok(LabelTable {
+            labels,
+            ade20k,
+            ade_to_final,
+            nyu40_to_final,
+            keywords: raw.keywords,
+        })
     }
 
     /// Final labels sorted by id, unlabeled first.
@@ -153,12 +184,16 @@ impl LabelTable {
     }
 
     pub fn label_by_name(&self, name: &str) -> Option<&FinalLabel> {
-        self.labels.iter().find(|l| l.name.eq_ignore_ascii_case(name))
+        self.labels
+            .iter()
+            .find(|l| l.name.eq_ignore_ascii_case(name))
     }
 
     /// Name of a label id, or "label N" for ids not in the table.
     pub fn name(&self, id: LabelId) -> String {
-        self.label(id).map(|l| l.name.clone()).unwrap_or_else(|| format!("label {id}"))
+        self.label(id)
+            .map(|l| l.name.clone())
+            .unwrap_or_else(|| format!("label {id}"))
     }
 
     /// Colour of a label id; ids not in the table are drawn black like unlabeled.
@@ -187,17 +222,27 @@ impl LabelTable {
         self.ade20k
             .iter()
             .find(|c| c.name().eq_ignore_ascii_case(name))
-            .or_else(|| self.ade20k.iter().find(|c| c.names.iter().any(|n| n.eq_ignore_ascii_case(name))))
+            .or_else(|| {
+                self.ade20k
+                    .iter()
+                    .find(|c| c.names.iter().any(|n| n.eq_ignore_ascii_case(name)))
+            })
     }
 
     /// Final label of an ADE20K class index (0 = "other" and unmapped classes -> unlabeled).
     pub fn ade_to_final(&self, index: u32) -> LabelId {
-        self.ade_to_final.get(index as usize).copied().unwrap_or(UNLABELED)
+        self.ade_to_final
+            .get(index as usize)
+            .copied()
+            .unwrap_or(UNLABELED)
     }
 
     /// Final label of an NYU40 class id (unlisted -> unlabeled).
     pub fn nyu40_to_final(&self, class: u32) -> LabelId {
-        self.nyu40_to_final.get(&class).copied().unwrap_or(UNLABELED)
+        self.nyu40_to_final
+            .get(&class)
+            .copied()
+            .unwrap_or(UNLABELED)
     }
 
     /// Extra keyword -> ADE20K class names (house-tour words that are not ADE20K names).
@@ -217,8 +262,18 @@ mod tests {
         assert_eq!(
             names,
             [
-                "unlabeled", "bed", "shelf", "table", "chair", "cabinet", "lamp", "screen", "cloth", "painting",
-                "clock", "rug"
+                "unlabeled",
+                "bed",
+                "shelf",
+                "table",
+                "chair",
+                "cabinet",
+                "lamp",
+                "screen",
+                "cloth",
+                "painting",
+                "clock",
+                "rug"
             ]
         );
         assert_eq!(t.label_by_name("clock").map(|l| l.id), Some(10));
@@ -231,7 +286,12 @@ mod tests {
             for b in &t.labels()[1..] {
                 if a.id < b.id {
                     let cos = dir(a.color).dot(dir(b.color));
-                    assert!(cos < 0.96, "{} and {} colours too similar: cos {cos}", a.name, b.name);
+                    assert!(
+                        cos < 0.96,
+                        "{} and {} colours too similar: cos {cos}",
+                        a.name,
+                        b.name
+                    );
                 }
             }
         }
@@ -277,9 +337,12 @@ mod tests {
     #[test]
     fn invalid_tables_name_the_problem() {
         let p = Path::new("my.toml");
-        let e = LabelTable::parse("label = [{ id = 1, name = \"bed\", color = [1,2,3] }]\n[ade20k]\nclasses = []", p)
-            .unwrap_err()
-            .to_string();
+        let e = LabelTable::parse(
+            "label = [{ id = 1, name = \"bed\", color = [1,2,3] }]\n[ade20k]\nclasses = []",
+            p,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("my.toml") && e.contains("id 0"), "{e}");
         let e = LabelTable::parse(
             "label = [{ id = 0, name = \"unlabeled\", color = [0,0,0] }]\n[ade20k]\nclasses = [{ index = 1, names = [\"wall\"], final = \"sofa\" }]",

@@ -9,4 +9,7 @@ pub mod progress;
 pub mod scene;
 pub mod synthetic;
 
+#[cfg(feature = "render")]
+pub mod render;
+
 pub mod cli;

@@ -39,12 +39,18 @@ impl Progress {
 
     pub fn set_fraction(&self, fraction: f64) {
         let f = fraction.clamp(0.0, 1.0);
-        self.shared.fraction_bits.store(f.to_bits(), Ordering::Relaxed);
+        self.shared
+            .fraction_bits
+            .store(f.to_bits(), Ordering::Relaxed);
     }
 
     /// Fraction done `done / total` of the current stage.
     pub fn set_done(&self, done: usize, total: usize) {
-        self.set_fraction(if total == 0 { 1.0 } else { done as f64 / total as f64 });
+        self.set_fraction(if total == 0 {
+            1.0
+        } else {
+            done as f64 / total as f64
+        });
     }
 
     pub fn fraction(&self) -> f64 {
@@ -52,7 +58,11 @@ impl Progress {
     }
 
     pub fn stage_text(&self) -> String {
-        self.shared.stage.lock().map(|s| s.clone()).unwrap_or_default()
+        self.shared
+            .stage
+            .lock()
+            .map(|s| s.clone())
+            .unwrap_or_default()
     }
 
     pub fn cancel(&self) {

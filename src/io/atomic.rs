@@ -20,12 +20,18 @@ pub fn write_atomic<E>(
 where
     E: From<AtomicWriteError>,
 {
-    let io_err = |source: io::Error| AtomicWriteError::Io { path: path.to_path_buf(), source };
+    let io_err = |source: io::Error| AtomicWriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = dir.join(format!(".{file_name}.tmp{}", std::process::id()));
     let result = (|| {
         let file = File::create(&tmp).map_err(io_err)?;
@@ -49,7 +55,10 @@ where
 /// Convenience: write a byte slice atomically.
 pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), AtomicWriteError> {
     write_atomic(path, |w| {
-        w.write_all(bytes).map_err(|source| AtomicWriteError::Io { path: path.to_path_buf(), source })
+        w.write_all(bytes).map_err(|source| AtomicWriteError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
     })
 }
 
@@ -74,7 +83,10 @@ mod tests {
         write_bytes_atomic(&p, b"old").unwrap();
         let r: Result<(), AtomicWriteError> = write_atomic(&p, |w| {
             w.write_all(b"partial").unwrap();
-            Err(AtomicWriteError::Io { path: p.clone(), source: io::Error::other("boom") })
+            Err(AtomicWriteError::Io {
+                path: p.clone(),
+                source: io::Error::other("boom"),
+            })
         });
         assert!(r.is_err());
         assert_eq!(fs::read(&p).unwrap(), b"old");

@@ -108,8 +108,22 @@ pub struct Camera {
 
 impl Camera {
     /// A pinhole camera (fx, fy, cx, cy).
-    pub fn pinhole(id: CameraId, width: u64, height: u64, fx: f64, fy: f64, cx: f64, cy: f64) -> Self {
-        Camera { id, model: CameraModel::Pinhole, width, height, params: vec![fx, fy, cx, cy] }
+    pub fn pinhole(
+        id: CameraId,
+        width: u64,
+        height: u64,
+        fx: f64,
+        fy: f64,
+        cx: f64,
+        cy: f64,
+    ) -> Self {
+        Camera {
+            id,
+            model: CameraModel::Pinhole,
+            width,
+            height,
+            params: vec![fx, fy, cx, cy],
+        }
     }
 
     /// Focal lengths (fx, fy) whatever the model.

@@ -10,15 +10,21 @@ use indexmap::IndexMap;
 pub use camera::{Camera, CameraModel};
 
 /// COLMAP camera id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct CameraId(pub u32);
 
 /// COLMAP image id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct ImageId(pub u32);
 
 /// COLMAP 3D point id.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct Point3DId(pub u64);
 
 /// One 2D keypoint of an image; `point3d_id` is the 3D point it observes, if any.
@@ -99,7 +105,11 @@ impl Reconstruction {
             images: self.images.len(),
             points,
             observations,
-            mean_track_length: if points == 0 { 0.0 } else { observations as f64 / points as f64 },
+            mean_track_length: if points == 0 {
+                0.0
+            } else {
+                observations as f64 / points as f64
+            },
         }
     }
 
@@ -187,12 +197,18 @@ pub struct LabelImage {
 
 impl LabelImage {
     pub fn new(width: u32, height: u32) -> Self {
-        Self { width, height, labels: vec![0; width as usize * height as usize] }
+        Self {
+            width,
+            height,
+            labels: vec![0; width as usize * height as usize],
+        }
     }
 
     pub fn get(&self, x: u32, y: u32) -> Option<u8> {
         if x < self.width && y < self.height {
-            self.labels.get(y as usize * self.width as usize + x as usize).copied()
+            self.labels
+                .get(y as usize * self.width as usize + x as usize)
+                .copied()
         } else {
             None
         }

@@ -1,0 +1,26 @@
+// Copies the renderer's colour target into another pass (egui's) over the current viewport.
+// No uniforms; the texture and a nearest sampler are the only bindings.
+
+@group(0) @binding(0) var source: texture_2d<f32>;
+@group(0) @binding(1) var source_sampler: sampler;
+
+struct VsOut {
+    @builtin(position) position: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+};
+
+@vertex
+fn vs_main(@builtin(vertex_index) vi: u32) -> VsOut {
+    // one triangle covering the viewport
+    let x = f32((vi << 1u) & 2u);
+    let y = f32(vi & 2u);
+    var out: VsOut;
+    out.position = vec4<f32>(x * 2.0 - 1.0, 1.0 - y * 2.0, 0.0, 1.0);
+    out.uv = vec2<f32>(x, y);
+    return out;
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    return textureSample(source, source_sampler, in.uv);
+}

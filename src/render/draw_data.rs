@@ -1,0 +1,143 @@
+//! CPU-side preparation of a cloud for the GPU: packed colours, packed prediction/ground-truth
+//! labels and the LOD order (a random sample in random order, so its first k entries are a
+//! uniform subsample). No wgpu here, so it can be benchmarked and tested without a device.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use super::gpu::{pack_color, pack_labels};
+use crate::scene::PointCloud;
+
+/// At most this many points are in the LOD order: motion frames never draw more.
+pub const DEFAULT_LOD_POINTS: usize = 1 << 20;
+
+/// Everything per point that the GPU needs besides the positions (which are uploaded straight
+/// from the cloud).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CloudDrawData {
+    /// rgba8 per point (see `pack_color`).
+    pub colors: Vec<u32>,
+    /// prediction | ground truth << 16 per point (see `pack_labels`).
+    pub labels: Vec<u32>,
+    /// Point indices; the first k are a uniform random subsample of the cloud.
+    pub lod_order: Vec<u32>,
+}
+
+impl CloudDrawData {
+    /// Pack `cloud`'s colours, its labels (as the prediction) and `ground_truth` (one per point,
+    /// or none), and draw a LOD order of up to `lod_points` points with `seed`.
+    pub fn build(
+        cloud: &PointCloud,
+        ground_truth: Option<&[u32]>,
+        lod_points: usize,
+        seed: u64,
+    ) -> CloudDrawData {
+        let n = cloud.len();
+        let colors: Vec<u32> = cloud.colors.par_iter().map(|c| pack_color(*c)).collect();
+        let prediction = cloud.labels.as_deref().filter(|l| l.len() == n);
+        let ground_truth = ground_truth.filter(|l| l.len() == n);
+        let labels = pack_label_layers(n, prediction, ground_truth);
+        let lod_order = lod_order(n, lod_points, seed);
+        CloudDrawData {
+            colors,
+            labels,
+            lod_order,
+        }
+    }
+}
+
+/// Packed labels for `n` points from optional prediction and ground-truth layers.
+pub fn pack_label_layers(
+    n: usize,
+    prediction: Option<&[u32]>,
+    ground_truth: Option<&[u32]>,
+) -> Vec<u32> {
+    (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let p = prediction.map_or(0, |l| l[i]);
+            let g = ground_truth.map_or(0, |l| l[i]);
+            pack_labels(p, g)
+        })
+        .collect()
+}
+
+/// The first `min(k, n)` entries of a random permutation of 0..n (partial Fisher-Yates over an
+/// identity array), so any prefix is a uniform random subsample without replacement.
+pub fn lod_order(n: usize, k: usize, seed: u64) -> Vec<u32> {
+    let k = k.min(n);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    if k * 8 < n {
+        // sparse variant: remember only the swapped slots
+        let mut swapped: std::collections::HashMap<u32, u32> =
+            std::collections::HashMap::with_capacity(2 * k);
+        let mut out = Vec::with_capacity(k);
+        for i in 0..k {
+            let j = rng.random_range(i..n) as u32;
+            let vj = *swapped.get(&j).unwrap_or(&j);
+            let vi = *swapped.get(&(i as u32)).unwrap_or(&(i as u32));
+            swapped.insert(j, vi);
+            out.push(vj);
+        }
+        return out;
+    }
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    for i in 0..k {
+        let j = rng.random_range(i..n);
+        order.swap(i, j);
+    }
+    order.truncate(k);
+    order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lod_order_is_a_sample_without_repeats() {
+        for (n, k) in [(1000, 1000), (1000, 100), (100_000, 1000), (10, 50), (0, 5)] {
+            let o = lod_order(n, k, 3);
+            assert_eq!(o.len(), k.min(n));
+            let mut seen = vec![false; n];
+            for &i in &o {
+                assert!(!seen[i as usize], "repeat {i}");
+                seen[i as usize] = true;
+            }
+        }
+    }
+
+    #[test]
+    fn lod_prefix_is_spread_over_the_cloud() {
+        // the first 10% of the order covers every tenth of the index range about equally
+        let o = lod_order(100_000, 100_000, 9);
+        let mut bins = [0usize; 10];
+        for &i in &o[..10_000] {
+            bins[i as usize / 10_000] += 1;
+        }
+        for b in bins {
+            assert!((800..1200).contains(&b), "{bins:?}");
+        }
+    }
+
+    #[test]
+    fn build_packs_every_point() {
+        let mut cloud = PointCloud::with_capacity(3);
+        for i in 0..3u8 {
+            cloud.positions.push([i as f32, 0.0, 0.0]);
+            cloud.colors.push([i, 10 + i, 20 + i]);
+        }
+        cloud.labels = Some(vec![1, 2, 3]);
+        let d = CloudDrawData::build(&cloud, Some(&[4, 5, 6]), 10, 1);
+        assert_eq!(d.colors[2], pack_color([2, 12, 22]));
+        assert_eq!(
+            d.labels,
+            vec![pack_labels(1, 4), pack_labels(2, 5), pack_labels(3, 6)]
+        );
+        assert_eq!(d.lod_order.len(), 3);
+        // a wrong-length ground truth is ignored rather than read out of bounds
+        let d = CloudDrawData::build(&cloud, Some(&[4]), 10, 1);
+        assert_eq!(d.labels[0], pack_labels(1, 0));
+    }
+}

@@ -1,0 +1,156 @@
+//! GPU-side plain-old-data structs and the packing of per-point colours and labels, exactly as
+//! the shaders read them. Keep in sync with shaders/points.wgsl and shaders/lines.wgsl.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Entries in the label palette uniform (label ids at or above it use the last entry).
+pub const PALETTE_SIZE: usize = 256;
+
+/// How a layer colours its points. Keep the numbers in sync with `color_mode` in points.wgsl.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+pub enum ColorMode {
+    /// The cloud's own RGB.
+    #[default]
+    Rgb,
+    /// The (predicted) label's colour from the label table.
+    Label,
+    /// The ground-truth label's colour.
+    GroundTruth,
+    /// Error view: correct / wrong / ground truth unlabelled.
+    Error,
+}
+
+impl ColorMode {
+    pub const ALL: [ColorMode; 4] = [
+        ColorMode::Rgb,
+        ColorMode::Label,
+        ColorMode::GroundTruth,
+        ColorMode::Error,
+    ];
+
+    pub fn shader_value(self) -> u32 {
+        match self {
+            ColorMode::Rgb => 0,
+            ColorMode::Label => 1,
+            ColorMode::GroundTruth => 2,
+            ColorMode::Error => 3,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ColorMode::Rgb => "RGB",
+            ColorMode::Label => "label",
+            ColorMode::GroundTruth => "ground truth",
+            ColorMode::Error => "error view",
+        }
+    }
+}
+
+/// Per-draw uniforms. Keep in sync with `DrawUniforms` in shaders/points.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct DrawUniforms {
+    pub view_proj: [[f32; 4]; 4],
+    pub viewport: [f32; 2],
+    pub point_size: f32,
+    pub color_mode: u32,
+    pub use_order: u32,
+    pub _pad: [u32; 3],
+}
+
+/// Label colours and error-view colours. Keep in sync with `Palette` in shaders/points.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct Palette {
+    pub colors: [[f32; 4]; PALETTE_SIZE],
+    pub error_colors: [[f32; 4]; 4],
+}
+
+/// Error view: correct prediction.
+pub const ERROR_CORRECT: [u8; 3] = [40, 200, 70];
+/// Error view: wrong prediction.
+pub const ERROR_WRONG: [u8; 3] = [230, 40, 40];
+/// Error view: no ground truth for the point.
+pub const ERROR_UNLABELLED: [u8; 3] = [110, 110, 110];
+
+fn unorm(c: [u8; 3], visible: bool) -> [f32; 4] {
+    [
+        c[0] as f32 / 255.0,
+        c[1] as f32 / 255.0,
+        c[2] as f32 / 255.0,
+        if visible { 1.0 } else { 0.0 },
+    ]
+}
+
+impl Palette {
+    /// A palette from label colours (index = label id); `hidden` label ids get alpha 0 and are
+    /// not drawn in the label, ground-truth modes.
+    pub fn from_colors(colors: &[[u8; 3]], hidden: &[u32]) -> Palette {
+        let mut p = Palette {
+            colors: [[0.5, 0.5, 0.5, 1.0]; PALETTE_SIZE],
+            error_colors: [[0.0; 4]; 4],
+        };
+        for (i, c) in colors.iter().take(PALETTE_SIZE).enumerate() {
+            p.colors[i] = unorm(*c, !hidden.contains(&(i as u32)));
+        }
+        p.error_colors[0] = unorm(ERROR_CORRECT, true);
+        p.error_colors[1] = unorm(ERROR_WRONG, true);
+        p.error_colors[2] = unorm(ERROR_UNLABELLED, true);
+        p
+    }
+
+    /// The palette of a label table (colour of every id up to its largest).
+    pub fn from_table(table: &crate::labels::LabelTable, hidden: &[u32]) -> Palette {
+        let colors: Vec<[u8; 3]> = (0..=table.max_id()).map(|id| table.color(id)).collect();
+        Palette::from_colors(&colors, hidden)
+    }
+}
+
+/// Line-pass uniforms. Keep in sync with `LineUniforms` in shaders/lines.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct LineUniforms {
+    pub view_proj: [[f32; 4]; 4],
+}
+
+/// One line vertex. Keep in sync with the vertex inputs of shaders/lines.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct LineVertex {
+    pub position: [f32; 3],
+    /// rgba8
+    pub color: [u8; 4],
+}
+
+/// A point colour as the shader unpacks it (`unpack4x8unorm`: r in the low byte).
+pub fn pack_color(c: [u8; 3]) -> u32 {
+    u32::from_le_bytes([c[0], c[1], c[2], 255])
+}
+
+/// Prediction and ground-truth labels of a point as the shader reads them (16 bits each; larger
+/// ids saturate).
+pub fn pack_labels(prediction: u32, ground_truth: u32) -> u32 {
+    prediction.min(0xffff) | (ground_truth.min(0xffff) << 16)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn struct_sizes_match_the_wgsl_layouts() {
+        assert_eq!(std::mem::size_of::<DrawUniforms>(), 96);
+        assert_eq!(std::mem::size_of::<Palette>(), (PALETTE_SIZE + 4) * 16);
+        assert_eq!(std::mem::size_of::<LineVertex>(), 16);
+    }
+
+    #[test]
+    fn packing() {
+        assert_eq!(pack_color([1, 2, 3]), 0xff03_0201);
+        assert_eq!(pack_labels(3, 7), 3 | (7 << 16));
+        assert_eq!(pack_labels(70000, 1), 0xffff | (1 << 16));
+    }
+}
