@@ -8,6 +8,7 @@ pub mod labels;
 pub mod progress;
 pub mod scene;
 pub mod synthetic;
+pub mod demo;
 
 #[cfg(feature = "render")]
 pub mod render;

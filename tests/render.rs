@@ -253,9 +253,17 @@ fn colmap_camera_render_puts_points_where_the_pinhole_model_says() {
         .expect("render");
     for (p, c) in world.iter().zip(colors) {
         let cam = image.world_to_camera(*p);
-        let expected = Vec2::new(
+        let expected = camera
+            .project(cam)
+            .expect("in front of the camera")
+            .as_vec2();
+        let by_hand = Vec2::new(
             (150.0 * cam.x / cam.z + 70.0) as f32,
             (140.0 * cam.y / cam.z + 65.0) as f32,
+        );
+        assert!(
+            (expected - by_hand).length() < 1e-3,
+            "Camera::project is the pinhole formula"
         );
         let (found, n) = centroid(&rgba, 160, c);
         assert_eq!(
@@ -432,4 +440,61 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
     let painting = LabelTable::builtin().color(9);
     let n = img.chunks_exact(4).filter(|p| p[..3] == painting).count();
     assert_eq!(n, 700);
+}
+
+#[test]
+fn cli_render_from_a_synthetic_image_matches_its_exact_label_map() {
+    let demo = tourlabel::demo::demo_scene();
+    let (image_id, image) = demo
+        .scene
+        .reconstruction
+        .images
+        .get_index(3)
+        .expect("the demo has images");
+    let labels = &demo.scene.label_images[image_id];
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("gt.png");
+    let args = tourlabel::cli::render::RenderArgs {
+        path: Some("demo".into()),
+        out: Some(out.clone()),
+        width: labels.width,
+        height: labels.height,
+        color: tourlabel::cli::render::ColorArg::Gt,
+        camera: image.name.clone(),
+        point_size: 6.0,
+        up: None,
+        bench_frames: None,
+    };
+    tourlabel::cli::render::run(&args).expect("render");
+    let png = image::open(&out).expect("PNG written").to_rgba8();
+    if let Ok(d) = std::env::var("RENDER_TEST_KEEP") {
+        png.save(std::path::Path::new(&d).join("gt.png")).ok();
+    }
+    assert_eq!((png.width(), png.height()), (labels.width, labels.height));
+    let table = &demo.scene.table;
+    let (mut agree, mut drawn) = (0, 0);
+    for (x, y, px) in png.enumerate_pixels() {
+        let Some(label) = table
+            .labels()
+            .iter()
+            .find(|l| l.color == [px[0], px[1], px[2]])
+        else {
+            continue;
+        };
+        if label.id == 0 {
+            continue;
+        }
+        drawn += 1;
+        // a 6 px point reaches 3 px beyond the object's silhouette
+        let near = |dx: i64, dy: i64| {
+            labels.get((x as i64 + dx).max(0) as u32, (y as i64 + dy).max(0) as u32)
+        };
+        let hit = (-3..=3).any(|dy| (-3..=3).any(|dx| near(dx, dy) == Some(label.id as u8)));
+        agree += hit as usize;
+    }
+    assert!(drawn > 2000, "only {drawn} labelled pixels drawn");
+    assert!(
+        agree as f64 > 0.95 * drawn as f64,
+        "{agree} of {drawn} drawn pixels match the exact label map"
+    );
 }
