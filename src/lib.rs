@@ -13,4 +13,7 @@ pub mod demo;
 #[cfg(feature = "render")]
 pub mod render;
 
+#[cfg(feature = "gui")]
+pub mod ui;
+
 pub mod cli;

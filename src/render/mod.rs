@@ -8,6 +8,7 @@ pub mod draw_data;
 pub mod gpu;
 pub mod headless;
 pub mod offscreen;
+pub mod picking;
 pub mod renderer;
 pub mod scene_lines;
 

@@ -1,0 +1,38 @@
+//! Renderer benchmarks: building the GPU draw data (packed colours, labels, LOD order) of a
+//! 10M-point cloud on the CPU (target < 100 ms), then ms/frame of 1M and 10M point clouds
+//! offscreen on whatever adapter wgpu finds (lavapipe in CI: WGPU_BACKEND=vulkan).
+
+use criterion::{criterion_group, Criterion};
+use tourlabel::cli::render::{generated_cloud, run, ColorArg, RenderArgs};
+use tourlabel::render::draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
+
+fn draw_data(c: &mut Criterion) {
+    let cloud = generated_cloud(10_000_000, 2);
+    let mut group = c.benchmark_group("draw_data");
+    group.sample_size(10);
+    group.bench_function("build_10M", |b| b.iter(|| CloudDrawData::build(&cloud, None, DEFAULT_LOD_POINTS, 3)));
+    group.finish();
+}
+
+criterion_group!(benches, draw_data);
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    let frames = std::env::var("RENDER_BENCH_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let args = RenderArgs {
+        path: None,
+        out: None,
+        width: 1280,
+        height: 800,
+        color: ColorArg::Label,
+        camera: "fit".into(),
+        point_size: 2.0,
+        up: None,
+        bench_frames: Some(frames),
+    };
+    if let Err(e) = run(&args) {
+        eprintln!("frame benchmark failed: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,140 @@
+//! Loading clouds off the UI thread: read the file (or generate the demo), prepare draw data,
+//! upload to the GPU, and hand the result back through a channel, with progress and cancel.
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{channel, Receiver, TryRecvError};
+use std::sync::Arc;
+
+use egui_wgpu::wgpu;
+
+use crate::labels::LabelId;
+use crate::progress::Progress;
+use crate::render::draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
+use crate::render::renderer::LineSetGpu;
+use crate::render::scene_lines::{camera_frustums, camera_path};
+use crate::render::{Bounds, CloudGpu, PointCloudRenderer, UpAxis};
+use crate::scene::{PointCloud, Reconstruction};
+
+/// What to load.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LoadSource {
+    /// The built-in synthetic room with ground truth and a corrupted prediction.
+    Demo,
+    /// A PLY file (COLMAP model folders once `io::colmap` is in).
+    Path(PathBuf),
+}
+
+impl LoadSource {
+    pub fn name(&self) -> String {
+        match self {
+            LoadSource::Demo => "demo room (synthetic)".into(),
+            LoadSource::Path(p) => p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string()),
+        }
+    }
+}
+
+/// A loaded layer, ready to show.
+pub struct Loaded {
+    pub source: LoadSource,
+    pub cloud: Arc<PointCloud>,
+    pub ground_truth: Option<Arc<Vec<LabelId>>>,
+    pub reconstruction: Option<Arc<Reconstruction>>,
+    pub bounds: Option<Bounds>,
+    pub up: UpAxis,
+    pub gpu: CloudGpu,
+    pub lines: Option<LineSetGpu>,
+}
+
+/// A load in progress.
+pub struct LoadJob {
+    pub source: LoadSource,
+    pub progress: Progress,
+    rx: Receiver<Result<Loaded, String>>,
+}
+
+/// What polling a job gives.
+pub enum JobPoll {
+    Running,
+    Done(Box<Loaded>),
+    Failed(String),
+}
+
+impl LoadJob {
+    /// Start loading on a new thread; `repaint` is called when the job finishes.
+    pub fn start(source: LoadSource, renderer: Arc<PointCloudRenderer>, device: wgpu::Device, queue: wgpu::Queue, repaint: impl Fn() + Send + 'static) -> LoadJob {
+        let progress = Progress::new();
+        let (tx, rx) = channel();
+        let (p, s) = (progress.clone(), source.clone());
+        std::thread::spawn(move || {
+            let result = load(&s, &renderer, &device, &queue, &p);
+            let _ = tx.send(result);
+            repaint();
+        });
+        LoadJob { source, progress, rx }
+    }
+
+    pub fn poll(&self) -> JobPoll {
+        match self.rx.try_recv() {
+            Ok(Ok(loaded)) => JobPoll::Done(Box::new(loaded)),
+            Ok(Err(e)) => JobPoll::Failed(e),
+            Err(TryRecvError::Empty) => JobPoll::Running,
+            Err(TryRecvError::Disconnected) => JobPoll::Failed(format!("loading {} stopped unexpectedly", self.source.name())),
+        }
+    }
+}
+
+fn read_source(source: &LoadSource, progress: &Progress) -> Result<(PointCloud, Option<Vec<LabelId>>, Option<Reconstruction>, UpAxis), String> {
+    match source {
+        LoadSource::Demo => {
+            progress.stage("generating the demo room");
+            let demo = crate::demo::demo_scene();
+            Ok((demo.cloud, Some(demo.ground_truth), Some(demo.scene.reconstruction), UpAxis::PosZ))
+        }
+        LoadSource::Path(path) => read_path(path, progress),
+    }
+}
+
+fn read_path(path: &Path, progress: &Progress) -> Result<(PointCloud, Option<Vec<LabelId>>, Option<Reconstruction>, UpAxis), String> {
+    if path.is_dir() {
+        return Err(format!("{}: reading COLMAP model folders is not in this build yet; open a PLY file", path.display()));
+    }
+    progress.stage(format!("reading {}", path.display()));
+    let cloud = crate::io::ply::read_ply_path(path).map_err(|e| e.to_string())?;
+    // a PLY's label property serves as both the label and the ground-truth layer
+    let gt = cloud.labels.clone();
+    Ok((cloud, gt, None, UpAxis::NegY))
+}
+
+fn load(source: &LoadSource, renderer: &PointCloudRenderer, device: &wgpu::Device, queue: &wgpu::Queue, progress: &Progress) -> Result<Loaded, String> {
+    let (cloud, ground_truth, reconstruction, up) = read_source(source, progress)?;
+    progress.check().map_err(|e| e.to_string())?;
+    progress.stage("preparing draw data");
+    progress.set_fraction(0.3);
+    let draw = CloudDrawData::build(&cloud, ground_truth.as_deref(), DEFAULT_LOD_POINTS, 7);
+    progress.check().map_err(|e| e.to_string())?;
+    progress.stage("uploading to the GPU");
+    progress.set_fraction(0.6);
+    let gpu = renderer.upload_cloud(device, queue, &cloud, &draw).map_err(|e| e.to_string())?;
+    let mut bounds = Bounds::from_points(&cloud.positions);
+    let lines = reconstruction.as_ref().map(|rec| {
+        let size = bounds.map_or(0.1, |b| b.radius() * 0.04);
+        let mut v = camera_frustums(rec, size);
+        v.extend(camera_path(rec));
+        for im in rec.images.values() {
+            bounds = bounds.map(|b| b.include_point(im.centre().as_vec3()));
+        }
+        renderer.upload_lines(device, &v)
+    });
+    progress.set_fraction(1.0);
+    progress.check().map_err(|e| e.to_string())?;
+    Ok(Loaded {
+        source: source.clone(),
+        cloud: Arc::new(cloud),
+        ground_truth: ground_truth.map(Arc::new),
+        reconstruction: reconstruction.map(Arc::new),
+        bounds,
+        up,
+        gpu,
+        lines,
+    })
+}

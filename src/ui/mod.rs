@@ -1,0 +1,23 @@
+//! The egui desktop app (egui only here): app state and panels, background loading, and the
+//! bridge that puts the wgpu renderer into egui's frame. Computation lives in core and render.
+
+pub mod app;
+pub mod bridge;
+pub mod loader;
+
+use std::path::PathBuf;
+
+pub use app::{TourlabelApp, ViewerSettings};
+
+/// Open the viewer window on `paths` (PLY files; the demo room when empty). Blocks until the
+/// window closes.
+pub fn run_app(paths: Vec<PathBuf>) -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        renderer: eframe::Renderer::Wgpu,
+        viewport: egui::ViewportBuilder::default().with_title("tourlabel").with_inner_size([1280.0, 800.0]).with_drag_and_drop(true),
+        persist_window: true,
+        ..Default::default()
+    };
+    eframe::run_native("tourlabel", options, Box::new(move |cc| Ok(Box::new(TourlabelApp::from_creation_context(cc, paths)?))))
+        .map_err(|e| anyhow::anyhow!("the viewer window failed: {e}"))
+}
