@@ -1,0 +1,122 @@
+//! Real end to end on the fox COLMAP fixture (12 real frames at 800 px, real COLMAP 3.8): the
+//! model read back, back-projection of label maps (derived deterministically from the frames by
+//! colour quantisation, at a quarter of the frame size: the segment step's ADE20K maps were not
+//! on this branch), every point has a vote record, and every label equals an independent
+//! Python/NumPy implementation over COLMAP's text export of the same model and the same PNGs.
+
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::path::Path;
+
+use tourlabel::backproject::{backproject, load_label_maps, BackprojectSettings, SubtitleFilter};
+
+/// Label 0 for low-saturation pixels, else 1 + hue sector (11 sectors), on a quarter-size map.
+fn quantised_label_map(frame: &Path) -> image::GrayImage {
+    let img = image::open(frame).unwrap().to_rgb8();
+    let (w, h) = (img.width() / 4, img.height() / 4);
+    image::GrayImage::from_fn(w, h, |x, y| {
+        let p = img.get_pixel(x * 4 + 2, y * 4 + 2).0.map(f64::from);
+        let max = p[0].max(p[1]).max(p[2]);
+        let min = p[0].min(p[1]).min(p[2]);
+        if max - min < 24.0 {
+            return image::Luma([0]);
+        }
+        let d = max - min;
+        let hue = if max == p[0] {
+            ((p[1] - p[2]) / d).rem_euclid(6.0)
+        } else if max == p[1] {
+            (p[2] - p[0]) / d + 2.0
+        } else {
+            (p[0] - p[1]) / d + 4.0
+        } * 60.0;
+        image::Luma([1 + ((hue / 360.0 * 11.0) as u8).min(10)])
+    })
+}
+
+#[test]
+fn fox_backprojection_matches_numpy_over_colmaps_text_export() {
+    let fox = common::fox::fox_model();
+    let tmp = tempfile::tempdir().unwrap();
+    let masks = tmp.path().join("masks");
+    std::fs::create_dir_all(&masks).unwrap();
+    let mut frames = 0;
+    for entry in std::fs::read_dir(&fox.images_dir).unwrap() {
+        let f = entry.unwrap().path();
+        let stem = f.file_stem().unwrap().to_string_lossy().into_owned();
+        quantised_label_map(&f)
+            .save(masks.join(format!("{stem}.png")))
+            .unwrap();
+        frames += 1;
+    }
+    assert_eq!(frames, 12);
+    let rec = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
+    assert!(
+        rec.images.len() >= 10 && rec.points3d.len() > 1000,
+        "{:?}",
+        rec.stats()
+    );
+    let maps = load_label_maps(&rec, &masks).unwrap();
+    assert_eq!(maps.len(), rec.images.len());
+    let bp = backproject(
+        &rec,
+        &maps,
+        &SubtitleFilter::None,
+        &BackprojectSettings::default(),
+    );
+    assert_eq!(bp.votes.len(), rec.points3d.len());
+
+    // COLMAP's own text export for the independent check
+    let txt = tmp.path().join("txt");
+    std::fs::create_dir_all(&txt).unwrap();
+    let status = std::process::Command::new("colmap")
+        .args(["model_converter", "--input_path"])
+        .arg(&fox.sparse_dir)
+        .arg("--output_path")
+        .arg(&txt)
+        .args(["--output_type", "TXT"])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let script = common::root().join("tests/backproject_check.py");
+    let py = std::process::Command::new(common::python())
+        .arg(&script)
+        .arg(&txt)
+        .arg(&masks)
+        .output()
+        .unwrap();
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let expected: std::collections::HashMap<String, (u32, bool, u32)> =
+        serde_json::from_slice(&py.stdout).unwrap();
+    assert_eq!(expected.len(), rec.points3d.len());
+
+    let (mut compared, mut ties, mut labelled) = (0, 0, 0);
+    for ((id, p), (&label, votes)) in rec.points3d.iter().zip(bp.labels.iter().zip(&bp.votes)) {
+        // every point has a vote record accounting for its whole track
+        assert_eq!(
+            (votes.used + votes.dropped()) as usize,
+            p.track.len(),
+            "point {}",
+            id.0
+        );
+        let (py_label, py_tied, py_votes) = expected[&id.0.to_string()];
+        assert_eq!(votes.used, py_votes, "point {}: votes used", id.0);
+        if py_tied {
+            ties += 1;
+            continue;
+        }
+        assert_eq!(label, py_label, "point {}: {votes:?}", id.0);
+        compared += 1;
+        labelled += usize::from(label != 0);
+    }
+    println!("compared {compared} points ({labelled} labelled), {ties} ties aside");
+    assert!(
+        compared > 1000 && labelled > 100,
+        "compared {compared}, labelled {labelled}"
+    );
+}
