@@ -10,7 +10,9 @@ fn draw_data(c: &mut Criterion) {
     let cloud = generated_cloud(10_000_000, 2);
     let mut group = c.benchmark_group("draw_data");
     group.sample_size(10);
-    group.bench_function("build_10M", |b| b.iter(|| CloudDrawData::build(&cloud, None, DEFAULT_LOD_POINTS, 3)));
+    group.bench_function("build_10M", |b| {
+        b.iter(|| CloudDrawData::build(&cloud, None, DEFAULT_LOD_POINTS, 3))
+    });
     group.finish();
 }
 
@@ -19,7 +21,10 @@ criterion_group!(benches, draw_data);
 fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
-    let frames = std::env::var("RENDER_BENCH_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let frames = std::env::var("RENDER_BENCH_FRAMES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let args = RenderArgs {
         path: None,
         out: None,

@@ -10,16 +10,29 @@ use tourlabel::render::ColorMode;
 use tourlabel::ui::{TourlabelApp, ViewerSettings};
 
 fn demo_harness() -> Harness<'static, TourlabelApp> {
-    let render_state = egui_kittest::wgpu::create_render_state(egui_kittest::wgpu::default_wgpu_setup(), egui_wgpu::RendererOptions::PREDICTABLE);
+    let render_state = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        egui_wgpu::RendererOptions::PREDICTABLE,
+    );
     let ctx = egui::Context::default();
-    let app = TourlabelApp::new(render_state.clone(), ViewerSettings::default(), Vec::new(), &ctx);
+    let app = TourlabelApp::new(
+        render_state.clone(),
+        ViewerSettings::default(),
+        Vec::new(),
+        &ctx,
+    );
     let mut harness = Harness::builder()
         .with_size(egui::vec2(900.0, 560.0))
-        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(render_state))
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            render_state,
+        ))
         .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app);
     let start = Instant::now();
     while harness.state().is_loading() {
-        assert!(start.elapsed() < Duration::from_secs(60), "the demo did not load within 60 s");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the demo did not load within 60 s"
+        );
         std::thread::sleep(Duration::from_millis(50));
         harness.step();
     }
@@ -46,31 +59,57 @@ fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
     assert_eq!(harness.state().layers.len(), 1, "the demo layer is loaded");
     harness.get_by_label("demo room (synthetic)");
     let layer = &harness.state().layers[0];
-    assert!(layer.iou.is_some(), "the demo has prediction and ground truth, so an IoU table");
+    assert!(
+        layer.iou.is_some(),
+        "the demo has prediction and ground truth, so an IoU table"
+    );
     harness.get_by_label_contains("mIoU");
 
     let table = tourlabel::labels::LabelTable::builtin();
-    let label_colours: Vec<[u8; 3]> = table.labels().iter().filter(|l| l.id != 0).map(|l| l.color).collect();
-    let count = |pixels: &[[u8; 3]], colours: &[[u8; 3]]| pixels.iter().filter(|p| colours.contains(p)).count();
+    let label_colours: Vec<[u8; 3]> = table
+        .labels()
+        .iter()
+        .filter(|l| l.id != 0)
+        .map(|l| l.color)
+        .collect();
+    let count = |pixels: &[[u8; 3]], colours: &[[u8; 3]]| {
+        pixels.iter().filter(|p| colours.contains(p)).count()
+    };
 
     let label_img = harness.render().expect("render");
     if let Ok(dir) = std::env::var("UI_TEST_KEEP") {
-        label_img.save(std::path::Path::new(&dir).join("ui_label.png")).ok();
+        label_img
+            .save(std::path::Path::new(&dir).join("ui_label.png"))
+            .ok();
     }
     let label_px = view_pixels(&label_img);
-    assert!(count(&label_px, &label_colours) > 500, "label colours are drawn in the view");
+    assert!(
+        count(&label_px, &label_colours) > 500,
+        "label colours are drawn in the view"
+    );
 
     harness.state_mut().set_color_mode_all(ColorMode::Error);
     harness.run_steps(2);
     let error_img = harness.render().expect("render");
     if let Ok(dir) = std::env::var("UI_TEST_KEEP") {
-        error_img.save(std::path::Path::new(&dir).join("ui_error.png")).ok();
+        error_img
+            .save(std::path::Path::new(&dir).join("ui_error.png"))
+            .ok();
     }
     let error_px = view_pixels(&error_img);
     use tourlabel::render::gpu::{ERROR_CORRECT, ERROR_WRONG};
     let correct = count(&error_px, &[ERROR_CORRECT]);
     let wrong = count(&error_px, &[ERROR_WRONG]);
-    assert!(correct > 500 && wrong > 20, "error view shows correct ({correct}) and wrong ({wrong}) points");
-    assert!(correct > 2 * wrong, "about 15% of labels are corrupted: {correct} correct vs {wrong} wrong pixels");
-    assert_ne!(label_px, error_px, "switching colour mode changes the image");
+    assert!(
+        correct > 500 && wrong > 20,
+        "error view shows correct ({correct}) and wrong ({wrong}) points"
+    );
+    assert!(
+        correct > 2 * wrong,
+        "about 15% of labels are corrupted: {correct} correct vs {wrong} wrong pixels"
+    );
+    assert_ne!(
+        label_px, error_px,
+        "switching colour mode changes the image"
+    );
 }

@@ -36,7 +36,7 @@ impl ColorArg {
 /// Render a point cloud offscreen to a PNG.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RenderArgs {
-    /// A PLY file, or `demo` for the built-in synthetic room (ground truth + a corrupted
+    /// A PLY file, a COLMAP model folder, or `demo` for the built-in synthetic room (ground truth + a corrupted
     /// prediction). Not needed with --bench-frames.
     pub path: Option<PathBuf>,
     /// Output PNG.
@@ -83,10 +83,14 @@ fn load(path: &Path) -> anyhow::Result<Source> {
         });
     }
     if path.is_dir() {
-        bail!(
-            "{}: reading COLMAP model folders is not in this build yet; pass a PLY file or `demo`",
-            path.display()
-        );
+        let rec = crate::io::colmap::read_model(path)?;
+        let cloud = rec.to_point_cloud();
+        return Ok(Source {
+            cloud,
+            ground_truth: None,
+            reconstruction: Some(rec),
+            up: UpAxis::NegY,
+        });
     }
     let cloud = crate::io::ply::read_ply_path(path)?;
     // a PLY's label property is both what is shown as "label" and as "ground truth"
@@ -116,7 +120,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         return bench(args, frames);
     }
     let Some(path) = &args.path else {
-        bail!("give a PLY file (or `demo`) to render, or --bench-frames N")
+        bail!("give a PLY file, a COLMAP model folder (or `demo`) to render, or --bench-frames N")
     };
     let Some(out) = &args.out else {
         bail!("--out image.png is required")

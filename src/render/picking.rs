@@ -17,7 +17,13 @@ pub struct Pick {
 
 /// The nearest point whose `point_size`-pixel square (as drawn) covers `cursor` (pixels,
 /// top-left origin), if any. `visible(i)` filters out points that are not drawn.
-pub fn pick_point(positions: &[[f32; 3]], view: &CameraView, cursor: Vec2, point_size: f32, visible: impl Fn(usize) -> bool + Sync) -> Option<Pick> {
+pub fn pick_point(
+    positions: &[[f32; 3]],
+    view: &CameraView,
+    cursor: Vec2,
+    point_size: f32,
+    visible: impl Fn(usize) -> bool + Sync,
+) -> Option<Pick> {
     let vp = view.view_proj();
     let size = Vec2::new(view.intrinsics.width as f32, view.intrinsics.height as f32);
     let half = 0.5 * point_size.max(1.0);
@@ -36,7 +42,11 @@ pub fn pick_point(positions: &[[f32; 3]], view: &CameraView, cursor: Vec2, point
             }
             let pixel = Vec2::new((ndc.x + 1.0) * 0.5 * size.x, (1.0 - ndc.y) * 0.5 * size.y);
             let d = (pixel - cursor).abs();
-            (d.x <= half && d.y <= half && visible(i)).then_some(Pick { index: i, pixel, depth: ndc.z })
+            (d.x <= half && d.y <= half && visible(i)).then_some(Pick {
+                index: i,
+                pixel,
+                depth: ndc.z,
+            })
         })
         .min_by(|a, b| a.depth.total_cmp(&b.depth).then(a.index.cmp(&b.index)))
 }
@@ -49,7 +59,14 @@ mod tests {
 
     #[test]
     fn picks_the_nearest_point_under_the_cursor_not_a_hidden_one() {
-        let cam = OrbitCamera { up: UpAxis::PosY, target: Vec3::ZERO, distance: 4.0, yaw: 0.0, pitch: 0.0, ..OrbitCamera::default() };
+        let cam = OrbitCamera {
+            up: UpAxis::PosY,
+            target: Vec3::ZERO,
+            distance: 4.0,
+            yaw: 0.0,
+            pitch: 0.0,
+            ..OrbitCamera::default()
+        };
         let eye = cam.eye();
         let positions = [[0.0, 0.0, 0.0], (eye * 0.5).to_array(), [0.5, 0.0, 0.0]];
         let view = cam.view(200, 200, None);
@@ -58,8 +75,19 @@ mod tests {
         assert_eq!(pick.index, 1, "the near point hides the far one");
         let pick = pick_point(&positions, &view, centre, 5.0, |i| i != 1).expect("a point");
         assert_eq!(pick.index, 0, "an invisible point is skipped");
-        let side = view.project(Vec3::new(0.5, 0.0, 0.0)).expect("visible").pixel;
-        assert_eq!(pick_point(&positions, &view, side + Vec2::new(2.0, 0.0), 5.0, |_| true).map(|p| p.index), Some(2));
-        assert_eq!(pick_point(&positions, &view, side + Vec2::new(3.0, 0.0), 5.0, |_| true), None, "outside the drawn square");
+        let side = view
+            .project(Vec3::new(0.5, 0.0, 0.0))
+            .expect("visible")
+            .pixel;
+        assert_eq!(
+            pick_point(&positions, &view, side + Vec2::new(2.0, 0.0), 5.0, |_| true)
+                .map(|p| p.index),
+            Some(2)
+        );
+        assert_eq!(
+            pick_point(&positions, &view, side + Vec2::new(3.0, 0.0), 5.0, |_| true),
+            None,
+            "outside the drawn square"
+        );
     }
 }

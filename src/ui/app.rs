@@ -13,7 +13,10 @@ use super::bridge::{LayerId, ViewCallback, ViewId, ViewerGpu};
 use super::loader::{JobPoll, LoadJob, LoadSource, Loaded};
 use crate::labels::{LabelId, LabelTable};
 use crate::render::picking::{pick_point, Pick};
-use crate::render::{Bounds, CameraView, ColorMode, DrawSettings, NavigationMode, OrbitCamera, Palette, PointCloudRenderer, UpAxis};
+use crate::render::{
+    Bounds, CameraView, ColorMode, DrawSettings, NavigationMode, OrbitCamera, Palette,
+    PointCloudRenderer, UpAxis,
+};
 use crate::scene::{PointCloud, Reconstruction};
 
 /// Key under which settings are kept in eframe storage.
@@ -35,7 +38,13 @@ pub struct ViewerSettings {
 
 impl Default for ViewerSettings {
     fn default() -> Self {
-        ViewerSettings { recent: Vec::new(), point_size: 3.0, show_cameras: true, navigation: NavigationMode::Orbit, motion_points: 150_000 }
+        ViewerSettings {
+            recent: Vec::new(),
+            point_size: 3.0,
+            show_cameras: true,
+            navigation: NavigationMode::Orbit,
+            motion_points: 150_000,
+        }
     }
 }
 
@@ -115,7 +124,11 @@ fn label_counts(labels: Option<&[LabelId]>, max_id: LabelId) -> Vec<usize> {
 }
 
 /// The IoU table the right panel shows (one swappable function: `eval` will replace it).
-pub fn layer_iou(ground_truth: &[LabelId], prediction: &[LabelId], table: &LabelTable) -> Vec<Option<f64>> {
+pub fn layer_iou(
+    ground_truth: &[LabelId],
+    prediction: &[LabelId],
+    table: &LabelTable,
+) -> Vec<Option<f64>> {
     crate::demo::per_class_iou(ground_truth, prediction, table.max_id() as usize + 1)
 }
 
@@ -126,14 +139,22 @@ fn color32(c: [u8; 3]) -> Color32 {
 impl TourlabelApp {
     /// Build the app on an egui_wgpu render state (eframe's, or a test's); `sources` are loaded
     /// on background threads (the demo when empty).
-    pub fn new(render_state: egui_wgpu::RenderState, settings: ViewerSettings, sources: Vec<LoadSource>, ctx: &egui::Context) -> TourlabelApp {
+    pub fn new(
+        render_state: egui_wgpu::RenderState,
+        settings: ViewerSettings,
+        sources: Vec<LoadSource>,
+        ctx: &egui::Context,
+    ) -> TourlabelApp {
         let renderer = ViewerGpu::install(&render_state);
         let mut app = TourlabelApp {
             render_state,
             renderer,
             layers: Vec::new(),
             selected: None,
-            camera: OrbitCamera { mode: settings.navigation, ..OrbitCamera::default() },
+            camera: OrbitCamera {
+                mode: settings.navigation,
+                ..OrbitCamera::default()
+            },
             table: LabelTable::builtin(),
             settings,
             jobs: Vec::new(),
@@ -145,7 +166,11 @@ impl TourlabelApp {
             dialog: None,
             last_hover_query: None,
         };
-        let sources = if sources.is_empty() { vec![LoadSource::Demo] } else { sources };
+        let sources = if sources.is_empty() {
+            vec![LoadSource::Demo]
+        } else {
+            sources
+        };
         for s in sources {
             app.open(s, ctx);
         }
@@ -153,11 +178,25 @@ impl TourlabelApp {
     }
 
     /// From eframe's creation context (needs the wgpu renderer).
-    pub fn from_creation_context(cc: &eframe::CreationContext<'_>, paths: Vec<PathBuf>) -> anyhow::Result<TourlabelApp> {
-        let render_state = cc.wgpu_render_state.clone().ok_or_else(|| anyhow::anyhow!("tourlabel needs eframe's wgpu renderer"))?;
-        let settings = cc.storage.and_then(|s| eframe::get_value::<ViewerSettings>(s, SETTINGS_KEY)).unwrap_or_default();
+    pub fn from_creation_context(
+        cc: &eframe::CreationContext<'_>,
+        paths: Vec<PathBuf>,
+    ) -> anyhow::Result<TourlabelApp> {
+        let render_state = cc
+            .wgpu_render_state
+            .clone()
+            .ok_or_else(|| anyhow::anyhow!("tourlabel needs eframe's wgpu renderer"))?;
+        let settings = cc
+            .storage
+            .and_then(|s| eframe::get_value::<ViewerSettings>(s, SETTINGS_KEY))
+            .unwrap_or_default();
         let sources = paths.into_iter().map(LoadSource::Path).collect();
-        Ok(TourlabelApp::new(render_state, settings, sources, &cc.egui_ctx))
+        Ok(TourlabelApp::new(
+            render_state,
+            settings,
+            sources,
+            &cc.egui_ctx,
+        ))
     }
 
     /// Start loading a source in the background.
@@ -168,7 +207,13 @@ impl TourlabelApp {
             self.settings.recent.truncate(MAX_RECENT);
         }
         let ctx = ctx.clone();
-        let job = LoadJob::start(source, self.renderer.clone(), self.render_state.device.clone(), self.render_state.queue.clone(), move || ctx.request_repaint());
+        let job = LoadJob::start(
+            source,
+            self.renderer.clone(),
+            self.render_state.device.clone(),
+            self.render_state.queue.clone(),
+            move || ctx.request_repaint(),
+        );
         self.jobs.push(job);
     }
 
@@ -196,17 +241,45 @@ impl TourlabelApp {
     fn add_layer(&mut self, loaded: Loaded) {
         let id = LayerId(self.next_id);
         self.next_id += 1;
-        let Loaded { source, cloud, ground_truth, reconstruction, bounds, up, gpu, lines } = loaded;
+        let Loaded {
+            source,
+            cloud,
+            ground_truth,
+            reconstruction,
+            bounds,
+            up,
+            gpu,
+            lines,
+        } = loaded;
         ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
         let max_id = self.table.max_id();
-        let counts = (label_counts(cloud.labels.as_deref(), max_id), label_counts(ground_truth.as_deref().map(|v| v.as_slice()), max_id));
+        let counts = (
+            label_counts(cloud.labels.as_deref(), max_id),
+            label_counts(ground_truth.as_deref().map(|v| v.as_slice()), max_id),
+        );
         let iou = match (&ground_truth, &cloud.labels) {
             (Some(gt), Some(pred)) => Some(layer_iou(gt, pred, &self.table)),
             _ => None,
         };
-        let color_mode = if cloud.labels.is_some() { ColorMode::Label } else { ColorMode::Rgb };
+        let color_mode = if cloud.labels.is_some() {
+            ColorMode::Label
+        } else {
+            ColorMode::Rgb
+        };
         let name = source.name();
-        self.layers.push(Layer { id, name, source, visible: true, color_mode, cloud, ground_truth, reconstruction, bounds, counts, iou });
+        self.layers.push(Layer {
+            id,
+            name,
+            source,
+            visible: true,
+            color_mode,
+            cloud,
+            ground_truth,
+            reconstruction,
+            bounds,
+            counts,
+            iou,
+        });
         if self.selected.is_none() {
             self.selected = Some(id);
         }
@@ -228,7 +301,11 @@ impl TourlabelApp {
 
     /// Bounds of every visible layer.
     pub fn scene_bounds(&self) -> Option<Bounds> {
-        self.layers.iter().filter(|l| l.visible).filter_map(|l| l.bounds).reduce(Bounds::union)
+        self.layers
+            .iter()
+            .filter(|l| l.visible)
+            .filter_map(|l| l.bounds)
+            .reduce(Bounds::union)
     }
 
     pub fn fit(&mut self, aspect: f32) {
@@ -238,7 +315,8 @@ impl TourlabelApp {
     }
 
     pub fn selected_layer(&self) -> Option<&Layer> {
-        self.selected.and_then(|id| self.layers.iter().find(|l| l.id == id))
+        self.selected
+            .and_then(|id| self.layers.iter().find(|l| l.id == id))
     }
 
     /// Set the colour mode of every layer that supports it (tests, keyboard shortcuts).
@@ -250,11 +328,22 @@ impl TourlabelApp {
         }
     }
 
-    fn open_dialog(&mut self) {
+    /// Pick PLY files (or a COLMAP model folder) on a helper thread, so the UI keeps running.
+    fn open_dialog(&mut self, folder: bool) {
         let (tx, rx) = channel();
         std::thread::spawn(move || {
-            let files = rfd::FileDialog::new().add_filter("point clouds", &["ply"]).set_title("Open point clouds").pick_files();
-            let _ = tx.send(files.unwrap_or_default());
+            let picked = if folder {
+                rfd::FileDialog::new()
+                    .set_title("Open a COLMAP model folder")
+                    .pick_folder()
+                    .map(|f| vec![f])
+            } else {
+                rfd::FileDialog::new()
+                    .add_filter("point clouds", &["ply"])
+                    .set_title("Open point clouds")
+                    .pick_files()
+            };
+            let _ = tx.send(picked.unwrap_or_default());
         });
         self.dialog = Some(rx);
     }
@@ -271,14 +360,27 @@ impl TourlabelApp {
                 }
             }
         }
-        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().filter_map(|f| f.path.clone()).collect());
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+                .collect()
+        });
         for p in dropped {
             self.open(LoadSource::Path(p), &ctx);
         }
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
-        egui::Panel::left("layers").default_size(250.0).show(ui, |ui| self.layers_panel(ui));
-        egui::Panel::right("labels").default_size(260.0).show(ui, |ui| self.labels_panel(ui));
-        egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| self.view_3d(ui));
+        egui::Panel::left("layers")
+            .default_size(250.0)
+            .show(ui, |ui| self.layers_panel(ui));
+        egui::Panel::right("labels")
+            .default_size(260.0)
+            .show(ui, |ui| self.labels_panel(ui));
+        egui::CentralPanel::default()
+            .frame(egui::Frame::NONE)
+            .show(ui, |ui| self.view_3d(ui));
         if self.is_loading() || self.dialog.is_some() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
@@ -288,8 +390,12 @@ impl TourlabelApp {
         let ctx = ui.ctx().clone();
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
-                if ui.button("Open…").clicked() {
-                    self.open_dialog();
+                if ui.button("Open PLY…").clicked() {
+                    self.open_dialog(false);
+                    ui.close();
+                }
+                if ui.button("Open COLMAP model folder…").clicked() {
+                    self.open_dialog(true);
                     ui.close();
                 }
                 if ui.button("Open demo room").clicked() {
@@ -322,16 +428,36 @@ impl TourlabelApp {
                     }
                 });
                 ui.separator();
-                ui.radio_value(&mut self.settings.navigation, NavigationMode::Orbit, "Orbit (drag rotates, right-drag pans)");
-                ui.radio_value(&mut self.settings.navigation, NavigationMode::Fly, "Fly (WASD, Q/E down/up, drag looks)");
+                ui.radio_value(
+                    &mut self.settings.navigation,
+                    NavigationMode::Orbit,
+                    "Orbit (drag rotates, right-drag pans)",
+                );
+                ui.radio_value(
+                    &mut self.settings.navigation,
+                    NavigationMode::Fly,
+                    "Fly (WASD, Q/E down/up, drag looks)",
+                );
                 ui.checkbox(&mut self.settings.show_cameras, "Camera frustums and path");
-                ui.add(egui::Slider::new(&mut self.settings.motion_points, 10_000..=2_000_000).logarithmic(true).text("points while moving"));
+                ui.add(
+                    egui::Slider::new(&mut self.settings.motion_points, 10_000..=2_000_000)
+                        .logarithmic(true)
+                        .text("points while moving"),
+                );
             });
             ui.separator();
-            if ui.button("Fit").on_hover_text("Show the whole scene (F)").clicked() {
+            if ui
+                .button("Fit")
+                .on_hover_text("Show the whole scene (F)")
+                .clicked()
+            {
                 self.fit(4.0 / 3.0);
             }
-            if ui.button("Reset").on_hover_text("Back to the last fitted view (R)").clicked() {
+            if ui
+                .button("Reset")
+                .on_hover_text("Back to the last fitted view (R)")
+                .clicked()
+            {
                 self.camera.reset();
             }
             ui.add(egui::Slider::new(&mut self.settings.point_size, 1.0..=12.0).text("point size"));
@@ -346,7 +472,13 @@ impl TourlabelApp {
             ui.group(|ui| {
                 ui.horizontal(|ui| {
                     ui.checkbox(&mut layer.visible, "").on_hover_text("visible");
-                    if ui.selectable_label(self.selected == Some(layer.id), RichText::new(&layer.name).strong()).clicked() {
+                    if ui
+                        .selectable_label(
+                            self.selected == Some(layer.id),
+                            RichText::new(&layer.name).strong(),
+                        )
+                        .clicked()
+                    {
                         self.selected = Some(layer.id);
                     }
                     if ui.small_button("✕").on_hover_text("close layer").clicked() {
@@ -355,21 +487,29 @@ impl TourlabelApp {
                 });
                 ui.label(format!("{} points", thousands(layer.cloud.len())));
                 if let Some(rec) = &layer.reconstruction {
-                    ui.label(format!("{} images, {} cameras", rec.images.len(), rec.cameras.len()));
+                    ui.label(format!(
+                        "{} images, {} cameras",
+                        rec.images.len(),
+                        rec.cameras.len()
+                    ));
                 }
                 let modes = layer.color_modes();
-                egui::ComboBox::from_id_salt(("colour", layer.id.0)).selected_text(layer.color_mode.name()).show_ui(ui, |ui| {
-                    for m in modes {
-                        ui.selectable_value(&mut layer.color_mode, m, m.name());
-                    }
-                });
+                egui::ComboBox::from_id_salt(("colour", layer.id.0))
+                    .selected_text(layer.color_mode.name())
+                    .show_ui(ui, |ui| {
+                        for m in modes {
+                            ui.selectable_value(&mut layer.color_mode, m, m.name());
+                        }
+                    });
             });
         }
         if let Some(id) = remove {
             self.remove_layer(id);
         }
         if self.layers.is_empty() && self.jobs.is_empty() {
-            ui.label("No clouds loaded. File > Open, or drop PLY files here.");
+            ui.label(
+                "No clouds loaded. File > Open, or drop PLY files or COLMAP model folders here.",
+            );
         }
         let mut cancel = Vec::new();
         for (i, job) in self.jobs.iter().enumerate() {
@@ -377,7 +517,11 @@ impl TourlabelApp {
             ui.label(format!("Loading {}", job.source.name()));
             ui.label(RichText::new(job.progress.stage_text()).small());
             ui.horizontal(|ui| {
-                ui.add(egui::ProgressBar::new(job.progress.fraction() as f32).desired_width(150.0).show_percentage());
+                ui.add(
+                    egui::ProgressBar::new(job.progress.fraction() as f32)
+                        .desired_width(150.0)
+                        .show_percentage(),
+                );
                 if ui.button("Cancel").clicked() {
                     cancel.push(i);
                 }
@@ -408,21 +552,30 @@ impl TourlabelApp {
             return;
         };
         ui.label(RichText::new(&layer.name).weak());
-        egui::Grid::new("palette").striped(true).num_columns(4).show(ui, |ui| {
-            ui.label("");
-            ui.label("label");
-            ui.label("predicted");
-            ui.label("truth");
-            ui.end_row();
-            for l in self.table.labels() {
-                let (rect, _) = ui.allocate_exact_size(Vec2::splat(14.0), Sense::hover());
-                ui.painter().rect_filled(rect, 2.0, color32(l.color));
-                ui.label(&l.name);
-                ui.label(thousands(layer.counts.0.get(l.id as usize).copied().unwrap_or(0)));
-                ui.label(if layer.ground_truth.is_some() { thousands(layer.counts.1.get(l.id as usize).copied().unwrap_or(0)) } else { "-".into() });
+        egui::Grid::new("palette")
+            .striped(true)
+            .num_columns(4)
+            .show(ui, |ui| {
+                ui.label("");
+                ui.label("label");
+                ui.label("predicted");
+                ui.label("truth");
                 ui.end_row();
-            }
-        });
+                for l in self.table.labels() {
+                    let (rect, _) = ui.allocate_exact_size(Vec2::splat(14.0), Sense::hover());
+                    ui.painter().rect_filled(rect, 2.0, color32(l.color));
+                    ui.label(&l.name);
+                    ui.label(thousands(
+                        layer.counts.0.get(l.id as usize).copied().unwrap_or(0),
+                    ));
+                    ui.label(if layer.ground_truth.is_some() {
+                        thousands(layer.counts.1.get(l.id as usize).copied().unwrap_or(0))
+                    } else {
+                        "-".into()
+                    });
+                    ui.end_row();
+                }
+            });
         ui.separator();
         ui.heading("IoU");
         match &layer.iou {
@@ -430,20 +583,31 @@ impl TourlabelApp {
                 ui.label("Needs a prediction and a ground truth on this layer.");
             }
             Some(iou) => {
-                ui.label(RichText::new("prediction vs ground truth, per class TP / (TP + FP + FN)").small());
-                egui::Grid::new("iou").striped(true).num_columns(3).show(ui, |ui| {
-                    for l in self.table.labels().iter().filter(|l| l.id != 0) {
-                        let v = iou.get(l.id as usize).copied().flatten();
-                        let (rect, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
-                        ui.painter().rect_filled(rect, 2.0, color32(l.color));
-                        ui.label(&l.name);
-                        match v {
-                            Some(x) => ui.add(egui::ProgressBar::new(x as f32).desired_width(110.0).text(format!("{:.1} %", 100.0 * x))),
-                            None => ui.label("-"),
-                        };
-                        ui.end_row();
-                    }
-                });
+                ui.label(
+                    RichText::new("prediction vs ground truth, per class TP / (TP + FP + FN)")
+                        .small(),
+                );
+                egui::Grid::new("iou")
+                    .striped(true)
+                    .num_columns(3)
+                    .show(ui, |ui| {
+                        for l in self.table.labels().iter().filter(|l| l.id != 0) {
+                            let v = iou.get(l.id as usize).copied().flatten();
+                            let (rect, _) =
+                                ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
+                            ui.painter().rect_filled(rect, 2.0, color32(l.color));
+                            ui.label(&l.name);
+                            match v {
+                                Some(x) => ui.add(
+                                    egui::ProgressBar::new(x as f32)
+                                        .desired_width(110.0)
+                                        .text(format!("{:.1} %", 100.0 * x)),
+                                ),
+                                None => ui.label("-"),
+                            };
+                            ui.end_row();
+                        }
+                    });
                 match crate::demo::mean_iou(iou) {
                     Some(m) => ui.label(RichText::new(format!("mIoU {:.1} %", 100.0 * m)).strong()),
                     None => ui.label("mIoU -"),
@@ -452,16 +616,38 @@ impl TourlabelApp {
         }
     }
 
-    fn handle_camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, rect: egui::Rect) -> bool {
+    fn handle_camera_input(
+        &mut self,
+        ui: &egui::Ui,
+        response: &egui::Response,
+        rect: egui::Rect,
+    ) -> bool {
         let before = self.camera;
         let size = GVec2::new(rect.width(), rect.height());
         let (drag, scroll, pointer, dt, keys) = ui.input(|i| {
-            let keys = [egui::Key::W, egui::Key::S, egui::Key::A, egui::Key::D, egui::Key::Q, egui::Key::E].map(|k| i.key_down(k));
-            (i.pointer.delta(), i.smooth_scroll_delta.y, i.pointer.hover_pos(), i.stable_dt.min(0.1), keys)
+            let keys = [
+                egui::Key::W,
+                egui::Key::S,
+                egui::Key::A,
+                egui::Key::D,
+                egui::Key::Q,
+                egui::Key::E,
+            ]
+            .map(|k| i.key_down(k));
+            (
+                i.pointer.delta(),
+                i.smooth_scroll_delta.y,
+                i.pointer.hover_pos(),
+                i.stable_dt.min(0.1),
+                keys,
+            )
         });
         if response.dragged_by(egui::PointerButton::Primary) && !ui.input(|i| i.modifiers.shift) {
             self.camera.rotate(drag.x, drag.y);
-        } else if response.dragged_by(egui::PointerButton::Secondary) || response.dragged_by(egui::PointerButton::Middle) || response.dragged_by(egui::PointerButton::Primary) {
+        } else if response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+            || response.dragged_by(egui::PointerButton::Primary)
+        {
             self.camera.pan(drag.x, drag.y, size.y);
         }
         if response.hovered() && scroll != 0.0 {
@@ -502,7 +688,10 @@ impl TourlabelApp {
             ui.ctx().request_repaint();
         }
         let ppp = ui.ctx().pixels_per_point();
-        let size_px = [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
+        let size_px = [
+            (rect.width() * ppp).round().max(1.0) as u32,
+            (rect.height() * ppp).round().max(1.0) as u32,
+        ];
         let bounds = self.scene_bounds();
         let view = self.camera.view(size_px[0], size_px[1], bounds);
         let point_size = self.settings.point_size * ppp;
@@ -511,9 +700,26 @@ impl TourlabelApp {
             .layers
             .iter()
             .filter(|l| l.visible)
-            .map(|l| (l.id, DrawSettings { color_mode: l.color_mode, point_size, max_points }))
+            .map(|l| {
+                (
+                    l.id,
+                    DrawSettings {
+                        color_mode: l.color_mode,
+                        point_size,
+                        max_points,
+                    },
+                )
+            })
             .collect();
-        let line_layers = if self.settings.show_cameras { self.layers.iter().filter(|l| l.visible && l.reconstruction.is_some()).map(|l| l.id).collect() } else { Vec::new() };
+        let line_layers = if self.settings.show_cameras {
+            self.layers
+                .iter()
+                .filter(|l| l.visible && l.reconstruction.is_some())
+                .map(|l| l.id)
+                .collect()
+        } else {
+            Vec::new()
+        };
         let callback = ViewCallback {
             view_id: ViewId(0),
             view_proj: view.view_proj(),
@@ -523,9 +729,20 @@ impl TourlabelApp {
             palette: Palette::from_table(&self.table, &[]),
             background: [0.06, 0.06, 0.08, 1.0],
         };
-        ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, callback));
+        ui.painter()
+            .add(egui_wgpu::Callback::new_paint_callback(rect, callback));
         if self.layers.is_empty() {
-            ui.painter().text(rect.center(), egui::Align2::CENTER_CENTER, if self.is_loading() { "Loading…" } else { "Open a PLY file (File > Open or drag and drop)" }, egui::FontId::proportional(18.0), Color32::GRAY);
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                if self.is_loading() {
+                    "Loading…"
+                } else {
+                    "Open a PLY file (File > Open or drag and drop)"
+                },
+                egui::FontId::proportional(18.0),
+                Color32::GRAY,
+            );
         }
         self.update_hover(ui, &response, rect, &view, point_size, moving);
         if let Some(h) = self.hover.clone() {
@@ -533,8 +750,19 @@ impl TourlabelApp {
         }
     }
 
-    fn update_hover(&mut self, ui: &egui::Ui, response: &egui::Response, rect: egui::Rect, view: &CameraView, point_size: f32, moving: bool) {
-        let Some(pos) = response.hover_pos().filter(|_| !moving && !response.dragged()) else {
+    fn update_hover(
+        &mut self,
+        ui: &egui::Ui,
+        response: &egui::Response,
+        rect: egui::Rect,
+        view: &CameraView,
+        point_size: f32,
+        moving: bool,
+    ) {
+        let Some(pos) = response
+            .hover_pos()
+            .filter(|_| !moving && !response.dragged())
+        else {
             self.hover = None;
             self.last_hover_query = None;
             return;
@@ -550,12 +778,21 @@ impl TourlabelApp {
             .layers
             .iter()
             .filter(|l| l.visible)
-            .filter_map(|l| pick_point(&l.cloud.positions, view, cursor, point_size, |_| true).map(|p| HoverInfo { layer: l.id, pick: p }))
+            .filter_map(|l| {
+                pick_point(&l.cloud.positions, view, cursor, point_size, |_| true).map(|p| {
+                    HoverInfo {
+                        layer: l.id,
+                        pick: p,
+                    }
+                })
+            })
             .min_by(|a, b| a.pick.depth.total_cmp(&b.pick.depth));
     }
 
     fn hover_tooltip(&self, ui: &mut egui::Ui, h: &HoverInfo) {
-        let Some(layer) = self.layers.iter().find(|l| l.id == h.layer) else { return };
+        let Some(layer) = self.layers.iter().find(|l| l.id == h.layer) else {
+            return;
+        };
         let i = h.pick.index;
         let p = layer.cloud.positions[i];
         let c = layer.cloud.colors.get(i).copied().unwrap_or([0; 3]);

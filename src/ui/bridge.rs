@@ -40,14 +40,30 @@ impl ViewerGpu {
     pub fn install(render_state: &egui_wgpu::RenderState) -> Arc<PointCloudRenderer> {
         let renderer = Arc::new(PointCloudRenderer::new(&render_state.device));
         let compositor = Compositor::new(&render_state.device, render_state.target_format);
-        let gpu = ViewerGpu { renderer: renderer.clone(), compositor, views: HashMap::new(), clouds: HashMap::new(), lines: HashMap::new() };
+        let gpu = ViewerGpu {
+            renderer: renderer.clone(),
+            compositor,
+            views: HashMap::new(),
+            clouds: HashMap::new(),
+            lines: HashMap::new(),
+        };
         render_state.renderer.write().callback_resources.insert(gpu);
         renderer
     }
 
     /// Register an uploaded cloud (and its camera lines) for a layer.
-    pub fn insert_layer(render_state: &egui_wgpu::RenderState, id: LayerId, cloud: CloudGpu, lines: Option<LineSetGpu>) {
-        if let Some(gpu) = render_state.renderer.write().callback_resources.get_mut::<ViewerGpu>() {
+    pub fn insert_layer(
+        render_state: &egui_wgpu::RenderState,
+        id: LayerId,
+        cloud: CloudGpu,
+        lines: Option<LineSetGpu>,
+    ) {
+        if let Some(gpu) = render_state
+            .renderer
+            .write()
+            .callback_resources
+            .get_mut::<ViewerGpu>()
+        {
             gpu.clouds.insert(id, cloud);
             if let Some(l) = lines {
                 gpu.lines.insert(id, l);
@@ -57,7 +73,12 @@ impl ViewerGpu {
 
     /// Free a layer's GPU data.
     pub fn remove_layer(render_state: &egui_wgpu::RenderState, id: LayerId) {
-        if let Some(gpu) = render_state.renderer.write().callback_resources.get_mut::<ViewerGpu>() {
+        if let Some(gpu) = render_state
+            .renderer
+            .write()
+            .callback_resources
+            .get_mut::<ViewerGpu>()
+        {
             gpu.clouds.remove(&id);
             gpu.lines.remove(&id);
         }
@@ -85,27 +106,62 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
         encoder: &mut wgpu::CommandEncoder,
         resources: &mut egui_wgpu::CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
-        let Some(gpu) = resources.get_mut::<ViewerGpu>() else { return Vec::new() };
+        let Some(gpu) = resources.get_mut::<ViewerGpu>() else {
+            return Vec::new();
+        };
         let [w, h] = self.size_px;
-        let ViewerGpu { renderer, compositor, views, clouds, lines } = gpu;
+        let ViewerGpu {
+            renderer,
+            compositor,
+            views,
+            clouds,
+            lines,
+        } = gpu;
         let slot = views.entry(self.view_id).or_insert_with(|| {
             let view = renderer.create_view(device, w, h, &self.palette);
             let composite_group = compositor.bind_target(device, &view.target);
-            ViewSlot { view, composite_group }
+            ViewSlot {
+                view,
+                composite_group,
+            }
         });
         if slot.view.target.width != w.max(1) || slot.view.target.height != h.max(1) {
             renderer.resize_view(device, &mut slot.view, w, h);
             slot.composite_group = compositor.bind_target(device, &slot.view.target);
         }
         slot.view.set_palette(queue, &self.palette);
-        let items: Vec<(&CloudGpu, DrawSettings)> = self.layers.iter().filter_map(|(id, s)| clouds.get(id).map(|c| (c, *s))).collect();
-        let line_sets: Vec<&LineSetGpu> = self.line_layers.iter().filter_map(|id| lines.get(id)).collect();
-        renderer.render(device, queue, encoder, &mut slot.view, self.view_proj, &items, &line_sets, self.background);
+        let items: Vec<(&CloudGpu, DrawSettings)> = self
+            .layers
+            .iter()
+            .filter_map(|(id, s)| clouds.get(id).map(|c| (c, *s)))
+            .collect();
+        let line_sets: Vec<&LineSetGpu> = self
+            .line_layers
+            .iter()
+            .filter_map(|id| lines.get(id))
+            .collect();
+        renderer.render(
+            device,
+            queue,
+            encoder,
+            &mut slot.view,
+            self.view_proj,
+            &items,
+            &line_sets,
+            self.background,
+        );
         Vec::new()
     }
 
-    fn paint(&self, _info: egui::PaintCallbackInfo, pass: &mut wgpu::RenderPass<'static>, resources: &egui_wgpu::CallbackResources) {
-        let Some(gpu) = resources.get::<ViewerGpu>() else { return };
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        let Some(gpu) = resources.get::<ViewerGpu>() else {
+            return;
+        };
         if let Some(slot) = gpu.views.get(&self.view_id) {
             gpu.compositor.paint(pass, &slot.composite_group);
         }

@@ -20,7 +20,7 @@ use crate::scene::{PointCloud, Reconstruction};
 pub enum LoadSource {
     /// The built-in synthetic room with ground truth and a corrupted prediction.
     Demo,
-    /// A PLY file (COLMAP model folders once `io::colmap` is in).
+    /// A PLY file or a COLMAP model folder.
     Path(PathBuf),
 }
 
@@ -28,7 +28,10 @@ impl LoadSource {
     pub fn name(&self) -> String {
         match self {
             LoadSource::Demo => "demo room (synthetic)".into(),
-            LoadSource::Path(p) => p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string()),
+            LoadSource::Path(p) => p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| p.display().to_string()),
         }
     }
 }
@@ -61,7 +64,13 @@ pub enum JobPoll {
 
 impl LoadJob {
     /// Start loading on a new thread; `repaint` is called when the job finishes.
-    pub fn start(source: LoadSource, renderer: Arc<PointCloudRenderer>, device: wgpu::Device, queue: wgpu::Queue, repaint: impl Fn() + Send + 'static) -> LoadJob {
+    pub fn start(
+        source: LoadSource,
+        renderer: Arc<PointCloudRenderer>,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        repaint: impl Fn() + Send + 'static,
+    ) -> LoadJob {
         let progress = Progress::new();
         let (tx, rx) = channel();
         let (p, s) = (progress.clone(), source.clone());
@@ -70,7 +79,11 @@ impl LoadJob {
             let _ = tx.send(result);
             repaint();
         });
-        LoadJob { source, progress, rx }
+        LoadJob {
+            source,
+            progress,
+            rx,
+        }
     }
 
     pub fn poll(&self) -> JobPoll {
@@ -78,25 +91,57 @@ impl LoadJob {
             Ok(Ok(loaded)) => JobPoll::Done(Box::new(loaded)),
             Ok(Err(e)) => JobPoll::Failed(e),
             Err(TryRecvError::Empty) => JobPoll::Running,
-            Err(TryRecvError::Disconnected) => JobPoll::Failed(format!("loading {} stopped unexpectedly", self.source.name())),
+            Err(TryRecvError::Disconnected) => JobPoll::Failed(format!(
+                "loading {} stopped unexpectedly",
+                self.source.name()
+            )),
         }
     }
 }
 
-fn read_source(source: &LoadSource, progress: &Progress) -> Result<(PointCloud, Option<Vec<LabelId>>, Option<Reconstruction>, UpAxis), String> {
+fn read_source(
+    source: &LoadSource,
+    progress: &Progress,
+) -> Result<
+    (
+        PointCloud,
+        Option<Vec<LabelId>>,
+        Option<Reconstruction>,
+        UpAxis,
+    ),
+    String,
+> {
     match source {
         LoadSource::Demo => {
             progress.stage("generating the demo room");
             let demo = crate::demo::demo_scene();
-            Ok((demo.cloud, Some(demo.ground_truth), Some(demo.scene.reconstruction), UpAxis::PosZ))
+            Ok((
+                demo.cloud,
+                Some(demo.ground_truth),
+                Some(demo.scene.reconstruction),
+                UpAxis::PosZ,
+            ))
         }
         LoadSource::Path(path) => read_path(path, progress),
     }
 }
 
-fn read_path(path: &Path, progress: &Progress) -> Result<(PointCloud, Option<Vec<LabelId>>, Option<Reconstruction>, UpAxis), String> {
+fn read_path(
+    path: &Path,
+    progress: &Progress,
+) -> Result<
+    (
+        PointCloud,
+        Option<Vec<LabelId>>,
+        Option<Reconstruction>,
+        UpAxis,
+    ),
+    String,
+> {
     if path.is_dir() {
-        return Err(format!("{}: reading COLMAP model folders is not in this build yet; open a PLY file", path.display()));
+        progress.stage(format!("reading COLMAP model {}", path.display()));
+        let rec = crate::io::colmap::read_model(path).map_err(|e| e.to_string())?;
+        return Ok((rec.to_point_cloud(), None, Some(rec), UpAxis::NegY));
     }
     progress.stage(format!("reading {}", path.display()));
     let cloud = crate::io::ply::read_ply_path(path).map_err(|e| e.to_string())?;
@@ -105,7 +150,13 @@ fn read_path(path: &Path, progress: &Progress) -> Result<(PointCloud, Option<Vec
     Ok((cloud, gt, None, UpAxis::NegY))
 }
 
-fn load(source: &LoadSource, renderer: &PointCloudRenderer, device: &wgpu::Device, queue: &wgpu::Queue, progress: &Progress) -> Result<Loaded, String> {
+fn load(
+    source: &LoadSource,
+    renderer: &PointCloudRenderer,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    progress: &Progress,
+) -> Result<Loaded, String> {
     let (cloud, ground_truth, reconstruction, up) = read_source(source, progress)?;
     progress.check().map_err(|e| e.to_string())?;
     progress.stage("preparing draw data");
@@ -114,7 +165,9 @@ fn load(source: &LoadSource, renderer: &PointCloudRenderer, device: &wgpu::Devic
     progress.check().map_err(|e| e.to_string())?;
     progress.stage("uploading to the GPU");
     progress.set_fraction(0.6);
-    let gpu = renderer.upload_cloud(device, queue, &cloud, &draw).map_err(|e| e.to_string())?;
+    let gpu = renderer
+        .upload_cloud(device, queue, &cloud, &draw)
+        .map_err(|e| e.to_string())?;
     let mut bounds = Bounds::from_points(&cloud.positions);
     let lines = reconstruction.as_ref().map(|rec| {
         let size = bounds.map_or(0.1, |b| b.radius() * 0.04);

@@ -14,10 +14,17 @@ pub use app::{TourlabelApp, ViewerSettings};
 pub fn run_app(paths: Vec<PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
-        viewport: egui::ViewportBuilder::default().with_title("tourlabel").with_inner_size([1280.0, 800.0]).with_drag_and_drop(true),
+        viewport: egui::ViewportBuilder::default()
+            .with_title("tourlabel")
+            .with_inner_size([1280.0, 800.0])
+            .with_drag_and_drop(true),
         persist_window: true,
         ..Default::default()
     };
-    eframe::run_native("tourlabel", options, Box::new(move |cc| Ok(Box::new(TourlabelApp::from_creation_context(cc, paths)?))))
-        .map_err(|e| anyhow::anyhow!("the viewer window failed: {e}"))
+    eframe::run_native(
+        "tourlabel",
+        options,
+        Box::new(move |cc| Ok(Box::new(TourlabelApp::from_creation_context(cc, paths)?))),
+    )
+    .map_err(|e| anyhow::anyhow!("the viewer window failed: {e}"))
 }
