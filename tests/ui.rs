@@ -57,13 +57,13 @@ fn view_pixels(img: &image::RgbaImage) -> Vec<[u8; 3]> {
 fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
     let mut harness = demo_harness();
     assert_eq!(harness.state().layers.len(), 1, "the demo layer is loaded");
-    harness.get_by_label("demo room (synthetic)");
+    assert!(harness.query_all_by_label("demo room (synthetic)").count() >= 1, "the layers panel lists the demo");
     let layer = &harness.state().layers[0];
     assert!(
         layer.iou.is_some(),
         "the demo has prediction and ground truth, so an IoU table"
     );
-    harness.get_by_label_contains("mIoU");
+    assert!(harness.query_all_by_label_contains("mIoU").count() >= 1, "the IoU table shows an mIoU");
 
     let table = tourlabel::labels::LabelTable::builtin();
     let label_colours: Vec<[u8; 3]> = table

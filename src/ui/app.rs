@@ -390,11 +390,11 @@ impl TourlabelApp {
         let ctx = ui.ctx().clone();
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
-                if ui.button("Open PLY…").clicked() {
+                if ui.button("Open PLY...").clicked() {
                     self.open_dialog(false);
                     ui.close();
                 }
-                if ui.button("Open COLMAP model folder…").clicked() {
+                if ui.button("Open COLMAP model folder...").clicked() {
                     self.open_dialog(true);
                     ui.close();
                 }
@@ -481,7 +481,7 @@ impl TourlabelApp {
                     {
                         self.selected = Some(layer.id);
                     }
-                    if ui.small_button("✕").on_hover_text("close layer").clicked() {
+                    if ui.small_button("close").on_hover_text("close layer").clicked() {
                         remove = Some(layer.id);
                     }
                 });
@@ -736,7 +736,7 @@ impl TourlabelApp {
                 rect.center(),
                 egui::Align2::CENTER_CENTER,
                 if self.is_loading() {
-                    "Loading…"
+                    "Loading..."
                 } else {
                     "Open a PLY file (File > Open or drag and drop)"
                 },
@@ -796,7 +796,7 @@ impl TourlabelApp {
         let i = h.pick.index;
         let p = layer.cloud.positions[i];
         let c = layer.cloud.colors.get(i).copied().unwrap_or([0; 3]);
-        ui.label(RichText::new(format!("{} · point {}", layer.name, i)).strong());
+        ui.label(RichText::new(format!("{} - point {}", layer.name, i)).strong());
         if let Some(id) = layer.cloud.point_ids.as_ref().and_then(|ids| ids.get(i)) {
             ui.label(format!("point3D id {}", id.0));
         }
