@@ -55,6 +55,14 @@ pub struct LoadJob {
     rx: Receiver<Result<Loaded, String>>,
 }
 
+/// A source read from disk: cloud, ground truth, COLMAP model, up axis.
+type ReadResult = (
+    PointCloud,
+    Option<Vec<LabelId>>,
+    Option<Reconstruction>,
+    UpAxis,
+);
+
 /// What polling a job gives.
 pub enum JobPoll {
     Running,
