@@ -107,18 +107,7 @@ impl LoadJob {
     }
 }
 
-fn read_source(
-    source: &LoadSource,
-    progress: &Progress,
-) -> Result<
-    (
-        PointCloud,
-        Option<Vec<LabelId>>,
-        Option<Reconstruction>,
-        UpAxis,
-    ),
-    String,
-> {
+fn read_source(source: &LoadSource, progress: &Progress) -> Result<ReadResult, String> {
     match source {
         LoadSource::Demo => {
             progress.stage("generating the demo room");
@@ -134,18 +123,7 @@ fn read_source(
     }
 }
 
-fn read_path(
-    path: &Path,
-    progress: &Progress,
-) -> Result<
-    (
-        PointCloud,
-        Option<Vec<LabelId>>,
-        Option<Reconstruction>,
-        UpAxis,
-    ),
-    String,
-> {
+fn read_path(path: &Path, progress: &Progress) -> Result<ReadResult, String> {
     if path.is_dir() {
         progress.stage(format!("reading COLMAP model {}", path.display()));
         let rec = crate::io::colmap::read_model(path).map_err(|e| e.to_string())?;
