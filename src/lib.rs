@@ -7,6 +7,7 @@ pub mod annotate;
 pub mod backproject;
 pub mod classify;
 pub mod cli;
+pub mod demo;
 pub mod eval;
 pub mod io;
 pub mod keywords;
@@ -20,3 +21,9 @@ pub mod subtitles;
 pub mod synthetic;
 pub mod tour;
 pub mod video;
+
+#[cfg(feature = "render")]
+pub mod render;
+
+#[cfg(feature = "gui")]
+pub mod ui;

@@ -21,8 +21,15 @@ fn main() -> ExitCode {
     }
 }
 
+#[cfg(feature = "gui")]
+fn open_app() -> anyhow::Result<()> {
+    tourlabel::ui::run_app(Vec::new())
+}
+
+#[cfg(not(feature = "gui"))]
 fn open_app() -> anyhow::Result<()> {
     use clap::CommandFactory;
     Cli::command().print_help()?;
+    println!("\n(built without the `gui` feature: no app to open)");
     Ok(())
 }

@@ -8,11 +8,15 @@ pub mod info;
 pub mod keywords;
 pub mod new;
 pub mod reconstruct;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod run;
 pub mod segment;
 pub mod setup;
 pub mod subtitles;
 pub mod synth;
+#[cfg(feature = "gui")]
+pub mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -48,6 +52,12 @@ pub enum Command {
     Reconstruct(reconstruct::ReconstructArgs),
     /// Run the paper's methods end to end, reusing what is cached.
     Run(run::RunArgs),
+    /// Render a cloud or COLMAP model offscreen to a PNG (no window or display needed).
+    #[cfg(feature = "render")]
+    Render(render::RenderArgs),
+    /// Open PLY files and COLMAP model folders in the viewer.
+    #[cfg(feature = "gui")]
+    View(view::ViewArgs),
     /// Fetch run-time pieces into the per-user cache (ONNX Runtime).
     Setup(setup::SetupArgs),
 }
@@ -66,6 +76,10 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Segment(a) => segment::run(a),
         Command::Reconstruct(a) => reconstruct::run(a),
         Command::Run(a) => run::run(a),
+        #[cfg(feature = "render")]
+        Command::Render(a) => render::run(a),
+        #[cfg(feature = "gui")]
+        Command::View(a) => view::run(a),
         Command::Setup(a) => setup::run(a),
     }
 }
