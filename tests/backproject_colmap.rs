@@ -51,13 +51,50 @@ fn fox_backprojection_matches_numpy_over_colmaps_text_export() {
         frames += 1;
     }
     assert_eq!(frames, 12);
+    check_against_numpy(&fox, tmp.path(), &masks, 100);
+}
+
+/// The paper's CSAIL role for real: the ADE20K model in ../shared segments the 12 fox frames,
+/// and back-projection of those label maps onto COLMAP's model equals numpy's, ties aside.
+#[cfg(feature = "onnx")]
+#[test]
+fn fox_backprojection_of_real_ade20k_masks_matches_numpy() {
+    use tourlabel::segment::closed_set::ClosedSetSegmenter;
+    common::segment::use_test_onnxruntime();
+    let fox = common::fox::fox_model();
+    let tmp = tempfile::tempdir().unwrap();
+    let table = tourlabel::labels::LabelTable::builtin();
+    let model = common::shared("models/ade20k-deeplabv3-mnv2/model.onnx");
+    let mut seg = ClosedSetSegmenter::load(&model, &table, 0).expect("load ADE20K model");
+    let progress = tourlabel::progress::Progress::new();
+    let summary = tourlabel::segment::runner::segment_folder(
+        &mut seg,
+        &fox.images_dir,
+        None,
+        tmp.path(),
+        &table,
+        &progress,
+        false,
+    )
+    .unwrap();
+    assert_eq!(summary.segmented, 12);
+    let masks = tourlabel::segment::runner::masks_dir(
+        tmp.path(),
+        tourlabel::segment::Segmenter::name(&seg),
+    );
+    check_against_numpy(&fox, tmp.path(), &masks, 1);
+}
+
+/// Back-project the label maps in `masks` onto the fox model and compare every point with
+/// tests/backproject_check.py over COLMAP's own text export of the same model.
+fn check_against_numpy(fox: &common::fox::FoxModel, tmp: &Path, masks: &Path, min_labelled: usize) {
     let rec = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
     assert!(
         rec.images.len() >= 10 && rec.points3d.len() > 1000,
         "{:?}",
         rec.stats()
     );
-    let maps = load_label_maps(&rec, &masks).unwrap();
+    let maps = load_label_maps(&rec, masks).unwrap();
     assert_eq!(maps.len(), rec.images.len());
     let bp = backproject(
         &rec,
@@ -68,7 +105,7 @@ fn fox_backprojection_matches_numpy_over_colmaps_text_export() {
     assert_eq!(bp.votes.len(), rec.points3d.len());
 
     // COLMAP's own text export for the independent check
-    let txt = tmp.path().join("txt");
+    let txt = tmp.join("txt");
     std::fs::create_dir_all(&txt).unwrap();
     let status = std::process::Command::new("colmap")
         .args(["model_converter", "--input_path"])
@@ -83,7 +120,7 @@ fn fox_backprojection_matches_numpy_over_colmaps_text_export() {
     let py = std::process::Command::new(common::python())
         .arg(&script)
         .arg(&txt)
-        .arg(&masks)
+        .arg(masks)
         .output()
         .unwrap();
     assert!(
@@ -116,7 +153,7 @@ fn fox_backprojection_matches_numpy_over_colmaps_text_export() {
     }
     println!("compared {compared} points ({labelled} labelled), {ties} ties aside");
     assert!(
-        compared > 1000 && labelled > 100,
+        compared > 1000 && labelled >= min_labelled,
         "compared {compared}, labelled {labelled}"
     );
 }

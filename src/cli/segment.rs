@@ -46,6 +46,43 @@ pub struct SegmentArgs {
     /// Label table (default: the built-in assets/labels.toml).
     #[arg(long)]
     pub labels: Option<PathBuf>,
+    /// Folder name under masks/ and overlays/. Default: the paper's role, `csail` for closed-set
+    /// and `ovseg` for open-vocab (what `tourlabel run` reads), the segmenter's own name for import.
+    #[arg(long)]
+    pub name: Option<String>,
+}
+
+/// A segmenter under another name (the cache folder), delegating everything else.
+struct Renamed {
+    inner: Box<dyn Segmenter>,
+    name: String,
+}
+
+impl Segmenter for Renamed {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn settings_hash(&self) -> String {
+        self.inner.settings_hash()
+    }
+
+    fn segment(
+        &mut self,
+        frame: &crate::segment::Frame,
+        vocabulary: &crate::segment::Vocabulary,
+    ) -> Result<crate::segment::Segmentation, crate::segment::SegmentError> {
+        self.inner.segment(frame, vocabulary)
+    }
+}
+
+/// The masks folder name for these arguments (see [`SegmentArgs::name`]).
+fn folder_name(args: &SegmentArgs) -> Option<String> {
+    args.name.clone().or_else(|| match args.segmenter.as_str() {
+        "closed-set" => Some("csail".to_string()),
+        "open-vocab" => Some("ovseg".to_string()),
+        _ => None,
+    })
 }
 
 /// Build the segmenter the arguments name.
@@ -113,6 +150,12 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
         .clone()
         .or_else(|| Some(args.tour.join("keywords.json")).filter(|p| p.exists()));
     let mut segmenter = make_segmenter(args, &table)?;
+    if let Some(name) = folder_name(args) {
+        segmenter = Box::new(Renamed {
+            inner: segmenter,
+            name,
+        });
+    }
     let progress = Progress::new();
     let tour = args.tour.clone();
     let overlays = args.overlays;
