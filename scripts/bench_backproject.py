@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Straightforward NumPy back-projection, the baseline of benches/backproject.rs.
+"""Straightforward NumPy back-projection, the baseline of tests/benches/backproject.rs.
 
 Reads the synthetic model the bench wrote (DIR/*.npy), back-projects with the same rules as
 tourlabel::backproject (default settings: unlabeled pixels vote, ties -> smallest label id,

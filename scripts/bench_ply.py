@@ -5,7 +5,7 @@ Loads PATH (default: target/bench-10M.ply) with `plyfile` (the common pure-Pytho
 `pip install plyfile`) into numpy arrays (positions float32 Nx3, colours uint8 Nx3, labels), and
 with a bare numpy structured read (`np.fromfile` after the header; the fastest a Python tool can
 do without a compiled PLY reader). If PATH does not exist it is generated first, in the layout
-of benches/io.rs: 10M points, x y z float, red green blue uchar, label uint (19 bytes a point).
+of tests/benches/io.rs: 10M points, x y z float, red green blue uchar, label uint (19 bytes a point).
 
 With --with-rust it also runs the Rust criterion benchmark on the same file:
     TOURLABEL_BENCH_PLY=PATH cargo bench --no-default-features --bench io -- ply

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Python onnxruntime baseline for benches/segment.rs: the ADE20K model on kitchen/00.jpg with the
+"""Python onnxruntime baseline for tests/benches/segment.rs: the ADE20K model on kitchen/00.jpg with the
 same thread count. Prints the mean per-frame time of
   (a) PIL bilinear resize to 513x513 + x/127.5-1 + session.run, and
   (b) (a) + bilinear upsampling of the logits to frame size + argmax (numpy, as tests/segment.rs's
