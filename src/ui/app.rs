@@ -374,10 +374,19 @@ impl TourlabelApp {
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
         egui::Panel::left("layers")
             .default_size(250.0)
-            .show(ui, |ui| self.layers_panel(ui));
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .id_salt("layers scroll")
+                    .show(ui, |ui| self.layers_panel(ui))
+            });
         egui::Panel::right("labels")
             .default_size(260.0)
-            .show(ui, |ui| self.labels_panel(ui));
+            .show(ui, |ui| {
+                // Scrolls, so the IoU table and mIoU stay reachable in small windows.
+                egui::ScrollArea::vertical()
+                    .id_salt("labels scroll")
+                    .show(ui, |ui| self.labels_panel(ui))
+            });
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.view_3d(ui));
