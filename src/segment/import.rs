@@ -109,21 +109,7 @@ impl MaskImporter {
             path: path.to_path_buf(),
             reason,
         };
-        let img = image::ImageReader::open(path)
-            .map_err(|source| SegmentError::Read {
-                path: path.to_path_buf(),
-                source,
-            })?
-            .with_guessed_format()
-            .map_err(|source| SegmentError::Read {
-                path: path.to_path_buf(),
-                source,
-            })?
-            .decode()
-            .map_err(|e| SegmentError::Image {
-                path: path.to_path_buf(),
-                reason: e.to_string(),
-            })?;
+        let img = super::labelmap::decode_image(path)?;
         let (mw, mh) = (img.width(), img.height());
         let mut source: Vec<u16> = Vec::with_capacity((mw * mh) as usize);
         let mut finals: Vec<u8> = Vec::with_capacity((mw * mh) as usize);

@@ -49,24 +49,27 @@ pub fn write_label_map(path: &Path, labels: &LabelImage) -> Result<(), SegmentEr
     write_atomic(path, &encode_png(&img, path)?)
 }
 
-/// Read a label map written by [`write_label_map`] (any 8-bit grey PNG; ids above the table's
-/// largest id are kept as they are and drawn black).
-pub fn read_label_map(path: &Path) -> Result<LabelImage, SegmentError> {
-    let img = image::ImageReader::open(path)
-        .map_err(|source| SegmentError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?
+/// Decode an image by its content, not its extension (frames and masks may be misnamed).
+pub fn decode_image(path: &Path) -> Result<image::DynamicImage, SegmentError> {
+    let read = |source| SegmentError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    image::ImageReader::open(path)
+        .map_err(read)?
         .with_guessed_format()
-        .map_err(|source| SegmentError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?
+        .map_err(read)?
         .decode()
         .map_err(|e| SegmentError::Image {
             path: path.to_path_buf(),
             reason: e.to_string(),
-        })?;
+        })
+}
+
+/// Read a label map written by [`write_label_map`] (any 8-bit grey PNG; ids above the table's
+/// largest id are kept as they are and drawn black).
+pub fn read_label_map(path: &Path) -> Result<LabelImage, SegmentError> {
+    let img = decode_image(path)?;
     match img {
         image::DynamicImage::ImageLuma8(g) => Ok(LabelImage {
             width: g.width(),
@@ -126,21 +129,7 @@ pub fn label_histogram(labels: &LabelImage) -> [usize; 256] {
 
 /// Decode a frame image by content (frames may carry a misleading extension).
 pub fn read_frame(path: &Path) -> Result<RgbImage, SegmentError> {
-    let img = image::ImageReader::open(path)
-        .map_err(|source| SegmentError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?
-        .with_guessed_format()
-        .map_err(|source| SegmentError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?
-        .decode()
-        .map_err(|e| SegmentError::Image {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
+    let img = decode_image(path)?;
     Ok(img.to_rgb8())
 }
 
