@@ -5,20 +5,21 @@ struct DrawUniforms {
     view_proj: mat4x4<f32>,
     viewport: vec2<f32>,
     point_size: f32,
-    // 0 rgb, 1 label (prediction), 2 ground truth, 3 error view
+    // 0 rgb, 1 label (prediction), 2 ground truth, 3 error view, 4 ground truth over rgb
     color_mode: u32,
     // 1: instance i draws point order[i] (the LOD subsample); 0: instance i draws point i
     use_order: u32,
+    // error view: the class whose TP / FP / FN are shown; 0 = all classes
+    highlight: u32,
     _pad0: u32,
     _pad1: u32,
-    _pad2: u32,
 };
 
 struct Palette {
     // rgb in 0..1, a = 0 hides points of that label
     colors: array<vec4<f32>, 256>,
-    // correct, wrong, unlabelled ground truth (error view)
-    error_colors: array<vec4<f32>, 4>,
+    // error view: correct, wrong, unlabelled ground truth, missed (predicted unlabeled), dimmed
+    error_colors: array<vec4<f32>, 8>,
 };
 
 @group(0) @binding(0) var<uniform> u: DrawUniforms;
@@ -51,13 +52,39 @@ fn point_color(idx: u32) -> vec4<f32> {
             return palette_color(gt);
         }
         case 3u: {
+            let c = u.highlight;
+            if c != 0u {
+                if gt == c && pred == c {
+                    return palette.error_colors[0];
+                }
+                if gt == c {
+                    return palette.error_colors[3];
+                }
+                if pred == c && gt != 0u {
+                    return palette.error_colors[1];
+                }
+                if pred == c {
+                    return palette.error_colors[2];
+                }
+                return palette.error_colors[4];
+            }
             if gt == 0u {
                 return palette.error_colors[2];
             }
             if pred == gt {
                 return palette.error_colors[0];
             }
+            if pred == 0u {
+                return palette.error_colors[3];
+            }
             return palette.error_colors[1];
+        }
+        case 4u: {
+            if gt == 0u {
+                let hidden = palette_color(0u).a;
+                return vec4<f32>(unpack4x8unorm(colors[idx]).rgb, hidden);
+            }
+            return palette_color(gt);
         }
         default: {
             return vec4<f32>(unpack4x8unorm(colors[idx]).rgb, 1.0);

@@ -123,6 +123,7 @@ fn label_colours_land_where_the_camera_projects_the_clusters() {
         color_mode,
         point_size: 4.0,
         max_points: None,
+        highlight: 0,
     };
 
     let label = off
@@ -241,6 +242,7 @@ fn colmap_camera_render_puts_points_where_the_pinhole_model_says() {
         color_mode: ColorMode::Rgb,
         point_size: 3.0,
         max_points: None,
+        highlight: 0,
     };
     let rgba = off
         .render_rgba(

@@ -1,5 +1,8 @@
 //! UI tests with egui_kittest on a real wgpu adapter (lavapipe in CI): the app opens the demo
-//! scene, the layers panel lists it, and switching the colour mode changes the rendered view.
+//! scene, the layers panel lists it, switching the colour mode changes the rendered view, the
+//! mouse and keys move the camera, a simulated brush stroke paints ground truth (counts, live
+//! IoU and the rendered image change) and Ctrl+Z restores it, side-by-side viewports render,
+//! and autosaved edits of a PLY are offered for recovery in a new session.
 #![cfg(feature = "gui")]
 
 use std::time::{Duration, Instant};
@@ -63,7 +66,7 @@ fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
     );
     let layer = &harness.state().layers[0];
     assert!(
-        layer.iou.is_some(),
+        layer.iou().is_some(),
         "the demo has prediction and ground truth, so an IoU table"
     );
     assert!(
@@ -118,4 +121,326 @@ fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
         label_px, error_px,
         "switching colour mode changes the image"
     );
+}
+
+/// Centre of the central view in the 900 x 560 harness (left panel 250, right panel 280).
+fn view_centre() -> egui::Pos2 {
+    egui::pos2(440.0, 300.0)
+}
+
+fn drag(
+    harness: &mut Harness<'static, TourlabelApp>,
+    from: egui::Pos2,
+    to: egui::Pos2,
+    steps: usize,
+) {
+    harness.hover_at(from);
+    harness.step();
+    harness.drag_at(from);
+    harness.step();
+    for k in 1..=steps {
+        let t = k as f32 / steps as f32;
+        harness.hover_at(from + (to - from) * t);
+        harness.step();
+    }
+    harness.drop_at(to);
+    harness.step();
+}
+
+#[test]
+fn mouse_drag_rotates_wheel_zooms_and_r_resets_the_camera() {
+    let mut harness = demo_harness();
+    let start = harness.state().camera;
+    let c = view_centre();
+    drag(&mut harness, c, c + egui::vec2(80.0, 0.0), 8);
+    let rotated = harness.state().camera;
+    assert!(
+        (rotated.yaw - start.yaw).abs() > 0.05,
+        "dragging rotates: yaw {} -> {}",
+        start.yaw,
+        rotated.yaw
+    );
+    assert_eq!(rotated.distance, start.distance, "rotating does not zoom");
+
+    harness.hover_at(c);
+    harness.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: egui::vec2(0.0, 200.0),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Wheel,
+        modifiers: egui::Modifiers::NONE,
+    });
+    harness.run_steps(20);
+    let zoomed = harness.state().camera;
+    assert!(
+        zoomed.distance < rotated.distance * 0.9,
+        "the wheel zooms in: {} -> {}",
+        rotated.distance,
+        zoomed.distance
+    );
+
+    harness.key_press(egui::Key::R);
+    harness.run_steps(2);
+    let reset = harness.state().camera;
+    assert!(
+        (reset.yaw - start.yaw).abs() < 1e-5,
+        "R goes back to the fitted view"
+    );
+    assert!((reset.distance - start.distance).abs() < 1e-4 * start.distance);
+}
+
+fn gt_count(harness: &Harness<'static, TourlabelApp>, label: u32) -> u64 {
+    harness.state().layers[0].labels.layers.count(label)
+}
+
+#[test]
+fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
+    use tourlabel::ui::paint::{Tool, ToolAction};
+    let mut harness = demo_harness();
+    let table = tourlabel::labels::LabelTable::builtin();
+    // Paint with a label the demo's ground truth does not have much of under the view centre:
+    // the one with the fewest ground-truth points.
+    let label = table
+        .labels()
+        .iter()
+        .filter(|l| l.id != 0)
+        .min_by_key(|l| gt_count(&harness, l.id))
+        .map(|l| l.id)
+        .unwrap();
+    let colour = table.color(label);
+    harness.state_mut().set_tool(Tool::Brush);
+    {
+        let app = harness.state_mut();
+        app.tools.label = label;
+        app.tools.settings.action = ToolAction::Paint;
+        app.tools.settings.brush_radius = 25.0;
+    }
+    harness.run_steps(2);
+    assert_eq!(
+        harness.state().layers[0].color_mode,
+        ColorMode::Overlay,
+        "painting shows the ground truth over the RGB"
+    );
+    let before_counts: Vec<u64> = (0..=table.max_id())
+        .map(|l| gt_count(&harness, l))
+        .collect();
+    let before_scores = harness.state().layers[0].labels.scores.clone().unwrap();
+    let before_img = harness.render().expect("render");
+    let before_px = count_colour(&view_pixels(&before_img), colour);
+
+    let c = view_centre();
+    drag(
+        &mut harness,
+        c - egui::vec2(60.0, 0.0),
+        c + egui::vec2(60.0, 20.0),
+        12,
+    );
+    harness.run_steps(2);
+
+    let after = gt_count(&harness, label);
+    assert!(
+        after > before_counts[label as usize] + 50,
+        "the stroke painted points: {} -> {after}",
+        before_counts[label as usize]
+    );
+    let total: u64 = (0..=table.max_id()).map(|l| gt_count(&harness, l)).sum();
+    assert_eq!(
+        total,
+        before_counts.iter().sum::<u64>(),
+        "painting moves points between labels"
+    );
+    let layer = &harness.state().layers[0];
+    assert_eq!(
+        layer.labels.history.entries().len(),
+        1,
+        "one stroke is one undo step"
+    );
+    let live = layer.labels.scores.clone().unwrap();
+    let full = tourlabel::eval::iou::standard_iou(
+        layer.labels.layers.ground_truth(),
+        layer.labels.layers.prediction().unwrap(),
+        &table,
+    )
+    .unwrap();
+    assert_eq!(live, full, "the live IoU equals a full recomputation");
+    assert_ne!(live, before_scores, "painting changed the IoU");
+    let after_img = harness.render().expect("render");
+    if let Ok(dir) = std::env::var("UI_TEST_KEEP") {
+        after_img
+            .save(std::path::Path::new(&dir).join("ui_painted.png"))
+            .ok();
+    }
+    let after_px = count_colour(&view_pixels(&after_img), colour);
+    assert!(
+        after_px > before_px + 200,
+        "the painted label shows in the view: {before_px} -> {after_px} pixels"
+    );
+
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run_steps(2);
+    let restored: Vec<u64> = (0..=table.max_id())
+        .map(|l| gt_count(&harness, l))
+        .collect();
+    assert_eq!(restored, before_counts, "Ctrl+Z restores every count");
+    assert_eq!(
+        harness.state().layers[0].labels.scores.clone().unwrap(),
+        before_scores,
+        "and the IoU"
+    );
+    let undone_img = harness.render().expect("render");
+    let undone_px = count_colour(&view_pixels(&undone_img), colour);
+    assert!(
+        undone_px < before_px + 50,
+        "the view shows the restored labels: {undone_px} vs {before_px} pixels"
+    );
+    harness.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    harness.run_steps(2);
+    assert_eq!(
+        gt_count(&harness, label),
+        after,
+        "Ctrl+Shift+Z redoes the stroke"
+    );
+}
+
+fn count_colour(pixels: &[[u8; 3]], colour: [u8; 3]) -> usize {
+    pixels.iter().filter(|p| **p == colour).count()
+}
+
+#[test]
+fn side_by_side_viewports_show_ground_truth_and_prediction() {
+    let mut harness = demo_harness();
+    harness.state_mut().set_viewport_count(2);
+    harness.run_steps(3);
+    let img = harness.render().expect("render");
+    if let Ok(dir) = std::env::var("UI_TEST_KEEP") {
+        img.save(std::path::Path::new(&dir).join("ui_split.png"))
+            .ok();
+    }
+    let panes = &harness.state().viewports.panes;
+    assert_eq!(panes[0].color_mode, Some(ColorMode::Overlay));
+    assert_eq!(panes[1].color_mode, Some(ColorMode::Label));
+    // Both halves of the central area show label colours.
+    let table = tourlabel::labels::LabelTable::builtin();
+    let colours: Vec<[u8; 3]> = table
+        .labels()
+        .iter()
+        .filter(|l| l.id != 0)
+        .map(|l| l.color)
+        .collect();
+    let half = |x0: u32, x1: u32| {
+        let mut n = 0;
+        for y in 150..450 {
+            for x in x0..x1 {
+                let p = img.get_pixel(x, y);
+                if colours.contains(&[p[0], p[1], p[2]]) {
+                    n += 1;
+                }
+            }
+        }
+        n
+    };
+    let (left, right) = (half(260, 430), half(440, 610));
+    assert!(
+        left > 200 && right > 200,
+        "both panes draw labels: {left}, {right}"
+    );
+    // Highlighting a class draws the error view's class colours.
+    harness.state_mut().highlight_class(Some(1));
+    harness.state_mut().set_viewport_count(1);
+    harness.run_steps(3);
+    let img = harness.render().expect("render");
+    use tourlabel::render::gpu::{ERROR_CORRECT, ERROR_DIMMED};
+    let px = view_pixels(&img);
+    assert!(
+        count_colour(&px, ERROR_DIMMED) > 500,
+        "other classes are dimmed"
+    );
+    assert!(
+        count_colour(&px, ERROR_CORRECT) > 20,
+        "the class's true positives show"
+    );
+}
+
+#[test]
+fn autosaved_edits_of_a_ply_are_offered_for_recovery() {
+    use tourlabel::ui::loader::LoadSource;
+    let dir = std::env::temp_dir().join(format!("tl-ui-recovery-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ply = dir.join("room.ply");
+    let scene = tourlabel::synthetic::generate(&tourlabel::synthetic::SyntheticConfig {
+        points_per_m2: 300.0,
+        ..Default::default()
+    });
+    let cloud = scene.reconstruction.to_point_cloud();
+    tourlabel::io::ply::write_ply_path(&ply, &cloud).unwrap();
+
+    let open = |path: &std::path::Path| {
+        let render_state = egui_kittest::wgpu::create_render_state(
+            egui_kittest::wgpu::default_wgpu_setup(),
+            egui_wgpu::RendererOptions::PREDICTABLE,
+        );
+        let ctx = egui::Context::default();
+        let app = TourlabelApp::new(
+            render_state.clone(),
+            ViewerSettings::default(),
+            vec![LoadSource::Path(path.to_path_buf())],
+            &ctx,
+        );
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(900.0, 560.0))
+            .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+                render_state,
+            ))
+            .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app);
+        let start = Instant::now();
+        while h.state().is_loading() {
+            assert!(start.elapsed() < Duration::from_secs(60));
+            std::thread::sleep(Duration::from_millis(50));
+            h.step();
+        }
+        h.run_steps(2);
+        h
+    };
+    let mut first = open(&ply);
+    let n = first.state().layers[0].cloud.len();
+    let indices: Vec<u32> = (0..n as u32).step_by(7).collect();
+    first.state_mut().tools.label = 3;
+    first.state_mut().apply_paint_commands(
+        vec![tourlabel::ui::paint::PaintCommand::Shape {
+            indices: indices.clone(),
+            name: "rectangle",
+        }],
+        false,
+    );
+    first.run_steps(2);
+    assert_eq!(
+        first.state().layers[0].labels.layers.count(3),
+        indices.len() as u64
+    );
+    // The session "crashes": no save, the app is dropped after the journal flush interval.
+    std::thread::sleep(Duration::from_millis(600));
+    drop(first);
+
+    let mut second = open(&ply);
+    assert!(
+        second.state().layers[0].labels.recovery.is_some(),
+        "the journal's edits are offered"
+    );
+    assert!(second.query_all_by_label_contains("Recover").count() >= 1);
+    second.get_by_label("Recover them").click();
+    second.run_steps(3);
+    let layer = &second.state().layers[0];
+    assert_eq!(
+        layer.labels.layers.count(3),
+        indices.len() as u64,
+        "every edit is back"
+    );
+    assert!(
+        tourlabel::io::label_files::sidecar_path(&ply).exists(),
+        "and saved"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

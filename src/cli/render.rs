@@ -197,6 +197,7 @@ fn render_to_rgba(
         color_mode: mode,
         point_size,
         max_points: None,
+        highlight: 0,
     };
     Ok(off.render_rgba(
         &mut target,
@@ -283,6 +284,7 @@ fn bench(args: &RenderArgs, frames: usize) -> anyhow::Result<()> {
             color_mode: ColorMode::Label,
             point_size: args.point_size,
             max_points: None,
+            highlight: 0,
         };
         let motion = DrawSettings {
             max_points: Some(MOTION_POINTS),

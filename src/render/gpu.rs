@@ -18,16 +18,20 @@ pub enum ColorMode {
     Label,
     /// The ground-truth label's colour.
     GroundTruth,
-    /// Error view: correct / wrong / ground truth unlabelled.
+    /// Error view: correct / wrong / missed (predicted unlabeled) / ground truth unlabelled;
+    /// with a highlighted class: its TP / FP / FN / ignored points, everything else dimmed.
     Error,
+    /// Ground-truth label colour where a point has one, its RGB where it has none (painting).
+    Overlay,
 }
 
 impl ColorMode {
-    pub const ALL: [ColorMode; 4] = [
+    pub const ALL: [ColorMode; 5] = [
         ColorMode::Rgb,
         ColorMode::Label,
         ColorMode::GroundTruth,
         ColorMode::Error,
+        ColorMode::Overlay,
     ];
 
     pub fn shader_value(self) -> u32 {
@@ -36,6 +40,7 @@ impl ColorMode {
             ColorMode::Label => 1,
             ColorMode::GroundTruth => 2,
             ColorMode::Error => 3,
+            ColorMode::Overlay => 4,
         }
     }
 
@@ -45,6 +50,7 @@ impl ColorMode {
             ColorMode::Label => "label",
             ColorMode::GroundTruth => "ground truth",
             ColorMode::Error => "error view",
+            ColorMode::Overlay => "ground truth over RGB",
         }
     }
 }
@@ -58,7 +64,9 @@ pub struct DrawUniforms {
     pub point_size: f32,
     pub color_mode: u32,
     pub use_order: u32,
-    pub _pad: [u32; 3],
+    /// Error view: the class whose TP / FP / FN are shown (0: all classes, correct / wrong).
+    pub highlight: u32,
+    pub _pad: [u32; 2],
 }
 
 /// Label colours and error-view colours. Keep in sync with `Palette` in shaders/points.wgsl.
@@ -66,15 +74,20 @@ pub struct DrawUniforms {
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct Palette {
     pub colors: [[f32; 4]; PALETTE_SIZE],
-    pub error_colors: [[f32; 4]; 4],
+    /// See the `ERROR_*` constants: correct, wrong, unlabelled, missed, dimmed.
+    pub error_colors: [[f32; 4]; 8],
 }
 
 /// Error view: correct prediction.
 pub const ERROR_CORRECT: [u8; 3] = [40, 200, 70];
 /// Error view: wrong prediction.
 pub const ERROR_WRONG: [u8; 3] = [230, 40, 40];
-/// Error view: no ground truth for the point.
+/// Error view: no ground truth for the point (ignored by the IoU).
 pub const ERROR_UNLABELLED: [u8; 3] = [110, 110, 110];
+/// Error view: a labelled point predicted unlabeled (a false negative only).
+pub const ERROR_MISSED: [u8; 3] = [240, 160, 30];
+/// Error view with a highlighted class: points that are none of its TP / FP / FN.
+pub const ERROR_DIMMED: [u8; 3] = [45, 45, 52];
 
 fn unorm(c: [u8; 3], visible: bool) -> [f32; 4] {
     [
@@ -91,7 +104,7 @@ impl Palette {
     pub fn from_colors(colors: &[[u8; 3]], hidden: &[u32]) -> Palette {
         let mut p = Palette {
             colors: [[0.5, 0.5, 0.5, 1.0]; PALETTE_SIZE],
-            error_colors: [[0.0; 4]; 4],
+            error_colors: [[0.0; 4]; 8],
         };
         for (i, c) in colors.iter().take(PALETTE_SIZE).enumerate() {
             p.colors[i] = unorm(*c, !hidden.contains(&(i as u32)));
@@ -99,6 +112,8 @@ impl Palette {
         p.error_colors[0] = unorm(ERROR_CORRECT, true);
         p.error_colors[1] = unorm(ERROR_WRONG, true);
         p.error_colors[2] = unorm(ERROR_UNLABELLED, true);
+        p.error_colors[3] = unorm(ERROR_MISSED, true);
+        p.error_colors[4] = unorm(ERROR_DIMMED, true);
         p
     }
 

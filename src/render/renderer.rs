@@ -170,6 +170,8 @@ pub struct DrawSettings {
     pub point_size: f32,
     /// Draw only this many points of the LOD order (camera moving); `None`: every point.
     pub max_points: Option<usize>,
+    /// Error view: show this class's TP / FP / FN (0: every class, correct / wrong).
+    pub highlight: u32,
 }
 
 impl Default for DrawSettings {
@@ -178,6 +180,7 @@ impl Default for DrawSettings {
             color_mode: ColorMode::Rgb,
             point_size: 3.0,
             max_points: None,
+            highlight: 0,
         }
     }
 }
@@ -573,7 +576,8 @@ impl PointCloudRenderer {
                 point_size: s.point_size.max(1.0),
                 color_mode: s.color_mode.shader_value(),
                 use_order: lod.is_some() as u32,
-                _pad: [0; 3],
+                highlight: s.highlight,
+                _pad: [0; 2],
             };
             queue.write_buffer(
                 &view.uniforms,

@@ -1,32 +1,36 @@
-//! The desktop app: layers panel (visibility, colour mode, point count), label palette with
-//! counts and the IoU of prediction vs ground truth, and the central 3D view (orbit / fly camera,
-//! fit / reset, up axis, camera frustums, hover picking). Files load on background threads.
+//! The desktop app state: loaded layers with their editable labels, the painting tools, the
+//! viewports, settings that persist, background loads and file dialogs, and the commands the
+//! menus and shortcuts run (undo, redo, save, import, export). Panels and the 3D view draw it.
 
 use std::path::PathBuf;
 use std::sync::mpsc::{channel, Receiver};
 use std::sync::Arc;
 
-use egui::{Color32, RichText, Sense, Vec2};
+use egui::Color32;
 use glam::Vec2 as GVec2;
 
-use super::bridge::{LayerId, ViewCallback, ViewId, ViewerGpu};
+use super::bridge::{LayerId, ViewerGpu};
+use super::labelling::{LabellingError, LayerLabels};
 use super::loader::{JobPoll, LoadJob, LoadSource, Loaded};
-use crate::labels::{LabelId, LabelTable};
-use crate::render::picking::{pick_point, Pick};
-use crate::render::{
-    Bounds, CameraView, ColorMode, DrawSettings, NavigationMode, OrbitCamera, Palette,
-    PointCloudRenderer, UpAxis,
+use super::paint::{PaintTools, ToolSettings};
+use super::view::Viewports;
+use crate::annotate::RegionGrower;
+use crate::io::label_files::{
+    import_labels, table_rows, write_csv_labels, write_kitti_labels, write_label_counts,
+    write_label_table, write_labelled_ply,
 };
+use crate::labels::{LabelId, LabelTable};
+use crate::render::picking::Pick;
+use crate::render::{Bounds, ColorMode, NavigationMode, OrbitCamera, PointCloudRenderer};
 use crate::scene::{PointCloud, Reconstruction};
 
 /// Key under which settings are kept in eframe storage.
 const SETTINGS_KEY: &str = "tourlabel-viewer";
-/// Seconds after the last camera change during which frames draw the LOD subsample.
-const MOTION_SECONDS: f64 = 0.25;
 const MAX_RECENT: usize = 10;
 
 /// Settings that survive restarts (eframe storage; egui keeps panel sizes, eframe the window).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct ViewerSettings {
     pub recent: Vec<PathBuf>,
     pub point_size: f32,
@@ -34,6 +38,7 @@ pub struct ViewerSettings {
     pub navigation: NavigationMode,
     /// Points drawn per layer while the camera moves.
     pub motion_points: usize,
+    pub tools: ToolSettings,
 }
 
 impl Default for ViewerSettings {
@@ -44,11 +49,12 @@ impl Default for ViewerSettings {
             show_cameras: true,
             navigation: NavigationMode::Orbit,
             motion_points: 150_000,
+            tools: ToolSettings::default(),
         }
     }
 }
 
-/// One loaded cloud.
+/// One loaded cloud with its label layers.
 pub struct Layer {
     pub id: LayerId,
     pub name: String,
@@ -56,33 +62,54 @@ pub struct Layer {
     pub visible: bool,
     pub color_mode: ColorMode,
     pub cloud: Arc<PointCloud>,
-    pub ground_truth: Option<Arc<Vec<LabelId>>>,
+    pub labels: LayerLabels,
+    /// Per-label point counts of the prediction (index = label id).
+    pub prediction_counts: Vec<usize>,
     pub reconstruction: Option<Arc<Reconstruction>>,
     pub bounds: Option<Bounds>,
-    /// Per-label point counts of the prediction and of the ground truth (index = label id).
-    pub counts: (Vec<usize>, Vec<usize>),
-    /// Per-class IoU of prediction vs ground truth (index = label id), when both exist.
-    pub iou: Option<Vec<Option<f64>>>,
+    /// KD-tree for region grow, built on first use.
+    pub(crate) grower: Option<Arc<RegionGrower>>,
 }
 
 impl Layer {
-    pub fn has_labels(&self) -> bool {
-        self.cloud.labels.is_some()
+    pub fn has_prediction(&self) -> bool {
+        self.labels.layers.prediction().is_some()
     }
 
     /// Colour modes this layer can show.
     pub fn color_modes(&self) -> Vec<ColorMode> {
         let mut m = vec![ColorMode::Rgb];
-        if self.has_labels() {
+        if self.has_prediction() {
             m.push(ColorMode::Label);
         }
-        if self.ground_truth.is_some() {
-            m.push(ColorMode::GroundTruth);
-        }
-        if self.has_labels() && self.ground_truth.is_some() {
+        m.push(ColorMode::GroundTruth);
+        m.push(ColorMode::Overlay);
+        if self.has_prediction() {
             m.push(ColorMode::Error);
         }
         m
+    }
+
+    /// Per-class standard IoU of prediction vs ground truth (index = label id), live.
+    pub fn iou(&self) -> Option<Vec<Option<f64>>> {
+        let scores = self.labels.scores.as_ref()?;
+        let top = scores.classes.iter().map(|c| c.id).max().unwrap_or(0) as usize;
+        let mut v = vec![None; top + 1];
+        for c in &scores.classes {
+            v[c.id as usize] = c.iou;
+        }
+        Some(v)
+    }
+
+    /// Ground-truth points per label id (index = label id).
+    pub fn ground_truth_counts(&self) -> Vec<u64> {
+        let counts = self.labels.layers.counts();
+        let top = counts.iter().map(|c| c.0).max().unwrap_or(0) as usize;
+        let mut v = vec![0; top + 1];
+        for (l, c) in counts {
+            v[l as usize] = c;
+        }
+        v
     }
 }
 
@@ -93,27 +120,46 @@ pub struct HoverInfo {
     pub pick: Pick,
 }
 
+/// What a file dialog that is open was opened for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DialogPurpose {
+    Open,
+    ImportGroundTruth,
+    ImportPrediction,
+    ExportPly,
+    ExportKitti,
+    ExportCsv,
+    ExportTable,
+    ExportCounts,
+}
+
 /// The app state.
 pub struct TourlabelApp {
-    render_state: egui_wgpu::RenderState,
-    renderer: Arc<PointCloudRenderer>,
+    pub(crate) render_state: egui_wgpu::RenderState,
+    pub(crate) renderer: Arc<PointCloudRenderer>,
     pub layers: Vec<Layer>,
     pub selected: Option<LayerId>,
     pub camera: OrbitCamera,
     pub table: LabelTable,
     pub settings: ViewerSettings,
+    pub tools: PaintTools,
+    pub viewports: Viewports,
+    /// Error view: the class whose errors are highlighted (clicked in the IoU panel).
+    pub highlight: Option<LabelId>,
     pub jobs: Vec<LoadJob>,
     pub messages: Vec<String>,
     pub hover: Option<HoverInfo>,
+    pub palette_search: String,
+    pub show_evaluation: bool,
     next_id: u64,
-    moving_until: f64,
+    pub(crate) moving_until: f64,
     fitted_once: bool,
-    dialog: Option<Receiver<Vec<PathBuf>>>,
-    last_hover_query: Option<(GVec2, glam::Mat4)>,
+    dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
+    pub(crate) last_hover_query: Option<(GVec2, glam::Mat4)>,
 }
 
 /// Label counts per id up to `max_id`.
-fn label_counts(labels: Option<&[LabelId]>, max_id: LabelId) -> Vec<usize> {
+pub(crate) fn label_counts(labels: Option<&[LabelId]>, max_id: LabelId) -> Vec<usize> {
     let mut c = vec![0usize; max_id as usize + 1];
     for &l in labels.unwrap_or(&[]) {
         if let Some(n) = c.get_mut(l as usize) {
@@ -123,17 +169,20 @@ fn label_counts(labels: Option<&[LabelId]>, max_id: LabelId) -> Vec<usize> {
     c
 }
 
-/// The IoU table the right panel shows (one swappable function: `eval` will replace it).
-pub fn layer_iou(
-    ground_truth: &[LabelId],
-    prediction: &[LabelId],
-    table: &LabelTable,
-) -> Vec<Option<f64>> {
-    crate::demo::per_class_iou(ground_truth, prediction, table.max_id() as usize + 1)
+pub(crate) fn color32(c: [u8; 3]) -> Color32 {
+    Color32::from_rgb(c[0], c[1], c[2])
 }
 
-fn color32(c: [u8; 3]) -> Color32 {
-    Color32::from_rgb(c[0], c[1], c[2])
+pub(crate) fn thousands(n: usize) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, ch) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(ch);
+    }
+    out
 }
 
 impl TourlabelApp {
@@ -146,6 +195,16 @@ impl TourlabelApp {
         ctx: &egui::Context,
     ) -> TourlabelApp {
         let renderer = ViewerGpu::install(&render_state);
+        let table = LabelTable::builtin();
+        let first_label = table
+            .labels()
+            .iter()
+            .map(|l| l.id)
+            .find(|&id| id != crate::labels::UNLABELED)
+            .unwrap_or(1);
+        let mut tools = PaintTools::default();
+        tools.settings = settings.tools.clone();
+        tools.label = first_label;
         let mut app = TourlabelApp {
             render_state,
             renderer,
@@ -155,11 +214,16 @@ impl TourlabelApp {
                 mode: settings.navigation,
                 ..OrbitCamera::default()
             },
-            table: LabelTable::builtin(),
+            table,
             settings,
+            tools,
+            viewports: Viewports::default(),
+            highlight: None,
             jobs: Vec::new(),
             messages: Vec::new(),
             hover: None,
+            palette_search: String::new(),
+            show_evaluation: false,
             next_id: 1,
             moving_until: 0.0,
             fitted_once: false,
@@ -222,7 +286,7 @@ impl TourlabelApp {
         !self.jobs.is_empty()
     }
 
-    fn poll_jobs(&mut self) {
+    pub(crate) fn poll_jobs(&mut self) {
         let mut still = Vec::new();
         for job in std::mem::take(&mut self.jobs) {
             match job.poll() {
@@ -245,28 +309,40 @@ impl TourlabelApp {
             source,
             cloud,
             ground_truth,
+            save,
+            note,
             reconstruction,
             bounds,
             up,
             gpu,
             lines,
         } = loaded;
-        ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
-        let max_id = self.table.max_id();
-        let counts = (
-            label_counts(cloud.labels.as_deref(), max_id),
-            label_counts(ground_truth.as_deref().map(|v| v.as_slice()), max_id),
-        );
-        let iou = match (&ground_truth, &cloud.labels) {
-            (Some(gt), Some(pred)) => Some(layer_iou(gt, pred, &self.table)),
-            _ => None,
+        let name = source.name();
+        let labels = match LayerLabels::new(
+            cloud.len(),
+            ground_truth,
+            cloud.labels.clone(),
+            save,
+            &self.table,
+        ) {
+            Ok(l) => l,
+            Err(e) => {
+                self.messages.push(format!("{name}: {e}"));
+                return;
+            }
         };
+        ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
+        if let Some(n) = note {
+            self.messages.push(format!("{name}: {n}"));
+        }
+        let prediction_counts = label_counts(cloud.labels.as_deref(), self.table.max_id());
         let color_mode = if cloud.labels.is_some() {
             ColorMode::Label
+        } else if labels.has_ground_truth() {
+            ColorMode::Overlay
         } else {
             ColorMode::Rgb
         };
-        let name = source.name();
         self.layers.push(Layer {
             id,
             name,
@@ -274,11 +350,11 @@ impl TourlabelApp {
             visible: true,
             color_mode,
             cloud,
-            ground_truth,
+            labels,
+            prediction_counts,
             reconstruction,
             bounds,
-            counts,
-            iou,
+            grower: None,
         });
         if self.selected.is_none() {
             self.selected = Some(id);
@@ -290,13 +366,19 @@ impl TourlabelApp {
         }
     }
 
-    fn remove_layer(&mut self, id: LayerId) {
+    pub(crate) fn remove_layer(&mut self, id: LayerId) {
+        if let Some(l) = self.layers.iter().find(|l| l.id == id) {
+            if let Err(e) = l.labels.flush_journal() {
+                self.messages.push(format!("{}: {e}", l.name));
+            }
+        }
         ViewerGpu::remove_layer(&self.render_state, id);
         self.layers.retain(|l| l.id != id);
         if self.selected == Some(id) {
             self.selected = self.layers.first().map(|l| l.id);
         }
         self.hover = None;
+        self.tools.invalidate();
     }
 
     /// Bounds of every visible layer.
@@ -311,12 +393,20 @@ impl TourlabelApp {
     pub fn fit(&mut self, aspect: f32) {
         if let Some(b) = self.scene_bounds() {
             self.camera.fit(b, aspect);
+            for v in &mut self.viewports.cameras {
+                v.fit(b, aspect);
+            }
         }
     }
 
     pub fn selected_layer(&self) -> Option<&Layer> {
         self.selected
             .and_then(|id| self.layers.iter().find(|l| l.id == id))
+    }
+
+    pub fn selected_layer_mut(&mut self) -> Option<&mut Layer> {
+        let id = self.selected?;
+        self.layers.iter_mut().find(|l| l.id == id)
     }
 
     /// Set the colour mode of every layer that supports it (tests, keyboard shortcuts).
@@ -328,38 +418,194 @@ impl TourlabelApp {
         }
     }
 
-    /// Pick PLY files (or a COLMAP model folder) on a helper thread, so the UI keeps running.
-    fn open_dialog(&mut self, folder: bool) {
+    /// Report the result of a labelling command in the messages list.
+    pub(crate) fn report<T>(&mut self, what: &str, r: Result<T, LabellingError>) -> Option<T> {
+        match r {
+            Ok(v) => Some(v),
+            Err(e) => {
+                self.messages.push(format!("{what}: {e}"));
+                None
+            }
+        }
+    }
+
+    /// Undo the last edit of the selected layer.
+    pub fn undo(&mut self) {
+        let table = self.table.clone();
+        if let Some(l) = self.selected_layer_mut() {
+            l.labels.undo(&table);
+        }
+        self.tools.invalidate();
+    }
+
+    /// Redo the last undone edit of the selected layer.
+    pub fn redo(&mut self) {
+        let table = self.table.clone();
+        if let Some(l) = self.selected_layer_mut() {
+            l.labels.redo(&table);
+        }
+        self.tools.invalidate();
+    }
+
+    /// Save the selected layer's ground truth to its sidecar.
+    pub fn save_selected(&mut self) {
+        let table = self.table.clone();
+        let Some(l) = self.selected_layer_mut() else {
+            return;
+        };
+        let name = l.name.clone();
+        let r = l.labels.save(&table);
+        if let Some(path) = self.report(&format!("saving {name}"), r) {
+            self.messages.push(format!(
+                "saved the ground truth of {name} to {}",
+                path.display()
+            ));
+        }
+    }
+
+    /// Copy the selected layer's prediction into its ground truth.
+    pub fn copy_prediction(&mut self) {
+        let table = self.table.clone();
+        let protect = self.tools.settings.protect_labelled;
+        let Some(l) = self.selected_layer_mut() else {
+            return;
+        };
+        let r = l.labels.copy_prediction(protect, &table);
+        self.report("copy prediction", r);
+    }
+
+    /// Open a file dialog on a helper thread, so the UI keeps running.
+    pub(crate) fn open_dialog(&mut self, purpose: DialogPurpose, folder: bool) {
         let (tx, rx) = channel();
+        let default_name = self
+            .selected_layer()
+            .map(|l| l.name.clone())
+            .unwrap_or_else(|| "labels".into());
         std::thread::spawn(move || {
-            let picked = if folder {
-                rfd::FileDialog::new()
+            let d = rfd::FileDialog::new();
+            let picked = match purpose {
+                DialogPurpose::Open if folder => d
                     .set_title("Open a COLMAP model folder")
                     .pick_folder()
-                    .map(|f| vec![f])
-            } else {
-                rfd::FileDialog::new()
+                    .map(|f| vec![f]),
+                DialogPurpose::Open => d
                     .add_filter("point clouds", &["ply"])
                     .set_title("Open point clouds")
-                    .pick_files()
+                    .pick_files(),
+                DialogPurpose::ImportGroundTruth | DialogPurpose::ImportPrediction => d
+                    .add_filter("labels", &["label", "csv", "ply", "labels", "tourlabel"])
+                    .set_title("Import labels")
+                    .pick_file()
+                    .map(|f| vec![f]),
+                export => {
+                    let (ext, what) = match export {
+                        DialogPurpose::ExportPly => ("ply", "labelled PLY"),
+                        DialogPurpose::ExportKitti => ("label", "SemanticKITTI labels"),
+                        DialogPurpose::ExportCsv => ("csv", "CSV of point id, label"),
+                        DialogPurpose::ExportTable => ("toml", "label table"),
+                        _ => ("csv", "per-label counts"),
+                    };
+                    d.add_filter(what, &[ext])
+                        .set_title(format!("Export {what}"))
+                        .set_file_name(format!("{default_name}.{ext}"))
+                        .save_file()
+                        .map(|f| vec![f])
+                }
             };
             let _ = tx.send(picked.unwrap_or_default());
         });
-        self.dialog = Some(rx);
+        self.dialog = Some((purpose, rx));
+    }
+
+    pub(crate) fn dialog_open(&self) -> bool {
+        self.dialog.is_some()
+    }
+
+    /// Handle a finished file dialog.
+    pub(crate) fn poll_dialog(&mut self, ctx: &egui::Context) {
+        let Some((purpose, rx)) = &self.dialog else {
+            return;
+        };
+        let Ok(paths) = rx.try_recv() else {
+            return;
+        };
+        let purpose = *purpose;
+        self.dialog = None;
+        for p in paths {
+            self.file_chosen(purpose, p, ctx);
+        }
+    }
+
+    /// Run what a dialog was opened for on `path` (also used by tests, without a dialog).
+    pub fn file_chosen(&mut self, purpose: DialogPurpose, path: PathBuf, ctx: &egui::Context) {
+        if purpose == DialogPurpose::Open {
+            self.open(LoadSource::Path(path), ctx);
+            return;
+        }
+        let table = self.table.clone();
+        let Some(layer) = self.selected_layer_mut() else {
+            return;
+        };
+        let n = layer.cloud.len();
+        let ids = layer.cloud.point_ids.clone();
+        let gt = layer.labels.layers.ground_truth().to_vec();
+        let rows = table_rows(&table);
+        let result: Result<String, LabellingError> = match purpose {
+            DialogPurpose::ImportGroundTruth => import_labels(&path, n, ids.as_deref())
+                .map_err(LabellingError::from)
+                .and_then(|labels| {
+                    layer
+                        .labels
+                        .replace_ground_truth(&labels, "import ground truth", &table)
+                })
+                .map(|k| format!("imported {}: {k} labels changed", path.display())),
+            DialogPurpose::ImportPrediction => import_labels(&path, n, ids.as_deref())
+                .map_err(LabellingError::from)
+                .and_then(|labels| {
+                    layer.prediction_counts = label_counts(Some(&labels), table.max_id());
+                    layer.labels.set_prediction(labels, &table)
+                })
+                .map(|_| format!("imported {} as the prediction", path.display())),
+            DialogPurpose::ExportPly => write_labelled_ply(&path, &layer.cloud, &gt)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportKitti => write_kitti_labels(&path, &gt, None)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportCsv => write_csv_labels(&path, &gt, ids.as_deref())
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportTable => write_label_table(&path, &rows)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportCounts => write_label_counts(&path, &gt, &rows)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::Open => Ok(String::new()),
+        };
+        if purpose == DialogPurpose::ImportPrediction && result.is_ok() {
+            layer.color_mode = ColorMode::Label;
+        }
+        if let Some(text) = self.report("labels", result) {
+            self.messages.push(text);
+        }
+        self.tools.invalidate();
+    }
+
+    /// Upload the labels changed since the last frame to the GPU.
+    pub(crate) fn upload_label_changes(&mut self) {
+        for layer in &mut self.layers {
+            for (first, values) in layer.labels.take_gpu_updates() {
+                ViewerGpu::write_labels(&self.render_state, layer.id, first, &values);
+            }
+        }
     }
 
     /// The whole UI for one frame.
     pub fn show(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.poll_jobs();
-        if let Some(rx) = &self.dialog {
-            if let Ok(paths) = rx.try_recv() {
-                self.dialog = None;
-                for p in paths {
-                    self.open(LoadSource::Path(p), &ctx);
-                }
-            }
-        }
+        self.poll_dialog(&ctx);
         let dropped: Vec<PathBuf> = ctx.input(|i| {
             i.raw
                 .dropped_files
@@ -371,16 +617,23 @@ impl TourlabelApp {
         for p in dropped {
             self.open(LoadSource::Path(p), &ctx);
         }
+        self.shortcuts(&ctx);
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
         egui::Panel::left("layers")
             .default_size(250.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical()
                     .id_salt("layers scroll")
-                    .show(ui, |ui| self.layers_panel(ui))
+                    .show(ui, |ui| {
+                        self.layers_panel(ui);
+                        ui.separator();
+                        self.tools_panel(ui);
+                        ui.separator();
+                        self.history_panel(ui);
+                    })
             });
         egui::Panel::right("labels")
-            .default_size(260.0)
+            .default_size(280.0)
             .show(ui, |ui| {
                 // Scrolls, so the IoU table and mIoU stay reachable in small windows.
                 egui::ScrollArea::vertical()
@@ -389,455 +642,110 @@ impl TourlabelApp {
             });
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
-            .show(ui, |ui| self.view_3d(ui));
-        if self.is_loading() || self.dialog.is_some() {
+            .show(ui, |ui| self.views(ui));
+        self.recovery_window(&ctx);
+        self.evaluation_window(&ctx);
+        self.upload_label_changes();
+        if self.is_loading() || self.dialog_open() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
     }
 
-    fn menu_bar(&mut self, ui: &mut egui::Ui) {
-        let ctx = ui.ctx().clone();
-        egui::MenuBar::new().ui(ui, |ui| {
-            ui.menu_button("File", |ui| {
-                if ui.button("Open PLY...").clicked() {
-                    self.open_dialog(false);
-                    ui.close();
-                }
-                if ui.button("Open COLMAP model folder...").clicked() {
-                    self.open_dialog(true);
-                    ui.close();
-                }
-                if ui.button("Open demo room").clicked() {
-                    self.open(LoadSource::Demo, &ctx);
-                    ui.close();
-                }
-                ui.menu_button("Recent", |ui| {
-                    if self.settings.recent.is_empty() {
-                        ui.label("(none yet)");
-                    }
-                    for p in self.settings.recent.clone() {
-                        if ui.button(p.display().to_string()).clicked() {
-                            self.open(LoadSource::Path(p), &ctx);
-                            ui.close();
-                        }
-                    }
-                });
-                ui.separator();
-                if ui.button("Quit").clicked() {
-                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-                }
-            });
-            ui.menu_button("View", |ui| {
-                ui.menu_button("Up axis", |ui| {
-                    for up in UpAxis::ALL {
-                        if ui.radio(self.camera.up == up, up.name()).clicked() {
-                            self.camera.set_up(up);
-                            ui.close();
-                        }
-                    }
-                });
-                ui.separator();
-                ui.radio_value(
-                    &mut self.settings.navigation,
-                    NavigationMode::Orbit,
-                    "Orbit (drag rotates, right-drag pans)",
-                );
-                ui.radio_value(
-                    &mut self.settings.navigation,
-                    NavigationMode::Fly,
-                    "Fly (WASD, Q/E down/up, drag looks)",
-                );
-                ui.checkbox(&mut self.settings.show_cameras, "Camera frustums and path");
-                ui.add(
-                    egui::Slider::new(&mut self.settings.motion_points, 10_000..=2_000_000)
-                        .logarithmic(true)
-                        .text("points while moving"),
-                );
-            });
-            ui.separator();
-            if ui
-                .button("Fit")
-                .on_hover_text("Show the whole scene (F)")
-                .clicked()
-            {
-                self.fit(4.0 / 3.0);
-            }
-            if ui
-                .button("Reset")
-                .on_hover_text("Back to the last fitted view (R)")
-                .clicked()
-            {
-                self.camera.reset();
-            }
-            ui.add(egui::Slider::new(&mut self.settings.point_size, 1.0..=12.0).text("point size"));
-        });
-        self.camera.mode = self.settings.navigation;
-    }
-
-    fn layers_panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Layers");
-        let mut remove = None;
-        for layer in &mut self.layers {
-            ui.group(|ui| {
-                ui.horizontal(|ui| {
-                    ui.checkbox(&mut layer.visible, "").on_hover_text("visible");
-                    if ui
-                        .selectable_label(
-                            self.selected == Some(layer.id),
-                            RichText::new(&layer.name).strong(),
-                        )
-                        .clicked()
-                    {
-                        self.selected = Some(layer.id);
-                    }
-                    if ui
-                        .small_button("close")
-                        .on_hover_text("close layer")
-                        .clicked()
-                    {
-                        remove = Some(layer.id);
-                    }
-                });
-                ui.label(format!("{} points", thousands(layer.cloud.len())));
-                if let Some(rec) = &layer.reconstruction {
-                    ui.label(format!(
-                        "{} images, {} cameras",
-                        rec.images.len(),
-                        rec.cameras.len()
-                    ));
-                }
-                let modes = layer.color_modes();
-                egui::ComboBox::from_id_salt(("colour", layer.id.0))
-                    .selected_text(layer.color_mode.name())
-                    .show_ui(ui, |ui| {
-                        for m in modes {
-                            ui.selectable_value(&mut layer.color_mode, m, m.name());
-                        }
-                    });
-            });
-        }
-        if let Some(id) = remove {
-            self.remove_layer(id);
-        }
-        if self.layers.is_empty() && self.jobs.is_empty() {
-            ui.label(
-                "No clouds loaded. File > Open, or drop PLY files or COLMAP model folders here.",
-            );
-        }
-        let mut cancel = Vec::new();
-        for (i, job) in self.jobs.iter().enumerate() {
-            ui.separator();
-            ui.label(format!("Loading {}", job.source.name()));
-            ui.label(RichText::new(job.progress.stage_text()).small());
-            ui.horizontal(|ui| {
-                ui.add(
-                    egui::ProgressBar::new(job.progress.fraction() as f32)
-                        .desired_width(150.0)
-                        .show_percentage(),
-                );
-                if ui.button("Cancel").clicked() {
-                    cancel.push(i);
-                }
-            });
-        }
-        for i in cancel {
-            self.jobs[i].progress.cancel();
-        }
-        if !self.messages.is_empty() {
-            ui.separator();
-            let mut clear = false;
-            for m in &self.messages {
-                ui.colored_label(Color32::from_rgb(230, 90, 80), m);
-            }
-            if ui.small_button("dismiss").clicked() {
-                clear = true;
-            }
-            if clear {
-                self.messages.clear();
-            }
-        }
-    }
-
-    fn labels_panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Labels");
-        let Some(layer) = self.selected_layer() else {
-            ui.label("Select a layer.");
+    /// Keyboard shortcuts that work anywhere (unless a text field has focus).
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        if ctx.egui_wants_keyboard_input() {
             return;
-        };
-        ui.label(RichText::new(&layer.name).weak());
-        egui::Grid::new("palette")
-            .striped(true)
-            .num_columns(4)
-            .show(ui, |ui| {
-                ui.label("");
-                ui.label("label");
-                ui.label("predicted");
-                ui.label("truth");
-                ui.end_row();
-                for l in self.table.labels() {
-                    let (rect, _) = ui.allocate_exact_size(Vec2::splat(14.0), Sense::hover());
-                    ui.painter().rect_filled(rect, 2.0, color32(l.color));
-                    ui.label(&l.name);
-                    ui.label(thousands(
-                        layer.counts.0.get(l.id as usize).copied().unwrap_or(0),
-                    ));
-                    ui.label(if layer.ground_truth.is_some() {
-                        thousands(layer.counts.1.get(l.id as usize).copied().unwrap_or(0))
-                    } else {
-                        "-".into()
-                    });
-                    ui.end_row();
-                }
-            });
-        ui.separator();
-        ui.heading("IoU");
-        match &layer.iou {
-            None => {
-                ui.label("Needs a prediction and a ground truth on this layer.");
-            }
-            Some(iou) => {
-                ui.label(
-                    RichText::new("prediction vs ground truth, per class TP / (TP + FP + FN)")
-                        .small(),
-                );
-                egui::Grid::new("iou")
-                    .striped(true)
-                    .num_columns(3)
-                    .show(ui, |ui| {
-                        for l in self.table.labels().iter().filter(|l| l.id != 0) {
-                            let v = iou.get(l.id as usize).copied().flatten();
-                            let (rect, _) =
-                                ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
-                            ui.painter().rect_filled(rect, 2.0, color32(l.color));
-                            ui.label(&l.name);
-                            match v {
-                                Some(x) => ui.add(
-                                    egui::ProgressBar::new(x as f32)
-                                        .desired_width(110.0)
-                                        .text(format!("{:.1} %", 100.0 * x)),
-                                ),
-                                None => ui.label("-"),
-                            };
-                            ui.end_row();
-                        }
-                    });
-                match crate::demo::mean_iou(iou) {
-                    Some(m) => ui.label(RichText::new(format!("mIoU {:.1} %", 100.0 * m)).strong()),
-                    None => ui.label("mIoU -"),
-                };
-            }
         }
-    }
-
-    fn handle_camera_input(
-        &mut self,
-        ui: &egui::Ui,
-        response: &egui::Response,
-        rect: egui::Rect,
-    ) -> bool {
-        let before = self.camera;
-        let size = GVec2::new(rect.width(), rect.height());
-        let (drag, scroll, pointer, dt, keys) = ui.input(|i| {
-            let keys = [
-                egui::Key::W,
-                egui::Key::S,
-                egui::Key::A,
-                egui::Key::D,
-                egui::Key::Q,
-                egui::Key::E,
-            ]
-            .map(|k| i.key_down(k));
-            (
-                i.pointer.delta(),
-                i.smooth_scroll_delta.y,
-                i.pointer.hover_pos(),
-                i.stable_dt.min(0.1),
-                keys,
-            )
-        });
-        if response.dragged_by(egui::PointerButton::Primary) && !ui.input(|i| i.modifiers.shift) {
-            self.camera.rotate(drag.x, drag.y);
-        } else if response.dragged_by(egui::PointerButton::Secondary)
-            || response.dragged_by(egui::PointerButton::Middle)
-            || response.dragged_by(egui::PointerButton::Primary)
-        {
-            self.camera.pan(drag.x, drag.y, size.y);
-        }
-        if response.hovered() && scroll != 0.0 {
-            if let Some(p) = pointer {
-                let cursor = GVec2::new(p.x - rect.left(), p.y - rect.top());
-                self.camera.zoom_at((-scroll * 0.002).exp(), cursor, size);
-            }
-        }
-        if response.has_focus() || response.hovered() {
-            let [w, s, a, d, q, e] = keys;
-            let axis = |p: bool, n: bool| (p as i32 - n as i32) as f32;
-            let (f, r, u) = (axis(w, s), axis(d, a), axis(e, q));
-            if (f, r, u) != (0.0, 0.0, 0.0) && self.camera.mode == NavigationMode::Fly {
-                self.camera.fly(f, r, u, dt);
-            }
-            if ui.input(|i| i.key_pressed(egui::Key::F)) {
-                self.fit(size.x / size.y.max(1.0));
-            }
-            if ui.input(|i| i.key_pressed(egui::Key::R)) {
-                self.camera.reset();
-            }
-        }
-        self.camera != before
-    }
-
-    fn view_3d(&mut self, ui: &mut egui::Ui) {
-        let rect = ui.available_rect_before_wrap();
-        let response = ui.allocate_rect(rect, Sense::click_and_drag());
-        if response.clicked() {
-            response.request_focus();
-        }
-        let now = ui.input(|i| i.time);
-        if self.handle_camera_input(ui, &response, rect) {
-            self.moving_until = now + MOTION_SECONDS;
-        }
-        let moving = now < self.moving_until;
-        if moving {
-            ui.ctx().request_repaint();
-        }
-        let ppp = ui.ctx().pixels_per_point();
-        let size_px = [
-            (rect.width() * ppp).round().max(1.0) as u32,
-            (rect.height() * ppp).round().max(1.0) as u32,
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        let redo_keys = [
+            KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z),
+            KeyboardShortcut::new(Modifiers::COMMAND, Key::Y),
         ];
-        let bounds = self.scene_bounds();
-        let view = self.camera.view(size_px[0], size_px[1], bounds);
-        let point_size = self.settings.point_size * ppp;
-        let max_points = moving.then_some(self.settings.motion_points);
-        let layers: Vec<(LayerId, DrawSettings)> = self
-            .layers
+        if redo_keys
             .iter()
-            .filter(|l| l.visible)
-            .map(|l| {
-                (
-                    l.id,
-                    DrawSettings {
-                        color_mode: l.color_mode,
-                        point_size,
-                        max_points,
-                    },
-                )
-            })
-            .collect();
-        let line_layers = if self.settings.show_cameras {
-            self.layers
+            .any(|k| ctx.input_mut(|i| i.consume_shortcut(k)))
+        {
+            self.redo();
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z)))
+        {
+            self.undo();
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S)))
+        {
+            self.save_selected();
+        }
+        let (plain, keys) = ctx.input(|i| {
+            let plain = i.modifiers.is_none();
+            let digits = [
+                Key::Num1,
+                Key::Num2,
+                Key::Num3,
+                Key::Num4,
+                Key::Num5,
+                Key::Num6,
+                Key::Num7,
+                Key::Num8,
+                Key::Num9,
+                Key::Num0,
+            ];
+            let digit = digits.iter().position(|k| i.key_pressed(*k));
+            let tool = super::paint::Tool::ALL
                 .iter()
-                .filter(|l| l.visible && l.reconstruction.is_some())
-                .map(|l| l.id)
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let callback = ViewCallback {
-            view_id: ViewId(0),
-            view_proj: view.view_proj(),
-            size_px,
-            layers,
-            line_layers,
-            palette: Palette::from_table(&self.table, &[]),
-            background: [0.06, 0.06, 0.08, 1.0],
-        };
-        ui.painter()
-            .add(egui_wgpu::Callback::new_paint_callback(rect, callback));
-        if self.layers.is_empty() {
-            ui.painter().text(
-                rect.center(),
-                egui::Align2::CENTER_CENTER,
-                if self.is_loading() {
-                    "Loading..."
-                } else {
-                    "Open a PLY file (File > Open or drag and drop)"
-                },
-                egui::FontId::proportional(18.0),
-                Color32::GRAY,
-            );
-        }
-        self.update_hover(ui, &response, rect, &view, point_size, moving);
-        if let Some(h) = self.hover.clone() {
-            response.on_hover_ui_at_pointer(|ui| self.hover_tooltip(ui, &h));
-        }
-    }
-
-    fn update_hover(
-        &mut self,
-        ui: &egui::Ui,
-        response: &egui::Response,
-        rect: egui::Rect,
-        view: &CameraView,
-        point_size: f32,
-        moving: bool,
-    ) {
-        let Some(pos) = response
-            .hover_pos()
-            .filter(|_| !moving && !response.dragged())
-        else {
-            self.hover = None;
-            self.last_hover_query = None;
-            return;
-        };
-        let ppp = ui.ctx().pixels_per_point();
-        let cursor = GVec2::new((pos.x - rect.left()) * ppp, (pos.y - rect.top()) * ppp);
-        let key = (cursor, view.view_proj());
-        if self.last_hover_query == Some(key) {
-            return;
-        }
-        self.last_hover_query = Some(key);
-        self.hover = self
-            .layers
-            .iter()
-            .filter(|l| l.visible)
-            .filter_map(|l| {
-                pick_point(&l.cloud.positions, view, cursor, point_size, |_| true).map(|p| {
-                    HoverInfo {
-                        layer: l.id,
-                        pick: p,
-                    }
-                })
-            })
-            .min_by(|a, b| a.pick.depth.total_cmp(&b.pick.depth));
-    }
-
-    fn hover_tooltip(&self, ui: &mut egui::Ui, h: &HoverInfo) {
-        let Some(layer) = self.layers.iter().find(|l| l.id == h.layer) else {
-            return;
-        };
-        let i = h.pick.index;
-        let p = layer.cloud.positions[i];
-        let c = layer.cloud.colors.get(i).copied().unwrap_or([0; 3]);
-        ui.label(RichText::new(format!("{} - point {}", layer.name, i)).strong());
-        if let Some(id) = layer.cloud.point_ids.as_ref().and_then(|ids| ids.get(i)) {
-            ui.label(format!("point3D id {}", id.0));
-        }
-        ui.label(format!("xyz {:.3}, {:.3}, {:.3}", p[0], p[1], p[2]));
-        ui.horizontal(|ui| {
-            let (rect, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
-            ui.painter().rect_filled(rect, 2.0, color32(c));
-            ui.label(format!("rgb {} {} {}", c[0], c[1], c[2]));
+                .copied()
+                .find(|t| i.key_pressed(t.key()));
+            let radius = (i.key_pressed(Key::OpenBracket) as i32)
+                - (i.key_pressed(Key::CloseBracket) as i32);
+            (plain, (digit, tool, radius))
         });
-        if let Some(l) = layer.cloud.labels.as_ref().and_then(|v| v.get(i)) {
-            ui.label(format!("predicted: {}", self.table.name(*l)));
+        if !plain {
+            return;
         }
-        if let Some(l) = layer.ground_truth.as_ref().and_then(|v| v.get(i)) {
-            ui.label(format!("ground truth: {}", self.table.name(*l)));
+        let (digit, tool, radius) = keys;
+        if let Some(d) = digit {
+            let paintable: Vec<LabelId> = self
+                .table
+                .labels()
+                .iter()
+                .map(|l| l.id)
+                .filter(|&id| id != crate::labels::UNLABELED)
+                .collect();
+            if let Some(&id) = paintable.get(d) {
+                self.tools.label = id;
+            }
+        }
+        if let Some(t) = tool {
+            self.set_tool(t);
+        }
+        if radius != 0 {
+            let r = &mut self.tools.settings.brush_radius;
+            *r = (*r * if radius < 0 { 1.0 / 1.2 } else { 1.2 }).clamp(2.0, 400.0);
         }
     }
-}
 
-fn thousands(n: usize) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, ch) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
-            out.push(' ');
+    /// Switch tools; painting shows the ground truth over the RGB when the layer showed RGB.
+    pub fn set_tool(&mut self, tool: super::paint::Tool) {
+        self.tools.cancel();
+        self.tools.settings.tool = tool;
+        if tool != super::paint::Tool::Navigate {
+            if let Some(l) = self.selected_layer_mut() {
+                if matches!(l.color_mode, ColorMode::Rgb | ColorMode::Label) {
+                    l.color_mode = ColorMode::Overlay;
+                }
+            }
         }
-        out.push(ch);
     }
-    out
+
+    /// Flush every journal (quitting).
+    pub fn flush_journals(&mut self) {
+        let mut problems = Vec::new();
+        for l in &self.layers {
+            if let Err(e) = l.labels.flush_journal() {
+                problems.push(format!("{}: {e}", l.name));
+            }
+        }
+        self.messages.extend(problems);
+    }
 }
 
 impl eframe::App for TourlabelApp {
@@ -846,7 +754,12 @@ impl eframe::App for TourlabelApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        self.settings.tools = self.tools.settings.clone();
         eframe::set_value(storage, SETTINGS_KEY, &self.settings);
+    }
+
+    fn on_exit(&mut self) {
+        self.flush_journals();
     }
 }
 
@@ -864,5 +777,13 @@ mod tests {
     #[test]
     fn label_counts_ignore_unknown_ids() {
         assert_eq!(label_counts(Some(&[0, 2, 2, 9]), 3), vec![1, 0, 2, 0]);
+    }
+
+    #[test]
+    fn old_settings_without_tools_still_load() {
+        let old = r#"{"recent":[],"point_size":4.0,"show_cameras":false,"navigation":"Orbit","motion_points":1000}"#;
+        let s: ViewerSettings = serde_json::from_str(old).unwrap_or_default();
+        assert_eq!(s.point_size, 4.0);
+        assert_eq!(s.tools, ToolSettings::default());
     }
 }

@@ -16,7 +16,7 @@ use crate::render::{CloudGpu, DrawSettings, Palette, PointCloudRenderer, ViewRes
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct LayerId(pub u64);
 
-/// Identifies a viewport (one today; side-by-side views later).
+/// Identifies a viewport (side-by-side views each have their own target).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct ViewId(pub u32);
 
@@ -67,6 +67,25 @@ impl ViewerGpu {
             gpu.clouds.insert(id, cloud);
             if let Some(l) = lines {
                 gpu.lines.insert(id, l);
+            }
+        }
+    }
+
+    /// Rewrite the packed labels of points `first..` of a layer (after painting).
+    pub fn write_labels(
+        render_state: &egui_wgpu::RenderState,
+        id: LayerId,
+        first: usize,
+        packed: &[u32],
+    ) {
+        if let Some(gpu) = render_state
+            .renderer
+            .read()
+            .callback_resources
+            .get::<ViewerGpu>()
+        {
+            if let Some(cloud) = gpu.clouds.get(&id) {
+                cloud.write_labels(&render_state.queue, first, packed);
             }
         }
     }

@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use egui_wgpu::wgpu;
 
+use crate::io::label_files::{read_sidecar, sidecar_path};
 use crate::labels::LabelId;
 use crate::progress::Progress;
 use crate::render::draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
@@ -14,6 +15,7 @@ use crate::render::renderer::LineSetGpu;
 use crate::render::scene_lines::{camera_frustums, camera_path};
 use crate::render::{Bounds, CloudGpu, PointCloudRenderer, UpAxis};
 use crate::scene::{PointCloud, Reconstruction};
+use crate::ui::labelling::SaveTarget;
 
 /// What to load.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,7 +42,12 @@ impl LoadSource {
 pub struct Loaded {
     pub source: LoadSource,
     pub cloud: Arc<PointCloud>,
-    pub ground_truth: Option<Arc<Vec<LabelId>>>,
+    /// Ground truth: the demo's, or the labels saved in the cloud's sidecar.
+    pub ground_truth: Option<Vec<LabelId>>,
+    /// Where the ground truth is saved (the sidecar beside the file; none for the demo).
+    pub save: SaveTarget,
+    /// Something the user should know about the load (e.g. a sidecar that did not fit).
+    pub note: Option<String>,
     pub reconstruction: Option<Arc<Reconstruction>>,
     pub bounds: Option<Bounds>,
     pub up: UpAxis,
@@ -131,9 +138,51 @@ fn read_path(path: &Path, progress: &Progress) -> Result<ReadResult, String> {
     }
     progress.stage(format!("reading {}", path.display()));
     let cloud = crate::io::ply::read_ply_path(path).map_err(|e| e.to_string())?;
-    // a PLY's label property serves as both the label and the ground-truth layer
-    let gt = cloud.labels.clone();
-    Ok((cloud, gt, None, UpAxis::NegY))
+    // A PLY's label property is the prediction layer (a method's result, or labels made
+    // elsewhere to correct); the ground truth comes from the sidecar.
+    Ok((cloud, None, None, UpAxis::NegY))
+}
+
+/// The saved ground truth of a cloud file, if its sidecar exists: `(target, labels, note)`.
+/// A sidecar that does not fit the cloud is reported and left alone (never overwritten
+/// silently: saving goes to the same path only after the user paints and saves).
+fn read_saved_labels(
+    path: &Path,
+    cloud: &PointCloud,
+) -> (SaveTarget, Option<Vec<LabelId>>, Option<String>) {
+    let sidecar = sidecar_path(path);
+    let mut target = SaveTarget {
+        sidecar: Some(sidecar.clone()),
+        generation: 0,
+        point_ids: cloud.point_ids.clone(),
+    };
+    if !sidecar.exists() {
+        return (target, None, None);
+    }
+    let read = read_sidecar(&sidecar).and_then(|s| {
+        let (labels, _) = s.labels_for(&sidecar, cloud.len(), cloud.point_ids.as_deref())?;
+        Ok((s.generation, labels))
+    });
+    match read {
+        Ok((generation, labels)) => {
+            target.generation = generation;
+            (target, Some(labels), None)
+        }
+        Err(e) => {
+            // Keep the user's file: painting this cloud saves elsewhere until they decide.
+            let mut other = sidecar.as_os_str().to_owned();
+            other.push(".new");
+            target.sidecar = Some(PathBuf::from(other));
+            (
+                target,
+                None,
+                Some(format!(
+                    "the saved labels were not loaded ({e}); new labels save to {}.new",
+                    sidecar.display()
+                )),
+            )
+        }
+    }
 }
 
 fn load(
@@ -143,8 +192,19 @@ fn load(
     queue: &wgpu::Queue,
     progress: &Progress,
 ) -> Result<Loaded, String> {
-    let (cloud, ground_truth, reconstruction, up) = read_source(source, progress)?;
+    let (cloud, mut ground_truth, reconstruction, up) = read_source(source, progress)?;
     progress.check().map_err(|e| e.to_string())?;
+    let (save, note) = match source {
+        LoadSource::Demo => (SaveTarget::default(), None),
+        LoadSource::Path(path) => {
+            progress.stage("reading saved labels");
+            let (save, saved, note) = read_saved_labels(path, &cloud);
+            if saved.is_some() {
+                ground_truth = saved;
+            }
+            (save, note)
+        }
+    };
     progress.stage("preparing draw data");
     progress.set_fraction(0.3);
     let draw = CloudDrawData::build(&cloud, ground_truth.as_deref(), DEFAULT_LOD_POINTS, 7);
@@ -169,7 +229,9 @@ fn load(
     Ok(Loaded {
         source: source.clone(),
         cloud: Arc::new(cloud),
-        ground_truth: ground_truth.map(Arc::new),
+        ground_truth,
+        save,
+        note,
         reconstruction: reconstruction.map(Arc::new),
         bounds,
         up,

@@ -1,9 +1,14 @@
-//! The egui desktop app (egui only here): app state and panels, background loading, and the
-//! bridge that puts the wgpu renderer into egui's frame. Computation lives in core and render.
+//! The egui desktop app (egui only here): app state, panels, painting tools, viewports,
+//! background loading, and the bridge that puts the wgpu renderer into egui's frame.
+//! Computation lives in core and render.
 
 pub mod app;
 pub mod bridge;
+pub mod labelling;
 pub mod loader;
+pub mod paint;
+pub mod panels;
+pub mod view;
 
 use std::path::PathBuf;
 

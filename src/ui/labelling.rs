@@ -1,0 +1,688 @@
+//! The labels of one layer while the user edits them: ground truth and prediction layers, the
+//! undo history, live IoU kept by the incremental confusion matrix, the selection, the autosave
+//! journal and sidecar saving, and the list of points whose GPU labels must be rewritten.
+
+use std::path::{Path, PathBuf};
+
+use crate::annotate::{AnnotateError, Change, History, LabelLayers, LabelVisibility, PaintOptions};
+use crate::eval::confusion::{IncrementalConfusion, LabelChange};
+use crate::eval::iou::Scores;
+use crate::io::label_files::{
+    journal_has_recoverable_edits, journal_path, read_journal, recover_onto, save_labels,
+    table_rows, JournalWriter, LabelFileError,
+};
+use crate::labels::{LabelId, LabelTable};
+use crate::scene::Point3DId;
+
+/// Errors of editing a layer's labels.
+#[derive(Debug, thiserror::Error)]
+pub enum LabellingError {
+    #[error("{0}")]
+    Annotate(#[from] AnnotateError),
+    #[error("{0}")]
+    File(#[from] LabelFileError),
+    #[error("live IoU: {0}")]
+    Eval(#[from] crate::eval::EvalError),
+    #[error("this layer has no file to save its labels beside; use Labels > Export")]
+    NoSidecar,
+}
+
+/// Edits found in the journal of an earlier session that ended without saving.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecoveryOffer {
+    pub journal: PathBuf,
+    pub edits: usize,
+    /// Time of the newest edit (unix ms).
+    pub last_unix_ms: Option<u64>,
+    /// The ground truth with the journal replayed.
+    labels: Vec<LabelId>,
+    pub warning: Option<String>,
+}
+
+/// Where and as which save generation the ground truth is saved.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SaveTarget {
+    pub sidecar: Option<PathBuf>,
+    pub generation: u64,
+    pub point_ids: Option<Vec<Point3DId>>,
+}
+
+/// One layer's editable labels.
+pub struct LayerLabels {
+    pub layers: LabelLayers,
+    pub history: History,
+    pub visibility: LabelVisibility,
+    /// Bumped whenever `visibility` changes (selection caches key on it).
+    pub visibility_generation: u64,
+    /// Selected points, sorted, each once.
+    pub selection: Vec<u32>,
+    /// Region-grow result waiting for Apply.
+    pub grow_preview: Option<Vec<u32>>,
+    live: Option<IncrementalConfusion>,
+    /// Standard IoU of the prediction against the ground truth, kept live.
+    pub scores: Option<Scores>,
+    pub save: SaveTarget,
+    journal: Option<JournalWriter>,
+    /// Operations since the last save.
+    pub unsaved_ops: usize,
+    /// The last save / journal problem, shown in the UI (labels in memory are kept).
+    pub problem: Option<String>,
+    pub recovery: Option<RecoveryOffer>,
+    /// Points whose labels changed since the GPU was last updated.
+    dirty: Vec<u32>,
+    num_labels: usize,
+}
+
+impl std::fmt::Debug for LayerLabels {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LayerLabels")
+            .field("points", &self.layers.len())
+            .field("ops", &self.history.operations().len())
+            .field("save", &self.save)
+            .finish()
+    }
+}
+
+/// The changed points of `change` as confusion-matrix updates.
+fn label_changes(change: &Change<'_>) -> Vec<LabelChange> {
+    change
+        .iter()
+        .map(|(i, old, new)| LabelChange {
+            point: i as usize,
+            old,
+            new,
+        })
+        .collect()
+}
+
+/// Book-keeping after every applied change: journal, live confusion, GPU dirty list.
+fn after_change(
+    change: &Change<'_>,
+    name: &str,
+    journal: &mut Option<JournalWriter>,
+    live: &mut Option<IncrementalConfusion>,
+    dirty: &mut Vec<u32>,
+    problem: &mut Option<String>,
+) {
+    if let Some(j) = journal {
+        if let Err(e) = j.append(name, change) {
+            *problem = Some(format!("autosave failed (labels kept in memory): {e}"));
+        }
+    }
+    if let Some(l) = live {
+        if let Err(e) = l.apply_gt_changes(&label_changes(change)) {
+            *problem = Some(format!("live IoU stopped: {e}"));
+            *live = None;
+        }
+    }
+    dirty.extend_from_slice(change.indices);
+}
+
+impl LayerLabels {
+    /// Labels of an `n`-point layer: ground truth (all unlabeled when `None`) and prediction.
+    pub fn new(
+        n: usize,
+        ground_truth: Option<Vec<LabelId>>,
+        prediction: Option<Vec<LabelId>>,
+        save: SaveTarget,
+        table: &LabelTable,
+    ) -> Result<LayerLabels, LabellingError> {
+        let mut layers = match ground_truth {
+            Some(gt) if gt.len() == n => LabelLayers::from_ground_truth(gt)?,
+            Some(gt) => {
+                return Err(AnnotateError::WrongLength {
+                    expected: n,
+                    actual: gt.len(),
+                }
+                .into())
+            }
+            None => LabelLayers::new(n),
+        };
+        layers.set_prediction(prediction)?;
+        let num_labels = table.max_id() as usize + 1;
+        let mut me = LayerLabels {
+            layers,
+            history: History::new(),
+            visibility: LabelVisibility::all_visible(),
+            visibility_generation: 0,
+            selection: Vec::new(),
+            grow_preview: None,
+            live: None,
+            scores: None,
+            save,
+            journal: None,
+            unsaved_ops: 0,
+            problem: None,
+            recovery: None,
+            dirty: Vec::new(),
+            num_labels,
+        };
+        me.restart_live(table);
+        me.find_recovery();
+        Ok(me)
+    }
+
+    /// Rebuild the live confusion matrix from both layers (prediction set or replaced).
+    pub fn restart_live(&mut self, table: &LabelTable) {
+        self.live = self.layers.prediction().and_then(|p| {
+            IncrementalConfusion::new(
+                self.layers.ground_truth().to_vec(),
+                p.to_vec(),
+                self.num_labels.max(table.max_id() as usize + 1),
+            )
+            .ok()
+        });
+        self.refresh_scores(table);
+    }
+
+    /// Recompute the scores from the live matrix (cheap: labels x labels).
+    pub fn refresh_scores(&mut self, table: &LabelTable) {
+        self.scores = self
+            .live
+            .as_ref()
+            .map(|l| Scores::from_confusion(l.matrix(), table));
+    }
+
+    /// The live confusion matrix, when there is a prediction.
+    pub fn confusion(&self) -> Option<&crate::eval::confusion::ConfusionMatrix> {
+        self.live.as_ref().map(|l| l.matrix())
+    }
+
+    pub fn len(&self) -> usize {
+        self.layers.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.layers.is_empty()
+    }
+
+    /// True when any point has a ground-truth label.
+    pub fn has_ground_truth(&self) -> bool {
+        self.layers
+            .counts()
+            .iter()
+            .any(|&(l, c)| l != crate::labels::UNLABELED && c > 0)
+    }
+
+    /// Look for a journal holding edits newer than the saved labels.
+    fn find_recovery(&mut self) {
+        let Some(sidecar) = &self.save.sidecar else {
+            return;
+        };
+        let journal = journal_path(sidecar);
+        if !journal_has_recoverable_edits(&journal, self.save.generation) {
+            return;
+        }
+        match recover_onto(
+            self.layers.ground_truth().to_vec(),
+            self.save.generation,
+            &journal,
+        ) {
+            Ok((labels, report)) if report.ops_applied > 0 => {
+                self.recovery = Some(RecoveryOffer {
+                    journal,
+                    edits: report.ops_applied,
+                    last_unix_ms: report.last_unix_ms,
+                    labels,
+                    warning: report.warning,
+                });
+            }
+            Ok(_) => {}
+            Err(e) => self.problem = Some(format!("could not read the autosave journal: {e}")),
+        }
+    }
+
+    /// Accept the recovery offer: the replayed labels become one undoable operation and are
+    /// saved at once (so the old journal is no longer needed).
+    pub fn accept_recovery(&mut self, table: &LabelTable) -> Result<(), LabellingError> {
+        let Some(offer) = self.recovery.take() else {
+            return Ok(());
+        };
+        let LayerLabels {
+            layers,
+            history,
+            live,
+            dirty,
+            problem,
+            ..
+        } = self;
+        if let Some(change) = history.replace_all(layers, &offer.labels, "recovered edits")? {
+            let mut no_journal = None;
+            after_change(
+                &change,
+                "recovered edits",
+                &mut no_journal,
+                live,
+                dirty,
+                problem,
+            );
+        }
+        self.refresh_scores(table);
+        self.save(table)?;
+        Ok(())
+    }
+
+    /// Decline the recovery offer: the old journal is kept beside, renamed `.discarded`.
+    pub fn discard_recovery(&mut self) -> Result<(), LabellingError> {
+        if let Some(offer) = self.recovery.take() {
+            let mut to = offer.journal.as_os_str().to_owned();
+            to.push(".discarded");
+            std::fs::rename(&offer.journal, PathBuf::from(to)).map_err(|source| {
+                LabelFileError::Io {
+                    path: offer.journal.clone(),
+                    source,
+                }
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Start the autosave journal before the first edit (not before: the journal of an
+    /// earlier session must survive until the user has answered the recovery offer).
+    fn ensure_journal(&mut self) {
+        if self.journal.is_some() || self.recovery.is_some() {
+            return;
+        }
+        if let Some(sidecar) = &self.save.sidecar {
+            match JournalWriter::create(&journal_path(sidecar), self.save.generation) {
+                Ok(j) => self.journal = Some(j),
+                Err(e) => self.problem = Some(format!("autosave is off: {e}")),
+            }
+        }
+    }
+
+    /// True while edits must wait for the recovery offer to be answered.
+    pub fn edits_blocked(&self) -> bool {
+        self.recovery.is_some()
+    }
+
+    /// Paint (or erase, with `UNLABELED`) `indices`. Returns the number of changed points.
+    pub fn paint(
+        &mut self,
+        indices: &[u32],
+        label: LabelId,
+        options: PaintOptions,
+        name: &str,
+        table: &LabelTable,
+    ) -> Result<usize, LabellingError> {
+        if self.edits_blocked() || indices.is_empty() {
+            return Ok(0);
+        }
+        self.ensure_journal();
+        let LayerLabels {
+            layers,
+            history,
+            journal,
+            live,
+            dirty,
+            problem,
+            ..
+        } = self;
+        let n = match history.paint(layers, indices, label, options, name)? {
+            Some(change) => {
+                after_change(&change, name, journal, live, dirty, problem);
+                change.len()
+            }
+            None => 0,
+        };
+        if n > 0 && !options.continue_stroke {
+            self.unsaved_ops += 1;
+        }
+        self.refresh_scores(table);
+        Ok(n)
+    }
+
+    /// The brush stroke ended: the next paint is a new undo step.
+    pub fn end_stroke(&mut self) {
+        if self
+            .history
+            .operations()
+            .last()
+            .is_some_and(|_| self.history.can_undo())
+        {
+            self.unsaved_ops += 1;
+        }
+        self.history.end_stroke();
+    }
+
+    /// Copy the prediction into the ground truth (as one operation).
+    pub fn copy_prediction(
+        &mut self,
+        protect_labelled: bool,
+        table: &LabelTable,
+    ) -> Result<usize, LabellingError> {
+        if self.edits_blocked() {
+            return Ok(0);
+        }
+        self.ensure_journal();
+        let LayerLabels {
+            layers,
+            history,
+            journal,
+            live,
+            dirty,
+            problem,
+            ..
+        } = self;
+        let n = match history.copy_prediction(layers, protect_labelled)? {
+            Some(change) => {
+                after_change(&change, "copy prediction", journal, live, dirty, problem);
+                change.len()
+            }
+            None => 0,
+        };
+        self.unsaved_ops += (n > 0) as usize;
+        self.refresh_scores(table);
+        Ok(n)
+    }
+
+    /// Replace the whole ground truth (import) as one operation.
+    pub fn replace_ground_truth(
+        &mut self,
+        labels: &[LabelId],
+        name: &str,
+        table: &LabelTable,
+    ) -> Result<usize, LabellingError> {
+        if self.edits_blocked() {
+            return Ok(0);
+        }
+        self.ensure_journal();
+        let LayerLabels {
+            layers,
+            history,
+            journal,
+            live,
+            dirty,
+            problem,
+            ..
+        } = self;
+        let n = match history.replace_all(layers, labels, name)? {
+            Some(change) => {
+                after_change(&change, name, journal, live, dirty, problem);
+                change.len()
+            }
+            None => 0,
+        };
+        self.unsaved_ops += (n > 0) as usize;
+        self.refresh_scores(table);
+        Ok(n)
+    }
+
+    /// Replace the prediction layer (import, a method's result); live IoU restarts.
+    pub fn set_prediction(
+        &mut self,
+        prediction: Vec<LabelId>,
+        table: &LabelTable,
+    ) -> Result<(), LabellingError> {
+        self.layers.set_prediction(Some(prediction))?;
+        self.dirty.extend(0..self.layers.len() as u32);
+        self.restart_live(table);
+        Ok(())
+    }
+
+    /// Undo the last operation; returns its size (0: nothing to undo).
+    pub fn undo(&mut self, table: &LabelTable) -> usize {
+        self.step(true, table)
+    }
+
+    /// Redo the last undone operation; returns its size (0: nothing to redo).
+    pub fn redo(&mut self, table: &LabelTable) -> usize {
+        self.step(false, table)
+    }
+
+    fn step(&mut self, undo: bool, table: &LabelTable) -> usize {
+        if self.edits_blocked() {
+            return 0;
+        }
+        self.ensure_journal();
+        self.history.end_stroke();
+        let LayerLabels {
+            layers,
+            history,
+            journal,
+            live,
+            dirty,
+            problem,
+            ..
+        } = self;
+        let change = if undo {
+            history.undo(layers)
+        } else {
+            history.redo(layers)
+        };
+        let name = if undo { "undo" } else { "redo" };
+        let n = match change {
+            Some(change) => {
+                after_change(&change, name, journal, live, dirty, problem);
+                change.len()
+            }
+            None => 0,
+        };
+        self.unsaved_ops += (n > 0) as usize;
+        self.refresh_scores(table);
+        n
+    }
+
+    /// Undo or redo until exactly `applied` operations are applied (history panel click).
+    pub fn go_to(&mut self, applied: usize, table: &LabelTable) {
+        loop {
+            let now = self.history.entries().iter().filter(|e| e.applied).count();
+            let moved = if now > applied {
+                self.undo(table)
+            } else if now < applied {
+                self.redo(table)
+            } else {
+                break;
+            };
+            if moved == 0 {
+                break;
+            }
+        }
+    }
+
+    /// Save the ground truth to the sidecar (atomically) and restart the journal on it.
+    pub fn save(&mut self, table: &LabelTable) -> Result<PathBuf, LabellingError> {
+        let path = self.save.sidecar.clone().ok_or(LabellingError::NoSidecar)?;
+        self.ensure_journal();
+        let generation = save_labels(
+            &path,
+            self.layers.ground_truth(),
+            self.save.point_ids.as_deref(),
+            &table_rows(table),
+            self.save.generation,
+            self.journal.as_mut(),
+        )?;
+        self.save.generation = generation;
+        self.unsaved_ops = 0;
+        self.problem = None;
+        Ok(path)
+    }
+
+    /// Flush the journal now (before quitting).
+    pub fn flush_journal(&self) -> Result<(), LabellingError> {
+        if let Some(j) = &self.journal {
+            j.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Number of edits recorded in this session's journal file (for tests and the status line).
+    pub fn journal_records(&self) -> Option<usize> {
+        let j = self.journal.as_ref()?;
+        read_journal(j.path()).ok().map(|c| c.records.len())
+    }
+
+    /// The journal path, once started.
+    pub fn journal_file(&self) -> Option<&Path> {
+        self.journal.as_ref().map(|j| j.path())
+    }
+
+    /// Add (or with `remove`, take away) points from the selection.
+    pub fn select(&mut self, indices: &[u32], remove: bool) {
+        let mut add: Vec<u32> = indices.to_vec();
+        add.sort_unstable();
+        add.dedup();
+        if remove {
+            self.selection.retain(|i| add.binary_search(i).is_err());
+        } else {
+            let mut merged = Vec::with_capacity(self.selection.len() + add.len());
+            let (mut a, mut b) = (0, 0);
+            let (s, t) = (&self.selection, &add);
+            while a < s.len() || b < t.len() {
+                let next = match (s.get(a), t.get(b)) {
+                    (Some(&x), Some(&y)) if x < y => {
+                        a += 1;
+                        x
+                    }
+                    (Some(&x), Some(&y)) if x > y => {
+                        b += 1;
+                        y
+                    }
+                    (Some(&x), Some(_)) => {
+                        a += 1;
+                        b += 1;
+                        x
+                    }
+                    (Some(&x), None) => {
+                        a += 1;
+                        x
+                    }
+                    (None, Some(&y)) => {
+                        b += 1;
+                        y
+                    }
+                    (None, None) => break,
+                };
+                merged.push(next);
+            }
+            self.selection = merged;
+        }
+    }
+
+    /// Change label visibility (and invalidate selection caches).
+    pub fn set_visibility(&mut self, visibility: LabelVisibility) {
+        if visibility != self.visibility {
+            self.visibility = visibility;
+            self.visibility_generation += 1;
+        }
+    }
+
+    /// Per-point selectable mask from label visibility (`None`: everything visible).
+    pub fn point_mask(&self) -> Option<Vec<bool>> {
+        (!self.visibility.everything_visible())
+            .then(|| self.visibility.point_mask(self.layers.ground_truth()))
+    }
+
+    /// Packed GPU labels of every point changed since the last call, as `(first, values)`
+    /// runs (nearby changes share a run, so a stroke is a few writes).
+    pub fn take_gpu_updates(&mut self) -> Vec<(usize, Vec<u32>)> {
+        if self.dirty.is_empty() {
+            return Vec::new();
+        }
+        let mut dirty = std::mem::take(&mut self.dirty);
+        dirty.sort_unstable();
+        dirty.dedup();
+        let gt = self.layers.ground_truth();
+        let pred = self.layers.prediction();
+        let mut runs = Vec::new();
+        let mut k = 0;
+        while k < dirty.len() {
+            let first = dirty[k] as usize;
+            let mut last = first;
+            while k + 1 < dirty.len() && (dirty[k + 1] as usize) <= last + 1024 {
+                k += 1;
+                last = dirty[k] as usize;
+            }
+            k += 1;
+            let values = (first..=last.min(gt.len().saturating_sub(1)))
+                .map(|i| crate::render::gpu::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
+                .collect();
+            runs.push((first, values));
+        }
+        runs
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::eval::iou::standard_iou;
+
+    fn table() -> LabelTable {
+        LabelTable::builtin()
+    }
+
+    #[test]
+    fn live_scores_follow_paint_and_undo() {
+        let t = table();
+        let pred = vec![1, 1, 2, 2, 3, 0];
+        let mut l =
+            LayerLabels::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
+        assert_eq!(
+            l.paint(&[0, 1, 2], 1, PaintOptions::default(), "b", &t)
+                .unwrap(),
+            3
+        );
+        let full = standard_iou(l.layers.ground_truth(), &pred, &t).unwrap();
+        assert_eq!(l.scores.as_ref().unwrap(), &full);
+        assert_eq!(l.undo(&t), 3);
+        let full = standard_iou(l.layers.ground_truth(), &pred, &t).unwrap();
+        assert_eq!(l.scores.as_ref().unwrap(), &full);
+        assert!(l.scores.as_ref().unwrap().miou.is_none());
+    }
+
+    #[test]
+    fn selection_merges_and_removes() {
+        let t = table();
+        let mut l = LayerLabels::new(10, None, None, SaveTarget::default(), &t).unwrap();
+        l.select(&[5, 1, 3], false);
+        l.select(&[3, 4, 9], false);
+        assert_eq!(l.selection, vec![1, 3, 4, 5, 9]);
+        l.select(&[4, 1], true);
+        assert_eq!(l.selection, vec![3, 5, 9]);
+    }
+
+    #[test]
+    fn gpu_updates_cover_every_changed_point() {
+        let t = table();
+        let mut l = LayerLabels::new(5000, None, None, SaveTarget::default(), &t).unwrap();
+        l.paint(&[3, 4000, 10], 2, PaintOptions::default(), "b", &t)
+            .unwrap();
+        let runs = l.take_gpu_updates();
+        assert_eq!(runs.len(), 2, "3 and 10 share a run, 4000 has its own");
+        let covered: Vec<usize> = runs.iter().flat_map(|(f, v)| *f..*f + v.len()).collect();
+        for i in [3, 10, 4000] {
+            assert!(covered.contains(&i));
+        }
+        assert_eq!(runs[1].1[0], crate::render::gpu::pack_labels(0, 2));
+        assert!(l.take_gpu_updates().is_empty());
+    }
+
+    #[test]
+    fn journal_survives_and_is_offered_for_recovery() {
+        let t = table();
+        let dir = std::env::temp_dir().join(format!("tl-labelling-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let sidecar = dir.join("cloud.ply.labels");
+        let save = SaveTarget {
+            sidecar: Some(sidecar.clone()),
+            generation: 0,
+            point_ids: None,
+        };
+        let mut l = LayerLabels::new(8, None, None, save.clone(), &t).unwrap();
+        l.paint(&[1, 2], 3, PaintOptions::default(), "brush", &t)
+            .unwrap();
+        l.flush_journal().unwrap();
+        drop(l);
+        // A new session on the same (never saved) cloud finds the edits.
+        let mut again = LayerLabels::new(8, None, None, save, &t).unwrap();
+        let offer = again.recovery.clone().expect("recovery offered");
+        assert_eq!(offer.edits, 1);
+        assert!(again.edits_blocked());
+        again.accept_recovery(&t).unwrap();
+        assert_eq!(again.layers.ground_truth()[1..3], [3, 3]);
+        assert!(sidecar.exists(), "recovered labels are saved at once");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
