@@ -444,3 +444,71 @@ fn autosaved_edits_of_a_ply_are_offered_for_recovery() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_evaluation_window_scores_a_tour_as_table_1() {
+    let table = tourlabel::labels::LabelTable::builtin();
+    let scene = tourlabel::synthetic::generate(&tourlabel::synthetic::SyntheticConfig::default());
+    let dir = std::env::temp_dir().join(format!("tl-ui-table1-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("labels")).unwrap();
+    std::fs::create_dir_all(dir.join("results/csail-bp")).unwrap();
+    let coloured = |labels: &[u32]| {
+        let mut c = scene.reconstruction.to_point_cloud();
+        c.colors = labels.iter().map(|&l| table.color(l)).collect();
+        c.labels = Some(labels.to_vec());
+        c
+    };
+    let gt = scene.point_labels.clone();
+    // Every 9th point predicted as the next label: a known, imperfect prediction.
+    let pred: Vec<u32> = gt
+        .iter()
+        .enumerate()
+        .map(|(i, &l)| {
+            if i % 9 == 0 {
+                (l % table.max_id()) + 1
+            } else {
+                l
+            }
+        })
+        .collect();
+    tourlabel::io::ply::write_ply_path(&dir.join("labels/ground_truth.ply"), &coloured(&gt))
+        .unwrap();
+    tourlabel::io::ply::write_ply_path(
+        &dir.join("results/csail-bp/csail-bp.ply"),
+        &coloured(&pred),
+    )
+    .unwrap();
+    let expected = tourlabel::eval::iou::standard_iou(&gt, &pred, &table).unwrap();
+
+    let mut harness = demo_harness();
+    let ctx = harness.ctx.clone();
+    harness.state_mut().evaluate_tour(dir.clone(), &ctx);
+    let start = Instant::now();
+    while harness.state().table1_running() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "scoring took over 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+        harness.step();
+    }
+    harness.run_steps(3);
+    let miou = format!("{:.1}", 100.0 * expected.miou.unwrap());
+    assert!(
+        harness.query_all_by_label("csail-bp").count() >= 1,
+        "the table lists the method"
+    );
+    assert!(
+        harness.query_all_by_label(&miou).count() >= 1,
+        "the table shows the method's mIoU {miou}"
+    );
+    assert!(dir.join("results/table1.md").is_file());
+    if let Ok(keep) = std::env::var("UI_TEST_KEEP") {
+        harness
+            .render()
+            .unwrap()
+            .save(std::path::Path::new(&keep).join("ui_table1.png"))
+            .ok();
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

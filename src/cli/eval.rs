@@ -4,19 +4,16 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 
 use crate::eval::plot::{report_chart, save_png};
-use crate::eval::report::Table1Row;
+use crate::eval::tour::{evaluate_tour, load_labelled_cloud, TourEvalOptions};
 use crate::eval::{
-    align_reconstructions, score_clouds, EvalMode, EvalReport, LabelSource, Matching, PaperConfig,
-    Proximity, RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
+    score_clouds, EvalMode, EvalReport, LabelSource, Matching, PaperConfig, Proximity, ScoreOptions,
 };
 use crate::io::atomic::write_bytes_atomic;
-use crate::io::label_file::{read_label_file, LabelFileKind};
-use crate::io::label_files::{read_sidecar, sidecar_path};
 use crate::labels::LabelTable;
-use crate::scene::{PointCloud, Reconstruction};
+use crate::scene::PointCloud;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ModeArg {
@@ -130,49 +127,6 @@ fn label_table(args: &EvalArgs, tour: Option<&Path>) -> Result<LabelTable> {
     Ok(LabelTable::builtin())
 }
 
-/// Whether a path is a painting sidecar (`<cloud>.labels`, `labels.tourlabel`).
-fn is_sidecar(path: &Path) -> bool {
-    matches!(
-        path.extension().and_then(|e| e.to_str()),
-        Some("labels" | "tourlabel")
-    )
-}
-
-/// A PLY, or a label file (KITTI, text, sidecar) as a cloud with labels and no positions. A PLY
-/// with a painting sidecar beside it takes its labels from the sidecar (where painting saves).
-fn load_cloud(path: &Path) -> Result<PointCloud> {
-    if is_sidecar(path) {
-        let sidecar = read_sidecar(path)?;
-        return Ok(PointCloud {
-            labels: Some(sidecar.labels),
-            ..PointCloud::default()
-        });
-    }
-    if LabelFileKind::of(path).is_some() {
-        let labels = read_label_file(path)?;
-        return Ok(PointCloud {
-            labels: Some(labels),
-            ..PointCloud::default()
-        });
-    }
-    let mut cloud = crate::io::ply::read_ply_path(path)?;
-    let sidecar = sidecar_path(path);
-    if sidecar.is_file() {
-        let saved = read_sidecar(&sidecar)?;
-        if saved.labels.len() != cloud.len() {
-            bail!(
-                "{} has {} labels but {} has {} points",
-                sidecar.display(),
-                saved.labels.len(),
-                path.display(),
-                cloud.len()
-            );
-        }
-        cloud.labels = Some(saved.labels);
-    }
-    Ok(cloud)
-}
-
 fn map_labels(cloud: &mut PointCloud, mapping: MappingArg, table: &LabelTable) {
     if mapping == MappingArg::Nyu40 {
         if let Some(labels) = &mut cloud.labels {
@@ -219,9 +173,9 @@ fn emit(args: &EvalArgs, text: &str) -> Result<()> {
 
 fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
     let table = label_table(args, None)?;
-    let mut gt = load_cloud(gt_path)?;
+    let mut gt = load_labelled_cloud(gt_path)?;
     map_labels(&mut gt, args.gt_mapping, &table);
-    let mut pred = load_cloud(&args.pred)?;
+    let mut pred = load_labelled_cloud(&args.pred)?;
     map_labels(&mut pred, args.pred_mapping, &table);
     if gt.labels.is_none() {
         bail!(
@@ -296,197 +250,25 @@ fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
     emit(args, &text)
 }
 
-/// The tour's painted ground truth: labels/ground_truth.ply, or a label file there whose points
-/// are those of colmap/original.
-fn tour_ground_truth(tour: &Path) -> Result<(PointCloud, PathBuf)> {
-    let dir = tour.join("labels");
-    let ply = dir.join("ground_truth.ply");
-    if ply.is_file() {
-        return Ok((load_cloud(&ply)?, ply));
-    }
-    for ext in ["label", "txt", "labels"] {
-        let p = dir.join(format!("ground_truth.{ext}"));
-        if p.is_file() {
-            let labels = load_cloud(&p)?.labels.unwrap_or_default();
-            let model = find_model(&tour.join("colmap").join("original"))?.with_context(|| {
-                format!(
-                    "{}: a label file needs the points of colmap/original, which has no model",
-                    p.display()
-                )
-            })?;
-            let mut cloud = model.to_point_cloud();
-            if cloud.len() != labels.len() {
-                bail!(
-                    "{} has {} labels but colmap/original has {} points",
-                    p.display(),
-                    labels.len(),
-                    cloud.len()
-                );
-            }
-            cloud.labels = Some(labels);
-            return Ok((cloud, p));
-        }
-    }
-    bail!(
-        "{}: no ground truth (labels/ground_truth.ply, .label or .txt); paint one first",
-        tour.display()
-    )
-}
-
-/// The COLMAP model under a reconstruction folder: `sparse/` itself or the `sparse/N` with the
-/// most registered images. `None` when there is none.
-fn find_model(dir: &Path) -> Result<Option<Reconstruction>> {
-    let sparse = dir.join("sparse");
-    let mut candidates = vec![sparse.clone(), dir.to_path_buf()];
-    if let Ok(entries) = std::fs::read_dir(&sparse) {
-        let mut subs: Vec<PathBuf> = entries
-            .filter_map(|e| e.ok())
-            .map(|e| e.path())
-            .filter(|p| p.is_dir())
-            .collect();
-        subs.sort();
-        candidates.extend(subs);
-    }
-    let mut best: Option<Reconstruction> = None;
-    for c in candidates {
-        if !(c.join("images.bin").is_file() || c.join("images.txt").is_file()) {
-            continue;
-        }
-        let model = crate::io::colmap::read_model(&c)?;
-        if best
-            .as_ref()
-            .is_none_or(|b| model.images.len() > b.images.len())
-        {
-            best = Some(model);
-        }
-    }
-    Ok(best)
-}
-
 fn run_tour(args: &EvalArgs, tour: &Path) -> Result<()> {
     let table = label_table(args, Some(tour))?;
-    let (mut gt, gt_path) = tour_ground_truth(tour)?;
-    map_labels(&mut gt, args.gt_mapping, &table);
-    let mode = mode(args.mode);
-    let results = tour.join("results");
-    let gt_model = find_model(&tour.join("colmap").join("original"))?;
-    let mut rows = Vec::new();
-    for method in TABLE1_METHODS {
-        let pred_path = results.join(method).join(format!("{method}.ply"));
-        let row =
-            |report: Option<EvalReport>, missing: Option<String>, note: Option<String>| Table1Row {
-                method: method.to_string(),
-                report,
-                missing,
-                note,
-            };
-        if !pred_path.is_file() {
-            rows.push(row(None, Some(format!("no {}", pred_path.display())), None));
-            continue;
-        }
-        let pred = crate::io::ply::read_ply_path(&pred_path)?;
-        let own_model = method.strip_suffix("-colmap");
-        let mut note = None;
-        let matching = match own_model {
-            Some(seg) => {
-                let pred_model = find_model(&tour.join("colmap").join(format!("overlay-{seg}")))?;
-                match (&gt_model, pred_model) {
-                    (Some(g), Some(p)) => {
-                        let fit = align_reconstructions(g, &p, &RansacConfig::default())
-                            .with_context(|| {
-                                format!(
-                                    "{method}: aligning colmap/overlay-{seg} to colmap/original"
-                                )
-                            })?;
-                        note = Some(format!(
-                            "aligned by Sim(3) on {}/{} camera inliers (rms {:.4}, scale {:.4})",
-                            fit.inliers, fit.correspondences, fit.rms, fit.sim3.scale
-                        ));
-                        Matching::Transfer {
-                            alignment: Some(fit.sim3),
-                            threshold: Proximity::RelativeToDiagonal(args.tour_transfer),
-                        }
-                    }
-                    _ if pred.len() == gt.len() => Matching::ByIndex,
-                    _ => {
-                        rows.push(row(
-                            None,
-                            Some(format!(
-                                "its own reconstruction cannot be aligned: colmap/original or colmap/overlay-{seg} has no model"
-                            )),
-                            None,
-                        ));
-                        continue;
-                    }
-                }
-            }
-            None if pred.len() == gt.len() => Matching::ByIndex,
-            None => {
-                rows.push(row(
-                    None,
-                    Some(format!(
-                        "{} points but the ground truth has {}: not painted on the same reconstruction",
-                        pred.len(),
-                        gt.len()
-                    )),
-                    None,
-                ));
-                continue;
-            }
-        };
-        let pred_source = match args.pred_labels {
-            Some(s) => source(s),
-            None if own_model.is_some() => LabelSource::CosineColor,
-            None => LabelSource::ExactColor,
-        };
-        let options = ScoreOptions {
-            mode,
-            matching,
-            paper: paper_config(args),
-            pred_source,
-        };
-        let scored = score_clouds(&gt, &pred, &options, &table)
-            .with_context(|| format!("scoring {method}"))?;
-        let report = EvalReport::new(
-            mode,
-            pred_path.display().to_string(),
-            gt_path.display().to_string(),
-            scored.scores,
-            scored.coverage,
-        );
-        let dir = results.join(method);
-        write_bytes_atomic(&dir.join("eval.json"), (report.to_json() + "\n").as_bytes())?;
-        save_png(
-            &dir.join("eval.png"),
-            &report_chart(scored.matrix.as_ref(), &report.classes, report.miou, &table),
-        )?;
-        rows.push(row(Some(report), None, note));
-    }
-    if rows.iter().all(|r| r.report.is_none()) {
-        let why: Vec<String> = rows
-            .iter()
-            .filter_map(|r| r.missing.clone().map(|m| format!("{}: {m}", r.method)))
-            .collect();
-        bail!(
-            "{}: no method could be scored\n{}",
-            tour.display(),
-            why.join("\n")
-        );
-    }
-    let table1 = Table1::new(rows);
-    std::fs::create_dir_all(&results).with_context(|| format!("creating {}", results.display()))?;
-    write_bytes_atomic(&results.join("table1.md"), table1.to_markdown().as_bytes())?;
-    write_bytes_atomic(&results.join("table1.csv"), table1.to_csv().as_bytes())?;
-    write_bytes_atomic(
-        &results.join("table1.json"),
-        (table1.to_json() + "\n").as_bytes(),
-    )?;
+    let options = TourEvalOptions {
+        mode: mode(args.mode),
+        paper: paper_config(args),
+        pred_labels: args.pred_labels.map(source),
+        transfer_fraction: args.tour_transfer,
+        gt_is_nyu40: args.gt_mapping == MappingArg::Nyu40,
+    };
+    let table1 = evaluate_tour(tour, &options, &table)?;
     let text = match args.format {
         FormatArg::Md => table1.to_markdown(),
         FormatArg::Csv => table1.to_csv(),
         FormatArg::Json => table1.to_json() + "\n",
     };
     emit(args, &text)?;
-    eprintln!("wrote {}/table1.{{md,csv,json}}", results.display());
+    eprintln!(
+        "wrote {}/table1.{{md,csv,json}}",
+        tour.join("results").display()
+    );
     Ok(())
 }

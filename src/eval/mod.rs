@@ -1,6 +1,6 @@
 //! Evaluation of a labelling against ground truth: confusion matrices (full and incremental, for
 //! live IoU), standard and paper IoU, Sim(3) alignment and label transfer between reconstructions,
-//! reports (Table 1) and PNG charts. Headless: the GUI panels read these types, nothing here draws UI.
+//! reports and Table 1 of a tour, and PNG charts. Headless: the GUI panels read these types, nothing here draws UI.
 
 pub mod align;
 pub mod color;
@@ -10,6 +10,7 @@ pub mod paper;
 pub mod plot;
 pub mod report;
 pub mod score;
+pub mod tour;
 pub mod transfer;
 
 use std::path::PathBuf;

@@ -131,6 +131,21 @@ pub enum DialogPurpose {
     ExportCsv,
     ExportTable,
     ExportCounts,
+    /// A tour folder to score (Table 1).
+    Table1Tour,
+}
+
+/// Table 1 of a tour in the evaluation window.
+pub enum Table1View {
+    Running {
+        tour: PathBuf,
+        rx: Receiver<Result<crate::eval::Table1, String>>,
+    },
+    Done {
+        tour: PathBuf,
+        table: crate::eval::Table1,
+    },
+    Failed(String),
 }
 
 /// The app state.
@@ -151,6 +166,7 @@ pub struct TourlabelApp {
     pub hover: Option<HoverInfo>,
     pub palette_search: String,
     pub show_evaluation: bool,
+    pub table1: Option<Table1View>,
     next_id: u64,
     pub(crate) moving_until: f64,
     fitted_once: bool,
@@ -224,6 +240,7 @@ impl TourlabelApp {
             hover: None,
             palette_search: String::new(),
             show_evaluation: false,
+            table1: None,
             next_id: 1,
             moving_until: 0.0,
             fitted_once: false,
@@ -484,6 +501,10 @@ impl TourlabelApp {
         std::thread::spawn(move || {
             let d = rfd::FileDialog::new();
             let picked = match purpose {
+                DialogPurpose::Table1Tour => d
+                    .set_title("Score a tour (Table 1)")
+                    .pick_folder()
+                    .map(|f| vec![f]),
                 DialogPurpose::Open if folder => d
                     .set_title("Open a COLMAP model folder")
                     .pick_folder()
@@ -542,6 +563,10 @@ impl TourlabelApp {
             self.open(LoadSource::Path(path), ctx);
             return;
         }
+        if purpose == DialogPurpose::Table1Tour {
+            self.evaluate_tour(path, ctx);
+            return;
+        }
         let table = self.table.clone();
         let Some(layer) = self.selected_layer_mut() else {
             return;
@@ -581,7 +606,7 @@ impl TourlabelApp {
             DialogPurpose::ExportCounts => write_label_counts(&path, &gt, &rows)
                 .map_err(Into::into)
                 .map(|_| format!("exported {}", path.display())),
-            DialogPurpose::Open => Ok(String::new()),
+            DialogPurpose::Open | DialogPurpose::Table1Tour => Ok(String::new()),
         };
         if purpose == DialogPurpose::ImportPrediction && result.is_ok() {
             layer.color_mode = ColorMode::Label;
@@ -590,6 +615,53 @@ impl TourlabelApp {
             self.messages.push(text);
         }
         self.tools.invalidate();
+    }
+
+    /// Score a tour's four methods (Table 1) on a background thread; the evaluation window
+    /// shows the table when it is done.
+    pub fn evaluate_tour(&mut self, tour: PathBuf, ctx: &egui::Context) {
+        let (tx, rx) = channel();
+        let dir = tour.clone();
+        let ctx = ctx.clone();
+        std::thread::spawn(move || {
+            let table = crate::tour::Tour::open(&dir)
+                .and_then(|t| t.label_table())
+                .map(|(t, _)| t)
+                .unwrap_or_else(|_| LabelTable::builtin());
+            let result = crate::eval::tour::evaluate_tour(
+                &dir,
+                &crate::eval::tour::TourEvalOptions::default(),
+                &table,
+            )
+            .map_err(|e| e.to_string());
+            let _ = tx.send(result);
+            ctx.request_repaint();
+        });
+        self.table1 = Some(Table1View::Running { tour, rx });
+        self.show_evaluation = true;
+    }
+
+    /// True while a tour is being scored.
+    pub fn table1_running(&self) -> bool {
+        matches!(self.table1, Some(Table1View::Running { .. }))
+    }
+
+    pub(crate) fn poll_table1(&mut self) {
+        if let Some(Table1View::Running { tour, rx }) = &self.table1 {
+            match rx.try_recv() {
+                Ok(Ok(table)) => {
+                    self.table1 = Some(Table1View::Done {
+                        tour: tour.clone(),
+                        table,
+                    })
+                }
+                Ok(Err(e)) => self.table1 = Some(Table1View::Failed(e)),
+                Err(std::sync::mpsc::TryRecvError::Empty) => {}
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    self.table1 = Some(Table1View::Failed("scoring stopped unexpectedly".into()))
+                }
+            }
+        }
     }
 
     /// Upload the labels changed since the last frame to the GPU.
@@ -606,6 +678,7 @@ impl TourlabelApp {
         let ctx = ui.ctx().clone();
         self.poll_jobs();
         self.poll_dialog(&ctx);
+        self.poll_table1();
         let dropped: Vec<PathBuf> = ctx.input(|i| {
             i.raw
                 .dropped_files
@@ -646,7 +719,7 @@ impl TourlabelApp {
         self.recovery_window(&ctx);
         self.evaluation_window(&ctx);
         self.upload_label_changes();
-        if self.is_loading() || self.dialog_open() {
+        if self.is_loading() || self.dialog_open() || self.table1_running() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
     }

@@ -1,0 +1,323 @@
+//! Table 1 of a tour: score the four methods' results against the tour's painted ground truth
+//! (aligning the methods that made their own reconstruction), write per-method reports and
+//! charts and the table in Markdown, CSV and JSON. Used by `tourlabel eval TOUR` and the GUI.
+
+use std::path::{Path, PathBuf};
+
+use super::plot::{report_chart, save_png};
+use super::report::Table1Row;
+use super::{
+    align_reconstructions, score_clouds, EvalError, EvalMode, EvalReport, LabelSource, Matching,
+    PaperConfig, Proximity, RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
+};
+use crate::io::atomic::write_bytes_atomic;
+use crate::io::label_file::{read_label_file, LabelFileKind};
+use crate::io::label_files::{read_sidecar, sidecar_path};
+use crate::labels::LabelTable;
+use crate::scene::{PointCloud, Reconstruction};
+
+/// Errors of scoring a tour or reading a labelled cloud.
+#[derive(Debug, thiserror::Error)]
+pub enum TourEvalError {
+    #[error("{}: {reason}", path.display())]
+    Input { path: PathBuf, reason: String },
+    #[error("{}: no ground truth (labels/ground_truth.ply, .label, .txt or .labels); paint one first", tour.display())]
+    NoGroundTruth { tour: PathBuf },
+    #[error("{method}: {source}")]
+    Scoring {
+        method: String,
+        #[source]
+        source: EvalError,
+    },
+    #[error("{}: no method could be scored\n{why}", tour.display())]
+    NothingScored { tour: PathBuf, why: String },
+}
+
+fn input(path: &Path, reason: impl std::fmt::Display) -> TourEvalError {
+    TourEvalError::Input {
+        path: path.to_path_buf(),
+        reason: reason.to_string(),
+    }
+}
+
+/// How a tour is scored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TourEvalOptions {
+    pub mode: EvalMode,
+    pub paper: PaperConfig,
+    /// Where the predictions' labels come from (default: exact colour for `*-bp`, cosine colour
+    /// for `*-colmap`).
+    pub pred_labels: Option<LabelSource>,
+    /// Transfer threshold (fraction of the ground-truth diagonal) for methods with their own
+    /// reconstruction.
+    pub transfer_fraction: f64,
+    /// The ground truth's label ids are NYU40 ids (ScanNet) to map with the table.
+    pub gt_is_nyu40: bool,
+}
+
+impl Default for TourEvalOptions {
+    fn default() -> Self {
+        TourEvalOptions {
+            mode: EvalMode::Standard,
+            paper: PaperConfig::default(),
+            pred_labels: None,
+            transfer_fraction: super::transfer::DEFAULT_TRANSFER_FRACTION,
+            gt_is_nyu40: false,
+        }
+    }
+}
+
+/// Whether a path is a painting sidecar (`<cloud>.labels`, `labels.tourlabel`).
+fn is_sidecar(path: &Path) -> bool {
+    matches!(
+        path.extension().and_then(|e| e.to_str()),
+        Some("labels" | "tourlabel")
+    )
+}
+
+/// A PLY, or a label file (KITTI, text, sidecar) as a cloud with labels and no positions. A PLY
+/// with a painting sidecar beside it takes its labels from the sidecar (where painting saves).
+pub fn load_labelled_cloud(path: &Path) -> Result<PointCloud, TourEvalError> {
+    if is_sidecar(path) {
+        let sidecar = read_sidecar(path).map_err(|e| input(path, e))?;
+        return Ok(PointCloud {
+            labels: Some(sidecar.labels),
+            ..PointCloud::default()
+        });
+    }
+    if LabelFileKind::of(path).is_some() {
+        let labels = read_label_file(path).map_err(|e| input(path, e))?;
+        return Ok(PointCloud {
+            labels: Some(labels),
+            ..PointCloud::default()
+        });
+    }
+    let mut cloud = crate::io::ply::read_ply_path(path).map_err(|e| input(path, e))?;
+    let sidecar = sidecar_path(path);
+    if sidecar.is_file() {
+        let saved = read_sidecar(&sidecar).map_err(|e| input(&sidecar, e))?;
+        if saved.labels.len() != cloud.len() {
+            return Err(input(
+                &sidecar,
+                format!(
+                    "has {} labels but {} has {} points",
+                    saved.labels.len(),
+                    path.display(),
+                    cloud.len()
+                ),
+            ));
+        }
+        cloud.labels = Some(saved.labels);
+    }
+    Ok(cloud)
+}
+
+/// The tour's painted ground truth: labels/ground_truth.ply, or a label file there whose points
+/// are those of colmap/original.
+pub fn tour_ground_truth(tour: &Path) -> Result<(PointCloud, PathBuf), TourEvalError> {
+    let dir = tour.join("labels");
+    let ply = dir.join("ground_truth.ply");
+    if ply.is_file() {
+        return Ok((load_labelled_cloud(&ply)?, ply));
+    }
+    for ext in ["label", "txt", "labels"] {
+        let p = dir.join(format!("ground_truth.{ext}"));
+        if p.is_file() {
+            let labels = load_labelled_cloud(&p)?.labels.unwrap_or_default();
+            let model = find_model(&tour.join("colmap").join("original"))?.ok_or_else(|| {
+                input(
+                    &p,
+                    "a label file needs the points of colmap/original, which has no model",
+                )
+            })?;
+            let mut cloud = model.to_point_cloud();
+            if cloud.len() != labels.len() {
+                return Err(input(
+                    &p,
+                    format!(
+                        "has {} labels but colmap/original has {} points",
+                        labels.len(),
+                        cloud.len()
+                    ),
+                ));
+            }
+            cloud.labels = Some(labels);
+            return Ok((cloud, p));
+        }
+    }
+    Err(TourEvalError::NoGroundTruth {
+        tour: tour.to_path_buf(),
+    })
+}
+
+/// The COLMAP model under a reconstruction folder: `sparse/` itself or the `sparse/N` with the
+/// most registered images. `None` when there is none.
+pub fn find_model(dir: &Path) -> Result<Option<Reconstruction>, TourEvalError> {
+    let sparse = dir.join("sparse");
+    let mut candidates = vec![sparse.clone(), dir.to_path_buf()];
+    if let Ok(entries) = std::fs::read_dir(&sparse) {
+        let mut subs: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| p.is_dir())
+            .collect();
+        subs.sort();
+        candidates.extend(subs);
+    }
+    let mut best: Option<Reconstruction> = None;
+    for c in candidates {
+        if !(c.join("images.bin").is_file() || c.join("images.txt").is_file()) {
+            continue;
+        }
+        let model = crate::io::colmap::read_model(&c).map_err(|e| input(&c, e))?;
+        if best
+            .as_ref()
+            .is_none_or(|b| model.images.len() > b.images.len())
+        {
+            best = Some(model);
+        }
+    }
+    Ok(best)
+}
+
+/// Score every method of the tour; writes results/<method>/eval.{json,png} and
+/// results/table1.{md,csv,json}. Methods without results are rows with the reason.
+pub fn evaluate_tour(
+    tour: &Path,
+    options: &TourEvalOptions,
+    table: &LabelTable,
+) -> Result<Table1, TourEvalError> {
+    let (mut gt, gt_path) = tour_ground_truth(tour)?;
+    if options.gt_is_nyu40 {
+        if let Some(labels) = &mut gt.labels {
+            for l in labels.iter_mut() {
+                *l = table.nyu40_to_final(*l);
+            }
+        }
+    }
+    let results = tour.join("results");
+    let gt_model = find_model(&tour.join("colmap").join("original"))?;
+    let mut rows = Vec::new();
+    for method in TABLE1_METHODS {
+        let pred_path = results.join(method).join(format!("{method}.ply"));
+        let row =
+            |report: Option<EvalReport>, missing: Option<String>, note: Option<String>| Table1Row {
+                method: method.to_string(),
+                report,
+                missing,
+                note,
+            };
+        if !pred_path.is_file() {
+            rows.push(row(None, Some(format!("no {}", pred_path.display())), None));
+            continue;
+        }
+        let pred = crate::io::ply::read_ply_path(&pred_path).map_err(|e| input(&pred_path, e))?;
+        let own_model = method.strip_suffix("-colmap");
+        let mut note = None;
+        let matching = match own_model {
+            Some(seg) => {
+                let pred_model = find_model(&tour.join("colmap").join(format!("overlay-{seg}")))?;
+                match (&gt_model, pred_model) {
+                    (Some(g), Some(p)) => {
+                        let fit = align_reconstructions(g, &p, &RansacConfig::default()).map_err(
+                            |source| TourEvalError::Scoring {
+                                method: format!(
+                                    "{method}: aligning colmap/overlay-{seg} to colmap/original"
+                                ),
+                                source,
+                            },
+                        )?;
+                        note = Some(format!(
+                            "aligned by Sim(3) on {}/{} camera inliers (rms {:.4}, scale {:.4})",
+                            fit.inliers, fit.correspondences, fit.rms, fit.sim3.scale
+                        ));
+                        Matching::Transfer {
+                            alignment: Some(fit.sim3),
+                            threshold: Proximity::RelativeToDiagonal(options.transfer_fraction),
+                        }
+                    }
+                    _ if pred.len() == gt.len() => Matching::ByIndex,
+                    _ => {
+                        rows.push(row(
+                            None,
+                            Some(format!(
+                                "its own reconstruction cannot be aligned: colmap/original or colmap/overlay-{seg} has no model"
+                            )),
+                            None,
+                        ));
+                        continue;
+                    }
+                }
+            }
+            None if pred.len() == gt.len() => Matching::ByIndex,
+            None => {
+                rows.push(row(
+                    None,
+                    Some(format!(
+                        "{} points but the ground truth has {}: not painted on the same reconstruction",
+                        pred.len(),
+                        gt.len()
+                    )),
+                    None,
+                ));
+                continue;
+            }
+        };
+        let pred_source = match options.pred_labels {
+            Some(s) => s,
+            None if own_model.is_some() => LabelSource::CosineColor,
+            None => LabelSource::ExactColor,
+        };
+        let score_options = ScoreOptions {
+            mode: options.mode,
+            matching,
+            paper: options.paper,
+            pred_source,
+        };
+        let scored = score_clouds(&gt, &pred, &score_options, table).map_err(|source| {
+            TourEvalError::Scoring {
+                method: format!("scoring {method}"),
+                source,
+            }
+        })?;
+        let report = EvalReport::new(
+            options.mode,
+            pred_path.display().to_string(),
+            gt_path.display().to_string(),
+            scored.scores,
+            scored.coverage,
+        );
+        let dir = results.join(method);
+        let json = dir.join("eval.json");
+        write_bytes_atomic(&json, (report.to_json() + "\n").as_bytes())
+            .map_err(|e| input(&json, e))?;
+        let png = dir.join("eval.png");
+        save_png(
+            &png,
+            &report_chart(scored.matrix.as_ref(), &report.classes, report.miou, table),
+        )
+        .map_err(|e| input(&png, e))?;
+        rows.push(row(Some(report), None, note));
+    }
+    if rows.iter().all(|r| r.report.is_none()) {
+        let why: Vec<String> = rows
+            .iter()
+            .filter_map(|r| r.missing.clone().map(|m| format!("{}: {m}", r.method)))
+            .collect();
+        return Err(TourEvalError::NothingScored {
+            tour: tour.to_path_buf(),
+            why: why.join("\n"),
+        });
+    }
+    let table1 = Table1::new(rows);
+    std::fs::create_dir_all(&results).map_err(|e| input(&results, e))?;
+    for (name, text) in [
+        ("table1.md", table1.to_markdown()),
+        ("table1.csv", table1.to_csv()),
+        ("table1.json", table1.to_json() + "\n"),
+    ] {
+        let p = results.join(name);
+        write_bytes_atomic(&p, text.as_bytes()).map_err(|e| input(&p, e))?;
+    }
+    Ok(table1)
+}
