@@ -512,3 +512,98 @@ fn the_evaluation_window_scores_a_tour_as_table_1() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_rectangle_over_an_isolated_label_repaints_only_that_label() {
+    use tourlabel::ui::paint::{Tool, ToolAction};
+    let mut harness = demo_harness();
+    let table = tourlabel::labels::LabelTable::builtin();
+    let (bed, rug) = (1, 11);
+    assert_eq!(table.name(bed), "bed");
+    assert_eq!(table.name(rug), "rug");
+    harness.state_mut().set_tool(Tool::Rect);
+    harness.state_mut().tools.label = rug;
+    harness.state_mut().tools.settings.action = ToolAction::Paint;
+    harness.state_mut().tools.settings.visible_only = false;
+    // Isolate "bed" with the palette's "only" button of its row.
+    {
+        let app = harness.state_mut();
+        let layer = &mut app.layers[0];
+        let mut v = layer.labels.visibility.clone();
+        v.isolate(&[bed], table.max_id());
+        layer.labels.set_visibility(v);
+    }
+    harness.run_steps(2);
+    let before: Vec<u64> = (0..=table.max_id())
+        .map(|l| gt_count(&harness, l))
+        .collect();
+    assert!(before[bed as usize] > 100);
+    // A rectangle over the whole central view.
+    drag(
+        &mut harness,
+        egui::pos2(275.0, 40.0),
+        egui::pos2(490.0, 550.0),
+        6,
+    );
+    harness.run_steps(2);
+    let after: Vec<u64> = (0..=table.max_id())
+        .map(|l| gt_count(&harness, l))
+        .collect();
+    let moved = before[bed as usize] - after[bed as usize];
+    assert!(
+        moved > 100,
+        "bed points under the rectangle were repainted: {moved}"
+    );
+    assert_eq!(after[rug as usize], before[rug as usize] + moved, "as rug");
+    for l in 0..=table.max_id() as usize {
+        if l != bed as usize && l != rug as usize {
+            assert_eq!(after[l], before[l], "hidden label {l} is untouched");
+        }
+    }
+    assert_eq!(
+        harness.state().layers[0].labels.history.entries()[0].name,
+        "rectangle"
+    );
+}
+
+#[test]
+fn region_grow_previews_then_applies_from_the_panel() {
+    use tourlabel::ui::paint::Tool;
+    let mut harness = demo_harness();
+    harness.state_mut().set_tool(Tool::Grow);
+    harness.state_mut().tools.label = 9;
+    harness.run_steps(1);
+    let c = view_centre();
+    harness.hover_at(c);
+    harness.step();
+    harness.drag_at(c);
+    harness.step();
+    harness.drop_at(c);
+    harness.run_steps(2);
+    let preview = harness.state().layers[0]
+        .labels
+        .grow_preview
+        .clone()
+        .expect("a click grows a region preview");
+    assert!(
+        preview.len() > 10,
+        "the region has {} points",
+        preview.len()
+    );
+    assert_eq!(gt_count(&harness, 9), {
+        let l = &harness.state().layers[0].labels.layers;
+        l.count(9)
+    });
+    let before = gt_count(&harness, 9);
+    let already = preview
+        .iter()
+        .filter(|&&i| harness.state().layers[0].labels.layers.ground_truth()[i as usize] == 9)
+        .count() as u64;
+    harness.get_by_label("Apply as painting").click();
+    harness.run_steps(2);
+    assert_eq!(
+        gt_count(&harness, 9),
+        before + preview.len() as u64 - already
+    );
+    assert!(harness.state().layers[0].labels.grow_preview.is_none());
+}

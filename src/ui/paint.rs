@@ -107,7 +107,7 @@ impl Default for ToolSettings {
             brush_radius: 20.0,
             visible_only: true,
             protect_labelled: false,
-            grow_radius_relative: 0.01,
+            grow_radius_relative: 0.03,
             grow_max_color_distance: 40.0,
             grow_max_count: 1_000_000,
         }
@@ -153,7 +153,7 @@ pub enum PaintCommand {
 #[derive(Debug, Clone)]
 enum Gesture {
     Brush { last: Vec2, stroke: StrokeSelection },
-    Rect { start: Pos2 },
+    Rect { start: Pos2, current: Pos2 },
     Lasso { points: Vec<Pos2> },
 }
 
@@ -339,22 +339,25 @@ impl PaintTools {
             }
             Tool::Rect => {
                 if pressed && inside.is_some() && response.hovered() {
-                    self.gesture = inside.map(|start| Gesture::Rect { start });
-                } else if let Some(Gesture::Rect { start }) = self.gesture.clone() {
+                    self.gesture = inside.map(|start| Gesture::Rect {
+                        start,
+                        current: start,
+                    });
+                } else if let Some(Gesture::Rect { start, current }) = &mut self.gesture {
+                    if let Some(p) = pointer {
+                        *current = p;
+                    }
                     if released || !down {
+                        let shape = Shape::Rect {
+                            a: to_px(*start),
+                            b: to_px(*current),
+                        };
                         self.gesture = None;
-                        if let Some(end) = pointer {
-                            let shape = Shape::Rect {
-                                a: to_px(start),
-                                b: to_px(end),
-                            };
-                            let view =
-                                self.projected(&target, view_proj, viewport_px, point_size_px);
-                            out.push(PaintCommand::Shape {
-                                indices: view.select(&shape, mode),
-                                name: "rectangle",
-                            });
-                        }
+                        let view = self.projected(&target, view_proj, viewport_px, point_size_px);
+                        out.push(PaintCommand::Shape {
+                            indices: view.select(&shape, mode),
+                            name: "rectangle",
+                        });
                     }
                 }
             }
@@ -418,12 +421,10 @@ impl PaintTools {
         let stroke = Stroke::new(1.5, colour);
         let shadow = Stroke::new(3.0, Color32::from_black_alpha(160));
         match (&self.gesture, self.settings.tool) {
-            (Some(Gesture::Rect { start }), _) => {
-                if let Some(p) = pointer {
-                    let r = egui::Rect::from_two_pos(*start, p);
-                    painter.rect_stroke(r, 0.0, shadow, egui::StrokeKind::Middle);
-                    painter.rect_stroke(r, 0.0, stroke, egui::StrokeKind::Middle);
-                }
+            (Some(Gesture::Rect { start, current }), _) => {
+                let r = egui::Rect::from_two_pos(*start, pointer.unwrap_or(*current));
+                painter.rect_stroke(r, 0.0, shadow, egui::StrokeKind::Middle);
+                painter.rect_stroke(r, 0.0, stroke, egui::StrokeKind::Middle);
             }
             (Some(Gesture::Lasso { points }), _) => {
                 painter.add(egui::Shape::line(points.clone(), shadow));
