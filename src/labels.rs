@@ -58,12 +58,12 @@ impl AdeClass {
     }
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, serde::Serialize)]
 struct AdeSection {
     classes: Vec<AdeClass>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, serde::Serialize)]
 struct RawTable {
     label: Vec<FinalLabel>,
     ade20k: AdeSection,
@@ -249,11 +249,112 @@ impl LabelTable {
     pub fn keyword_synonyms(&self) -> &BTreeMap<String, Vec<String>> {
         &self.keywords
     }
+
+    /// Map ADE20K class `index` onto final label `label` (`None` or unlabeled: unmapped).
+    pub fn set_ade_final(
+        &mut self,
+        index: u32,
+        label: Option<LabelId>,
+    ) -> Result<(), LabelTableError> {
+        let invalid = |reason: String| LabelTableError::Invalid {
+            path: PathBuf::from("(edited table)"),
+            reason,
+        };
+        let name = match label.filter(|&l| l != UNLABELED) {
+            Some(id) => Some(
+                self.label(id)
+                    .map(|l| l.name.clone())
+                    .ok_or_else(|| invalid(format!("no final label with id {id}")))?,
+            ),
+            None => None,
+        };
+        let class = self
+            .ade20k
+            .iter_mut()
+            .find(|c| c.index == index)
+            .ok_or_else(|| invalid(format!("no ADE20K class {index}")))?;
+        class.final_label = name;
+        if let Some(slot) = self.ade_to_final.get_mut(index as usize) {
+            *slot = label.unwrap_or(UNLABELED);
+        }
+        Ok(())
+    }
+
+    /// Make `keyword` mean the ADE20K classes `classes` (by class name); empty removes the entry.
+    pub fn set_keyword_classes(
+        &mut self,
+        keyword: &str,
+        classes: Vec<String>,
+    ) -> Result<(), LabelTableError> {
+        if let Some(c) = classes
+            .iter()
+            .find(|c| !self.ade20k.iter().any(|a| a.name() == c.as_str()))
+        {
+            return Err(LabelTableError::Invalid {
+                path: PathBuf::from("(edited table)"),
+                reason: format!("keyword {keyword:?} names unknown ADE20K class {c:?}"),
+            });
+        }
+        let keyword = keyword.trim().to_lowercase();
+        if classes.is_empty() {
+            self.keywords.remove(&keyword);
+        } else {
+            self.keywords.insert(keyword, classes);
+        }
+        Ok(())
+    }
+
+    /// The table as TOML text that [`LabelTable::parse`] reads back to an equal table (the
+    /// comments of the built-in file are not kept).
+    pub fn to_toml(&self) -> Result<String, LabelTableError> {
+        let raw = RawTable {
+            label: self.labels.clone(),
+            ade20k: AdeSection {
+                classes: self.ade20k.clone(),
+            },
+            nyu40: self
+                .nyu40_to_final
+                .iter()
+                .map(|(k, v)| (k.to_string(), self.name(*v)))
+                .collect(),
+            keywords: self.keywords.clone(),
+        };
+        let body = toml::to_string(&raw).map_err(|e| LabelTableError::Invalid {
+            path: PathBuf::from("(edited table)"),
+            reason: format!("cannot write as TOML: {e}"),
+        })?;
+        Ok(format!(
+            "# tourlabel label table of this tour (edited in the app; see assets/labels.toml for\n\
+             # the documented built-in table). Keep label ids stable.\n\n{body}"
+        ))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn edited_table_round_trips_through_toml() {
+        let mut t = LabelTable::builtin();
+        let back = LabelTable::parse(&t.to_toml().unwrap(), Path::new("x.toml")).unwrap();
+        assert_eq!(back, t);
+        // wall (ADE 1) onto painting, a new keyword, and one removed
+        t.set_ade_final(1, Some(9)).unwrap();
+        t.set_keyword_classes("Mural", vec!["wall".into()]).unwrap();
+        t.set_keyword_classes("doormat", Vec::new()).unwrap();
+        assert!(t
+            .set_keyword_classes("x", vec!["no such class".into()])
+            .is_err());
+        assert!(t.set_ade_final(1, Some(99)).is_err());
+        let back = LabelTable::parse(&t.to_toml().unwrap(), Path::new("x.toml")).unwrap();
+        assert_eq!(back, t);
+        assert_eq!(back.ade_to_final(1), 9);
+        assert_eq!(back.keyword_synonyms()["mural"], vec!["wall".to_string()]);
+        assert!(!back.keyword_synonyms().contains_key("doormat"));
+        t.set_ade_final(1, None).unwrap();
+        assert_eq!(t.ade_to_final(1), UNLABELED);
+    }
 
     #[test]
     fn builtin_table_has_paper_ids_and_distinct_colours() {

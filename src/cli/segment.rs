@@ -8,9 +8,8 @@ use anyhow::{bail, Context};
 
 use crate::labels::LabelTable;
 use crate::progress::Progress;
-use crate::segment::import::MaskImporter;
+use crate::segment::choice::{SegmenterChoice, SegmenterKind};
 use crate::segment::runner::segment_folder;
-use crate::segment::Segmenter;
 
 /// Arguments of `tourlabel segment`.
 #[derive(clap::Args, Debug, Clone)]
@@ -52,81 +51,20 @@ pub struct SegmentArgs {
     pub name: Option<String>,
 }
 
-/// A segmenter under another name (the cache folder), delegating everything else.
-struct Renamed {
-    inner: Box<dyn Segmenter>,
-    name: String,
-}
-
-impl Segmenter for Renamed {
-    fn name(&self) -> &str {
-        &self.name
+/// The segmenter choice these arguments name.
+pub fn segmenter_choice(args: &SegmentArgs) -> anyhow::Result<SegmenterChoice> {
+    let mut choice =
+        SegmenterChoice::parse(&args.segmenter, args.model.clone(), args.clip_model.clone())?;
+    if let SegmenterKind::ClosedSet {
+        keep_only_keyword_labels,
+        ..
+    } = &mut choice.kind
+    {
+        *keep_only_keyword_labels = args.keep_only_keyword_labels;
     }
-
-    fn settings_hash(&self) -> String {
-        self.inner.settings_hash()
-    }
-
-    fn segment(
-        &mut self,
-        frame: &crate::segment::Frame,
-        vocabulary: &crate::segment::Vocabulary,
-    ) -> Result<crate::segment::Segmentation, crate::segment::SegmentError> {
-        self.inner.segment(frame, vocabulary)
-    }
-}
-
-/// The masks folder name for these arguments (see [`SegmentArgs::name`]).
-fn folder_name(args: &SegmentArgs) -> Option<String> {
-    args.name.clone().or_else(|| match args.segmenter.as_str() {
-        "closed-set" => Some("csail".to_string()),
-        "open-vocab" => Some("ovseg".to_string()),
-        _ => None,
-    })
-}
-
-/// Build the segmenter the arguments name.
-pub fn make_segmenter(
-    args: &SegmentArgs,
-    table: &LabelTable,
-) -> anyhow::Result<Box<dyn Segmenter>> {
-    if let Some(dir) = args.segmenter.strip_prefix("import:") {
-        let dir = PathBuf::from(dir);
-        return Ok(Box::new(MaskImporter::open(&dir, table).with_context(
-            || format!("importing masks from {}", dir.display()),
-        )?));
-    }
-    match args.segmenter.as_str() {
-        #[cfg(feature = "onnx")]
-        "closed-set" => {
-            let Some(model) = &args.model else {
-                bail!("--segmenter closed-set needs --model PATH (a description .toml or an .onnx file)")
-            };
-            let mut s =
-                crate::segment::closed_set::ClosedSetSegmenter::load(model, table, args.threads)?;
-            if args.keep_only_keyword_labels {
-                s.set_keep_only_keyword_labels(true);
-            }
-            Ok(Box::new(s))
-        }
-        #[cfg(feature = "onnx")]
-        "open-vocab" => {
-            let Some(dir) = &args.clip_model else {
-                bail!(
-                    "--segmenter open-vocab needs --clip-model DIR; {}",
-                    crate::segment::open_vocab::HOW_TO_GET_CLIP
-                )
-            };
-            Ok(Box::new(
-                crate::segment::open_vocab::OpenVocabSegmenter::load(dir, table, args.threads)?,
-            ))
-        }
-        #[cfg(not(feature = "onnx"))]
-        "closed-set" | "open-vocab" => {
-            bail!("this tourlabel was built without feature `onnx`; rebuild with --features onnx")
-        }
-        other => bail!("unknown segmenter {other:?}: use closed-set, open-vocab or import:DIR"),
-    }
+    choice.threads = args.threads;
+    choice.name = args.name.clone();
+    Ok(choice)
 }
 
 /// Run `tourlabel segment`.
@@ -149,13 +87,10 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
         .keywords
         .clone()
         .or_else(|| Some(args.tour.join("keywords.json")).filter(|p| p.exists()));
-    let mut segmenter = make_segmenter(args, &table)?;
-    if let Some(name) = folder_name(args) {
-        segmenter = Box::new(Renamed {
-            inner: segmenter,
-            name,
-        });
-    }
+    let choice = segmenter_choice(args)?;
+    let mut segmenter = choice
+        .build(&table)
+        .with_context(|| format!("segmenter {}", args.segmenter))?;
     let progress = Progress::new();
     let tour = args.tour.clone();
     let overlays = args.overlays;

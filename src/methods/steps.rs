@@ -10,7 +10,12 @@ use super::{
     run_backprojection, run_overlay_classification, Approach, Method, MethodError, MethodSummary,
     SegmenterRole,
 };
-use crate::backproject::{load_label_maps, BackprojectSettings, SubtitleFilter};
+use indexmap::IndexMap;
+
+use crate::backproject::{
+    explain_point, load_label_maps, BackprojectSettings, Backprojection, ObservationRecord,
+    SubtitleFilter,
+};
 use crate::classify::ColorClassifier;
 use crate::keywords::KeywordsFile;
 use crate::labels::LabelId;
@@ -18,7 +23,7 @@ use crate::progress::Progress;
 use crate::reconstruct::{
     check_images, read_output, reconstruct, ColmapSettings, ReconstructOutput, StageTiming,
 };
-use crate::scene::Reconstruction;
+use crate::scene::{ImageId, LabelImage, Reconstruction};
 use crate::tour::{InputHasher, StepOutcome, Tour};
 
 /// Which frames a reconstruction is built from.
@@ -175,6 +180,48 @@ fn timed<T>(timings: &mut Vec<StageTiming>, stage: &str, f: impl FnOnce() -> T) 
     r
 }
 
+/// What a back-projection run keeps in memory so a GUI can explain each point's votes.
+#[derive(Debug, Clone)]
+pub struct BackprojectProvenance {
+    pub reconstruction: Reconstruction,
+    pub maps: IndexMap<ImageId, LabelImage>,
+    pub filter: SubtitleFilter,
+    pub settings: BackprojectSettings,
+    pub result: Backprojection,
+    /// Folders that may hold the model's images (by image name), most likely first.
+    pub image_dirs: Vec<PathBuf>,
+}
+
+impl BackprojectProvenance {
+    /// Every observation of the point at `point_index` (points3D order, the order of the result
+    /// PLY), or `None` past the end.
+    pub fn explain(&self, point_index: usize) -> Option<Vec<ObservationRecord>> {
+        let (&id, _) = self.reconstruction.points3d.get_index(point_index)?;
+        explain_point(
+            &self.reconstruction,
+            &self.maps,
+            &self.filter,
+            &self.settings,
+            id,
+        )
+    }
+
+    /// The file of a model image, from the first of [`Self::image_dirs`] that has it.
+    pub fn image_path(&self, name: &str) -> Option<PathBuf> {
+        self.image_dirs
+            .iter()
+            .map(|d| d.join(name))
+            .find(|p| p.is_file())
+    }
+}
+
+/// A finished method: its summary and, for back-projection, the provenance.
+#[derive(Debug, Clone)]
+pub struct MethodRun {
+    pub summary: MethodSummary,
+    pub provenance: Option<BackprojectProvenance>,
+}
+
 /// Run one method on a tour and write results/<method>/. Reconstructions are reused when their
 /// inputs are unchanged (both "-bp" methods share colmap/original, or the tour's own model when
 /// it was made with `--colmap`). Segmentation must already be there (masks/ and overlays/).
@@ -184,6 +231,16 @@ pub fn run_method_in_tour(
     options: &RunOptions,
     progress: &Progress,
 ) -> Result<MethodSummary, MethodError> {
+    run_method_with_provenance(tour, method, options, progress).map(|r| r.summary)
+}
+
+/// [`run_method_in_tour`], also keeping the back-projection's votes and inputs in memory.
+pub fn run_method_with_provenance(
+    tour: &Tour,
+    method: Method,
+    options: &RunOptions,
+    progress: &Progress,
+) -> Result<MethodRun, MethodError> {
     let (table, _) = tour.label_table()?;
     let seg = options
         .segmenters
@@ -243,7 +300,7 @@ pub fn run_method_in_tour(
                     filter_from_keywords(&keywords, &rec, mode)
                 }
             };
-            let (_, summary) = run_backprojection(
+            let (result, summary) = run_backprojection(
                 method.name(),
                 &rec,
                 &model_dir,
@@ -256,7 +313,19 @@ pub fn run_method_in_tour(
                 timings,
                 progress,
             )?;
-            Ok(summary)
+            let mut image_dirs = vec![tour.frames_dir()];
+            image_dirs.extend(tour.config.inputs.frames_dir.clone());
+            Ok(MethodRun {
+                summary,
+                provenance: Some(BackprojectProvenance {
+                    reconstruction: rec,
+                    maps,
+                    filter,
+                    settings: options.backproject.clone(),
+                    result,
+                    image_dirs,
+                }),
+            })
         }
         Approach::ColmapOnOverlays => {
             let overlays = overlays_dir(tour, seg);
@@ -293,7 +362,10 @@ pub fn run_method_in_tour(
                 timings,
                 progress,
             )?;
-            Ok(summary)
+            Ok(MethodRun {
+                summary,
+                provenance: None,
+            })
         }
     }
 }

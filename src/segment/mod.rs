@@ -3,6 +3,7 @@
 //! segmenters (closed-set ADE20K, open-vocabulary CLIP) need feature `onnx`; nothing else here does.
 
 pub mod bpe;
+pub mod choice;
 pub mod clip;
 pub mod description;
 pub mod import;
@@ -53,6 +54,8 @@ pub enum SegmentError {
     Mask { path: PathBuf, reason: String },
     #[error("frame {frame}: {reason}")]
     Frame { frame: String, reason: String },
+    #[error("segmenter: {0}")]
+    Choice(String),
     #[error(transparent)]
     Cancelled(#[from] crate::progress::Cancelled),
 }
