@@ -11,6 +11,7 @@ use glam::Vec2 as GVec2;
 
 use super::bridge::{LayerId, ViewCallback, ViewId, ViewerGpu};
 use super::loader::{JobPoll, LoadJob, LoadSource, Loaded};
+use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
 use crate::labels::{LabelId, LabelTable};
 use crate::render::picking::{pick_point, Pick};
 use crate::render::{
@@ -110,6 +111,7 @@ pub struct TourlabelApp {
     fitted_once: bool,
     dialog: Option<Receiver<Vec<PathBuf>>>,
     last_hover_query: Option<(GVec2, glam::Mat4)>,
+    pub pipeline: PipelinePanel, // pipeline panels
 }
 
 /// Label counts per id up to `max_id`.
@@ -165,6 +167,7 @@ impl TourlabelApp {
             fitted_once: false,
             dialog: None,
             last_hover_query: None,
+            pipeline: PipelinePanel::default(), // pipeline panels
         };
         let sources = if sources.is_empty() {
             vec![LoadSource::Demo]
@@ -201,6 +204,13 @@ impl TourlabelApp {
 
     /// Start loading a source in the background.
     pub fn open(&mut self, source: LoadSource, ctx: &egui::Context) {
+        // pipeline panels: a tour folder opens in the pipeline panel
+        if let LoadSource::Path(p) = &source {
+            if super::pipeline::is_tour_dir(p) {
+                self.pipeline.open_tour(p);
+                return;
+            }
+        }
         if let LoadSource::Path(p) = &source {
             self.settings.recent.retain(|r| r != p);
             self.settings.recent.insert(0, p.clone());
@@ -390,6 +400,19 @@ impl TourlabelApp {
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.view_3d(ui));
+        // pipeline panels: the tour pipeline window; its results open as layers
+        for event in self.pipeline.show(&ctx) {
+            let PipelineEvent::OpenLayer(path) = event;
+            let source = LoadSource::Path(path);
+            let old: Vec<LayerId> = self
+                .layers
+                .iter()
+                .filter(|l| l.source == source)
+                .map(|l| l.id)
+                .collect();
+            old.into_iter().for_each(|id| self.remove_layer(id));
+            self.open(source, &ctx);
+        }
         if self.is_loading() || self.dialog.is_some() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
@@ -427,6 +450,7 @@ impl TourlabelApp {
                     ctx.send_viewport_cmd(egui::ViewportCommand::Close);
                 }
             });
+            ui.menu_button("Tour", |ui| self.pipeline.menu(ui)); // pipeline panels
             ui.menu_button("View", |ui| {
                 ui.menu_button("Up axis", |ui| {
                     for up in UpAxis::ALL {
@@ -758,6 +782,18 @@ impl TourlabelApp {
             );
         }
         self.update_hover(ui, &response, rect, &view, point_size, moving);
+        // pipeline panels: a click (no drag) on a point shows its vote provenance
+        if let Some((source, index)) =
+            self.hover
+                .as_ref()
+                .filter(|_| response.clicked())
+                .and_then(|h| {
+                    let layer = self.layers.iter().find(|l| l.id == h.layer)?;
+                    Some((layer.source.clone(), h.pick.index))
+                })
+        {
+            self.pipeline.point_clicked(&source, index);
+        }
         if let Some(h) = self.hover.clone() {
             response.on_hover_ui_at_pointer(|ui| self.hover_tooltip(ui, &h));
         }

@@ -4,12 +4,14 @@
 pub mod app;
 pub mod bridge;
 pub mod loader;
+pub mod pipeline;
 
 use std::path::PathBuf;
 
 pub use app::{TourlabelApp, ViewerSettings};
 
-/// Open the viewer window on `paths` (PLY files; the demo room when empty). Blocks until the
+/// Open the viewer window on `paths` (PLY files, COLMAP model folders, tour folders; the demo
+/// room when empty). Blocks until the
 /// window closes.
 pub fn run_app(paths: Vec<PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {

@@ -1,0 +1,458 @@
+//! The Methods tab: pick the paper's methods (csail-colmap, csail-bp, ovseg-colmap, ovseg-bp),
+//! run them in the background (per-stage progress, cancel); each result opens as a layer. For
+//! back-projection results the votes stay in memory: clicking a point lists its observations
+//! (image, pixel, label) with a crop of the image around the pixel.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{channel, Receiver};
+use std::sync::Arc;
+
+use egui::{Color32, RichText};
+
+use super::{chip, JobDone, PipelinePanel};
+use crate::backproject::{BackprojectSettings, ObservationRecord};
+use crate::labels::LabelId;
+use crate::methods::steps::{
+    run_method_with_provenance, tour_colmap_settings, BackprojectProvenance, FilterMode, RunOptions,
+};
+use crate::methods::{Approach, Method, MethodSummary, SegmenterRole};
+use crate::ui::loader::LoadSource;
+
+/// Half the side of the crop around an observation's pixel (image pixels).
+const CROP_HALF: i64 = 24;
+/// Shown size of a crop (points).
+const CROP_SHOWN: f32 = 96.0;
+/// Observations with a crop (the list shows all).
+const MAX_CROPS: usize = 48;
+
+/// One finished method.
+pub struct MethodDone {
+    pub method: Method,
+    /// results/<method>/<method>.ply
+    pub ply: PathBuf,
+    pub summary: MethodSummary,
+    pub provenance: Option<Arc<BackprojectProvenance>>,
+}
+
+/// The vote provenance of the clicked point.
+pub struct PointProvenance {
+    pub method: String,
+    pub point_index: usize,
+    pub label: LabelId,
+    /// (label, votes), most first.
+    pub votes: Vec<(LabelId, u32)>,
+    pub observations: Vec<ObservationRecord>,
+    crops: Vec<Option<egui::TextureHandle>>,
+    crop_rx: Option<Receiver<(usize, egui::ColorImage)>>,
+}
+
+impl PointProvenance {
+    /// How many observations have their crop loaded.
+    pub fn crops_loaded(&self) -> usize {
+        self.crops.iter().filter(|c| c.is_some()).count()
+    }
+}
+
+/// State of the Methods tab.
+pub struct MethodsTab {
+    /// Which of [`Method::ALL`] to run.
+    pub selected: [bool; 4],
+    pub filter: FilterMode,
+    pub min_votes: u32,
+    pub count_unlabeled: bool,
+    /// Folder names under masks/ and overlays/ of the two roles.
+    pub csail_segmenter: String,
+    pub ovseg_segmenter: String,
+    pub results: Vec<MethodDone>,
+    pub point: Option<PointProvenance>,
+}
+
+impl Default for MethodsTab {
+    fn default() -> Self {
+        MethodsTab {
+            selected: [false, true, false, false],
+            filter: FilterMode::Frame,
+            min_votes: 1,
+            count_unlabeled: true,
+            csail_segmenter: SegmenterRole::Csail.dir_name().into(),
+            ovseg_segmenter: SegmenterRole::Ovseg.dir_name().into(),
+            results: Vec::new(),
+            point: None,
+        }
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    a == b
+        || matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+}
+
+/// A crop of `image` around pixel `xy` (COLMAP convention: pixel centres at +0.5), padded with
+/// black at the borders, the centre pixel's outline marked in red.
+fn crop_around(image: &image::RgbImage, xy: [f64; 2]) -> egui::ColorImage {
+    let side = (2 * CROP_HALF + 1) as usize;
+    let (cx, cy) = (xy[0].floor() as i64, xy[1].floor() as i64);
+    let mut rgb = vec![0u8; side * side * 3];
+    for dy in -CROP_HALF..=CROP_HALF {
+        for dx in -CROP_HALF..=CROP_HALF {
+            let (x, y) = (cx + dx, cy + dy);
+            let inside = x >= 0 && y >= 0 && x < image.width() as i64 && y < image.height() as i64;
+            let ring = dx.abs().max(dy.abs()) == 2;
+            let p = if ring {
+                [255, 0, 0]
+            } else if inside {
+                image.get_pixel(x as u32, y as u32).0
+            } else {
+                [0, 0, 0]
+            };
+            let i = ((dy + CROP_HALF) as usize * side + (dx + CROP_HALF) as usize) * 3;
+            rgb[i..i + 3].copy_from_slice(&p);
+        }
+    }
+    egui::ColorImage::from_rgb([side, side], &rgb)
+}
+
+impl MethodsTab {
+    pub(super) fn finished(&mut self, done: MethodDone) {
+        self.results.retain(|r| r.method != done.method);
+        self.results.push(done);
+        self.results.sort_by_key(|r| r.method);
+    }
+
+    /// Explain point `point_index` of the layer from `source`; false when it is no
+    /// back-projection result of this panel.
+    pub(super) fn point_clicked(&mut self, source: &LoadSource, point_index: usize) -> bool {
+        let LoadSource::Path(path) = source else {
+            return false;
+        };
+        let Some((done, prov)) = self.results.iter().find_map(|r| {
+            r.provenance
+                .as_ref()
+                .filter(|_| same_file(&r.ply, path))
+                .map(|p| (r, p.clone()))
+        }) else {
+            return false;
+        };
+        let Some(observations) = prov.explain(point_index) else {
+            return false;
+        };
+        let votes = prov
+            .result
+            .votes
+            .get(point_index)
+            .map(|v| {
+                let mut v = v.votes.clone();
+                v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+                v
+            })
+            .unwrap_or_default();
+        let label = prov.result.labels.get(point_index).copied().unwrap_or(0);
+        let (tx, rx) = channel();
+        let jobs: Vec<(usize, String, [f64; 2])> = observations
+            .iter()
+            .enumerate()
+            .take(MAX_CROPS)
+            .filter_map(|(i, o)| o.xy.map(|xy| (i, o.image_name.clone(), xy)))
+            .collect();
+        let prov_for_thread = prov.clone();
+        std::thread::spawn(move || {
+            let mut decoded: HashMap<String, Option<image::RgbImage>> = HashMap::new();
+            for (i, name, xy) in jobs {
+                let img = decoded.entry(name.clone()).or_insert_with(|| {
+                    prov_for_thread
+                        .image_path(&name)
+                        .and_then(|p| crate::segment::labelmap::read_frame(&p).ok())
+                });
+                if let Some(img) = img {
+                    if tx.send((i, crop_around(img, xy))).is_err() {
+                        return;
+                    }
+                }
+            }
+        });
+        self.point = Some(PointProvenance {
+            method: done.method.name().to_string(),
+            point_index,
+            label,
+            votes,
+            crops: vec![None; observations.len()],
+            observations,
+            crop_rx: Some(rx),
+        });
+        true
+    }
+
+    /// Turn finished crops into textures.
+    pub(super) fn poll(&mut self, ctx: &egui::Context) {
+        let Some(p) = &mut self.point else {
+            return;
+        };
+        let Some(rx) = &p.crop_rx else {
+            return;
+        };
+        let mut any = false;
+        loop {
+            match rx.try_recv() {
+                Ok((i, img)) => {
+                    any = true;
+                    if let Some(slot) = p.crops.get_mut(i) {
+                        *slot = Some(ctx.load_texture(
+                            format!("observation crop {i}"),
+                            img,
+                            egui::TextureOptions::NEAREST,
+                        ));
+                    }
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => {
+                    ctx.request_repaint_after(std::time::Duration::from_millis(50));
+                    break;
+                }
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    p.crop_rx = None;
+                    break;
+                }
+            }
+        }
+        if any {
+            ctx.request_repaint();
+        }
+    }
+
+    fn options(&self) -> RunOptions {
+        RunOptions {
+            segmenters: [
+                (SegmenterRole::Csail, self.csail_segmenter.clone()),
+                (SegmenterRole::Ovseg, self.ovseg_segmenter.clone()),
+            ]
+            .into_iter()
+            .collect(),
+            filter: self.filter,
+            backproject: BackprojectSettings {
+                min_votes: self.min_votes,
+                count_unlabeled: self.count_unlabeled,
+            },
+            classifier: Default::default(),
+            colmap: Default::default(),
+        }
+    }
+}
+
+fn start_run(panel: &mut PipelinePanel, ctx: &egui::Context) {
+    let Some(data) = &panel.data else {
+        return;
+    };
+    let tour = data.tour.clone();
+    let methods: Vec<Method> = Method::ALL
+        .iter()
+        .zip(panel.methods.selected)
+        .filter(|(_, on)| *on)
+        .map(|(m, _)| *m)
+        .collect();
+    if methods.is_empty() {
+        panel.messages.push("pick at least one method".into());
+        return;
+    }
+    let mut options = panel.methods.options();
+    panel.start_job(ctx, "Methods", move |p, tx| {
+        options.colmap = tour_colmap_settings(&tour)?;
+        for method in methods {
+            p.check()?;
+            match run_method_with_provenance(&tour, method, &options, p) {
+                Ok(run) => {
+                    let (ply, _, _) = crate::methods::result_paths(
+                        &tour.results_dir().join(method.name()),
+                        method.name(),
+                    );
+                    let _ = tx.send(Ok(JobDone::Method(Box::new(MethodDone {
+                        method,
+                        ply,
+                        summary: run.summary,
+                        provenance: run.provenance.map(Arc::new),
+                    }))));
+                }
+                Err(e) => {
+                    let _ = tx.send(Err(format!("{}: {e}", method.name())));
+                }
+            }
+        }
+        Ok(())
+    });
+}
+
+pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
+    let ctx = ui.ctx().clone();
+    let busy = panel.is_busy();
+    let m = &mut panel.methods;
+    ui.horizontal_wrapped(|ui| {
+        ui.label("Methods:");
+        for (i, method) in Method::ALL.iter().enumerate() {
+            let hint = match method.approach {
+                Approach::Backprojection => {
+                    "back-project the masks onto the COLMAP model of the frames"
+                }
+                Approach::ColmapOnOverlays => {
+                    "COLMAP on the overlay frames, then classify point colours"
+                }
+            };
+            ui.checkbox(&mut m.selected[i], method.name())
+                .on_hover_text(hint);
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        ui.label("subtitle filter:");
+        ui.radio_value(&mut m.filter, FilterMode::Frame, "frame");
+        ui.radio_value(&mut m.filter, FilterMode::Video, "video");
+        ui.radio_value(&mut m.filter, FilterMode::None, "none");
+        ui.add(
+            egui::DragValue::new(&mut m.min_votes)
+                .range(1..=100)
+                .prefix("min votes "),
+        );
+        ui.checkbox(&mut m.count_unlabeled, "unlabeled pixels vote");
+    });
+    ui.horizontal(|ui| {
+        ui.label("masks: csail role");
+        ui.add(egui::TextEdit::singleline(&mut m.csail_segmenter).desired_width(110.0));
+        ui.label("ovseg role");
+        ui.add(egui::TextEdit::singleline(&mut m.ovseg_segmenter).desired_width(110.0));
+    });
+    if ui
+        .add_enabled(!busy, egui::Button::new("Run methods"))
+        .clicked()
+    {
+        start_run(panel, &ctx);
+    }
+    provenance(panel, ui);
+    results(panel, ui);
+}
+
+fn results(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
+    let Some(data) = &panel.data else {
+        return;
+    };
+    let table = &data.table;
+    let m = &mut panel.methods;
+    let mut reopen = None;
+    if !m.results.is_empty() {
+        ui.separator();
+        ui.label(RichText::new("Results").strong());
+        for r in &m.results {
+            ui.horizontal_wrapped(|ui| {
+                let labelled: usize = r
+                    .summary
+                    .label_counts
+                    .iter()
+                    .filter(|(n, _)| n.as_str() != "unlabeled")
+                    .map(|(_, n)| n)
+                    .sum();
+                ui.label(
+                    RichText::new(format!(
+                        "{}: {} points, {labelled} labelled",
+                        r.method.name(),
+                        r.summary.points
+                    ))
+                    .strong(),
+                );
+                for (name, n) in r.summary.label_counts.iter().filter(|(_, n)| **n > 0) {
+                    let id = table.label_by_name(name).map_or(0, |l| l.id);
+                    chip(
+                        ui,
+                        format!("{name} {n}"),
+                        PipelinePanel::label_color(table, id),
+                    );
+                }
+                if ui.small_button("show layer").clicked() {
+                    reopen = Some(r.ply.clone());
+                }
+            });
+            if r.provenance.is_some() {
+                ui.label(
+                    RichText::new("click a point of this layer in the 3D view for its votes")
+                        .small()
+                        .weak(),
+                );
+            }
+        }
+    }
+    if let Some(p) = reopen {
+        panel.events.push(super::PipelineEvent::OpenLayer(p));
+    }
+}
+
+fn provenance(panel: &PipelinePanel, ui: &mut egui::Ui) {
+    let Some(data) = &panel.data else {
+        return;
+    };
+    let table = &data.table;
+    let Some(p) = &panel.methods.point else {
+        return;
+    };
+    ui.separator();
+    ui.horizontal_wrapped(|ui| {
+        ui.label(RichText::new(format!("Point {} of {}:", p.point_index, p.method)).strong());
+        chip(
+            ui,
+            table.name(p.label),
+            PipelinePanel::label_color(table, p.label),
+        );
+        ui.label("votes:");
+        for (l, n) in &p.votes {
+            chip(
+                ui,
+                format!("{} {n}", table.name(*l)),
+                PipelinePanel::label_color(table, *l),
+            );
+        }
+    });
+    ui.label(format!("{} observations", p.observations.len()));
+    egui::Grid::new("observations")
+        .striped(true)
+        .num_columns(5)
+        .show(ui, |ui| {
+            ui.label("crop");
+            ui.label("image");
+            ui.label("pixel");
+            ui.label("label");
+            ui.label("vote");
+            ui.end_row();
+            for (i, o) in p.observations.iter().enumerate() {
+                match p.crops.get(i).and_then(|c| c.as_ref()) {
+                    Some(t) => {
+                        ui.add(
+                            egui::Image::from_texture(t)
+                                .fit_to_exact_size(egui::vec2(CROP_SHOWN, CROP_SHOWN)),
+                        );
+                    }
+                    None => {
+                        ui.label("-");
+                    }
+                }
+                ui.label(&o.image_name);
+                ui.label(match (o.map_pixel, o.xy) {
+                    (Some([c, r]), _) => format!("{c}, {r}"),
+                    (None, Some([x, y])) => format!("({x:.1}, {y:.1}) outside"),
+                    (None, None) => "-".into(),
+                });
+                match o.label {
+                    Some(l) => {
+                        chip(ui, table.name(l), PipelinePanel::label_color(table, l));
+                    }
+                    None => {
+                        ui.label("-");
+                    }
+                }
+                match o.dropped {
+                    None => ui.label("voted"),
+                    Some(r) => ui.colored_label(
+                        Color32::from_rgb(220, 150, 80),
+                        format!("dropped: {r:?}").to_lowercase(),
+                    ),
+                };
+                ui.end_row();
+            }
+        });
+}

@@ -1,0 +1,336 @@
+//! UI tests of the tour pipeline window with egui_kittest on a real wgpu adapter (lavapipe in
+//! CI): a tour made from ../shared/data/kitchen frames and an SRT opens from the app's sources,
+//! its steps run from the Tour tab's buttons, the timeline shows the cues and keyword chips, a
+//! thumbnail click shows the frame large; imported masks give the Segmentation tab's histogram;
+//! a back-projection run from the Methods tab opens a layer whose points explain their votes.
+#![cfg(feature = "gui")]
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use tourlabel::tour::Tour;
+use tourlabel::ui::loader::LoadSource;
+use tourlabel::ui::pipeline::SegmenterPick;
+use tourlabel::ui::{TourlabelApp, ViewerSettings};
+
+const SRT: &str = "1\n00:00:00,500 --> 00:00:01,500\nHere is the kitchen table with two chairs\n\n\
+2\n00:00:02,600 --> 00:00:03,400\nand a rug under the plant\n";
+
+fn harness(sources: Vec<LoadSource>) -> Harness<'static, TourlabelApp> {
+    let render_state = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        egui_wgpu::RendererOptions::PREDICTABLE,
+    );
+    let ctx = egui::Context::default();
+    let app = TourlabelApp::new(
+        render_state.clone(),
+        ViewerSettings::default(),
+        sources,
+        &ctx,
+    );
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 900.0))
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            render_state,
+        ))
+        .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app)
+}
+
+/// Step the UI until `done` holds (fails after `limit`).
+fn step_until(
+    h: &mut Harness<'static, TourlabelApp>,
+    what: &str,
+    limit: Duration,
+    done: impl Fn(&TourlabelApp) -> bool,
+) {
+    let start = Instant::now();
+    while !done(h.state()) {
+        assert!(start.elapsed() < limit, "{what}: not done within {limit:?}");
+        std::thread::sleep(Duration::from_millis(30));
+        h.step();
+    }
+    h.run_steps(3);
+}
+
+fn no_errors(h: &Harness<'static, TourlabelApp>) {
+    assert!(
+        h.state()
+            .pipeline
+            .messages
+            .iter()
+            .all(|m| !m.contains("failed") && !m.contains("cannot") && !m.contains("error")),
+        "panel messages: {:?}",
+        h.state().pipeline.messages
+    );
+}
+
+fn save_screenshot(h: &mut Harness<'static, TourlabelApp>, name: &str) {
+    let img = h.render().expect("render the UI");
+    img.save(std::env::temp_dir().join(name)).unwrap();
+}
+
+/// Four kitchen photos at 160 px wide and the SRT, as a tour folder.
+fn kitchen_tour(root: &Path) -> PathBuf {
+    let frames = root.join("photos");
+    std::fs::create_dir_all(&frames).unwrap();
+    for i in 0..4 {
+        let img = image::open(common::shared(&format!("data/kitchen/{i:02}.jpg"))).unwrap();
+        img.resize(160, 160, image::imageops::FilterType::Triangle)
+            .to_rgb8()
+            .save(frames.join(format!("{i:02}.jpg")))
+            .unwrap();
+    }
+    let srt = root.join("tour.srt");
+    std::fs::write(&srt, SRT).unwrap();
+    let dir = root.join("tour");
+    let mut tour = Tour::create(&frames, &dir).unwrap();
+    tour.config.inputs.subtitles = Some(srt);
+    tour.save().unwrap();
+    dir
+}
+
+#[test]
+fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = kitchen_tour(tmp.path());
+    // a tour folder given to the app (as `tourlabel view TOUR`) opens in the pipeline panel
+    let mut h = harness(vec![LoadSource::Path(dir.clone())]);
+    h.run_steps(2);
+    assert!(h.state().pipeline.open, "the pipeline window is open");
+    assert!(h.state().layers.is_empty() && h.state().jobs.is_empty());
+    h.get_by_label("Run all steps").click();
+    h.run_steps(1);
+    step_until(&mut h, "tour steps", Duration::from_secs(60), |a| {
+        !a.pipeline.is_busy()
+    });
+    no_errors(&h);
+    let tour = Tour::open(&dir).unwrap();
+    let frames = tour.load_frames().unwrap();
+    assert_eq!(frames.frames.len(), 4);
+    let keywords = tour.load_keywords().unwrap();
+    h.get_by_label(&format!(
+        "4 frames, 2 cues, {} keywords",
+        keywords.vocabulary.keywords.len()
+    ));
+    // the timeline: one box per cue, keyword chips with their final labels
+    h.get_by_label("cue 1");
+    h.get_by_label("cue 2");
+    for chip in ["chair -> chair", "rug -> rug", "plant (unmapped)"] {
+        assert!(
+            h.query_all_by_label(chip).count() >= 1,
+            "keyword chip {chip:?} is shown"
+        );
+    }
+    assert!(h.query_all_by_label_contains("-> table").count() >= 1);
+    // a thumbnail click shows the frame large with its keywords (cue 1 is within 2 s of 1.0 s)
+    let second = &frames.frames[1];
+    step_until(&mut h, "thumbnails", Duration::from_secs(20), |a| {
+        !a.pipeline.images.is_loading()
+    });
+    h.get_by_label(&format!(
+        "frame {} ({:.1} s)",
+        second.number, second.timestamp
+    ))
+    .click();
+    h.run_steps(2);
+    step_until(&mut h, "large frame", Duration::from_secs(20), |a| {
+        !a.pipeline.images.is_loading()
+    });
+    h.get_by_label_contains(&format!(
+        "Frame {} at {:.2} s",
+        second.number, second.timestamp
+    ));
+    h.get_by_label("Keywords:");
+    assert_eq!(h.state().pipeline.tour_tab.selected_frame, Some(1));
+    assert!(
+        h.query_all_by_label("chair -> chair").count() >= 2,
+        "the frame's keyword chips are shown besides the timeline's"
+    );
+    save_screenshot(&mut h, "tourlabel_pipeline_tour.png");
+
+    // Segmentation: import masks made here, with known pixel counts per label
+    let masks_in = tmp.path().join("masks-in");
+    std::fs::create_dir_all(&masks_in).unwrap();
+    let mut expected = Vec::new();
+    for (i, f) in frames.frames.iter().enumerate() {
+        let (w, ht) = image::image_dimensions(tour.frames_dir().join(&f.file)).unwrap();
+        let split = (w as usize * (i + 1)) / 5;
+        let mask = image::GrayImage::from_fn(w, ht, |x, y| {
+            if (x as usize) < split {
+                image::Luma([3]) // table
+            } else if y < ht / 3 {
+                image::Luma([11]) // rug
+            } else {
+                image::Luma([0])
+            }
+        });
+        let stem = Path::new(&f.file).file_stem().unwrap().to_str().unwrap();
+        mask.save(masks_in.join(format!("{stem}.png"))).unwrap();
+        let table = split * ht as usize;
+        let rug = (w as usize - split) * (ht / 3) as usize;
+        let none = (w * ht) as usize - table - rug;
+        expected.push([(0u32, none), (3, table), (11, rug)]);
+    }
+    h.get_by_label("Segmentation").click();
+    h.run_steps(2);
+    {
+        let s = &mut h.state_mut().pipeline.segmentation;
+        s.pick = SegmenterPick::Import;
+        s.import_dir = masks_in.display().to_string();
+        s.overlays = false;
+    }
+    h.run_steps(1);
+    h.get_by_label("Segment all frames").click();
+    h.run_steps(1);
+    step_until(&mut h, "segmentation", Duration::from_secs(60), |a| {
+        !a.pipeline.is_busy()
+    });
+    no_errors(&h);
+    assert_eq!(
+        h.state().pipeline.segmentation.view.as_deref(),
+        Some("import-masks-in")
+    );
+    for (page, counts) in expected.iter().enumerate() {
+        if page > 0 {
+            h.get_by_label("Next >").click();
+            h.run_steps(2);
+        }
+        assert_eq!(h.state().pipeline.segmentation.page, page);
+        let shown = h
+            .state()
+            .pipeline
+            .segmentation
+            .histogram()
+            .unwrap()
+            .to_vec();
+        assert_eq!(shown, counts.to_vec(), "histogram of frame {page}");
+        for (_, n) in counts {
+            assert!(
+                h.query_all_by_label(&format!("{n} px")).count() >= 1,
+                "frame {page}: {n} px is listed"
+            );
+        }
+        if page == 1 {
+            save_screenshot(&mut h, "tourlabel_pipeline_segmentation.png");
+        }
+    }
+}
+
+#[test]
+fn methods_tab_runs_backprojection_and_explains_a_point() {
+    use tourlabel::synthetic::{generate, SyntheticConfig};
+    let s = generate(&SyntheticConfig {
+        num_images: 8,
+        ..SyntheticConfig::default()
+    });
+    let tmp = tempfile::tempdir().unwrap();
+    let frames = tmp.path().join("frames-in");
+    std::fs::create_dir_all(&frames).unwrap();
+    let masks_tmp = tmp.path().join("masks-tmp");
+    std::fs::create_dir_all(&masks_tmp).unwrap();
+    for (id, m) in &s.label_images {
+        let name = &s.reconstruction.images[id].name;
+        // frames: the label colours, so the crops show what was voted
+        let preview = tourlabel::segment::labelmap::preview(m, &s.table);
+        preview.save(frames.join(name)).unwrap();
+        let stem = Path::new(name)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        image::GrayImage::from_raw(m.width, m.height, m.labels.clone())
+            .unwrap()
+            .save(masks_tmp.join(format!("{stem}.png")))
+            .unwrap();
+    }
+    let model = tmp.path().join("model");
+    tourlabel::io::colmap::write_model_bin(&model, &s.reconstruction).unwrap();
+    let dir = tmp.path().join("tour");
+    let mut tour = Tour::create(&frames, &dir).unwrap();
+    tour.config.inputs.colmap_model = Some(model);
+    tour.save().unwrap();
+    std::fs::rename(&masks_tmp, {
+        std::fs::create_dir_all(dir.join("masks")).unwrap();
+        tour.masks_dir("csail")
+    })
+    .unwrap();
+
+    let mut h = harness(vec![LoadSource::Path(dir.clone())]);
+    h.run_steps(2);
+    h.get_by_label("Methods").click();
+    h.run_steps(2);
+    h.get_by_label("none").click(); // no keywords in this tour: no subtitle filter
+    h.run_steps(1);
+    assert_eq!(
+        h.state().pipeline.methods.selected,
+        [false, true, false, false],
+        "csail-bp is the default"
+    );
+    h.get_by_label("Run methods").click();
+    h.run_steps(1);
+    let ply = dir.join("results/csail-bp/csail-bp.ply");
+    let source = LoadSource::Path(ply.clone());
+    step_until(
+        &mut h,
+        "csail-bp and its layer",
+        Duration::from_secs(60),
+        |a| {
+            !a.pipeline.is_busy()
+                && a.jobs.is_empty()
+                && a.layers.iter().any(|l| l.source == source)
+        },
+    );
+    no_errors(&h);
+    let layer = h
+        .state()
+        .layers
+        .iter()
+        .find(|l| l.source == source)
+        .unwrap();
+    assert_eq!(layer.cloud.labels.as_deref(), Some(&s.point_labels[..]));
+
+    // the point with the longest track, explained
+    let (index, point) = s
+        .reconstruction
+        .points3d
+        .values()
+        .enumerate()
+        .max_by_key(|(_, p)| p.track.len())
+        .unwrap();
+    h.state_mut().pipeline.point_clicked(&source, index);
+    h.run_steps(1);
+    assert_eq!(
+        h.state().pipeline.tab,
+        tourlabel::ui::pipeline::PipelineTab::Methods
+    );
+    let n = point.track.len();
+    step_until(&mut h, "observation crops", Duration::from_secs(20), |a| {
+        a.pipeline
+            .methods
+            .point
+            .as_ref()
+            .is_some_and(|p| p.crops_loaded() == n.min(48))
+    });
+    h.get_by_label(&format!("{n} observations"));
+    for el in &point.track {
+        let name = &s.reconstruction.images[&el.image_id].name;
+        assert!(
+            h.query_all_by_label(name).count() >= 1,
+            "observation in {name} is listed"
+        );
+    }
+    assert_eq!(
+        h.query_all_by_label("voted").count(),
+        n,
+        "oracle masks: all vote"
+    );
+    let p = h.state().pipeline.methods.point.as_ref().unwrap();
+    assert_eq!(p.label, s.point_labels[index]);
+    assert!(p.observations.iter().all(|o| o.label == Some(p.label)));
+    save_screenshot(&mut h, "tourlabel_pipeline_methods.png");
+}
