@@ -153,6 +153,31 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     );
     save_screenshot(&mut h, "tourlabel_pipeline_tour.png");
 
+    // the mapping table: map ADE20K "plant" onto painting, save, and the keywords step re-runs
+    let mut edited = h.state().pipeline.data.as_ref().unwrap().table.clone();
+    let plant = edited.ade_class_by_name("plant").unwrap().index;
+    edited.set_ade_final(plant, Some(9)).unwrap();
+    h.state_mut().pipeline.tour_tab.table_edit = Some(edited.clone());
+    h.run_steps(1);
+    h.get_by_label("Save mapping and re-run Keywords")
+        .scroll_to_me();
+    h.run_steps(3);
+    save_screenshot(&mut h, "tourlabel_pipeline_mapping.png");
+    h.get_by_label("Save mapping and re-run Keywords").click();
+    h.run_steps(1);
+    step_until(
+        &mut h,
+        "keywords after the edit",
+        Duration::from_secs(60),
+        |a| !a.pipeline.is_busy(),
+    );
+    no_errors(&h);
+    let saved = tourlabel::labels::LabelTable::load(&tour.labels_toml()).unwrap();
+    assert_eq!(saved, edited, "the tour's labels.toml holds the edit");
+    assert_eq!(h.state().pipeline.data.as_ref().unwrap().table, edited);
+    assert!(h.query_all_by_label("plant -> painting").count() >= 1);
+    assert_eq!(h.query_all_by_label("plant (unmapped)").count(), 0);
+
     // Segmentation: import masks made here, with known pixel counts per label
     let masks_in = tmp.path().join("masks-in");
     std::fs::create_dir_all(&masks_in).unwrap();

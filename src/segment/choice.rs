@@ -91,7 +91,7 @@ impl SegmenterChoice {
             } => {
                 let Some(model) = model else {
                     return Err(SegmentError::Choice(
-                        "the closed-set segmenter needs a model (a description .toml or an .onnx file)"
+                        "the closed-set segmenter needs a model: a description .toml or an .onnx file (--model PATH)"
                             .into(),
                     ));
                 };
@@ -104,7 +104,7 @@ impl SegmenterChoice {
             SegmenterKind::OpenVocab { clip_model } => {
                 let Some(dir) = clip_model else {
                     return Err(SegmentError::Choice(format!(
-                        "the open-vocab segmenter needs a CLIP model folder; {}",
+                        "the open-vocab segmenter needs a CLIP model folder (--clip-model DIR); {}",
                         super::open_vocab::HOW_TO_GET_CLIP
                     )));
                 };

@@ -440,6 +440,18 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                 .tour_tab
                 .table_edit
                 .get_or_insert_with(|| data.table.clone());
+            let changed = *edit != data.table;
+            ui.horizontal(|ui| {
+                save = ui
+                    .add_enabled(
+                        changed && !busy,
+                        egui::Button::new("Save mapping and re-run Keywords"),
+                    )
+                    .clicked();
+                discard = ui
+                    .add_enabled(changed, egui::Button::new("Discard edits"))
+                    .clicked();
+            });
             egui::Grid::new("keyword mapping")
                 .striped(true)
                 .num_columns(4)
@@ -505,18 +517,6 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                         ui.end_row();
                     }
                 });
-            let changed = *edit != data.table;
-            ui.horizontal(|ui| {
-                save = ui
-                    .add_enabled(
-                        changed && !busy,
-                        egui::Button::new("Save mapping and re-run Keywords"),
-                    )
-                    .clicked();
-                discard = ui
-                    .add_enabled(changed, egui::Button::new("Discard edits"))
-                    .clicked();
-            });
         });
     if discard {
         panel.tour_tab.table_edit = None;
