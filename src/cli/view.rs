@@ -1,10 +1,11 @@
-//! `tourlabel view PATH...`: open PLY files and COLMAP model folders in the app.
+//! `tourlabel view PATH...`: open PLY files, COLMAP model folders and tour folders (in the
+//! pipeline window) in the app.
 
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct ViewArgs {
-    /// PLY files and COLMAP model folders (none: the demo scene).
+    /// PLY files, COLMAP model folders and tour folders (none: the demo scene).
     pub paths: Vec<PathBuf>,
 }
 
