@@ -54,7 +54,8 @@ pub enum SegmentError {
     Mask { path: PathBuf, reason: String },
     #[error("frame {frame}: {reason}")]
     Frame { frame: String, reason: String },
-    #[error("segmenter: {0}")]
+    /// A segmenter that cannot be built as chosen (unknown kind, model path missing).
+    #[error("{0}")]
     Choice(String),
     #[error(transparent)]
     Cancelled(#[from] crate::progress::Cancelled),
