@@ -358,4 +358,36 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
     assert_eq!(p.label, s.point_labels[index]);
     assert!(p.observations.iter().all(|o| o.label == Some(p.label)));
     save_screenshot(&mut h, "tourlabel_pipeline_methods.png");
+
+    // the app's hook: with the window closed, a click (no drag) on a point of the layer in the
+    // 3D view opens the window on that point's provenance
+    h.state_mut().pipeline.open = false;
+    h.run_steps(2);
+    let mut hit = None;
+    'search: for fy in [0.5, 0.4, 0.6, 0.3, 0.7] {
+        for fx in [0.5, 0.4, 0.6, 0.3, 0.7] {
+            let pos = egui::pos2(250.0 + fx * 780.0, 40.0 + fy * 850.0);
+            h.hover_at(pos);
+            h.run_steps(2);
+            if let Some(hover) = &h.state().hover {
+                hit = Some((pos, hover.pick.index));
+                break 'search;
+            }
+        }
+    }
+    let (pos, index) = hit.expect("some point of the layer is under the cursor");
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Default::default(),
+        });
+    }
+    h.run_steps(2);
+    assert!(h.state().pipeline.open, "the click opened the window");
+    let p = h.state().pipeline.methods.point.as_ref().unwrap();
+    assert_eq!(p.point_index, index);
+    let track = &s.reconstruction.points3d[index].track;
+    assert_eq!(p.observations.len(), track.len());
 }

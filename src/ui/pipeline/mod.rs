@@ -457,8 +457,10 @@ impl PipelinePanel {
     }
 }
 
-/// A small coloured chip with a label (text black or white for contrast).
+/// A small coloured chip with a label (text black or white for contrast), sized to its text
+/// wherever it is placed (grid cells do not stretch it).
 pub fn chip(ui: &mut egui::Ui, text: impl Into<String>, fill: Color32) -> egui::Response {
+    let text = text.into();
     let [r, g, b, _] = fill.to_array();
     let light = 0.299 * r as f32 + 0.587 * g as f32 + 0.114 * b as f32 > 140.0;
     let fg = if light {
@@ -466,12 +468,15 @@ pub fn chip(ui: &mut egui::Ui, text: impl Into<String>, fill: Color32) -> egui::
     } else {
         Color32::WHITE
     };
-    egui::Frame::new()
-        .fill(fill)
-        .corner_radius(4.0)
-        .inner_margin(egui::Margin::symmetric(4, 1))
-        .show(ui, |ui| {
-            ui.add(egui::Label::new(RichText::new(text.into()).color(fg).small()).extend())
-        })
-        .inner
+    let font = egui::TextStyle::Small.resolve(ui.style());
+    let galley = ui.painter().layout_no_wrap(text.clone(), font, fg);
+    let margin = egui::vec2(4.0, 1.0);
+    let (rect, response) =
+        ui.allocate_exact_size(galley.size() + 2.0 * margin, egui::Sense::hover());
+    if ui.is_rect_visible(rect) {
+        ui.painter().rect_filled(rect, 4.0, fill);
+        ui.painter().galley(rect.min + margin, galley, fg);
+    }
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::WidgetType::Label, true, &text));
+    response
 }
