@@ -391,3 +391,69 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
     let track = &s.reconstruction.points3d[index].track;
     assert_eq!(p.observations.len(), track.len());
 }
+
+/// The closed-set segmenter with the real ADE20K model in ../shared, run from the tab: the
+/// histogram shown is that of the label map written to masks/csail/, counted here from the PNG.
+#[cfg(feature = "onnx")]
+#[test]
+fn closed_set_segmentation_from_the_tab() {
+    common::segment::use_test_onnxruntime();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = kitchen_tour(tmp.path());
+    let mut h = harness(vec![LoadSource::Path(dir.clone())]);
+    h.run_steps(2);
+    h.get_by_label("Frames").click();
+    h.run_steps(1);
+    step_until(&mut h, "frames", Duration::from_secs(30), |a| {
+        !a.pipeline.is_busy()
+    });
+    h.get_by_label("Segmentation").click();
+    h.run_steps(2);
+    let model = common::shared("models/ade20k-deeplabv3-mnv2/model.onnx");
+    h.state_mut().pipeline.segmentation.model = model.display().to_string();
+    h.run_steps(1);
+    h.get_by_label("Segment all frames").click();
+    h.run_steps(1);
+    step_until(
+        &mut h,
+        "closed-set segmentation",
+        Duration::from_secs(90),
+        |a| !a.pipeline.is_busy(),
+    );
+    no_errors(&h);
+    assert_eq!(
+        h.state().pipeline.segmentation.view.as_deref(),
+        Some("csail")
+    );
+    let tour = Tour::open(&dir).unwrap();
+    let first = &tour.load_frames().unwrap().frames[0];
+    let stem = Path::new(&first.file)
+        .file_stem()
+        .unwrap()
+        .to_str()
+        .unwrap();
+    let mask = image::open(tour.masks_dir("csail").join(format!("{stem}.png")))
+        .unwrap()
+        .to_luma8();
+    let mut counts = std::collections::BTreeMap::new();
+    for p in mask.pixels() {
+        *counts.entry(u32::from(p[0])).or_insert(0usize) += 1;
+    }
+    let expected: Vec<(u32, usize)> = counts.into_iter().collect();
+    let shown = h
+        .state()
+        .pipeline
+        .segmentation
+        .histogram()
+        .unwrap()
+        .to_vec();
+    assert_eq!(shown, expected);
+    assert!(
+        tour.dir()
+            .join("overlays/csail")
+            .join(format!("{stem}.png"))
+            .is_file(),
+        "overlay frames for the -colmap methods"
+    );
+    save_screenshot(&mut h, "tourlabel_pipeline_closed_set.png");
+}

@@ -167,9 +167,14 @@ mod tests {
     }
 
     #[test]
-    fn closed_set_without_a_model_says_what_it_needs() {
+    fn closed_set_without_a_model_or_onnx_says_what_it_needs() {
         let c = SegmenterChoice::parse("closed-set", None, None).unwrap();
-        let err = c.build(&LabelTable::builtin()).err().unwrap();
-        assert!(err.to_string().contains("model"), "{err}");
+        let err = c.build(&LabelTable::builtin()).err().unwrap().to_string();
+        let needed = if cfg!(feature = "onnx") {
+            "--model PATH"
+        } else {
+            "feature `onnx`"
+        };
+        assert!(err.contains(needed), "{err}");
     }
 }

@@ -477,6 +477,6 @@ pub fn chip(ui: &mut egui::Ui, text: impl Into<String>, fill: Color32) -> egui::
         ui.painter().rect_filled(rect, 4.0, fill);
         ui.painter().galley(rect.min + margin, galley, fg);
     }
-    response.widget_info(|| egui::WidgetInfo::labeled(egui::WidgetType::Label, true, &text));
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &text));
     response
 }
