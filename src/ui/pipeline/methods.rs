@@ -12,6 +12,7 @@ use egui::{Color32, RichText};
 
 use super::{chip, JobDone, PipelinePanel};
 use crate::backproject::{BackprojectSettings, ObservationRecord};
+use crate::classify::ColorClassifier;
 use crate::labels::LabelId;
 use crate::methods::steps::{
     run_method_with_provenance, tour_colmap_settings, BackprojectProvenance, FilterMode, RunOptions,
@@ -61,6 +62,8 @@ pub struct MethodsTab {
     pub filter: FilterMode,
     pub min_votes: u32,
     pub count_unlabeled: bool,
+    /// Colour classifier of the "-colmap" methods (the paper's cosine by default, as the CLI).
+    pub classifier: ColorClassifier,
     /// Folder names under masks/ and overlays/ of the two roles.
     pub csail_segmenter: String,
     pub ovseg_segmenter: String,
@@ -75,6 +78,7 @@ impl Default for MethodsTab {
             filter: FilterMode::Frame,
             min_votes: 1,
             count_unlabeled: true,
+            classifier: ColorClassifier::Cosine,
             csail_segmenter: SegmenterRole::Csail.dir_name().into(),
             ovseg_segmenter: SegmenterRole::Ovseg.dir_name().into(),
             results: Vec::new(),
@@ -235,7 +239,8 @@ impl MethodsTab {
                 min_votes: self.min_votes,
                 count_unlabeled: self.count_unlabeled,
             },
-            classifier: Default::default(),
+            classifier: self.classifier,
+            // replaced by the tour's [colmap] settings on the worker thread
             colmap: Default::default(),
         }
     }
@@ -313,6 +318,11 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                 .prefix("min votes "),
         );
         ui.checkbox(&mut m.count_unlabeled, "unlabeled pixels vote");
+    });
+    ui.horizontal_wrapped(|ui| {
+        ui.label("colour classifier (-colmap):");
+        ui.radio_value(&mut m.classifier, ColorClassifier::Cosine, "cosine (paper)");
+        ui.radio_value(&mut m.classifier, ColorClassifier::default(), "CIELAB");
     });
     ui.horizontal(|ui| {
         ui.label("masks: csail role");

@@ -330,6 +330,9 @@ impl PipelinePanel {
             }
         }
         if finished {
+            if job.progress.is_cancelled() {
+                self.messages.push(format!("{}: cancelled", job.what));
+            }
             self.job = None;
         }
         for d in done {
