@@ -13,6 +13,7 @@ use super::bridge::{LayerId, ViewerGpu};
 use super::labelling::{LabellingError, LayerLabels};
 use super::loader::{JobPoll, LoadJob, LoadSource, Loaded};
 use super::paint::{PaintTools, ToolSettings};
+use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
 use super::view::Viewports;
 use crate::annotate::RegionGrower;
 use crate::io::label_files::{
@@ -172,6 +173,7 @@ pub struct TourlabelApp {
     fitted_once: bool,
     dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
     pub(crate) last_hover_query: Option<(GVec2, glam::Mat4)>,
+    pub pipeline: PipelinePanel, // pipeline panels
 }
 
 /// Label counts per id up to `max_id`.
@@ -246,6 +248,7 @@ impl TourlabelApp {
             fitted_once: false,
             dialog: None,
             last_hover_query: None,
+            pipeline: PipelinePanel::default(), // pipeline panels
         };
         let sources = if sources.is_empty() {
             vec![LoadSource::Demo]
@@ -282,6 +285,13 @@ impl TourlabelApp {
 
     /// Start loading a source in the background.
     pub fn open(&mut self, source: LoadSource, ctx: &egui::Context) {
+        // pipeline panels: a tour folder opens in the pipeline panel
+        if let LoadSource::Path(p) = &source {
+            if super::pipeline::is_tour_dir(p) {
+                self.pipeline.open_tour(p);
+                return;
+            }
+        }
         if let LoadSource::Path(p) = &source {
             self.settings.recent.retain(|r| r != p);
             self.settings.recent.insert(0, p.clone());
@@ -718,6 +728,19 @@ impl TourlabelApp {
             .show(ui, |ui| self.views(ui));
         self.recovery_window(&ctx);
         self.evaluation_window(&ctx);
+        // pipeline panels: the tour pipeline window; its results open as layers
+        for event in self.pipeline.show(&ctx) {
+            let PipelineEvent::OpenLayer(path) = event;
+            let source = LoadSource::Path(path);
+            let old: Vec<LayerId> = self
+                .layers
+                .iter()
+                .filter(|l| l.source == source)
+                .map(|l| l.id)
+                .collect();
+            old.into_iter().for_each(|id| self.remove_layer(id));
+            self.open(source, &ctx);
+        }
         self.upload_label_changes();
         if self.is_loading() || self.dialog_open() || self.table1_running() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));

@@ -8,14 +8,15 @@ pub mod labelling;
 pub mod loader;
 pub mod paint;
 pub mod panels;
+pub mod pipeline;
 pub mod view;
 
 use std::path::PathBuf;
 
 pub use app::{TourlabelApp, ViewerSettings};
 
-/// Open the viewer window on `paths` (PLY files; the demo room when empty). Blocks until the
-/// window closes.
+/// Open the viewer window on `paths` (PLY files, COLMAP model folders, tour folders; the demo
+/// room when empty). Blocks until the window closes.
 pub fn run_app(paths: Vec<PathBuf>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,

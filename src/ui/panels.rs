@@ -105,6 +105,7 @@ impl TourlabelApp {
                     ui.close();
                 }
             });
+            ui.menu_button("Tour", |ui| self.pipeline.menu(ui)); // pipeline panels
             ui.menu_button("Edit", |ui| {
                 let (can_undo, can_redo) = self.selected_layer().map_or((false, false), |l| {
                     (l.labels.history.can_undo(), l.labels.history.can_redo())

@@ -394,6 +394,18 @@ impl TourlabelApp {
         } else {
             self.hover = None;
         }
+        // pipeline panels: a click (no drag) on a point shows its vote provenance
+        if let Some((source, index)) =
+            self.hover
+                .as_ref()
+                .filter(|_| response.clicked())
+                .and_then(|h| {
+                    let layer = self.layers.iter().find(|l| l.id == h.layer)?;
+                    Some((layer.source.clone(), h.pick.index))
+                })
+        {
+            self.pipeline.point_clicked(&source, index);
+        }
         if response.hovered() {
             if let Some(h) = self.hover.clone() {
                 response.on_hover_ui_at_pointer(|ui| self.hover_tooltip(ui, &h));
