@@ -157,3 +157,85 @@ fn check_against_numpy(fox: &common::fox::FoxModel, tmp: &Path, masks: &Path, mi
         "compared {compared}, labelled {labelled}"
     );
 }
+
+/// `tourlabel run` segments what has no masks yet itself: without a model it says which flag
+/// to give; with `--model` it writes the CSAIL masks and the method's result, whose labels equal
+/// back-projection of those very masks.
+#[cfg(feature = "onnx")]
+#[test]
+fn run_segments_missing_masks_itself_given_a_model() {
+    common::segment::use_test_onnxruntime();
+    let fox = common::fox::fox_model();
+    let tmp = tempfile::tempdir().unwrap();
+    let tour = tmp.path().join("tour");
+    let bin = env!("CARGO_BIN_EXE_tourlabel");
+    let out = std::process::Command::new(bin)
+        .arg("new")
+        .arg(&fox.images_dir)
+        .arg("--colmap")
+        .arg(&fox.sparse_dir)
+        .arg("--out")
+        .arg(&tour)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = |extra: &[&std::ffi::OsStr]| {
+        std::process::Command::new(bin)
+            .arg("run")
+            .arg(&tour)
+            .args(["--method", "csail-bp", "--filter", "none"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let no_model = run(&[]);
+    assert!(!no_model.status.success());
+    let err = String::from_utf8_lossy(&no_model.stderr);
+    assert!(
+        err.contains("--model") && err.contains("masks/csail"),
+        "the error says what to give: {err}"
+    );
+    let model = common::shared("models/ade20k-deeplabv3-mnv2/model.onnx");
+    let ok = run(&[std::ffi::OsStr::new("--model"), model.as_os_str()]);
+    assert!(
+        ok.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&ok.stdout),
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let masks = tour.join("masks/csail");
+    let n_masks = std::fs::read_dir(&masks)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "png"))
+        })
+        .count();
+    assert_eq!(n_masks, 12, "run segmented every frame");
+    let ply =
+        tourlabel::io::ply::read_ply_path(&tour.join("results/csail-bp/csail-bp.ply")).unwrap();
+    let rec = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
+    let maps = load_label_maps(&rec, &masks).unwrap();
+    let bp = backproject(
+        &rec,
+        &maps,
+        &SubtitleFilter::None,
+        &BackprojectSettings::default(),
+    );
+    assert_eq!(
+        ply.labels.as_deref(),
+        Some(&bp.labels[..]),
+        "labels of the masks run made"
+    );
+    // A second run reuses the masks (no model needed any more).
+    let again = run(&[]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+}

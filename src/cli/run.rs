@@ -1,15 +1,19 @@
 //! `tourlabel run TOUR --method csail-colmap|csail-bp|ovseg-colmap|ovseg-bp|all`: the paper's
 //! method combinations on a tour, each into TOUR/results/<method>/ (PLY, label list, summary).
-//! Reconstructions are cached; segmentation (masks/, overlays/) must have been run.
+//! It first runs what is missing and reuses what is cached: frames, subtitles + keywords (when
+//! a subtitle filter needs them), each role's segmentation (masks/, overlays/), reconstructions.
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{bail, Context, Result};
 
 use crate::backproject::BackprojectSettings;
 use crate::classify::ColorClassifier;
 use crate::methods::steps::{run_method_in_tour, tour_colmap_settings, FilterMode, RunOptions};
 use crate::methods::{Method, SegmenterRole};
+use crate::progress::Progress;
+use crate::segment::choice::SegmenterChoice;
+use crate::segment::runner::{list_frames, mask_path, segment_folder};
 use crate::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
@@ -39,8 +43,145 @@ pub struct RunArgs {
     /// Folder name under masks/ and overlays/ of the open-vocabulary (OVSeg role) segmenter.
     #[arg(long, default_value = "ovseg")]
     pub ovseg_segmenter: String,
+    /// Closed-set model (description .toml or .onnx) for the CSAIL role, used when its masks are
+    /// missing; default: `[segment] model` in tour.toml.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Open-vocabulary CLIP model folder for the OVSeg role, used when its masks are missing;
+    /// default: `[segment] clip_model` in tour.toml.
+    #[arg(long)]
+    pub clip_model: Option<PathBuf>,
     #[command(flatten)]
     pub colmap: super::reconstruct::ColmapArgs,
+}
+
+/// Models named in tour.toml's `[segment]` table (relative paths are relative to the tour).
+#[derive(Debug, Default, serde::Deserialize)]
+struct SegmentDefaults {
+    model: Option<PathBuf>,
+    clip_model: Option<PathBuf>,
+}
+
+fn segment_defaults(tour: &Tour) -> Result<SegmentDefaults> {
+    let Some(value) = tour.config.settings.other.get("segment") else {
+        return Ok(SegmentDefaults::default());
+    };
+    let d: SegmentDefaults = value
+        .clone()
+        .try_into()
+        .with_context(|| format!("{}: the [segment] table", tour.toml_path().display()))?;
+    let abs = |p: Option<PathBuf>| {
+        p.map(|p| {
+            if p.is_relative() {
+                tour.dir().join(p)
+            } else {
+                p
+            }
+        })
+    };
+    Ok(SegmentDefaults {
+        model: abs(d.model),
+        clip_model: abs(d.clip_model),
+    })
+}
+
+/// Frames, then keywords (only when the filter needs them), then every needed role's masks and
+/// overlays: each step reuses its cached output; segmentation runs only for frames without a
+/// mask, with the model from the flags or tour.toml.
+fn prepare_inputs(
+    tour: &Tour,
+    methods: &[Method],
+    args: &RunArgs,
+    options: &RunOptions,
+) -> Result<()> {
+    super::with_progress_bar(|p| tour.run_frames(p))
+        .with_context(|| format!("{}: extracting frames", tour.dir().display()))?;
+    if args.filter != FilterMode::None && !tour.keywords_json().is_file() {
+        super::with_progress_bar(|p| {
+            tour.run_subtitles(None, p)?;
+            tour.run_keywords(p).map(|_| ())
+        })
+        .with_context(|| {
+            format!(
+                "{}: the subtitle filter needs keywords (or run with --filter none)",
+                tour.dir().display()
+            )
+        })?;
+    }
+    // With an existing COLMAP model, back-projection looks masks up by the model's image names,
+    // which are the files of the images folder given to `tourlabel new --colmap`: segment those.
+    let frames_dir = match (
+        &tour.config.inputs.colmap_model,
+        &tour.config.inputs.frames_dir,
+    ) {
+        (Some(_), Some(images)) => images.clone(),
+        _ => tour.frames_dir(),
+    };
+    let frames = list_frames(&frames_dir)?;
+    let defaults = segment_defaults(tour)?;
+    let mut roles: Vec<SegmenterRole> = methods.iter().map(|m| m.segmenter).collect();
+    roles.dedup();
+    for role in roles {
+        let folder = options
+            .segmenters
+            .get(&role)
+            .cloned()
+            .unwrap_or_else(|| role.dir_name().to_string());
+        let missing = frames
+            .iter()
+            .filter(|f| !mask_path(tour.dir(), &folder, f).is_file())
+            .count();
+        if missing == 0 {
+            continue;
+        }
+        let (word, model, clip, flag) = match role {
+            SegmenterRole::Csail => (
+                "closed-set",
+                args.model.clone().or(defaults.model.clone()),
+                None,
+                "--model PATH",
+            ),
+            SegmenterRole::Ovseg => (
+                "open-vocab",
+                None,
+                args.clip_model.clone().or(defaults.clip_model.clone()),
+                "--clip-model DIR",
+            ),
+        };
+        if model.is_none() && clip.is_none() {
+            bail!(
+                "{missing} of {} frames have no masks/{folder} label map: give {flag}, set it in \
+                 tour.toml's [segment] table, or run `tourlabel segment {}` first",
+                frames.len(),
+                tour.dir().display()
+            );
+        }
+        let (table, _) = tour.label_table()?;
+        let mut choice = SegmenterChoice::parse(word, model, clip)?;
+        choice.name = Some(folder.clone());
+        let mut segmenter = choice
+            .build(&table)
+            .with_context(|| format!("building the {word} segmenter for masks/{folder}"))?;
+        let keywords = Some(tour.keywords_json()).filter(|p| p.is_file());
+        let progress = Progress::new();
+        let seg = segmenter.as_mut();
+        let summary = super::watch_progress(&progress, || {
+            segment_folder(
+                seg,
+                &frames_dir,
+                keywords.as_deref(),
+                tour.dir(),
+                &table,
+                &progress,
+                true,
+            )
+        })?;
+        println!(
+            "masks/{folder}: {} frames segmented, {} cached",
+            summary.segmented, summary.skipped
+        );
+    }
+    Ok(())
 }
 
 fn parse_filter(text: &str) -> Result<FilterMode, String> {
@@ -78,6 +219,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         classifier: args.classifier,
         colmap: args.colmap.apply(tour_colmap_settings(&tour)?),
     };
+    prepare_inputs(&tour, &methods, args, &options)?;
     let mut failed = Vec::new();
     for method in methods {
         match super::with_progress_bar(|p| run_method_in_tour(&tour, method, &options, p)) {
