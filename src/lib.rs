@@ -17,6 +17,8 @@ pub mod progress;
 pub mod reconstruct;
 pub mod scene;
 pub mod segment;
+#[cfg(feature = "speech")]
+pub mod speech;
 pub mod subtitles;
 pub mod synthetic;
 pub mod tour;

@@ -15,6 +15,8 @@ pub mod segment;
 pub mod setup;
 pub mod subtitles;
 pub mod synth;
+#[cfg(feature = "speech")]
+pub mod transcribe;
 #[cfg(feature = "gui")]
 pub mod view;
 
@@ -44,6 +46,9 @@ pub enum Command {
     Frames(frames::FramesArgs),
     /// Read the tour's subtitles: a sidecar .srt/.vtt, an embedded stream, or a transcript.
     Subtitles(subtitles::SubtitlesArgs),
+    /// Speech to subtitles with Whisper: writes TOUR/transcript.srt from the tour's audio.
+    #[cfg(feature = "speech")]
+    Transcribe(transcribe::TranscribeArgs),
     /// Nouns of every cue mapped to ADE20K classes and final labels, per cue and per frame.
     Keywords(keywords::KeywordsArgs),
     /// 2D segmentation of every frame: closed-set ADE20K, open-vocabulary CLIP, or imported masks.
@@ -58,7 +63,7 @@ pub enum Command {
     /// Open PLY files and COLMAP model folders in the viewer.
     #[cfg(feature = "gui")]
     View(view::ViewArgs),
-    /// Fetch run-time pieces into the per-user cache (ONNX Runtime).
+    /// Fetch run-time pieces into the per-user cache (ONNX Runtime, Whisper models).
     Setup(setup::SetupArgs),
 }
 
@@ -72,6 +77,8 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::New(a) => new::run(a),
         Command::Frames(a) => frames::run(a),
         Command::Subtitles(a) => subtitles::run(a),
+        #[cfg(feature = "speech")]
+        Command::Transcribe(a) => transcribe::run(a),
         Command::Keywords(a) => keywords::run(a),
         Command::Segment(a) => segment::run(a),
         Command::Reconstruct(a) => reconstruct::run(a),
