@@ -347,9 +347,14 @@ pub fn transcribe_tour(
         .ok_or_else(|| SpeechError::NoVideo {
             tour: tour.dir().to_path_buf(),
         })?;
+    // Audio first: a video without sound fails before the model is loaded.
+    progress.stage("extracting audio");
+    let samples = read_audio(&Ffmpeg::locate()?, &video)?;
+    progress.check()?;
     progress.stage("loading Whisper model");
     let model = SpeechModel::load_named(&options.model)?;
-    let transcript = transcribe_file(&model, &video, options.language.as_deref(), progress)?;
+    progress.stage("transcribing");
+    let transcript = model.transcribe(&samples, options.language.as_deref(), progress)?;
     let out = tour.transcript_srt();
     if transcript.segments.is_empty() {
         if out.is_file() {
