@@ -28,14 +28,16 @@ pub fn run(args: &TranscribeArgs) -> Result<()> {
         language: args.language.clone(),
     };
     let started = std::time::Instant::now();
-    let transcript =
-        super::with_progress_bar(|p| speech::transcribe_tour(&tour, &options, p))?;
+    let transcript = super::with_progress_bar(|p| speech::transcribe_tour(&tour, &options, p))?;
     let seconds = started.elapsed().as_secs_f64();
     for s in &transcript.segments {
         println!("[{:8.2} -> {:8.2}] {}", s.start, s.end, s.text);
     }
     if transcript.segments.is_empty() {
-        println!("no speech found in {:.1} s of audio", transcript.audio_seconds);
+        println!(
+            "no speech found in {:.1} s of audio",
+            transcript.audio_seconds
+        );
     } else {
         println!(
             "wrote {} segments ({}) to {}",

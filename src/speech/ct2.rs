@@ -235,9 +235,7 @@ impl Ct2Model {
                 return Err(Ct2Error::Variable {
                     path: path.to_path_buf(),
                     name,
-                    reason: format!(
-                        "{num_bytes} bytes do not hold shape {shape:?} of {dtype:?}"
-                    ),
+                    reason: format!("{num_bytes} bytes do not hold shape {shape:?} of {dtype:?}"),
                 });
             }
             let bytes = c.take(num_bytes, &what("data"))?.to_vec();

@@ -404,7 +404,11 @@ pub fn split_segments(tokens: &[u32], vocab: &Vocabulary, window_s: f64) -> (Vec
     } else {
         // one segment for the whole window, ending at its last timestamp if any
         let text: Vec<u32> = tokens.iter().copied().filter(|&t| !is_ts(t)).collect();
-        let start = tokens.first().filter(|&&t| is_ts(t)).map(|&t| time(t)).unwrap_or(0.0);
+        let start = tokens
+            .first()
+            .filter(|&&t| is_ts(t))
+            .map(|&t| time(t))
+            .unwrap_or(0.0);
         let end = tokens
             .iter()
             .rev()
@@ -428,7 +432,10 @@ mod tests {
     use super::*;
 
     fn toy_vocab() -> Vocabulary {
-        let mut lines: Vec<String> = ["Ġthe", "Ġbed", "Ġlamp", "."].iter().map(|s| s.to_string()).collect();
+        let mut lines: Vec<String> = ["Ġthe", "Ġbed", "Ġlamp", "."]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         for s in [
             "<|endoftext|>",
             "<|startoftranscript|>",
@@ -454,8 +461,14 @@ mod tests {
         let v = toy_vocab();
         assert_eq!(v.eot, 4);
         assert_eq!(v.timestamp_begin, 14);
-        assert_eq!(v.languages, vec![("en".to_string(), 6), ("de".to_string(), 7)]);
-        assert_eq!(v.decode(&[0, 1, 2, 3, v.eot, v.timestamp_begin]), " the bed lamp.");
+        assert_eq!(
+            v.languages,
+            vec![("en".to_string(), 6), ("de".to_string(), 7)]
+        );
+        assert_eq!(
+            v.decode(&[0, 1, 2, 3, v.eot, v.timestamp_begin]),
+            " the bed lamp."
+        );
     }
 
     #[test]
@@ -484,14 +497,22 @@ mod tests {
         let tb = v.timestamp_begin;
         let mut l = vec![0.0f32; n];
         apply_timestamp_rules(&mut l, &[], &v);
-        assert!(l[..tb as usize].iter().all(|x| x.is_infinite()), "first token is a timestamp");
-        assert!(l[tb as usize + 51..].iter().all(|x| x.is_infinite()), "at most 1 s in");
+        assert!(
+            l[..tb as usize].iter().all(|x| x.is_infinite()),
+            "first token is a timestamp"
+        );
+        assert!(
+            l[tb as usize + 51..].iter().all(|x| x.is_infinite()),
+            "at most 1 s in"
+        );
         let mut l = vec![0.0f32; n];
         apply_timestamp_rules(&mut l, &[tb + 10, tb + 10], &v);
         assert!(l[tb as usize..].iter().all(|x| x.is_infinite()));
         let mut l = vec![0.0f32; n];
         apply_timestamp_rules(&mut l, &[tb + 10, 1, 2], &v);
-        assert!(l[tb as usize..tb as usize + 11].iter().all(|x| x.is_infinite()));
+        assert!(l[tb as usize..tb as usize + 11]
+            .iter()
+            .all(|x| x.is_infinite()));
         assert!(l[tb as usize + 11].is_finite());
     }
 }

@@ -192,10 +192,9 @@ impl SpeechModel {
     ) -> Result<Transcript, SpeechError> {
         let audio_seconds = samples.len() as f64 / SAMPLE_RATE as f64;
         let mut language_token = match language {
-            Some(code) if self.vocab.multilingual => Some(
-                self.vocab
-                    .language_token(code)
-                    .ok_or_else(|| SpeechError::UnknownLanguage {
+            Some(code) if self.vocab.multilingual => {
+                Some(self.vocab.language_token(code).ok_or_else(|| {
+                    SpeechError::UnknownLanguage {
                         code: code.into(),
                         known: self
                             .vocab
@@ -204,8 +203,9 @@ impl SpeechModel {
                             .map(|(c, _)| c.as_str())
                             .collect::<Vec<_>>()
                             .join(" "),
-                    })?,
-            ),
+                    }
+                })?)
+            }
             _ => None,
         };
         // As whisper: the spectrogram of the audio plus 30 s of silence, one global max.
@@ -289,10 +289,11 @@ pub fn read_audio(tools: &Ffmpeg, input: &Path) -> Result<Vec<f32>, SpeechError>
     });
     let mut pcm = Vec::new();
     if let Some(mut out) = child.stdout.take() {
-        out.read_to_end(&mut pcm).map_err(|source| VideoError::Read {
-            path: input.to_path_buf(),
-            source,
-        })?;
+        out.read_to_end(&mut pcm)
+            .map_err(|source| VideoError::Read {
+                path: input.to_path_buf(),
+                source,
+            })?;
     }
     let status = child.wait().map_err(|source| VideoError::Spawn {
         tool: tools.ffmpeg.clone(),
@@ -300,8 +301,7 @@ pub fn read_audio(tools: &Ffmpeg, input: &Path) -> Result<Vec<f32>, SpeechError>
     })?;
     let stderr = stderr_thread.join().unwrap_or_default();
     if !status.success() {
-        if stderr.contains("matches no streams") || stderr.contains("does not contain any stream")
-        {
+        if stderr.contains("matches no streams") || stderr.contains("does not contain any stream") {
             return Err(SpeechError::NoAudio {
                 input: input.to_path_buf(),
             });

@@ -18,7 +18,8 @@ pub struct Linear {
 impl Linear {
     fn load(m: &Ct2Model, prefix: &str, out: usize, inp: usize) -> Result<Self, Ct2Error> {
         let weight = m.f32_tensor(&format!("{prefix}/weight"), &[out, inp])?;
-        let weight = Array2::from_shape_vec((out, inp), weight).map_err(|e| shape_err(m, prefix, e))?;
+        let weight =
+            Array2::from_shape_vec((out, inp), weight).map_err(|e| shape_err(m, prefix, e))?;
         let bias_name = format!("{prefix}/bias");
         let bias = if m.get(&bias_name).is_ok() {
             Some(Array1::from(m.f32_tensor(&bias_name, &[out])?))
@@ -51,7 +52,9 @@ impl Linear {
             concatenate(Axis(0), &views).unwrap_or_else(|_| x.dot(&self.weight.t()))
         } else {
             let out = self.weight.nrows();
-            let chunk = out.div_ceil(rayon::current_num_threads().max(1) * 4).max(64);
+            let chunk = out
+                .div_ceil(rayon::current_num_threads().max(1) * 4)
+                .max(64);
             let parts: Vec<Array2<f32>> = (0..out)
                 .step_by(chunk)
                 .collect::<Vec<_>>()
@@ -392,7 +395,12 @@ impl Whisper {
         };
         let decoder = Decoder {
             embeddings: matrix(m, "decoder/embeddings/weight", vocab, d)?,
-            positions: matrix(m, "decoder/position_encodings/encodings", max_text_positions, d)?,
+            positions: matrix(
+                m,
+                "decoder/position_encodings/encodings",
+                max_text_positions,
+                d,
+            )?,
             layers: dec_layers,
             norm: LayerNorm::load(m, "decoder/layer_norm", d)?,
         };
@@ -486,7 +494,8 @@ impl Whisper {
         {
             let h = layer.self_attn.norm.forward(x.view());
             let qkv = layer.self_attn.qkv.forward(h.view());
-            let k_all = concatenate(Axis(0), &[k_cache.view(), qkv.slice(s![.., d..2 * d])]).ok()?;
+            let k_all =
+                concatenate(Axis(0), &[k_cache.view(), qkv.slice(s![.., d..2 * d])]).ok()?;
             let v_all = concatenate(Axis(0), &[v_cache.view(), qkv.slice(s![.., 2 * d..])]).ok()?;
             let a = attention(
                 qkv.slice(s![.., ..d]),
@@ -500,7 +509,13 @@ impl Whisper {
             x += &layer.self_attn.out.forward(a.view());
             let h = layer.cross.norm.forward(x.view());
             let q = layer.cross.q.forward(h.view());
-            let a = attention(q.view(), cross_k.view(), cross_v.view(), self.dims.heads, None);
+            let a = attention(
+                q.view(),
+                cross_k.view(),
+                cross_v.view(),
+                self.dims.heads,
+                None,
+            );
             x += &layer.cross.out.forward(a.view());
             layer.ffn.residual(&mut x);
         }
@@ -508,13 +523,19 @@ impl Whisper {
         let x = dec.norm.forward(x.view());
         // Tied output embedding: logits = x E^T (CTranslate2 aliases decoder/projection to it).
         let vocab = dec.embeddings.nrows();
-        let chunk = vocab.div_ceil(rayon::current_num_threads().max(1) * 4).max(256);
+        let chunk = vocab
+            .div_ceil(rayon::current_num_threads().max(1) * 4)
+            .max(256);
         let parts: Vec<Array2<f32>> = (0..vocab)
             .step_by(chunk)
             .collect::<Vec<_>>()
             .into_par_iter()
             .map(|start| {
-                x.dot(&dec.embeddings.slice(s![start..(start + chunk).min(vocab), ..]).t())
+                x.dot(
+                    &dec.embeddings
+                        .slice(s![start..(start + chunk).min(vocab), ..])
+                        .t(),
+                )
             })
             .collect();
         let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
@@ -548,7 +569,8 @@ fn conv1d(x: ArrayView2<f32>, conv: &Linear, stride: usize) -> Array2<f32> {
                 }
             }
         });
-    let cols = Array2::from_shape_vec((t_out, width), cols).unwrap_or_else(|_| Array2::zeros((t_out, width)));
+    let cols = Array2::from_shape_vec((t_out, width), cols)
+        .unwrap_or_else(|_| Array2::zeros((t_out, width)));
     conv.forward(cols.view())
 }
 
@@ -558,7 +580,12 @@ mod tests {
 
     #[test]
     fn erf_matches_known_values() {
-        for (x, want) in [(0.0, 0.0), (0.5, 0.520_499_9), (1.0, 0.842_700_8), (-2.0, -0.995_322_3)] {
+        for (x, want) in [
+            (0.0, 0.0),
+            (0.5, 0.520_499_9),
+            (1.0, 0.842_700_8),
+            (-2.0, -0.995_322_3),
+        ] {
             assert!((erf(x) - want).abs() < 1e-6, "erf({x})");
         }
     }
