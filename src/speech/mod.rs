@@ -222,7 +222,10 @@ impl SpeechModel {
             window
                 .slice_mut(s![.., ..size])
                 .assign(&mel.slice(s![.., seek..seek + size]));
+            let encode_started = std::time::Instant::now();
             let features = self.whisper.encode(window.view());
+            let encode_s = encode_started.elapsed().as_secs_f64();
+            let decode_started = std::time::Instant::now();
             progress.check()?;
             if self.vocab.multilingual && language_token.is_none() {
                 language_token = decode::detect_language(&self.whisper, &self.vocab, &features);
@@ -234,6 +237,12 @@ impl SpeechModel {
                 language_token,
                 &self.suppress,
                 &self.suppress_begin,
+            );
+            log::debug!(
+                "window at {:.2} s: encoder {encode_s:.2} s, decoder {} tokens in {:.2} s",
+                seek as f64 / 100.0,
+                result.tokens.len(),
+                decode_started.elapsed().as_secs_f64()
             );
             let window_s = size as f64 / 100.0;
             // Whisper's no-speech gate (no_speech_threshold 0.6, logprob_threshold -1).

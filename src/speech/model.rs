@@ -51,27 +51,38 @@ impl Linear {
             let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
             concatenate(Axis(0), &views).unwrap_or_else(|_| x.dot(&self.weight.t()))
         } else {
-            let out = self.weight.nrows();
-            let chunk = out
-                .div_ceil(rayon::current_num_threads().max(1) * 4)
-                .max(64);
-            let parts: Vec<Array2<f32>> = (0..out)
-                .step_by(chunk)
-                .collect::<Vec<_>>()
-                .into_par_iter()
-                .map(|start| {
-                    let end = (start + chunk).min(out);
-                    x.dot(&self.weight.slice(s![start..end, ..]).t())
-                })
-                .collect();
-            let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
-            concatenate(Axis(1), &views).unwrap_or_else(|_| x.dot(&self.weight.t()))
+            matmul_t_small(x, self.weight.view())
         };
         if let Some(b) = &self.bias {
             y += b;
         }
         y
     }
+}
+
+/// `x W^T` for a few rows of `x` (decoder steps): matrix-vector products over blocks of W's
+/// rows on rayon threads. Unlike a general matrix product this never copies (packs) W, which
+/// for the 51865-row output embedding would cost more than the arithmetic.
+fn matmul_t_small(x: ArrayView2<f32>, w: ArrayView2<f32>) -> Array2<f32> {
+    let (n, out) = (x.nrows(), w.nrows());
+    let chunk = out
+        .div_ceil(rayon::current_num_threads().max(1) * 4)
+        .max(64);
+    let blocks: Vec<Array2<f32>> = (0..out)
+        .step_by(chunk)
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|start| {
+            let block = w.slice(s![start..(start + chunk).min(out), ..]);
+            let mut y = Array2::<f32>::zeros((n, block.nrows()));
+            for (i, mut row) in y.axis_iter_mut(Axis(0)).enumerate() {
+                row.assign(&block.dot(&x.row(i)));
+            }
+            y
+        })
+        .collect();
+    let views: Vec<_> = blocks.iter().map(|b| b.view()).collect();
+    concatenate(Axis(1), &views).unwrap_or_else(|_| x.dot(&w.t()))
 }
 
 fn shape_err(m: &Ct2Model, name: &str, e: ndarray::ShapeError) -> Ct2Error {
@@ -522,24 +533,7 @@ impl Whisper {
         cache.len += tokens.len();
         let x = dec.norm.forward(x.view());
         // Tied output embedding: logits = x E^T (CTranslate2 aliases decoder/projection to it).
-        let vocab = dec.embeddings.nrows();
-        let chunk = vocab
-            .div_ceil(rayon::current_num_threads().max(1) * 4)
-            .max(256);
-        let parts: Vec<Array2<f32>> = (0..vocab)
-            .step_by(chunk)
-            .collect::<Vec<_>>()
-            .into_par_iter()
-            .map(|start| {
-                x.dot(
-                    &dec.embeddings
-                        .slice(s![start..(start + chunk).min(vocab), ..])
-                        .t(),
-                )
-            })
-            .collect();
-        let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
-        concatenate(Axis(1), &views).ok()
+        Some(matmul_t_small(x.view(), dec.embeddings.view()))
     }
 }
 
