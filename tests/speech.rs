@@ -217,8 +217,9 @@ fn log_mel_matches_numpy_reference() {
         let spread = reference.iter().copied().fold(f32::NEG_INFINITY, f32::max)
             - reference.iter().copied().fold(f32::INFINITY, f32::min);
         assert!(spread > 1.0, "the signal should use the dynamic range");
+        eprintln!("padding {padding}: max |rust - numpy| = {max_diff}");
         assert!(
-            max_diff < 2e-3,
+            max_diff < 5e-4,
             "padding {padding}: max |rust - numpy| = {max_diff}"
         );
     }
@@ -454,11 +455,9 @@ fn audio_without_speech_gives_no_segments() {
     let transcript = model
         .transcribe(&samples, Some("en"), &Progress::new())
         .unwrap();
+    // Whisper's no-speech gate drops both windows' content: no segments at all.
     assert!(
-        transcript
-            .segments
-            .iter()
-            .all(|s| s.text.split_whitespace().count() <= 2),
+        transcript.segments.is_empty(),
         "speech found in silence: {:?}",
         transcript.segments
     );
