@@ -465,3 +465,35 @@ fn audio_without_speech_gives_no_segments() {
     let empty = model.transcribe(&[], None, &Progress::new()).unwrap();
     assert!(empty.segments.is_empty());
 }
+
+#[test]
+fn cli_reports_missing_model_and_unknown_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let video = espeak_video(dir.path(), "Here is the kitchen.");
+    let tour = dir.path().join("tour");
+    Tour::create(&video, &tour).unwrap();
+    let cache = dir.path().join("empty-cache");
+    let tourlabel = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+            .args(args)
+            .env("XDG_CACHE_HOME", &cache)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let tour_arg = tour.to_str().unwrap();
+    let (ok, stderr) = tourlabel(&["transcribe", tour_arg, "--model", "tiny.en"]);
+    assert!(!ok);
+    assert!(
+        stderr.contains("run `tourlabel setup whisper --model tiny.en`"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let (ok, stderr) = tourlabel(&["setup", "whisper", "--model", "huge"]);
+    assert!(!ok);
+    assert!(stderr.contains("unknown model huge"), "{stderr}");
+    assert!(!tour.join("transcript.srt").exists());
+}
