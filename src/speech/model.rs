@@ -180,7 +180,11 @@ fn attention(
         .into_par_iter()
         .map(|h| {
             let cols = s![.., h * dh..(h + 1) * dh];
-            let mut scores = q.slice(cols).dot(&k.slice(cols).t());
+            let (kh, vh) = (k.slice(cols), v.slice(cols));
+            if n <= SMALL_QUERY_ROWS {
+                return few_query_attention(q.slice(cols), kh, vh, scale, causal_offset);
+            }
+            let mut scores = q.slice(cols).dot(&kh.t());
             scores *= scale;
             if let Some(offset) = causal_offset {
                 for (i, mut row) in scores.axis_iter_mut(Axis(0)).enumerate() {
@@ -190,12 +194,39 @@ fn attention(
                 }
             }
             softmax_rows(&mut scores);
-            scores.dot(&v.slice(cols))
+            scores.dot(&vh)
         })
         .collect();
     let mut out = Array2::<f32>::zeros((n, d));
     for (h, o) in outs.iter().enumerate() {
         out.slice_mut(s![.., h * dh..(h + 1) * dh]).assign(o);
+    }
+    out
+}
+
+/// Decoder steps have one query row (a few for the prompt): below this, attention is done with
+/// matrix-vector products and row sums instead of matrix products that copy K and V.
+const SMALL_QUERY_ROWS: usize = 8;
+
+/// One head's attention for a few query rows: scores = K q, softmax, out = sum_j p_j v_j.
+fn few_query_attention(
+    q: ArrayView2<f32>,
+    k: ArrayView2<f32>,
+    v: ArrayView2<f32>,
+    scale: f32,
+    causal_offset: Option<usize>,
+) -> Array2<f32> {
+    let mut out = Array2::<f32>::zeros((q.nrows(), v.ncols()));
+    for (i, mut out_row) in out.axis_iter_mut(Axis(0)).enumerate() {
+        let keys = causal_offset.map_or(k.nrows(), |o| (i + o + 1).min(k.nrows()));
+        let mut scores = k.slice(s![..keys, ..]).dot(&q.row(i));
+        scores *= scale;
+        let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        scores.mapv_inplace(|x| (x - max).exp());
+        let sum = scores.sum();
+        for (p, v_row) in scores.iter().zip(v.axis_iter(Axis(0))) {
+            out_row.scaled_add(p / sum, &v_row);
+        }
     }
     out
 }
