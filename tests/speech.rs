@@ -166,6 +166,13 @@ fn truncated_model_bin_names_file_and_variable() {
     std::fs::write(dir.path().join("vocabulary.txt"), "a\n").unwrap();
     let err = SpeechModel::load(dir.path()).unwrap_err().to_string();
     assert!(err.contains("encoder/conv1/weight"), "{err}");
+    // A CTranslate2 model of another kind, and a Whisper spec with a variable missing.
+    std::fs::write(&path, ct2::write_model("TransformerSpec", 1, &[], &[])).unwrap();
+    let err = SpeechModel::load(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("not WhisperSpec"), "{err}");
+    std::fs::write(&path, &bytes).unwrap();
+    let err = SpeechModel::load(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("no variable encoder/num_heads"), "{err}");
     // Not a model at all.
     std::fs::write(&path, b"hello world, not a model").unwrap();
     let err = Ct2Model::open(&path).unwrap_err().to_string();

@@ -242,7 +242,12 @@ struct FeedForward {
 impl FeedForward {
     fn load(m: &Ct2Model, prefix: &str, d: usize) -> Result<Self, Ct2Error> {
         let norm = LayerNorm::load(m, &format!("{prefix}/layer_norm"), d)?;
-        let hidden = m.get(&format!("{prefix}/linear_0/weight"))?.shape[0];
+        let hidden = m
+            .get(&format!("{prefix}/linear_0/weight"))?
+            .shape
+            .first()
+            .copied()
+            .unwrap_or(0);
         Ok(FeedForward {
             norm,
             fc1: Linear::load(m, &format!("{prefix}/linear_0"), hidden, d)?,
@@ -396,8 +401,23 @@ impl Whisper {
                 reason: format!("{heads} heads do not divide width {d_model}"),
             });
         }
-        let vocab = m.get("decoder/embeddings/weight")?.shape[0];
-        let max_text_positions = m.get("decoder/position_encodings/encodings")?.shape[0];
+        let vocab = m
+            .get("decoder/embeddings/weight")?
+            .shape
+            .first()
+            .copied()
+            .filter(|&v| v > 0)
+            .ok_or_else(|| Ct2Error::Variable {
+                path: m.path.clone(),
+                name: "decoder/embeddings/weight".into(),
+                reason: "no token embeddings".into(),
+            })?;
+        let max_text_positions = m
+            .get("decoder/position_encodings/encodings")?
+            .shape
+            .first()
+            .copied()
+            .unwrap_or(0);
         let d = d_model;
         let mut enc_layers = Vec::new();
         for i in 0..count_layers(m, "encoder") {
