@@ -40,6 +40,9 @@ enum Steps {
     Subtitles,
     Keywords,
     All,
+    /// Speech to subtitles (Whisper), then the subtitles and keywords steps on the transcript.
+    #[cfg_attr(not(feature = "speech"), allow(dead_code))]
+    Transcribe,
 }
 
 fn start_steps(panel: &mut PipelinePanel, ctx: &egui::Context, steps: Steps) {
@@ -52,8 +55,30 @@ fn start_steps(panel: &mut PipelinePanel, ctx: &egui::Context, steps: Steps) {
         Steps::Subtitles => "Subtitles",
         Steps::Keywords => "Keywords",
         Steps::All => "All tour steps",
+        Steps::Transcribe => "Transcribe",
     };
     panel.start_job(ctx, what, move |p, tx| {
+        #[cfg(feature = "speech")]
+        if steps == Steps::Transcribe {
+            let t = crate::speech::transcribe_tour(
+                &tour,
+                &crate::speech::TranscribeOptions::default(),
+                p,
+            )?;
+            let _ = tx.send(Ok(JobDone::TourStep(format!(
+                "transcribe: {} segments of speech in {:.0} s of audio",
+                t.segments.len(),
+                t.audio_seconds
+            ))));
+            let o = tour.run_subtitles(None, p)?;
+            let _ = tx.send(Ok(JobDone::TourStep(format!(
+                "subtitles: {}",
+                step_word(o)
+            ))));
+            let (o, _) = tour.run_keywords(p)?;
+            let _ = tx.send(Ok(JobDone::TourStep(format!("keywords: {}", step_word(o)))));
+            return Ok(());
+        }
         if matches!(steps, Steps::Frames | Steps::All) {
             let o = tour.run_frames(p)?;
             let _ = tx.send(Ok(JobDone::TourStep(format!("frames: {}", step_word(o)))));
@@ -129,10 +154,21 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                 run = Some(Steps::All);
             }
         });
-        // transcribe hook: speech transcription (feature `speech`, another module) writes
-        // TOUR/transcript.srt; until it is wired in here, the button stays disabled.
+        // Speech to subtitles: Whisper base from the per-user cache writes TOUR/transcript.srt,
+        // which the subtitles step then reads (tour.toml's `prefer` decides when others exist).
+        #[cfg(feature = "speech")]
+        if ui
+            .add_enabled(!busy, egui::Button::new("Transcribe"))
+            .on_hover_text(
+                "speech to subtitles with Whisper base (install it once: tourlabel setup whisper)",
+            )
+            .clicked()
+        {
+            run = Some(Steps::Transcribe);
+        }
+        #[cfg(not(feature = "speech"))]
         ui.add_enabled(false, egui::Button::new("Transcribe"))
-            .on_disabled_hover_text("needs speech support");
+            .on_disabled_hover_text("this build has no speech support (feature `speech`)");
         if let Some(s) = run {
             start_steps(panel, &ctx, s);
         }
