@@ -27,6 +27,4 @@ pub enum AnnotateError {
     IndexOutOfRange { index: u32, len: usize },
     #[error("the cloud has no prediction layer to copy")]
     NoPrediction,
-    #[error("cannot build the KD-tree for region grow: {0}")]
-    Tree(String),
 }

@@ -1,5 +1,6 @@
 //! Labelling speed: projecting a 10M-point cloud for one view, one brush dab (radius 30 px) on
-//! it, region grow of 100k points, and undo of a 1M-point operation.
+//! it, region grow of 100k points (with and without building the neighbour grid), and undo of
+//! a 1M-point operation.
 //!
 //! Times are the benchmark thread's own CPU time (Linux /proc/thread-self/schedstat), so a busy
 //! machine does not inflate them with time spent waiting for a core; set
@@ -197,6 +198,18 @@ fn bench_grow(c: &mut Criterion) {
     g.bench_function("grow_100k", |b| {
         cpu_iter(b, || {
             let r = grower
+                .grow(&positions, &colors, 500_500, &params, None)
+                .expect("grow");
+            assert_eq!(r.len(), 100_000);
+            black_box(r.len())
+        })
+    });
+    // The same with a new grower each time: includes building the neighbour grid (what the
+    // first grow at a new radius costs).
+    g.bench_function("grow_100k_with_grid_build", |b| {
+        cpu_iter(b, || {
+            let fresh = RegionGrower::new(&positions).expect("grower");
+            let r = fresh
                 .grow(&positions, &colors, 500_500, &params, None)
                 .expect("grow");
             assert_eq!(r.len(), 100_000);
