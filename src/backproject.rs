@@ -341,20 +341,19 @@ impl<'a> Prepared<'a> {
 
     #[inline]
     fn observe(&self, el: &TrackElement) -> Outcome {
-        let slot = match self.dense.get(el.image_id.0 as usize) {
-            Some(&d) => d,
-            None if self.dense.is_empty() => {
-                self.sparse.get(&el.image_id).copied().unwrap_or(u32::MAX)
-            }
-            None => u32::MAX,
-        };
-        let Some(im) = self.images.get(slot as usize) else {
+        let Some(im) = self.images.get(self.slot(el.image_id) as usize) else {
             return Outcome::Drop(DropReason::BadTrack, None, None);
         };
+        self.observe_in(im, el.point2d_idx)
+    }
+
+    /// What keypoint `point2d_idx` of image `im` sees (rules 2 to 7 of the module docs).
+    #[inline]
+    fn observe_in(&self, im: &ImageLookup<'_>, point2d_idx: u32) -> Outcome {
         let Some(map) = im.map else {
             return Outcome::Drop(DropReason::MissingMap, None, None);
         };
-        let Some(kp) = im.keypoints.get(el.point2d_idx as usize) else {
+        let Some(kp) = im.keypoints.get(point2d_idx as usize) else {
             return Outcome::Drop(DropReason::BadTrack, None, None);
         };
         let fx = (kp.xy.x * im.scale_x).floor();
@@ -364,7 +363,13 @@ impl<'a> Prepared<'a> {
             return Outcome::Drop(DropReason::OutOfBounds, None, None);
         }
         let (col, row) = (fx as u32, fy as u32);
-        let label = map.labels[row as usize * map.width as usize + col as usize];
+        let Some(&label) = map
+            .labels
+            .get(row as usize * map.width as usize + col as usize)
+        else {
+            // A map whose pixel buffer is shorter than its size says.
+            return Outcome::Drop(DropReason::OutOfBounds, None, None);
+        };
         let pixel = [col, row];
         if label == 0 {
             if self.count_unlabeled {
@@ -388,8 +393,51 @@ fn mark(allowed: &mut [bool; 256], set: &BTreeSet<LabelId>) {
     }
 }
 
+/// What one keypoint of an image says, precomputed per image (see [`Prepared::keypoint_codes`]):
+/// a label id below 256 votes for that label; the flags below mark drops.
+const CODE_FILTERED: u16 = 0x100;
+const CODE_OUT_OF_BOUNDS: u16 = 0x200;
+const CODE_UNLABELED: u16 = 0x300;
+/// Distinct labels counted on the stack per point; more spill into the point's vote list.
+const VOTE_SLOTS: usize = 16;
+
+impl Prepared<'_> {
+    /// The outcome of every keypoint of image `slot` as a code (label, or drop flag | label),
+    /// `None` when the image has no label map. One pass over an image's keypoints touches only
+    /// that image's map, so the label-map lookups stay in cache instead of jumping between 200
+    /// maps for every point.
+    fn keypoint_codes(&self, slot: usize) -> Option<Vec<u16>> {
+        let im = self.images.get(slot)?;
+        im.map?;
+        Some(
+            (0..im.keypoints.len() as u32)
+                .map(|idx| match self.observe_in(im, idx) {
+                    Outcome::Vote(l, _) => l as u16,
+                    Outcome::Drop(DropReason::Filtered, _, Some(l)) => CODE_FILTERED | l as u16,
+                    Outcome::Drop(DropReason::Unlabeled, _, _) => CODE_UNLABELED,
+                    Outcome::Drop(..) => CODE_OUT_OF_BOUNDS,
+                })
+                .collect(),
+        )
+    }
+
+    /// The image slot of an image id (`u32::MAX` when the model has no such image).
+    #[inline]
+    fn slot(&self, image_id: ImageId) -> u32 {
+        match self.dense.get(image_id.0 as usize) {
+            Some(&d) => d,
+            None if self.dense.is_empty() => {
+                self.sparse.get(&image_id).copied().unwrap_or(u32::MAX)
+            }
+            None => u32::MAX,
+        }
+    }
+}
+
 /// Back-project `maps` (label map per image id) onto every point of `reconstruction`.
-/// Runs in parallel over points; the result is in points3D order.
+/// Runs in parallel: first over images (each keypoint's outcome from that image's map), then
+/// over points (the votes of a track are lookups in those small per-image tables); the result is
+/// in points3D order and the same as applying [`Prepared::observe`] to every track element.
 pub fn backproject(
     reconstruction: &Reconstruction,
     maps: &IndexMap<ImageId, LabelImage>,
@@ -397,17 +445,64 @@ pub fn backproject(
     settings: &BackprojectSettings,
 ) -> Backprojection {
     let prepared = Prepared::new(reconstruction, maps, filter, settings.count_unlabeled);
+    let codes: Vec<Option<Vec<u16>>> = (0..prepared.images.len())
+        .into_par_iter()
+        .map(|slot| prepared.keypoint_codes(slot))
+        .collect();
     let points: Vec<_> = reconstruction.points3d.values().collect();
     let (labels, votes): (Vec<LabelId>, Vec<PointVotes>) = points
         .par_iter()
-        .with_min_len(1024)
+        .with_min_len(4096)
         .map(|p| {
             let mut v = PointVotes::default();
+            // Votes per label in a small stack list: tracks are short, so at most a handful
+            // of distinct labels; the Vec in PointVotes is allocated once at the right size.
+            let mut counts = [(0u16, 0u32); VOTE_SLOTS];
+            let mut distinct = 0usize;
+            let mut overflow = false;
             for el in &p.track {
-                match prepared.observe(el) {
-                    Outcome::Vote(l, _) => v.vote(l),
-                    Outcome::Drop(reason, _, _) => v.drop(reason),
+                let slot = prepared.slot(el.image_id);
+                let Some(image_codes) = codes.get(slot as usize) else {
+                    v.drop(DropReason::BadTrack);
+                    continue;
+                };
+                let Some(image_codes) = image_codes else {
+                    v.drop(DropReason::MissingMap);
+                    continue;
+                };
+                let Some(&code) = image_codes.get(el.point2d_idx as usize) else {
+                    v.drop(DropReason::BadTrack);
+                    continue;
+                };
+                match code & 0xFF00 {
+                    0 => match counts[..distinct].iter_mut().find(|(l, _)| *l == code) {
+                        Some((_, n)) => {
+                            *n += 1;
+                            v.used += 1;
+                        }
+                        None if distinct < VOTE_SLOTS => {
+                            counts[distinct] = (code, 1);
+                            distinct += 1;
+                            v.used += 1;
+                        }
+                        None => {
+                            overflow = true;
+                            v.vote(code as LabelId);
+                        }
+                    },
+                    CODE_FILTERED => v.drop(DropReason::Filtered),
+                    CODE_UNLABELED => v.drop(DropReason::Unlabeled),
+                    _ => v.drop(DropReason::OutOfBounds),
                 }
+            }
+            if overflow {
+                v.votes
+                    .extend(counts[..distinct].iter().map(|&(l, n)| (l as LabelId, n)));
+            } else {
+                v.votes = counts[..distinct]
+                    .iter()
+                    .map(|&(l, n)| (l as LabelId, n))
+                    .collect();
             }
             let label = v.decide(settings.min_votes);
             (label, v)
