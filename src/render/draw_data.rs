@@ -34,11 +34,16 @@ impl CloudDrawData {
         seed: u64,
     ) -> CloudDrawData {
         let n = cloud.len();
-        let colors: Vec<u32> = cloud.colors.par_iter().map(|c| pack_color(*c)).collect();
         let prediction = cloud.labels.as_deref().filter(|l| l.len() == n);
         let ground_truth = ground_truth.filter(|l| l.len() == n);
-        let labels = pack_label_layers(n, prediction, ground_truth);
-        let lod_order = lod_order(n, lod_points, seed);
+        // The LOD draw is sequential (one random stream): run it beside the parallel packing.
+        let ((colors, labels), lod_order) = rayon::join(
+            || {
+                let colors: Vec<u32> = cloud.colors.par_iter().map(|c| pack_color(*c)).collect();
+                (colors, pack_label_layers(n, prediction, ground_truth))
+            },
+            || lod_order(n, lod_points, seed),
+        );
         CloudDrawData {
             colors,
             labels,
@@ -53,6 +58,10 @@ pub fn pack_label_layers(
     prediction: Option<&[u32]>,
     ground_truth: Option<&[u32]>,
 ) -> Vec<u32> {
+    if prediction.is_none() && ground_truth.is_none() {
+        // pack_labels(0, 0) == 0: a zeroed allocation, no pass over the points.
+        return vec![0; n];
+    }
     (0..n)
         .into_par_iter()
         .map(|i| {
@@ -63,32 +72,27 @@ pub fn pack_label_layers(
         .collect()
 }
 
-/// The first `min(k, n)` entries of a random permutation of 0..n (partial Fisher-Yates over an
-/// identity array), so any prefix is a uniform random subsample without replacement.
+/// The first `min(k, n)` entries of a random permutation of 0..n (partial Fisher-Yates), so any
+/// prefix is a uniform random subsample without replacement. The swaps go into a zeroed slot
+/// array (0 = the slot still holds its own index, else value + 1): no identity array to write
+/// and no hash map, and only the touched pages of it are ever faulted in.
 pub fn lod_order(n: usize, k: usize, seed: u64) -> Vec<u32> {
     let k = k.min(n);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    if k * 8 < n {
-        // sparse variant: remember only the swapped slots
-        let mut swapped: std::collections::HashMap<u32, u32> =
-            std::collections::HashMap::with_capacity(2 * k);
-        let mut out = Vec::with_capacity(k);
-        for i in 0..k {
-            let j = rng.random_range(i..n) as u32;
-            let vj = *swapped.get(&j).unwrap_or(&j);
-            let vi = *swapped.get(&(i as u32)).unwrap_or(&(i as u32));
-            swapped.insert(j, vi);
-            out.push(vj);
-        }
-        return out;
-    }
-    let mut order: Vec<u32> = (0..n as u32).collect();
+    let mut slots = vec![0u32; n];
+    let value = |slots: &[u32], i: usize| match slots[i] {
+        0 => i as u32,
+        v => v - 1,
+    };
+    let mut out = Vec::with_capacity(k);
     for i in 0..k {
         let j = rng.random_range(i..n);
-        order.swap(i, j);
+        let vj = value(&slots, j);
+        // Slot i is never read again (later draws start above it); slot j takes its value.
+        slots[j] = value(&slots, i) + 1;
+        out.push(vj);
     }
-    order.truncate(k);
-    order
+    out
 }
 
 #[cfg(test)]
@@ -105,6 +109,20 @@ mod tests {
                 assert!(!seen[i as usize], "repeat {i}");
                 seen[i as usize] = true;
             }
+        }
+    }
+
+    #[test]
+    fn lod_order_is_the_textbook_partial_fisher_yates() {
+        for (n, k, seed) in [(1000, 1000, 1), (5000, 100, 2), (7, 3, 3), (1, 1, 4)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let mut order: Vec<u32> = (0..n as u32).collect();
+            for i in 0..k {
+                let j = rng.random_range(i..n);
+                order.swap(i, j);
+            }
+            order.truncate(k);
+            assert_eq!(lod_order(n, k, seed), order, "n {n} k {k}");
         }
     }
 

@@ -1,6 +1,7 @@
 //! Renderer benchmarks: building the GPU draw data (packed colours, labels, LOD order) of a
 //! 10M-point cloud on the CPU (target < 100 ms), then ms/frame of 1M and 10M point clouds
-//! offscreen on whatever adapter wgpu finds (lavapipe in CI: WGPU_BACKEND=vulkan).
+//! offscreen on whatever adapter wgpu finds (lavapipe in CI: WGPU_BACKEND=vulkan);
+//! RENDER_BENCH_FRAMES=N frames per cloud (default 5, 0 = draw data only).
 
 use criterion::{criterion_group, Criterion};
 use tourlabel::cli::render::{generated_cloud, run, ColorArg, RenderArgs};
@@ -25,6 +26,10 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
+    if frames == 0 {
+        // RENDER_BENCH_FRAMES=0: only the CPU-side draw-data benchmark.
+        return;
+    }
     let args = RenderArgs {
         path: None,
         out: None,
