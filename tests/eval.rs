@@ -195,8 +195,8 @@ fn standard_iou_on_scannet_equals_numpy() {
 
     // The same labels through KITTI .label files score the same.
     let kitti = dir.path().join("pred.label");
-    tourlabel::io::label_file::write_kitti(&kitti, &pred).unwrap();
-    let back = tourlabel::io::label_file::read_label_file(&kitti).unwrap();
+    tourlabel::io::label_files::write_kitti_labels(&kitti, &pred, None).unwrap();
+    let back = tourlabel::io::label_files::read_label_file(&kitti).unwrap();
     assert_eq!(standard_iou(&gt, &back, &t).unwrap(), ours);
 }
 

@@ -13,8 +13,7 @@ use crate::eval::{
     Proximity, RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
 };
 use crate::io::atomic::write_bytes_atomic;
-use crate::io::label_file::{read_label_file, LabelFileKind};
-use crate::io::label_files::{read_sidecar, sidecar_path};
+use crate::io::label_files::{read_label_file, read_sidecar, sidecar_path, LabelFileKind};
 use crate::labels::LabelTable;
 use crate::scene::{PointCloud, Reconstruction};
 

@@ -1,6 +1,6 @@
 //! Label files: the label sidecar saved next to a cloud, the autosave journal of edits and its
-//! crash recovery, and import / export of SemanticKITTI `.label`, CSV `point_id,label`, label
-//! tables, labelled PLY and per-label counts. Readers return new vectors and never touch labels in memory.
+//! crash recovery, and import / export of SemanticKITTI `.label`, ScanNet-style `.txt` (one label
+//! per line), CSV `point_id,label`, label tables, labelled PLY and per-label counts. Readers return new vectors and never touch labels in memory.
 //!
 //! Sidecar (`<cloud>.labels`, or `labels.tourlabel` in a COLMAP model folder), little-endian:
 //! `b"TLLABELS"`, u32 version (1), u32 flags (bit 0: point ids present), u64 generation,
@@ -913,26 +913,31 @@ pub fn write_kitti_labels(
     Ok(())
 }
 
-/// Read SemanticKITTI `.label` for a cloud of `expected` points: (class, instance) per point.
-pub fn read_kitti_labels_with_instances(
-    path: &Path,
-    expected: usize,
-) -> Result<(Vec<LabelId>, Vec<u32>), LabelFileError> {
+/// The raw u32 words of a SemanticKITTI `.label` file (any number of points).
+fn read_kitti_words(path: &Path) -> Result<Vec<u32>, LabelFileError> {
     let bytes = read_file(path)?;
     if bytes.len() % 4 != 0 {
         return Err(corrupt(
             path,
             format!(
-                "size {} bytes is not a multiple of 4 (uint32 per point)",
+                "size {} bytes is not a multiple of 4 (uint32 per point; truncated?)",
                 bytes.len()
             ),
         ));
     }
-    check_count(path, expected, bytes.len() / 4)?;
-    let raw: Vec<u32> = bytes
+    Ok(bytes
         .chunks_exact(4)
         .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
+        .collect())
+}
+
+/// Read SemanticKITTI `.label` for a cloud of `expected` points: (class, instance) per point.
+pub fn read_kitti_labels_with_instances(
+    path: &Path,
+    expected: usize,
+) -> Result<(Vec<LabelId>, Vec<u32>), LabelFileError> {
+    let raw = read_kitti_words(path)?;
+    check_count(path, expected, raw.len())?;
     Ok((
         raw.iter().map(|v| v & 0xFFFF).collect(),
         raw.iter().map(|v| v >> 16).collect(),
@@ -942,6 +947,76 @@ pub fn read_kitti_labels_with_instances(
 /// Read SemanticKITTI `.label` classes (lower 16 bits) for a cloud of `expected` points.
 pub fn read_kitti_labels(path: &Path, expected: usize) -> Result<Vec<LabelId>, LabelFileError> {
     Ok(read_kitti_labels_with_instances(path, expected)?.0)
+}
+
+/// Labels without positions, by extension: `.label` (SemanticKITTI) and `.txt` (ScanNet-style
+/// text, one integer label per line, as evaluate_semantic_label.py reads).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LabelFileKind {
+    /// `.label`: SemanticKITTI binary.
+    Kitti,
+    /// `.txt`: one label per line.
+    Text,
+}
+
+impl LabelFileKind {
+    /// The kind of a path by its extension, if it is such a label file.
+    pub fn of(path: &Path) -> Option<Self> {
+        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "label" => Some(Self::Kitti),
+            "txt" => Some(Self::Text),
+            _ => None,
+        }
+    }
+}
+
+/// Read text labels: one non-negative integer per non-empty line (surrounding spaces allowed).
+pub fn read_text_labels(path: &Path) -> Result<Vec<LabelId>, LabelFileError> {
+    let bytes = read_file(path)?;
+    let text =
+        std::str::from_utf8(&bytes).map_err(|e| corrupt(path, format!("not UTF-8 text: {e}")))?;
+    let mut labels = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        let l = t.parse::<LabelId>().map_err(|_| {
+            corrupt(
+                path,
+                format!(
+                    "line {}: {:?} is not a label id",
+                    i + 1,
+                    t.chars().take(40).collect::<String>()
+                ),
+            )
+        })?;
+        labels.push(l);
+    }
+    Ok(labels)
+}
+
+/// Write text labels, one per line, atomically.
+pub fn write_text_labels(path: &Path, labels: &[LabelId]) -> Result<(), LabelFileError> {
+    let mut out = String::with_capacity(labels.len() * 3);
+    for l in labels {
+        out.push_str(&l.to_string());
+        out.push('\n');
+    }
+    write_bytes_atomic(path, out.as_bytes())?;
+    Ok(())
+}
+
+/// Read a `.label` (classes, lower 16 bits) or `.txt` label file of any length (for scoring
+/// labels that come without a cloud); other extensions are read as text.
+pub fn read_label_file(path: &Path) -> Result<Vec<LabelId>, LabelFileError> {
+    match LabelFileKind::of(path) {
+        Some(LabelFileKind::Kitti) => Ok(read_kitti_words(path)?
+            .into_iter()
+            .map(|v| v & 0xFFFF)
+            .collect()),
+        _ => read_text_labels(path),
+    }
 }
 
 /// Write CSV `point_id,label` (point id = COLMAP point3D id when given, else the index).
@@ -1184,5 +1259,34 @@ mod tests {
         let bytes = rec.encode();
         let back = JournalRecord::decode(&bytes[8..], Path::new("j")).unwrap();
         assert_eq!(back, rec);
+    }
+
+    #[test]
+    fn kitti_and_text_files_of_any_length() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.label");
+        write_kitti_labels(&p, &[0, 3, 11, 65535], None).unwrap();
+        assert_eq!(read_label_file(&p).unwrap(), vec![0, 3, 11, 65535]);
+        // instance ids in the upper half are dropped
+        std::fs::write(&p, (7u32 << 16 | 4).to_le_bytes()).unwrap();
+        assert_eq!(read_label_file(&p).unwrap(), vec![4]);
+        std::fs::write(&p, [1u8, 2, 3]).unwrap();
+        let e = read_label_file(&p).unwrap_err().to_string();
+        assert!(e.contains("a.label") && e.contains("3 bytes"), "{e}");
+
+        let t = dir.path().join("a.txt");
+        write_text_labels(&t, &[1, 0, 7]).unwrap();
+        assert_eq!(read_label_file(&t).unwrap(), vec![1, 0, 7]);
+        std::fs::write(&t, "1\n 2 \n\nbed\n").unwrap();
+        let e = read_label_file(&t).unwrap_err().to_string();
+        assert!(
+            e.contains("a.txt") && e.contains("line 4") && e.contains("bed"),
+            "{e}"
+        );
+        assert_eq!(
+            LabelFileKind::of(Path::new("x.LABEL")),
+            Some(LabelFileKind::Kitti)
+        );
+        assert_eq!(LabelFileKind::of(Path::new("x.ply")), None);
     }
 }

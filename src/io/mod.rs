@@ -3,6 +3,5 @@
 
 pub mod atomic;
 pub mod colmap;
-pub mod label_file;
 pub mod label_files;
 pub mod ply;
