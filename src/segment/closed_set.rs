@@ -34,7 +34,7 @@ pub(crate) fn tensor_info(dtype: &ValueType) -> Option<(TensorElementType, Vec<i
 }
 
 /// Open an ONNX model file in a session with `threads` intra-op threads (0 = all cores).
-pub(crate) fn open_session(path: &Path, threads: usize) -> Result<Session, SegmentError> {
+pub fn open_session(path: &Path, threads: usize) -> Result<Session, SegmentError> {
     let env = super::runtime::environment()?;
     let bytes = std::fs::read(path).map_err(|source| SegmentError::Read {
         path: path.to_path_buf(),

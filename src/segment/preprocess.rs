@@ -250,15 +250,6 @@ pub struct ScoreGrid<'a> {
     pub layout: Layout,
 }
 
-impl ScoreGrid<'_> {
-    fn strides(&self) -> (usize, usize, usize) {
-        match self.layout {
-            Layout::NHWC => (self.width * self.channels, self.channels, 1),
-            Layout::NCHW => (self.width, 1, self.width * self.height),
-        }
-    }
-}
-
 /// How the per-pixel confidence is derived from the scores.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Confidence {
@@ -296,10 +287,102 @@ pub struct UpsampledArgmax {
     pub confidence: Vec<f32>,
 }
 
+/// `exp(x)` for `x <= 0` (larger values are not needed: scores minus their maximum), accurate to
+/// a few 1e-7 relative, with plain f32 arithmetic that the compiler vectorises (no libm call):
+/// `x = n ln 2 + r`, a degree-6 polynomial for `e^r`, `2^n` from the exponent bits.
+#[inline(always)]
+fn exp_nonpositive(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // 1.5 * 2^23: adding and subtracting it rounds to the nearest integer.
+    const ROUND: f32 = 12_582_912.0;
+    // Not `clamp`/`max`/`as i32`: their NaN and saturation rules keep the loop scalar.
+    let x = if x < -87.0 { -87.0 } else { x };
+    let t = x * LOG2E + ROUND;
+    let n = t - ROUND;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    // The low mantissa bits of `t` hold n (two's complement): 2^n from the exponent field.
+    let scale = f32::from_bits(
+        t.to_bits()
+            .wrapping_sub(ROUND.to_bits())
+            .wrapping_add(127)
+            .wrapping_shl(23),
+    );
+    p * scale
+}
+
+/// Per grid cell: argmax channel, its score, and for softmax the log-sum-exp and the argmax's
+/// probability.
+#[derive(Clone, Copy)]
+struct CellStats {
+    class: u16,
+    best: f32,
+    lse: f32,
+    p_best: f32,
+}
+
+/// Lanes of the per-cell reductions (independent accumulators the compiler keeps in vectors).
+const LANES: usize = 8;
+
+fn cell_stats(scores: &[f32], softmax: bool) -> CellStats {
+    // The maximum (order-free, so lane-wise), then its first index: the same as a scan with `>`.
+    let mut lane_max = [f32::NEG_INFINITY; LANES];
+    let chunks = scores.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..LANES {
+            lane_max[k] = lane_max[k].max(c[k]);
+        }
+    }
+    let mut best_v = f32::NEG_INFINITY;
+    for &v in lane_max.iter().chain(rest) {
+        if v > best_v {
+            best_v = v;
+        }
+    }
+    let class = if best_v == f32::NEG_INFINITY {
+        0
+    } else {
+        scores.iter().position(|&v| v == best_v).unwrap_or(0)
+    };
+    let (lse, p_best) = if softmax {
+        let mut lane_sum = [0f32; LANES];
+        let chunks = scores.chunks_exact(LANES);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for k in 0..LANES {
+                lane_sum[k] += exp_nonpositive(c[k] - best_v);
+            }
+        }
+        let sum: f32 = lane_sum.iter().sum::<f32>()
+            + rest
+                .iter()
+                .map(|&v| exp_nonpositive(v - best_v))
+                .sum::<f32>();
+        (best_v + sum.ln(), 1.0 / sum)
+    } else {
+        (0.0, 0.0)
+    };
+    CellStats {
+        class: class as u16,
+        best: best_v,
+        lse,
+        p_best,
+    }
+}
+
 /// Argmax over channels of the scores bilinearly upsampled to `frame_w x frame_h` (half-pixel
 /// centres, edges clamped, like `align_corners=False`). `input_w/h` is the model input size the
-/// grid covers and `placement` where the frame lies in it. Exact shortcut: where the four grid
-/// cells around a pixel share their argmax, that class is the argmax of any convex blend of them.
+/// grid covers and `placement` where the frame lies in it. Never materialises the upsampled
+/// volume: per grid cell the argmax, its score and log-sum-exp are computed once; where the four
+/// cells around a pixel share their argmax, that class is the argmax of any convex blend of them
+/// (exact shortcut, and its softmax probability is the blend of the cells' own); only the other
+/// pixels blend all channels of their four cells.
 #[allow(clippy::too_many_arguments)]
 pub fn upsample_argmax(
     grid: ScoreGrid<'_>,
@@ -311,34 +394,34 @@ pub fn upsample_argmax(
     confidence: Confidence,
     min_score: Option<f32>,
 ) -> UpsampledArgmax {
-    let (sy, sx, sc) = grid.strides();
     let cells = grid.width * grid.height;
     let ch = grid.channels;
-    // Per cell: argmax, max score and log-sum-exp (softmax) of the channel scores.
-    let stats: Vec<(u16, f32, f32)> = (0..cells)
-        .into_par_iter()
-        .map(|cell| {
-            let (y, x) = (cell / grid.width, cell % grid.width);
-            let base = y * sy + x * sx;
-            let mut best = 0usize;
-            let mut best_v = f32::NEG_INFINITY;
-            for c in 0..ch {
-                let v = grid.data[base + c * sc];
-                if v > best_v {
-                    best_v = v;
-                    best = c;
+    if cells == 0 || ch == 0 || grid.data.len() < cells * ch {
+        return UpsampledArgmax {
+            class: vec![0; frame_w * frame_h],
+            confidence: vec![0.0; frame_w * frame_h],
+        };
+    }
+    // Channels of a cell contiguous (NHWC); an NCHW grid is transposed once.
+    let transposed: Vec<f32>;
+    let data: &[f32] = match grid.layout {
+        Layout::NHWC => &grid.data[..cells * ch],
+        Layout::NCHW => {
+            let mut t = vec![0f32; cells * ch];
+            t.par_chunks_mut(ch).enumerate().for_each(|(cell, out)| {
+                for (c, v) in out.iter_mut().enumerate() {
+                    *v = grid.data[c * cells + cell];
                 }
-            }
-            let lse = if confidence == Confidence::Softmax {
-                let s: f32 = (0..ch)
-                    .map(|c| (grid.data[base + c * sc] - best_v).exp())
-                    .sum();
-                best_v + s.ln()
-            } else {
-                0.0
-            };
-            (best as u16, best_v, lse)
-        })
+            });
+            transposed = t;
+            &transposed
+        }
+    };
+    let softmax = confidence == Confidence::Softmax;
+    let stats: Vec<CellStats> = data
+        .par_chunks(ch)
+        .with_min_len(256)
+        .map(|scores| cell_stats(scores, softmax))
         .collect();
     let xs = axis_samples(frame_w, grid.width, input_w, placement.x0, placement.width);
     let ys = axis_samples(
@@ -351,8 +434,8 @@ pub fn upsample_argmax(
     let mut class = vec![0u16; frame_w * frame_h];
     let mut conf = vec![0f32; frame_w * frame_h];
     class
-        .par_chunks_mut(frame_w)
-        .zip(conf.par_chunks_mut(frame_w))
+        .par_chunks_mut(frame_w.max(1))
+        .zip(conf.par_chunks_mut(frame_w.max(1)))
         .enumerate()
         .for_each(|(y, (crow, frow))| {
             let (y0, y1, wy) = ys[y];
@@ -370,17 +453,21 @@ pub fn upsample_argmax(
                     wy * (1.0 - wx),
                     wy * wx,
                 ];
-                let c0 = stats[idx[0]].0;
-                let (c, score) = if idx.iter().all(|&i| stats[i].0 == c0) {
-                    let s: f32 = (0..4).map(|k| w[k] * stats[idx[k]].1).sum();
-                    (c0 as usize, s)
+                let st = idx.map(|i| stats[i]);
+                let c0 = st[0].class;
+                let (c, score, confidence_value) = if st.iter().all(|s| s.class == c0) {
+                    let score: f32 = (0..4).map(|k| w[k] * st[k].best).sum();
+                    let conf = match confidence {
+                        Confidence::Score => score,
+                        Confidence::Softmax => (0..4).map(|k| w[k] * st[k].p_best).sum(),
+                    };
+                    (c0 as usize, score, conf)
                 } else {
                     scratch.iter_mut().for_each(|v| *v = 0.0);
                     for k in 0..4 {
-                        let cell = idx[k];
-                        let base = (cell / grid.width) * sy + (cell % grid.width) * sx;
-                        for (c, v) in scratch.iter_mut().enumerate() {
-                            *v += w[k] * grid.data[base + c * sc];
+                        let src = &data[idx[k] * ch..(idx[k] + 1) * ch];
+                        for (v, &s) in scratch.iter_mut().zip(src) {
+                            *v += w[k] * s;
                         }
                     }
                     let mut best = 0usize;
@@ -391,17 +478,13 @@ pub fn upsample_argmax(
                             best = c;
                         }
                     }
-                    (best, best_v)
-                };
-                let confidence_value = match confidence {
-                    Confidence::Score => score,
-                    Confidence::Softmax => (0..4)
-                        .map(|k| {
-                            let cell = idx[k];
-                            let base = (cell / grid.width) * sy + (cell % grid.width) * sx;
-                            w[k] * (grid.data[base + c * sc] - stats[cell].2).exp()
-                        })
-                        .sum(),
+                    let conf = match confidence {
+                        Confidence::Score => best_v,
+                        Confidence::Softmax => (0..4)
+                            .map(|k| w[k] * (data[idx[k] * ch + best] - st[k].lse).exp())
+                            .sum(),
+                    };
+                    (best, best_v, conf)
                 };
                 match min_score {
                     Some(t) if score < t => {
@@ -568,5 +651,32 @@ mod tests {
         };
         let out = upsample_nearest(&classes, 2, 2, 2, 2, pl, 4, 2);
         assert_eq!(out, vec![1, 1, 2, 2, 3, 3, 4, 4]);
+    }
+
+    #[test]
+    fn fast_exp_matches_libm() {
+        let mut worst = 0f32;
+        for i in 0..=200_000 {
+            let x = -(i as f32) * 0.0005;
+            let (a, b) = (exp_nonpositive(x), x.exp());
+            worst = worst.max(((a - b) / b).abs());
+        }
+        assert!(worst < 1e-6, "relative error {worst}");
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert!(exp_nonpositive(-1000.0) < 1e-37);
+    }
+
+    #[test]
+    fn cell_stats_take_the_first_maximum_and_the_softmax() {
+        let scores: Vec<f32> = (0..151)
+            .map(|c| ((c * 53 % 17) as f32) * 0.7 - 3.0)
+            .collect();
+        let st = cell_stats(&scores, true);
+        let best = scores.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+        let first = scores.iter().position(|&v| v == best).unwrap();
+        assert_eq!((st.class as usize, st.best), (first, best));
+        let sum: f64 = scores.iter().map(|&v| ((v - best) as f64).exp()).sum();
+        assert!((st.lse as f64 - (best as f64 + sum.ln())).abs() < 1e-5);
+        assert!((st.p_best as f64 - 1.0 / sum).abs() < 1e-6);
     }
 }

@@ -1,5 +1,7 @@
 //! Per-frame time of the closed-set ADE20K segmenter (resize + normalise + ONNX Runtime +
-//! bilinear logit upsampling + argmax at frame resolution) on ../shared/data/kitchen/00.jpg.
+//! bilinear logit upsampling + argmax at frame resolution) on ../shared/data/kitchen/00.jpg,
+//! and its parts: resize + normalise, the ONNX Runtime session run alone (the session opened as
+//! the segmenter opens it), and upsampling + argmax of that run's 513x513x151 logits.
 //! Compare with `scripts/bench_segment.py` at the same thread count (TOURLABEL_BENCH_THREADS,
 //! default 2). Needs ORT_DYLIB_PATH (or the user cache) for libonnxruntime.so.
 
@@ -7,9 +9,12 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use ort::value::TensorRef;
 use tourlabel::labels::LabelTable;
-use tourlabel::segment::closed_set::ClosedSetSegmenter;
-use tourlabel::segment::preprocess::{fit_frame, to_f32_tensor, Layout, ResizePolicy};
+use tourlabel::segment::closed_set::{open_session, ClosedSetSegmenter};
+use tourlabel::segment::preprocess::{
+    fit_frame, to_f32_tensor, upsample_argmax, Confidence, Layout, ResizePolicy, ScoreGrid,
+};
 use tourlabel::segment::{Frame, Segmenter, Vocabulary};
 
 fn shared(rel: &str) -> PathBuf {
@@ -55,6 +60,61 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let f = fit_frame(&frame.image, 513, 513, ResizePolicy::Stretch, [0, 0, 0]);
             to_f32_tensor(&f, Layout::NHWC, [1.0 / 127.5; 3], [-1.0; 3]).len()
+        })
+    });
+    // The session run alone, on the tensor the segmenter feeds it.
+    let mut session = match open_session(&model, threads) {
+        Ok(s) => s,
+        Err(e) => panic!("cannot open the ADE20K model: {e}"),
+    };
+    let fitted = fit_frame(&frame.image, 513, 513, ResizePolicy::Stretch, [0, 0, 0]);
+    let input = to_f32_tensor(&fitted, Layout::NHWC, [1.0 / 127.5; 3], [-1.0; 3]);
+    let run = |session: &mut ort::session::Session| -> Vec<f32> {
+        let tensor = TensorRef::from_array_view(([1usize, 513, 513, 3], input.as_slice()))
+            .expect("input tensor");
+        let out = session
+            .run(ort::inputs!["sub_7" => tensor])
+            .expect("inference");
+        let (_, data) = out
+            .get("ResizeBilinear_2")
+            .expect("logits output")
+            .try_extract_tensor::<f32>()
+            .expect("logits");
+        data.to_vec()
+    };
+    g.bench_function("onnxruntime_run_only_513", |b| {
+        b.iter(|| {
+            let tensor = TensorRef::from_array_view(([1usize, 513, 513, 3], input.as_slice()))
+                .expect("input tensor");
+            let out = session
+                .run(ort::inputs!["sub_7" => tensor])
+                .expect("inference");
+            out.len()
+        })
+    });
+    let logits = run(&mut session);
+    let (fw, fh) = (frame.image.width() as usize, frame.image.height() as usize);
+    g.bench_function("upsample_argmax_513x513x151_to_1558x1039", |b| {
+        b.iter(|| {
+            let grid = ScoreGrid {
+                data: &logits,
+                width: 513,
+                height: 513,
+                channels: 151,
+                layout: Layout::NHWC,
+            };
+            upsample_argmax(
+                grid,
+                513,
+                513,
+                fitted.placement,
+                fw,
+                fh,
+                Confidence::Softmax,
+                None,
+            )
+            .class
+            .len()
         })
     });
     g.finish();
