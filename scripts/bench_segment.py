@@ -3,7 +3,9 @@
 same thread count. Prints the mean per-frame time of
   (a) PIL bilinear resize to 513x513 + x/127.5-1 + session.run, and
   (b) (a) + bilinear upsampling of the logits to frame size + argmax (numpy, as tests/segment.rs's
-      reference does), i.e. the same work as tourlabel's segment().
+      reference does), i.e. the same work as tourlabel's segment(),
+with the process CPU time of all threads per run beside the wall time (a busy machine inflates
+wall time, not CPU time).
 usage: bench_segment.py [THREADS] [RUNS]
 """
 import os
@@ -49,9 +51,11 @@ def full():
 infer()
 for name, fn in [("resize+normalise+run", infer), ("+upsample+argmax", full)]:
     t = []
+    c0 = time.process_time()
     for _ in range(runs):
         t0 = time.perf_counter()
         fn()
         t.append(time.perf_counter() - t0)
+    cpu = (time.process_time() - c0) / runs
     print(f"python onnxruntime {ort.__version__} threads={threads} {name}: mean {np.mean(t)*1000:.0f} ms, "
-          f"median {np.median(t)*1000:.0f} ms over {runs} runs")
+          f"median {np.median(t)*1000:.0f} ms over {runs} runs; CPU (all threads) {cpu*1000:.0f} ms per run")

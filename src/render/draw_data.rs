@@ -72,25 +72,33 @@ pub fn pack_label_layers(
         .collect()
 }
 
-/// The first `min(k, n)` entries of a random permutation of 0..n (partial Fisher-Yates), so any
-/// prefix is a uniform random subsample without replacement. The swaps go into a zeroed slot
-/// array (0 = the slot still holds its own index, else value + 1): no identity array to write
-/// and no hash map, and only the touched pages of it are ever faulted in.
+/// `min(k, n)` distinct point indices in random order such that any prefix is a uniform random
+/// subsample without replacement: a uniform k-subset chosen in one sequential pass (Knuth's
+/// selection sampling, Algorithm S: index i is taken with probability (still needed) / (still
+/// left)), then shuffled (Fisher-Yates). Sequential memory access only, no n-sized table.
 pub fn lod_order(n: usize, k: usize, seed: u64) -> Vec<u32> {
     let k = k.min(n);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut slots = vec![0u32; n];
-    let value = |slots: &[u32], i: usize| match slots[i] {
-        0 => i as u32,
-        v => v - 1,
+    let mut out: Vec<u32> = if k == n {
+        (0..n as u32).collect()
+    } else {
+        let mut chosen = Vec::with_capacity(k);
+        for i in 0..n {
+            let needed = (k - chosen.len()) as u128;
+            if needed == 0 {
+                break;
+            }
+            // A uniform draw in [0, n - i) by 64-bit multiply-shift (bias below 2^-40).
+            let draw = (u128::from(rng.random::<u64>()) * (n - i) as u128) >> 64;
+            if draw < needed {
+                chosen.push(i as u32);
+            }
+        }
+        chosen
     };
-    let mut out = Vec::with_capacity(k);
-    for i in 0..k {
-        let j = rng.random_range(i..n);
-        let vj = value(&slots, j);
-        // Slot i is never read again (later draws start above it); slot j takes its value.
-        slots[j] = value(&slots, i) + 1;
-        out.push(vj);
+    for i in (1..out.len()).rev() {
+        let j = rng.random_range(0..=i);
+        out.swap(i, j);
     }
     out
 }
@@ -113,17 +121,31 @@ mod tests {
     }
 
     #[test]
-    fn lod_order_is_the_textbook_partial_fisher_yates() {
-        for (n, k, seed) in [(1000, 1000, 1), (5000, 100, 2), (7, 3, 3), (1, 1, 4)] {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let mut order: Vec<u32> = (0..n as u32).collect();
-            for i in 0..k {
-                let j = rng.random_range(i..n);
-                order.swap(i, j);
+    fn lod_order_picks_every_point_and_position_equally_often() {
+        // 4000 draws of 5 of 20 points: each point is in the sample 1000 times and first 200
+        // times in expectation; a biased sampler or shuffle lands far outside these bounds.
+        let (n, k, runs) = (20usize, 5usize, 4000u64);
+        let mut picked = vec![0u32; n];
+        let mut first = vec![0u32; n];
+        for seed in 0..runs {
+            let o = lod_order(n, k, seed);
+            assert_eq!(o.len(), k);
+            for &i in &o {
+                picked[i as usize] += 1;
             }
-            order.truncate(k);
-            assert_eq!(lod_order(n, k, seed), order, "n {n} k {k}");
+            first[o[0] as usize] += 1;
         }
+        assert!(
+            picked.iter().all(|&c| (880..1120).contains(&c)),
+            "{picked:?}"
+        );
+        assert!(first.iter().all(|&c| (140..260).contains(&c)), "{first:?}");
+        // k = n is a full shuffle: a permutation, not the identity.
+        let all = lod_order(1000, 5000, 1);
+        let mut sorted = all.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..1000).collect::<Vec<u32>>());
+        assert_ne!(all, sorted);
     }
 
     #[test]

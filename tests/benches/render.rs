@@ -4,6 +4,9 @@
 //! RENDER_BENCH_FRAMES=N frames per cloud (default 5, 0 = draw data only).
 
 use criterion::{criterion_group, Criterion};
+
+#[path = "cpu_time.rs"]
+mod cpu_time;
 use tourlabel::cli::render::{generated_cloud, run, ColorArg, RenderArgs};
 use tourlabel::render::draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
 
@@ -15,6 +18,11 @@ fn draw_data(c: &mut Criterion) {
         b.iter(|| CloudDrawData::build(&cloud, None, DEFAULT_LOD_POINTS, 3))
     });
     group.finish();
+    cpu_time::report_cpu("draw data 10M", 5, || {
+        CloudDrawData::build(&cloud, None, DEFAULT_LOD_POINTS, 3)
+            .lod_order
+            .len()
+    });
 }
 
 criterion_group!(benches, draw_data);

@@ -9,6 +9,10 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
+
+#[path = "cpu_time.rs"]
+mod cpu_time;
+use cpu_time::report_cpu;
 use ort::value::TensorRef;
 use tourlabel::labels::LabelTable;
 use tourlabel::segment::closed_set::{open_session, ClosedSetSegmenter};
@@ -118,6 +122,33 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.finish();
+    report_cpu("segment full", 5, || {
+        seg.segment(&frame, &vocab)
+            .map(|s| s.source_class.len())
+            .unwrap_or(0)
+    });
+    report_cpu("onnxruntime run only", 5, || run(&mut session).len());
+    report_cpu("upsample + argmax", 5, || {
+        let grid = ScoreGrid {
+            data: &logits,
+            width: 513,
+            height: 513,
+            channels: 151,
+            layout: Layout::NHWC,
+        };
+        upsample_argmax(
+            grid,
+            513,
+            513,
+            fitted.placement,
+            fw,
+            fh,
+            Confidence::Softmax,
+            None,
+        )
+        .class
+        .len()
+    });
 }
 
 criterion_group!(benches, bench);
