@@ -21,6 +21,23 @@ use tourlabel::segment::preprocess::{
 };
 use tourlabel::segment::{Frame, Segmenter, Vocabulary};
 
+/// One session run of the ADE20K model on `input` (NHWC 513x513); the logits when asked.
+fn run_model(session: &mut ort::session::Session, input: &[f32], keep_logits: bool) -> Vec<f32> {
+    let tensor = TensorRef::from_array_view(([1usize, 513, 513, 3], input)).expect("input tensor");
+    let out = session
+        .run(ort::inputs!["sub_7" => tensor])
+        .expect("inference");
+    if !keep_logits {
+        return Vec::new();
+    }
+    let (_, data) = out
+        .get("ResizeBilinear_2")
+        .expect("logits output")
+        .try_extract_tensor::<f32>()
+        .expect("logits");
+    data.to_vec()
+}
+
 fn shared(rel: &str) -> PathBuf {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../shared")
@@ -73,62 +90,12 @@ fn bench(c: &mut Criterion) {
     };
     let fitted = fit_frame(&frame.image, 513, 513, ResizePolicy::Stretch, [0, 0, 0]);
     let input = to_f32_tensor(&fitted, Layout::NHWC, [1.0 / 127.5; 3], [-1.0; 3]);
-    let run = |session: &mut ort::session::Session| -> Vec<f32> {
-        let tensor = TensorRef::from_array_view(([1usize, 513, 513, 3], input.as_slice()))
-            .expect("input tensor");
-        let out = session
-            .run(ort::inputs!["sub_7" => tensor])
-            .expect("inference");
-        let (_, data) = out
-            .get("ResizeBilinear_2")
-            .expect("logits output")
-            .try_extract_tensor::<f32>()
-            .expect("logits");
-        data.to_vec()
-    };
     g.bench_function("onnxruntime_run_only_513", |b| {
-        b.iter(|| {
-            let tensor = TensorRef::from_array_view(([1usize, 513, 513, 3], input.as_slice()))
-                .expect("input tensor");
-            let out = session
-                .run(ort::inputs!["sub_7" => tensor])
-                .expect("inference");
-            out.len()
-        })
+        b.iter(|| run_model(&mut session, &input, false).len())
     });
-    let logits = run(&mut session);
+    let logits = run_model(&mut session, &input, true);
     let (fw, fh) = (frame.image.width() as usize, frame.image.height() as usize);
-    g.bench_function("upsample_argmax_513x513x151_to_1558x1039", |b| {
-        b.iter(|| {
-            let grid = ScoreGrid {
-                data: &logits,
-                width: 513,
-                height: 513,
-                channels: 151,
-                layout: Layout::NHWC,
-            };
-            upsample_argmax(
-                grid,
-                513,
-                513,
-                fitted.placement,
-                fw,
-                fh,
-                Confidence::Softmax,
-                None,
-            )
-            .class
-            .len()
-        })
-    });
-    g.finish();
-    report_cpu("segment full", 5, || {
-        seg.segment(&frame, &vocab)
-            .map(|s| s.source_class.len())
-            .unwrap_or(0)
-    });
-    report_cpu("onnxruntime run only", 5, || run(&mut session).len());
-    report_cpu("upsample + argmax", 5, || {
+    let upsample = || {
         let grid = ScoreGrid {
             data: &logits,
             width: 513,
@@ -148,7 +115,20 @@ fn bench(c: &mut Criterion) {
         )
         .class
         .len()
+    };
+    g.bench_function("upsample_argmax_513x513x151_to_1558x1039", |b| {
+        b.iter(&upsample)
     });
+    g.finish();
+    report_cpu("segment full", 5, || {
+        seg.segment(&frame, &vocab)
+            .map(|s| s.source_class.len())
+            .unwrap_or(0)
+    });
+    report_cpu("onnxruntime run only", 5, || {
+        run_model(&mut session, &input, false).len()
+    });
+    report_cpu("upsample + argmax", 5, &upsample);
 }
 
 criterion_group!(benches, bench);
