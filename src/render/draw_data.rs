@@ -72,6 +72,20 @@ pub fn pack_label_layers(
         .collect()
 }
 
+/// SplitMix64 (Steele, Lea and Flood 2014): a fast generator for the one draw per point of the
+/// selection pass (ChaCha8 there cost most of the draw-data build), seeded from the ChaCha stream.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+}
+
 /// `min(k, n)` distinct point indices in random order such that any prefix is a uniform random
 /// subsample without replacement: a uniform k-subset chosen in one sequential pass (Knuth's
 /// selection sampling, Algorithm S: index i is taken with probability (still needed) / (still
@@ -82,6 +96,7 @@ pub fn lod_order(n: usize, k: usize, seed: u64) -> Vec<u32> {
     let mut out: Vec<u32> = if k == n {
         (0..n as u32).collect()
     } else {
+        let mut draws = SplitMix64(rng.random());
         let mut chosen = Vec::with_capacity(k);
         for i in 0..n {
             let needed = (k - chosen.len()) as u128;
@@ -89,7 +104,7 @@ pub fn lod_order(n: usize, k: usize, seed: u64) -> Vec<u32> {
                 break;
             }
             // A uniform draw in [0, n - i) by 64-bit multiply-shift (bias below 2^-40).
-            let draw = (u128::from(rng.random::<u64>()) * (n - i) as u128) >> 64;
+            let draw = (u128::from(draws.next_u64()) * (n - i) as u128) >> 64;
             if draw < needed {
                 chosen.push(i as u32);
             }
