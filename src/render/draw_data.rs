@@ -34,11 +34,16 @@ impl CloudDrawData {
         seed: u64,
     ) -> CloudDrawData {
         let n = cloud.len();
-        let colors: Vec<u32> = cloud.colors.par_iter().map(|c| pack_color(*c)).collect();
         let prediction = cloud.labels.as_deref().filter(|l| l.len() == n);
         let ground_truth = ground_truth.filter(|l| l.len() == n);
-        let labels = pack_label_layers(n, prediction, ground_truth);
-        let lod_order = lod_order(n, lod_points, seed);
+        // The LOD draw is sequential (one random stream): run it beside the parallel packing.
+        let ((colors, labels), lod_order) = rayon::join(
+            || {
+                let colors: Vec<u32> = cloud.colors.par_iter().map(|c| pack_color(*c)).collect();
+                (colors, pack_label_layers(n, prediction, ground_truth))
+            },
+            || lod_order(n, lod_points, seed),
+        );
         CloudDrawData {
             colors,
             labels,
@@ -53,6 +58,10 @@ pub fn pack_label_layers(
     prediction: Option<&[u32]>,
     ground_truth: Option<&[u32]>,
 ) -> Vec<u32> {
+    if prediction.is_none() && ground_truth.is_none() {
+        // pack_labels(0, 0) == 0: a zeroed allocation, no pass over the points.
+        return vec![0; n];
+    }
     (0..n)
         .into_par_iter()
         .map(|i| {
@@ -63,32 +72,50 @@ pub fn pack_label_layers(
         .collect()
 }
 
-/// The first `min(k, n)` entries of a random permutation of 0..n (partial Fisher-Yates over an
-/// identity array), so any prefix is a uniform random subsample without replacement.
+/// SplitMix64 (Steele, Lea and Flood 2014): a fast generator for the one draw per point of the
+/// selection pass (ChaCha8 there cost most of the draw-data build), seeded from the ChaCha stream.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+}
+
+/// `min(k, n)` distinct point indices in random order such that any prefix is a uniform random
+/// subsample without replacement: a uniform k-subset chosen in one sequential pass (Knuth's
+/// selection sampling, Algorithm S: index i is taken with probability (still needed) / (still
+/// left)), then shuffled (Fisher-Yates). Sequential memory access only, no n-sized table.
 pub fn lod_order(n: usize, k: usize, seed: u64) -> Vec<u32> {
     let k = k.min(n);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    if k * 8 < n {
-        // sparse variant: remember only the swapped slots
-        let mut swapped: std::collections::HashMap<u32, u32> =
-            std::collections::HashMap::with_capacity(2 * k);
-        let mut out = Vec::with_capacity(k);
-        for i in 0..k {
-            let j = rng.random_range(i..n) as u32;
-            let vj = *swapped.get(&j).unwrap_or(&j);
-            let vi = *swapped.get(&(i as u32)).unwrap_or(&(i as u32));
-            swapped.insert(j, vi);
-            out.push(vj);
+    let mut out: Vec<u32> = if k == n {
+        (0..n as u32).collect()
+    } else {
+        let mut draws = SplitMix64(rng.random());
+        let mut chosen = Vec::with_capacity(k);
+        for i in 0..n {
+            let needed = (k - chosen.len()) as u128;
+            if needed == 0 {
+                break;
+            }
+            // A uniform draw in [0, n - i) by 64-bit multiply-shift (bias below 2^-40).
+            let draw = (u128::from(draws.next_u64()) * (n - i) as u128) >> 64;
+            if draw < needed {
+                chosen.push(i as u32);
+            }
         }
-        return out;
+        chosen
+    };
+    for i in (1..out.len()).rev() {
+        let j = rng.random_range(0..=i);
+        out.swap(i, j);
     }
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    for i in 0..k {
-        let j = rng.random_range(i..n);
-        order.swap(i, j);
-    }
-    order.truncate(k);
-    order
+    out
 }
 
 #[cfg(test)]
@@ -106,6 +133,34 @@ mod tests {
                 seen[i as usize] = true;
             }
         }
+    }
+
+    #[test]
+    fn lod_order_picks_every_point_and_position_equally_often() {
+        // 4000 draws of 5 of 20 points: each point is in the sample 1000 times and first 200
+        // times in expectation; a biased sampler or shuffle lands far outside these bounds.
+        let (n, k, runs) = (20usize, 5usize, 4000u64);
+        let mut picked = vec![0u32; n];
+        let mut first = vec![0u32; n];
+        for seed in 0..runs {
+            let o = lod_order(n, k, seed);
+            assert_eq!(o.len(), k);
+            for &i in &o {
+                picked[i as usize] += 1;
+            }
+            first[o[0] as usize] += 1;
+        }
+        assert!(
+            picked.iter().all(|&c| (880..1120).contains(&c)),
+            "{picked:?}"
+        );
+        assert!(first.iter().all(|&c| (140..260).contains(&c)), "{first:?}");
+        // k = n is a full shuffle: a permutation, not the identity.
+        let all = lod_order(1000, 5000, 1);
+        let mut sorted = all.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..1000).collect::<Vec<u32>>());
+        assert_ne!(all, sorted);
     }
 
     #[test]
