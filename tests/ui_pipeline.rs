@@ -457,3 +457,71 @@ fn closed_set_segmentation_from_the_tab() {
     );
     save_screenshot(&mut h, "tourlabel_pipeline_closed_set.png");
 }
+
+/// The Tour tab's Transcribe button: Whisper base turns a spoken house tour (espeak-ng) into the
+/// tour's transcript, and the keywords step then finds the furniture it names.
+#[cfg(feature = "speech")]
+#[test]
+fn transcribe_button_turns_speech_into_keywords() {
+    if let Err(e) = tourlabel::speech::SpeechModel::load_named("base") {
+        let required = std::env::var_os("CI").is_some()
+            || std::env::var("TOURLABEL_REQUIRE_WHISPER").is_ok_and(|v| v == "1");
+        assert!(
+            !required,
+            "Whisper base is required here but cannot be loaded: {e}"
+        );
+        eprintln!("SKIPPED: Whisper base not available ({e})");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let wav = tmp.path().join("speech.wav");
+    let status = std::process::Command::new("espeak-ng")
+        .arg("-w")
+        .arg(&wav)
+        .arg("Welcome to this house tour. Here is the bed, a lamp and a large rug.")
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let video = tmp.path().join("tour.mp4");
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-hide_banner", "-nostdin", "-loglevel", "error", "-y"])
+        .args(["-f", "lavfi", "-i", "color=c=gray:s=160x120:d=7", "-i"])
+        .arg(&wav)
+        .args(["-filter:a", "adelay=500,apad=pad_dur=1", "-shortest"])
+        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p", "-c:a", "aac"])
+        .arg(&video)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let dir = tmp.path().join("tour");
+    Tour::create(&video, &dir).unwrap();
+
+    let mut h = harness(vec![LoadSource::Path(dir.clone())]);
+    h.run_steps(2);
+    h.get_by_label("Transcribe").click();
+    h.run_steps(1);
+    assert!(
+        h.state().pipeline.is_busy(),
+        "transcription runs in the background"
+    );
+    step_until(&mut h, "transcribe", Duration::from_secs(180), |a| {
+        !a.pipeline.is_busy()
+    });
+    no_errors(&h);
+    let tour = Tour::open(&dir).unwrap();
+    assert!(tour.transcript_srt().is_file(), "the transcript is written");
+    let keywords = tour.load_keywords().unwrap();
+    let labels: Vec<String> = keywords
+        .vocabulary
+        .keywords
+        .iter()
+        .filter_map(|k| k.keyword.label.as_ref().map(|l| l.name.clone()))
+        .collect();
+    for want in ["bed", "lamp", "rug"] {
+        assert!(labels.iter().any(|l| l == want), "{want} in {labels:?}");
+    }
+    assert!(
+        h.query_all_by_label("rug -> rug").count() >= 1,
+        "the timeline shows the chips"
+    );
+}

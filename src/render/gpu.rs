@@ -158,7 +158,7 @@ mod tests {
     #[test]
     fn struct_sizes_match_the_wgsl_layouts() {
         assert_eq!(std::mem::size_of::<DrawUniforms>(), 96);
-        assert_eq!(std::mem::size_of::<Palette>(), (PALETTE_SIZE + 4) * 16);
+        assert_eq!(std::mem::size_of::<Palette>(), (PALETTE_SIZE + 8) * 16);
         assert_eq!(std::mem::size_of::<LineVertex>(), 16);
     }
 

@@ -60,6 +60,9 @@ fn start_steps(panel: &mut PipelinePanel, ctx: &egui::Context, steps: Steps) {
     panel.start_job(ctx, what, move |p, tx| {
         #[cfg(feature = "speech")]
         if steps == Steps::Transcribe {
+            // The keywords step maps cues to frames, so the frames come first (cached).
+            let o = tour.run_frames(p)?;
+            let _ = tx.send(Ok(JobDone::TourStep(format!("frames: {}", step_word(o)))));
             let t = crate::speech::transcribe_tour(
                 &tour,
                 &crate::speech::TranscribeOptions::default(),
