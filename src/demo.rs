@@ -1,11 +1,11 @@
 //! The bundled demo: the default synthetic room with its exact ground truth and a predicted
-//! labelling made by corrupting a share of the labels, plus the small per-class IoU the viewer
-//! shows until `eval` lands. No GUI or GPU here, so the CLI and tests use it too.
+//! labelling made by corrupting a share of the labels (the app scores it with `eval`). No GUI
+//! or GPU here, so the CLI and tests use it too.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::labels::{LabelId, LabelTable, UNLABELED};
+use crate::labels::{LabelId, LabelTable};
 use crate::scene::PointCloud;
 use crate::synthetic::{generate, SyntheticConfig, SyntheticScene};
 
@@ -63,66 +63,9 @@ pub fn corrupt_labels(
         .collect()
 }
 
-/// Per-class IoU = TP / (TP + FP + FN) for label ids `0..num_labels` (index = id); points whose
-/// ground truth is unlabeled are ignored; `None` where the denominator is 0 (and for id 0).
-pub fn per_class_iou(
-    ground_truth: &[LabelId],
-    prediction: &[LabelId],
-    num_labels: usize,
-) -> Vec<Option<f64>> {
-    let mut tp = vec![0u64; num_labels];
-    let mut fp = vec![0u64; num_labels];
-    let mut fn_ = vec![0u64; num_labels];
-    for (&g, &p) in ground_truth.iter().zip(prediction) {
-        if g == UNLABELED {
-            continue;
-        }
-        let (g, p) = (g as usize, p as usize);
-        if g == p {
-            if g < num_labels {
-                tp[g] += 1;
-            }
-        } else {
-            if g < num_labels {
-                fn_[g] += 1;
-            }
-            if p < num_labels {
-                fp[p] += 1;
-            }
-        }
-    }
-    (0..num_labels)
-        .map(|c| {
-            let d = tp[c] + fp[c] + fn_[c];
-            (c != UNLABELED as usize && d > 0).then(|| tp[c] as f64 / d as f64)
-        })
-        .collect()
-}
-
-/// Mean of the defined IoUs (`None` when none is defined).
-pub fn mean_iou(ious: &[Option<f64>]) -> Option<f64> {
-    let defined: Vec<f64> = ious.iter().flatten().copied().collect();
-    (!defined.is_empty()).then(|| defined.iter().sum::<f64>() / defined.len() as f64)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn iou_by_hand() {
-        // gt:   1 1 2 2 0 3
-        // pred: 1 2 2 2 1 0
-        let gt = [1, 1, 2, 2, 0, 3];
-        let pred = [1, 2, 2, 2, 1, 0];
-        let iou = per_class_iou(&gt, &pred, 4);
-        assert_eq!(iou[0], None);
-        assert_eq!(iou[1], Some(1.0 / 2.0)); // tp 1, fn 1 (the ignored gt-0 point is no fp)
-        assert_eq!(iou[2], Some(2.0 / 3.0)); // tp 2, fp 1
-        assert_eq!(iou[3], Some(0.0)); // fn 1
-        assert_eq!(mean_iou(&iou), Some((0.5 + 2.0 / 3.0 + 0.0) / 3.0));
-        assert_eq!(per_class_iou(&[0, 0], &[1, 2], 3), vec![None, None, None]);
-    }
 
     #[test]
     fn corruption_changes_about_the_share_asked_and_never_keeps_a_changed_label() {

@@ -18,7 +18,7 @@ use tourlabel::speech::{self, SpeechError, SpeechModel, TranscribeOptions};
 use tourlabel::tour::Tour;
 use tourlabel::video::Ffmpeg;
 
-const SENTENCE: &str = "Welcome to this house tour. Here is the bed, a lamp and a large rug.";
+use common::speech::SENTENCE;
 
 fn run(cmd: &mut Command) {
     let out = cmd
@@ -323,38 +323,11 @@ fn speech_extent(samples: &[f32]) -> (f64, f64) {
 }
 
 /// An MP4 (gray video + AAC audio) of espeak-ng saying `text`, with 0.5 s of silence before it.
-fn espeak_video(dir: &Path, text: &str) -> PathBuf {
-    let wav = dir.join("speech.wav");
-    run(Command::new("espeak-ng").arg("-w").arg(&wav).arg(text));
-    let video = dir.join("tour.mp4");
-    ffmpeg(&[
-        "-f",
-        "lavfi",
-        "-i",
-        "color=c=gray:s=160x120:d=8",
-        "-i",
-        wav.to_str().unwrap(),
-        "-filter:a",
-        "adelay=500,apad=pad_dur=1",
-        "-shortest",
-        "-c:v",
-        "libx264",
-        "-pix_fmt",
-        "yuv420p",
-        "-c:a",
-        "aac",
-        "-b:a",
-        "128k",
-        video.to_str().unwrap(),
-    ]);
-    video
-}
-
 #[test]
 fn espeak_tour_transcribed_by_whisper_base() {
     let Some(model) = base_model() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let video = espeak_video(dir.path(), SENTENCE);
+    let video = common::speech::espeak_video(dir.path(), SENTENCE);
     let samples = speech::read_audio(&Ffmpeg::locate().unwrap(), &video).unwrap();
     let (speech_start, speech_end) = speech_extent(&samples);
     assert!(speech_start > 0.4, "the fixture starts with silence");
@@ -411,7 +384,7 @@ fn espeak_tour_transcribed_by_whisper_base() {
 fn tour_transcript_feeds_the_subtitles_step() {
     let Some(_) = base_model() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let video = espeak_video(dir.path(), SENTENCE);
+    let video = common::speech::espeak_video(dir.path(), SENTENCE);
     let tour = Tour::create(&video, &dir.path().join("tour")).unwrap();
     let progress = Progress::new();
     let transcript = speech::transcribe_tour(
@@ -476,7 +449,7 @@ fn audio_without_speech_gives_no_segments() {
 #[test]
 fn cli_reports_missing_model_and_unknown_names() {
     let dir = tempfile::tempdir().unwrap();
-    let video = espeak_video(dir.path(), "Here is the kitchen.");
+    let video = common::speech::espeak_video(dir.path(), "Here is the kitchen.");
     let tour = dir.path().join("tour");
     Tour::create(&video, &tour).unwrap();
     let cache = dir.path().join("empty-cache");

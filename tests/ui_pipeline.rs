@@ -474,25 +474,7 @@ fn transcribe_button_turns_speech_into_keywords() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let wav = tmp.path().join("speech.wav");
-    let status = std::process::Command::new("espeak-ng")
-        .arg("-w")
-        .arg(&wav)
-        .arg("Welcome to this house tour. Here is the bed, a lamp and a large rug.")
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let video = tmp.path().join("tour.mp4");
-    let status = std::process::Command::new("ffmpeg")
-        .args(["-hide_banner", "-nostdin", "-loglevel", "error", "-y"])
-        .args(["-f", "lavfi", "-i", "color=c=gray:s=160x120:d=7", "-i"])
-        .arg(&wav)
-        .args(["-filter:a", "adelay=500,apad=pad_dur=1", "-shortest"])
-        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p", "-c:a", "aac"])
-        .arg(&video)
-        .status()
-        .unwrap();
-    assert!(status.success());
+    let video = common::speech::espeak_video(tmp.path(), common::speech::SENTENCE);
     let dir = tmp.path().join("tour");
     Tour::create(&video, &dir).unwrap();
 
@@ -517,8 +499,12 @@ fn transcribe_button_turns_speech_into_keywords() {
         .iter()
         .filter_map(|k| k.keyword.label.as_ref().map(|l| l.name.clone()))
         .collect();
+    let transcript = std::fs::read_to_string(tour.transcript_srt()).unwrap();
     for want in ["bed", "lamp", "rug"] {
-        assert!(labels.iter().any(|l| l == want), "{want} in {labels:?}");
+        assert!(
+            labels.iter().any(|l| l == want),
+            "{want} in {labels:?}; transcript {transcript:?}"
+        );
     }
     assert!(
         h.query_all_by_label("rug -> rug").count() >= 1,

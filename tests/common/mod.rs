@@ -48,4 +48,5 @@ pub mod eval;
 pub mod fox;
 pub mod ply;
 pub mod segment;
+pub mod speech;
 pub mod tour;
