@@ -25,25 +25,11 @@ pub fn espeak_video(dir: &Path, text: &str) -> PathBuf {
     let video = dir.join("tour.mp4");
     run(Command::new("ffmpeg")
         .args(["-hide_banner", "-nostdin", "-loglevel", "error", "-y"])
-        .args([
-            "-f",
-            "lavfi",
-            "-i",
-            "color=c=gray:s=160x120:d=8",
-            "-i",
-            wav.to_str().unwrap(),
-            "-filter:a",
-            "adelay=500,apad=pad_dur=1",
-            "-shortest",
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-            "-c:a",
-            "aac",
-            "-b:a",
-            "128k",
-            video.to_str().unwrap(),
-        ]));
+        .args(["-f", "lavfi", "-i", "color=c=gray:s=160x120:d=8", "-i"])
+        .arg(&wav)
+        .args(["-filter:a", "adelay=500,apad=pad_dur=1", "-shortest"])
+        .args(["-c:v", "libx264", "-pix_fmt", "yuv420p"])
+        .args(["-c:a", "aac", "-b:a", "128k"])
+        .arg(&video));
     video
 }
