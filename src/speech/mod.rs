@@ -4,6 +4,7 @@
 
 pub mod ct2;
 pub mod decode;
+mod kernels;
 pub mod mel;
 pub mod model;
 pub mod models;

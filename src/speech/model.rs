@@ -6,6 +6,7 @@ use ndarray::{concatenate, s, Array1, Array2, ArrayView2, Axis};
 use rayon::prelude::*;
 
 use super::ct2::{Ct2Error, Ct2Model};
+use super::kernels;
 use super::mel::N_FRAMES;
 
 /// A linear layer `y = x W^T + b` with W stored `[out, in]` as in the file.
@@ -61,28 +62,23 @@ impl Linear {
 }
 
 /// `x W^T` for a few rows of `x` (decoder steps): matrix-vector products over blocks of W's
-/// rows on rayon threads. Unlike a general matrix product this never copies (packs) W, which
-/// for the 51865-row output embedding would cost more than the arithmetic.
+/// rows on rayon threads ([`kernels::par_gemv`]). Unlike a general matrix product this never
+/// copies (packs) W, which for the 51865-row output embedding would cost more than the
+/// arithmetic.
 fn matmul_t_small(x: ArrayView2<f32>, w: ArrayView2<f32>) -> Array2<f32> {
     let (n, out) = (x.nrows(), w.nrows());
-    let chunk = out
-        .div_ceil(rayon::current_num_threads().max(1) * 4)
-        .max(64);
-    let blocks: Vec<Array2<f32>> = (0..out)
-        .step_by(chunk)
-        .collect::<Vec<_>>()
-        .into_par_iter()
-        .map(|start| {
-            let block = w.slice(s![start..(start + chunk).min(out), ..]);
-            let mut y = Array2::<f32>::zeros((n, block.nrows()));
-            for (i, mut row) in y.axis_iter_mut(Axis(0)).enumerate() {
-                row.assign(&block.dot(&x.row(i)));
-            }
-            y
-        })
-        .collect();
-    let views: Vec<_> = blocks.iter().map(|b| b.view()).collect();
-    concatenate(Axis(1), &views).unwrap_or_else(|_| x.dot(&w.t()))
+    let Some(w_rows) = w.as_slice() else {
+        return x.dot(&w.t());
+    };
+    let mut y = Array2::<f32>::zeros((n, out));
+    for (x_row, mut y_row) in x.axis_iter(Axis(0)).zip(y.axis_iter_mut(Axis(0))) {
+        let x_row = x_row.as_standard_layout();
+        match (x_row.as_slice(), y_row.as_slice_mut()) {
+            (Some(xs), Some(ys)) => kernels::par_gemv(w_rows, w.ncols(), xs, ys),
+            _ => y_row.assign(&w.dot(&x_row)),
+        }
+    }
+    y
 }
 
 fn shape_err(m: &Ct2Model, name: &str, e: ndarray::ShapeError) -> Ct2Error {
@@ -208,7 +204,8 @@ fn attention(
 /// matrix-vector products and row sums instead of matrix products that copy K and V.
 const SMALL_QUERY_ROWS: usize = 8;
 
-/// One head's attention for a few query rows: scores = K q, softmax, out = sum_j p_j v_j.
+/// One head's attention for a few query rows: scores = K q, softmax, out = sum_j p_j v_j, on
+/// the contiguous head slices of K's and V's rows.
 fn few_query_attention(
     q: ArrayView2<f32>,
     k: ArrayView2<f32>,
@@ -217,15 +214,44 @@ fn few_query_attention(
     causal_offset: Option<usize>,
 ) -> Array2<f32> {
     let mut out = Array2::<f32>::zeros((q.nrows(), v.ncols()));
+    let mut scores = Vec::with_capacity(k.nrows());
     for (i, mut out_row) in out.axis_iter_mut(Axis(0)).enumerate() {
         let keys = causal_offset.map_or(k.nrows(), |o| (i + o + 1).min(k.nrows()));
-        let mut scores = k.slice(s![..keys, ..]).dot(&q.row(i));
-        scores *= scale;
-        let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        scores.mapv_inplace(|x| (x - max).exp());
-        let sum = scores.sum();
-        for (p, v_row) in scores.iter().zip(v.axis_iter(Axis(0))) {
-            out_row.scaled_add(p / sum, &v_row);
+        let q_row = q.row(i).to_vec();
+        scores.clear();
+        scores.extend(k.slice(s![..keys, ..]).axis_iter(Axis(0)).map(|k_row| {
+            match k_row.as_slice() {
+                Some(ks) => kernels::dot(ks, &q_row),
+                None => k_row.dot(&q.row(i)),
+            }
+        }));
+        let max = scores
+            .iter()
+            .map(|x| x * scale)
+            .fold(f32::NEG_INFINITY, f32::max);
+        let mut sum = 0f32;
+        for s in scores.iter_mut() {
+            *s = (*s * scale - max).exp();
+            sum += *s;
+        }
+        let out_slice = out_row.as_slice_mut();
+        match out_slice {
+            Some(o) => {
+                for (p, v_row) in scores.iter().zip(v.axis_iter(Axis(0))) {
+                    match v_row.as_slice() {
+                        Some(vs) => kernels::axpy(p / sum, vs, o),
+                        None => o
+                            .iter_mut()
+                            .zip(v_row.iter())
+                            .for_each(|(o, x)| *o += p / sum * x),
+                    }
+                }
+            }
+            None => {
+                for (p, v_row) in scores.iter().zip(v.axis_iter(Axis(0))) {
+                    out_row.scaled_add(p / sum, &v_row);
+                }
+            }
         }
     }
     out
