@@ -219,12 +219,12 @@ fn few_query_attention(
         let keys = causal_offset.map_or(k.nrows(), |o| (i + o + 1).min(k.nrows()));
         let q_row = q.row(i).to_vec();
         scores.clear();
-        scores.extend(k.slice(s![..keys, ..]).axis_iter(Axis(0)).map(|k_row| {
-            match k_row.as_slice() {
+        scores.extend(k.slice(s![..keys, ..]).axis_iter(Axis(0)).map(
+            |k_row| match k_row.as_slice() {
                 Some(ks) => kernels::dot(ks, &q_row),
                 None => k_row.dot(&q.row(i)),
-            }
-        }));
+            },
+        ));
         let max = scores
             .iter()
             .map(|x| x * scale)
