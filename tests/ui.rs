@@ -12,7 +12,10 @@ use egui_kittest::Harness;
 use tourlabel::render::ColorMode;
 use tourlabel::ui::{TourlabelApp, ViewerSettings};
 
-fn demo_harness() -> Harness<'static, TourlabelApp> {
+/// The app on `sources` (the demo when empty) in a 900 x 560 harness, once loading is done.
+fn loaded_harness(
+    sources: Vec<tourlabel::ui::loader::LoadSource>,
+) -> Harness<'static, TourlabelApp> {
     let render_state = egui_kittest::wgpu::create_render_state(
         egui_kittest::wgpu::default_wgpu_setup(),
         egui_wgpu::RendererOptions::PREDICTABLE,
@@ -21,7 +24,7 @@ fn demo_harness() -> Harness<'static, TourlabelApp> {
     let app = TourlabelApp::new(
         render_state.clone(),
         ViewerSettings::default(),
-        Vec::new(),
+        sources,
         &ctx,
     );
     let mut harness = Harness::builder()
@@ -34,13 +37,17 @@ fn demo_harness() -> Harness<'static, TourlabelApp> {
     while harness.state().is_loading() {
         assert!(
             start.elapsed() < Duration::from_secs(60),
-            "the demo did not load within 60 s"
+            "the sources did not load within 60 s"
         );
         std::thread::sleep(Duration::from_millis(50));
         harness.step();
     }
     harness.run_steps(3);
     harness
+}
+
+fn demo_harness() -> Harness<'static, TourlabelApp> {
+    loaded_harness(Vec::new())
 }
 
 /// Pixels of the central view (between the side panels).
@@ -377,33 +384,7 @@ fn autosaved_edits_of_a_ply_are_offered_for_recovery() {
     let cloud = scene.reconstruction.to_point_cloud();
     tourlabel::io::ply::write_ply_path(&ply, &cloud).unwrap();
 
-    let open = |path: &std::path::Path| {
-        let render_state = egui_kittest::wgpu::create_render_state(
-            egui_kittest::wgpu::default_wgpu_setup(),
-            egui_wgpu::RendererOptions::PREDICTABLE,
-        );
-        let ctx = egui::Context::default();
-        let app = TourlabelApp::new(
-            render_state.clone(),
-            ViewerSettings::default(),
-            vec![LoadSource::Path(path.to_path_buf())],
-            &ctx,
-        );
-        let mut h = Harness::builder()
-            .with_size(egui::vec2(900.0, 560.0))
-            .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
-                render_state,
-            ))
-            .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app);
-        let start = Instant::now();
-        while h.state().is_loading() {
-            assert!(start.elapsed() < Duration::from_secs(60));
-            std::thread::sleep(Duration::from_millis(50));
-            h.step();
-        }
-        h.run_steps(2);
-        h
-    };
+    let open = |path: &std::path::Path| loaded_harness(vec![LoadSource::Path(path.to_path_buf())]);
     let mut first = open(&ply);
     let n = first.state().layers[0].cloud.len();
     let indices: Vec<u32> = (0..n as u32).step_by(7).collect();

@@ -296,16 +296,18 @@ impl LayerLabels {
         self.recovery.is_some()
     }
 
-    /// Paint (or erase, with `UNLABELED`) `indices`. Returns the number of changed points.
-    pub fn paint(
+    /// Run one history edit and its book-keeping (journal, live IoU, GPU list, scores); returns
+    /// the number of changed points. Edits wait while a recovery offer is unanswered.
+    fn edit(
         &mut self,
-        indices: &[u32],
-        label: LabelId,
-        options: PaintOptions,
         name: &str,
         table: &LabelTable,
+        apply: impl for<'h> FnOnce(
+            &'h mut History,
+            &mut LabelLayers,
+        ) -> Result<Option<Change<'h>>, AnnotateError>,
     ) -> Result<usize, LabellingError> {
-        if self.edits_blocked() || indices.is_empty() {
+        if self.edits_blocked() {
             return Ok(0);
         }
         self.ensure_journal();
@@ -318,17 +320,35 @@ impl LayerLabels {
             problem,
             ..
         } = self;
-        let n = match history.paint(layers, indices, label, options, name)? {
+        let n = match apply(history, layers)? {
             Some(change) => {
                 after_change(&change, name, journal, live, dirty, problem);
                 change.len()
             }
             None => 0,
         };
+        self.refresh_scores(table);
+        Ok(n)
+    }
+
+    /// Paint (or erase, with `UNLABELED`) `indices`. Returns the number of changed points.
+    pub fn paint(
+        &mut self,
+        indices: &[u32],
+        label: LabelId,
+        options: PaintOptions,
+        name: &str,
+        table: &LabelTable,
+    ) -> Result<usize, LabellingError> {
+        if indices.is_empty() {
+            return Ok(0);
+        }
+        let n = self.edit(name, table, |h, l| {
+            h.paint(l, indices, label, options, name)
+        })?;
         if n > 0 && !options.continue_stroke {
             self.unsaved_ops += 1;
         }
-        self.refresh_scores(table);
         Ok(n)
     }
 
@@ -351,28 +371,10 @@ impl LayerLabels {
         protect_labelled: bool,
         table: &LabelTable,
     ) -> Result<usize, LabellingError> {
-        if self.edits_blocked() {
-            return Ok(0);
-        }
-        self.ensure_journal();
-        let LayerLabels {
-            layers,
-            history,
-            journal,
-            live,
-            dirty,
-            problem,
-            ..
-        } = self;
-        let n = match history.copy_prediction(layers, protect_labelled)? {
-            Some(change) => {
-                after_change(&change, "copy prediction", journal, live, dirty, problem);
-                change.len()
-            }
-            None => 0,
-        };
+        let n = self.edit("copy prediction", table, |h, l| {
+            h.copy_prediction(l, protect_labelled)
+        })?;
         self.unsaved_ops += (n > 0) as usize;
-        self.refresh_scores(table);
         Ok(n)
     }
 
@@ -383,28 +385,8 @@ impl LayerLabels {
         name: &str,
         table: &LabelTable,
     ) -> Result<usize, LabellingError> {
-        if self.edits_blocked() {
-            return Ok(0);
-        }
-        self.ensure_journal();
-        let LayerLabels {
-            layers,
-            history,
-            journal,
-            live,
-            dirty,
-            problem,
-            ..
-        } = self;
-        let n = match history.replace_all(layers, labels, name)? {
-            Some(change) => {
-                after_change(&change, name, journal, live, dirty, problem);
-                change.len()
-            }
-            None => 0,
-        };
+        let n = self.edit(name, table, |h, l| h.replace_all(l, labels, name))?;
         self.unsaved_ops += (n > 0) as usize;
-        self.refresh_scores(table);
         Ok(n)
     }
 
@@ -431,35 +413,14 @@ impl LayerLabels {
     }
 
     fn step(&mut self, undo: bool, table: &LabelTable) -> usize {
-        if self.edits_blocked() {
-            return 0;
-        }
-        self.ensure_journal();
         self.history.end_stroke();
-        let LayerLabels {
-            layers,
-            history,
-            journal,
-            live,
-            dirty,
-            problem,
-            ..
-        } = self;
-        let change = if undo {
-            history.undo(layers)
-        } else {
-            history.redo(layers)
-        };
         let name = if undo { "undo" } else { "redo" };
-        let n = match change {
-            Some(change) => {
-                after_change(&change, name, journal, live, dirty, problem);
-                change.len()
-            }
-            None => 0,
-        };
+        let n = self
+            .edit(name, table, |h, l| {
+                Ok(if undo { h.undo(l) } else { h.redo(l) })
+            })
+            .unwrap_or(0);
         self.unsaved_ops += (n > 0) as usize;
-        self.refresh_scores(table);
         n
     }
 
