@@ -70,6 +70,8 @@ pub struct LayerLabels {
     pub recovery: Option<RecoveryOffer>,
     /// Points whose labels changed since the GPU was last updated.
     dirty: Vec<u32>,
+    /// The brush stroke in progress has changed at least one point.
+    stroke_changed: bool,
     num_labels: usize,
 }
 
@@ -155,6 +157,7 @@ impl LayerLabels {
             problem: None,
             recovery: None,
             dirty: Vec::new(),
+            stroke_changed: false,
             num_labels,
         };
         me.restart_live(table);
@@ -354,12 +357,7 @@ impl LayerLabels {
 
     /// The brush stroke ended: the next paint is a new undo step.
     pub fn end_stroke(&mut self) {
-        if self
-            .history
-            .operations()
-            .last()
-            .is_some_and(|_| self.history.can_undo())
-        {
+        if std::mem::take(&mut self.stroke_changed) {
             self.unsaved_ops += 1;
         }
         self.history.end_stroke();
