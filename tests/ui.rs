@@ -5,34 +5,20 @@
 //! and autosaved edits of a PLY are offered for recovery in a new session.
 #![cfg(feature = "gui")]
 
+mod common;
+
 use std::time::{Duration, Instant};
 
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use tourlabel::render::ColorMode;
-use tourlabel::ui::{TourlabelApp, ViewerSettings};
+use tourlabel::ui::TourlabelApp;
 
 /// The app on `sources` (the demo when empty) in a 900 x 560 harness, once loading is done.
 fn loaded_harness(
     sources: Vec<tourlabel::ui::loader::LoadSource>,
 ) -> Harness<'static, TourlabelApp> {
-    let render_state = egui_kittest::wgpu::create_render_state(
-        egui_kittest::wgpu::default_wgpu_setup(),
-        egui_wgpu::RendererOptions::PREDICTABLE,
-    );
-    let ctx = egui::Context::default();
-    let app = TourlabelApp::new(
-        render_state.clone(),
-        ViewerSettings::default(),
-        sources,
-        &ctx,
-    );
-    let mut harness = Harness::builder()
-        .with_size(egui::vec2(900.0, 560.0))
-        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
-            render_state,
-        ))
-        .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app);
+    let mut harness = common::ui::app_harness(sources, egui::vec2(900.0, 560.0));
     let start = Instant::now();
     while harness.state().is_loading() {
         assert!(

@@ -16,29 +16,13 @@ use egui_kittest::Harness;
 use tourlabel::tour::Tour;
 use tourlabel::ui::loader::LoadSource;
 use tourlabel::ui::pipeline::SegmenterPick;
-use tourlabel::ui::{TourlabelApp, ViewerSettings};
+use tourlabel::ui::TourlabelApp;
 
 const SRT: &str = "1\n00:00:00,500 --> 00:00:01,500\nHere is the kitchen table with two chairs\n\n\
 2\n00:00:02,600 --> 00:00:03,400\nand a rug under the plant\n";
 
 fn harness(sources: Vec<LoadSource>) -> Harness<'static, TourlabelApp> {
-    let render_state = egui_kittest::wgpu::create_render_state(
-        egui_kittest::wgpu::default_wgpu_setup(),
-        egui_wgpu::RendererOptions::PREDICTABLE,
-    );
-    let ctx = egui::Context::default();
-    let app = TourlabelApp::new(
-        render_state.clone(),
-        ViewerSettings::default(),
-        sources,
-        &ctx,
-    );
-    Harness::builder()
-        .with_size(egui::vec2(1280.0, 900.0))
-        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
-            render_state,
-        ))
-        .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app)
+    common::ui::app_harness(sources, egui::vec2(1280.0, 900.0))
 }
 
 /// Step the UI until `done` holds (fails after `limit`).

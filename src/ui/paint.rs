@@ -182,8 +182,9 @@ pub struct PaintTarget<'a> {
     /// Identifies the layer (cache key).
     pub layer_key: u64,
     pub positions: &'a [[f32; 3]],
-    /// Selectable points (hidden labels are not), changes with `mask_generation`.
-    pub mask: Option<&'a [bool]>,
+    /// Selectable points (hidden labels are not; `None`: all), changes with `mask_generation`.
+    /// Called only when the projection is rebuilt, not every frame.
+    pub mask: &'a dyn Fn() -> Option<Vec<bool>>,
     pub mask_generation: u64,
 }
 
@@ -232,6 +233,7 @@ impl PaintTools {
             self.projection = None;
         }
         let cache = self.projection.get_or_insert_with(|| {
+            let mask = (target.mask)();
             let options = ProjectionOptions {
                 point_size_px,
                 ..ProjectionOptions::default()
@@ -240,7 +242,7 @@ impl PaintTools {
                 key,
                 view: ProjectedView::new(
                     target.positions,
-                    target.mask,
+                    mask.as_deref(),
                     view_proj,
                     viewport_px,
                     &options,

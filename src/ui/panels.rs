@@ -534,7 +534,10 @@ impl TourlabelApp {
     fn selection_panel(&mut self, ui: &mut egui::Ui) {
         let table = self.table.clone();
         let label = self.tools.label;
-        let protect = self.tools.settings.protect_labelled;
+        let fill = crate::annotate::PaintOptions {
+            protect_labelled: self.tools.settings.protect_labelled,
+            continue_stroke: false,
+        };
         let label_name = table.name(label);
         let Some(layer) = self.selected_layer_mut() else {
             return;
@@ -549,16 +552,11 @@ impl TourlabelApp {
             ui.horizontal(|ui| {
                 if ui.button(format!("Fill with {label_name}")).clicked() {
                     let sel = std::mem::take(&mut layer.labels.selection);
-                    let options = crate::annotate::PaintOptions {
-                        protect_labelled: protect,
-                        continue_stroke: false,
-                    };
-                    result =
-                        Some(
-                            layer
-                                .labels
-                                .paint(&sel, label, options, "fill selection", &table),
-                        );
+                    result = Some(
+                        layer
+                            .labels
+                            .paint(&sel, label, fill, "fill selection", &table),
+                    );
                 }
                 if ui.button("Erase").clicked() {
                     let sel = std::mem::take(&mut layer.labels.selection);
@@ -575,25 +573,21 @@ impl TourlabelApp {
                 }
             });
         }
-        if let Some(region) = layer.labels.grow_preview.clone() {
+        // The preview can hold millions of indices: only its length is read per frame.
+        if let Some(n) = layer.labels.grow_preview.as_ref().map(Vec::len) {
             ui.separator();
-            ui.label(format!("region grow: {} points", thousands(region.len())));
+            ui.label(format!("region grow: {} points", thousands(n)));
             ui.horizontal(|ui| {
                 if ui.button(format!("Apply as {label_name}")).clicked() {
-                    layer.labels.grow_preview = None;
-                    let options = crate::annotate::PaintOptions {
-                        protect_labelled: protect,
-                        continue_stroke: false,
-                    };
-                    result =
-                        Some(
-                            layer
-                                .labels
-                                .paint(&region, label, options, "region grow", &table),
-                        );
+                    let region = layer.labels.grow_preview.take().unwrap_or_default();
+                    result = Some(
+                        layer
+                            .labels
+                            .paint(&region, label, fill, "region grow", &table),
+                    );
                 }
                 if ui.button("Select").clicked() {
-                    layer.labels.grow_preview = None;
+                    let region = layer.labels.grow_preview.take().unwrap_or_default();
                     layer.labels.select(&region, false);
                 }
                 if ui.button("Discard").clicked() {
@@ -696,7 +690,13 @@ impl TourlabelApp {
         let table = self.table.clone();
         let mut results = Vec::new();
         for layer in &mut self.layers {
-            let Some(offer) = layer.labels.recovery.clone() else {
+            // Not the offer itself: it holds the replayed labels of the whole cloud.
+            let Some((journal, edits, warning)) = layer
+                .labels
+                .recovery
+                .as_ref()
+                .map(|o| (o.journal.clone(), o.edits, o.warning.clone()))
+            else {
                 continue;
             };
             egui::Window::new(format!("Recover unsaved edits of {}", layer.name))
@@ -705,10 +705,10 @@ impl TourlabelApp {
                 .show(ctx, |ui| {
                     ui.label(format!(
                         "The autosave journal {} holds {} edits that were never saved.",
-                        offer.journal.display(),
-                        offer.edits
+                        journal.display(),
+                        edits
                     ));
-                    if let Some(w) = &offer.warning {
+                    if let Some(w) = &warning {
                         ui.label(RichText::new(w).small());
                     }
                     ui.horizontal(|ui| {

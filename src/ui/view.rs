@@ -427,11 +427,11 @@ impl TourlabelApp {
         painted_here: Option<LayerId>,
     ) {
         let layer = painted_here.and_then(|id| self.layers.iter().find(|l| l.id == id));
-        let mask = layer.and_then(|l| l.labels.point_mask());
+        let mask = || layer.and_then(|l| l.labels.point_mask());
         let target = layer.map(|l| PaintTarget {
             layer_key: l.id.0,
             positions: &l.cloud.positions,
-            mask: mask.as_deref(),
+            mask: &mask,
             mask_generation: l.labels.visibility_generation,
         });
         let commands = self.tools.handle_input(

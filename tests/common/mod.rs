@@ -50,3 +50,5 @@ pub mod ply;
 pub mod segment;
 pub mod speech;
 pub mod tour;
+#[cfg(feature = "gui")]
+pub mod ui;

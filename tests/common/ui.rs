@@ -1,0 +1,27 @@
+//! The app in an egui_kittest harness on a real wgpu adapter (lavapipe in CI), for the UI tests.
+
+use egui_kittest::Harness;
+use tourlabel::ui::loader::LoadSource;
+use tourlabel::ui::{TourlabelApp, ViewerSettings};
+
+/// The app on `sources` (the demo when empty) in a harness of `size` points; loads run in the
+/// background, so callers step until `is_loading()` is false when they need the layers.
+pub fn app_harness(sources: Vec<LoadSource>, size: egui::Vec2) -> Harness<'static, TourlabelApp> {
+    let render_state = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        egui_wgpu::RendererOptions::PREDICTABLE,
+    );
+    let ctx = egui::Context::default();
+    let app = TourlabelApp::new(
+        render_state.clone(),
+        ViewerSettings::default(),
+        sources,
+        &ctx,
+    );
+    Harness::builder()
+        .with_size(size)
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            render_state,
+        ))
+        .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app)
+}
