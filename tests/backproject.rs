@@ -55,7 +55,7 @@ fn oracle_maps_recover_ground_truth_exactly() {
     // unlabeled as "no information": same labels, the walls' observations are dropped instead
     let ignore = BackprojectSettings {
         count_unlabeled: false,
-        ..BackprojectSettings::default()
+        ..BackprojectSettings::paper()
     };
     let bp2 = backproject(
         &s.reconstruction,
@@ -109,7 +109,7 @@ fn accuracy_falls_gracefully_with_randomised_mask_pixels() {
     let mut last = 1.0;
     let ignore = BackprojectSettings {
         count_unlabeled: false,
-        ..BackprojectSettings::default()
+        ..BackprojectSettings::paper()
     };
     // (share of pixels randomised, lowest accepted accuracy)
     for (k, floor) in [(0.10, 0.995), (0.30, 0.98), (0.50, 0.92)] {
@@ -234,7 +234,7 @@ fn per_frame_filter_keeps_a_label_only_where_its_frames_mention_it() {
         &filter,
         &BackprojectSettings {
             min_votes: 3,
-            ..Default::default()
+            ..BackprojectSettings::paper()
         },
     );
     for ((p, &got), &truth) in s
@@ -290,8 +290,9 @@ fn half_resolution_maps_are_scaled_and_explained() {
     let records = explain_point(
         &s.reconstruction,
         &half,
+        None,
         &SubtitleFilter::None,
-        &BackprojectSettings::default(),
+        &BackprojectSettings::paper(),
         *pid,
     )
     .unwrap();

@@ -422,6 +422,7 @@ impl Segmenter for Painted {
             final_labels: l,
             confidence: vec![1.0; n],
             source_names: vec![],
+            probabilities: None,
         })
     }
 }

@@ -9,7 +9,9 @@ use anyhow::{bail, Context, Result};
 
 use crate::backproject::BackprojectSettings;
 use crate::classify::ColorClassifier;
-use crate::methods::steps::{run_method_in_tour, tour_colmap_settings, FilterMode, RunOptions};
+use crate::methods::steps::{
+    run_method_in_tour, tour_backproject_settings, tour_colmap_settings, FilterMode, RunOptions,
+};
 use crate::methods::{Method, SegmenterRole};
 use crate::progress::Progress;
 use crate::segment::choice::SegmenterChoice;
@@ -27,12 +29,37 @@ pub struct RunArgs {
     /// `video` (said anywhere), or `none`.
     #[arg(long, default_value = "frame", value_parser = parse_filter)]
     pub filter: FilterMode,
-    /// Votes a point's winning label needs (else the point stays unlabeled).
-    #[arg(long, default_value_t = 1)]
-    pub min_votes: u32,
+    /// Back-projection vote: `probability` (each observation adds the label probabilities at
+    /// its keypoint) or `argmax` (one vote for the label map's pixel, the paper's). Default:
+    /// `[backproject] vote` in tour.toml, else the built-in default.
+    #[arg(long, value_parser = crate::backproject::VoteMode::parse)]
+    pub vote: Option<crate::backproject::VoteMode>,
+    /// Probability votes: weight of the unlabeled (background) mass against the labels' 1.
+    #[arg(long)]
+    pub unlabeled_weight: Option<f32>,
+    /// Probability votes: the winner's mean score per observation a point needs.
+    #[arg(long)]
+    pub min_score: Option<f32>,
+    /// 3D smoothing: blend each point's votes with its N nearest neighbours' (0 = off).
+    #[arg(long)]
+    pub smooth: Option<usize>,
+    /// 3D smoothing: the neighbours' weight (0..1).
+    #[arg(long)]
+    pub smooth_weight: Option<f32>,
+    /// Votes (argmax) or observations (probability) a point's label needs.
+    #[arg(long)]
+    pub min_votes: Option<u32>,
     /// Treat unlabeled pixels as no information instead of a vote for unlabeled.
     #[arg(long)]
     pub ignore_unlabeled: bool,
+    /// The paper's rules: argmax votes, no smoothing (tour.toml's [backproject] is ignored;
+    /// other vote flags still apply on top).
+    #[arg(long)]
+    pub paper_rules: bool,
+    /// Closed-set segmentation run by this command (frames without masks): flip test-time
+    /// augmentation. Default: `[segment] flip` in tour.toml.
+    #[arg(long)]
+    pub flip: bool,
     /// Colour classifier of the "-colmap" methods: `cosine` (the paper) or `lab` (CIELAB nearest
     /// expected overlay colour with a chroma threshold).
     #[arg(long, default_value = "cosine", value_parser = parse_classifier)]
@@ -60,6 +87,8 @@ pub struct RunArgs {
 struct SegmentDefaults {
     model: Option<PathBuf>,
     clip_model: Option<PathBuf>,
+    #[serde(default)]
+    flip: bool,
 }
 
 fn segment_defaults(tour: &Tour) -> Result<SegmentDefaults> {
@@ -82,6 +111,7 @@ fn segment_defaults(tour: &Tour) -> Result<SegmentDefaults> {
     Ok(SegmentDefaults {
         model: abs(d.model),
         clip_model: abs(d.clip_model),
+        flip: d.flip,
     })
 }
 
@@ -159,6 +189,9 @@ fn prepare_inputs(
         let (table, _) = tour.label_table()?;
         let mut choice = SegmenterChoice::parse(word, model, clip)?;
         choice.name = Some(folder.clone());
+        if let crate::segment::choice::SegmenterKind::ClosedSet { flip, .. } = &mut choice.kind {
+            *flip = args.flip || defaults.flip;
+        }
         let mut segmenter = choice
             .build(&table)
             .with_context(|| format!("building the {word} segmenter for masks/{folder}"))?;
@@ -201,6 +234,38 @@ fn parse_classifier(text: &str) -> Result<ColorClassifier, String> {
     }
 }
 
+/// The vote settings: the paper's rules or tour.toml's `[backproject]` over the defaults, then
+/// the flags.
+pub fn backproject_settings(tour: &Tour, args: &RunArgs) -> Result<BackprojectSettings> {
+    let mut s = if args.paper_rules {
+        BackprojectSettings::paper()
+    } else {
+        tour_backproject_settings(tour)?
+    };
+    if let Some(v) = args.vote {
+        s.vote = v;
+    }
+    if let Some(w) = args.unlabeled_weight {
+        s.unlabeled_weight = w;
+    }
+    if let Some(m) = args.min_score {
+        s.min_score = m;
+    }
+    if let Some(k) = args.smooth {
+        s.smoothing.neighbours = k;
+    }
+    if let Some(w) = args.smooth_weight {
+        s.smoothing.weight = w;
+    }
+    if let Some(n) = args.min_votes {
+        s.min_votes = n;
+    }
+    if args.ignore_unlabeled {
+        s.count_unlabeled = false;
+    }
+    Ok(s)
+}
+
 pub fn run(args: &RunArgs) -> Result<()> {
     let tour = Tour::open(&args.tour)?;
     let methods = Method::parse_list(&args.method)?;
@@ -212,10 +277,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         .into_iter()
         .collect(),
         filter: args.filter,
-        backproject: BackprojectSettings {
-            min_votes: args.min_votes,
-            count_unlabeled: !args.ignore_unlabeled,
-        },
+        backproject: backproject_settings(&tour, args)?,
         classifier: args.classifier,
         colmap: args.colmap.apply(tour_colmap_settings(&tour)?),
     };

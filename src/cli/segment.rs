@@ -36,6 +36,10 @@ pub struct SegmentArgs {
     /// closed-set: keep only the final labels the frame's keywords name.
     #[arg(long)]
     pub keep_only_keyword_labels: bool,
+    /// closed-set: flip test-time augmentation (average the logits of each frame and its mirror
+    /// image; twice the model time).
+    #[arg(long)]
+    pub flip: bool,
     /// ONNX Runtime threads (0 = all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -57,10 +61,12 @@ pub fn segmenter_choice(args: &SegmentArgs) -> anyhow::Result<SegmenterChoice> {
         SegmenterChoice::parse(&args.segmenter, args.model.clone(), args.clip_model.clone())?;
     if let SegmenterKind::ClosedSet {
         keep_only_keyword_labels,
+        flip,
         ..
     } = &mut choice.kind
     {
         *keep_only_keyword_labels = args.keep_only_keyword_labels;
+        *flip = args.flip;
     }
     choice.threads = args.threads;
     choice.name = args.name.clone();

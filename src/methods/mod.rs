@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::backproject::{
-    backproject, labelled_cloud, BackprojectSettings, Backprojection, SubtitleFilter,
+    backproject_with, labelled_cloud, BackprojectSettings, Backprojection, ProbabilityMaps,
+    SubtitleFilter, VoteMode,
 };
 use crate::classify::{ColorClassifier, PreparedClassifier};
 use crate::labels::{LabelId, LabelTable};
@@ -57,6 +58,18 @@ pub enum MethodError {
     NoKeywords { tour: PathBuf },
     #[error("tour {tour}: [colmap] settings in tour.toml: {reason}")]
     ColmapSettings { tour: PathBuf, reason: String },
+    #[error("tour {tour}: [backproject] settings in tour.toml: {reason}")]
+    BackprojectSettings { tour: PathBuf, reason: String },
+    #[error("{method}: the per-frame subtitle filter matches none of the model's {images} images (keywords.json names frames like {keyword_example:?}, the model's images are named like {image_example:?}{hint}); run `tourlabel keywords TOUR` again after `tourlabel frames`, or use --filter video")]
+    FilterMatchesNoImage {
+        method: String,
+        images: usize,
+        keyword_example: String,
+        image_example: String,
+        hint: String,
+    },
+    #[error("{method}: no point got a label. {reason}")]
+    NothingLabelled { method: String, reason: String },
 }
 
 /// Which 2D segmenter made the labels: the paper's closed-set (CSAIL's ADE20K models) or
@@ -231,6 +244,7 @@ pub fn run_backprojection(
     reconstruction: &Reconstruction,
     model_dir: &Path,
     maps: &indexmap::IndexMap<ImageId, LabelImage>,
+    probs: Option<&ProbabilityMaps>,
     masks_dir: &Path,
     filter: &SubtitleFilter,
     settings: &BackprojectSettings,
@@ -242,7 +256,7 @@ pub fn run_backprojection(
     progress.stage(format!("{method}: back-projection"));
     progress.check().map_err(|_| MethodError::Cancelled)?;
     let t = Instant::now();
-    let bp = backproject(reconstruction, maps, filter, settings);
+    let bp = backproject_with(reconstruction, maps, probs, filter, settings);
     timings.push(StageTiming {
         stage: "back-projection".into(),
         seconds: t.elapsed().as_secs_f64(),
@@ -262,6 +276,12 @@ pub fn run_backprojection(
         }
     }
     let tied = bp.votes.iter().filter(|v| v.tied).count();
+    if !reconstruction.points3d.is_empty() && bp.labels.iter().all(|&l| l == 0) {
+        return Err(MethodError::NothingLabelled {
+            method: method.to_string(),
+            reason: why_nothing_labelled(&observations, filter, settings),
+        });
+    }
     let allowed = match filter {
         SubtitleFilter::None => serde_json::Value::Null,
         SubtitleFilter::WholeVideo(set) => {
@@ -283,6 +303,11 @@ pub fn run_backprojection(
             "allowed": allowed,
             "min_votes": settings.min_votes,
             "count_unlabeled": settings.count_unlabeled,
+            "vote": settings.vote,
+            "probability_maps": probs.map_or(0, |p| p.len()),
+            "unlabeled_weight": settings.unlabeled_weight,
+            "min_score": settings.min_score,
+            "smoothing": settings.smoothing,
             "tie_rule": "smallest label id",
             "tied_points": tied,
         }),
@@ -306,6 +331,44 @@ pub fn run_backprojection(
         reason: e.to_string(),
     })?;
     Ok((bp, summary))
+}
+
+/// Why a back-projection labelled no point, from its observation counts: what to change.
+fn why_nothing_labelled(
+    observations: &BTreeMap<String, u64>,
+    filter: &SubtitleFilter,
+    settings: &BackprojectSettings,
+) -> String {
+    let get = |k: &str| observations.get(k).copied().unwrap_or(0);
+    let (used, filtered) = (get("used"), get("dropped-filtered"));
+    let total: u64 = observations.values().sum();
+    if total == 0 {
+        return "The model's points have no observations (empty tracks).".into();
+    }
+    if used == 0 && filtered > 0 {
+        return format!(
+            "The {} subtitle filter dropped every labelled observation ({filtered} of {total}):              the subtitles name none of the labels the segmenter saw, or the filter's frames do              not match the model's images. Try --filter video or --filter none.",
+            filter.kind()
+        );
+    }
+    if used == 0 {
+        return format!(
+            "None of the {total} observations could vote ({} without a label map, {} outside              the maps, {} bad track entries, {} unlabeled pixels not counted).",
+            get("dropped-missing-map"),
+            get("dropped-out-of-bounds"),
+            get("dropped-bad-track"),
+            get("dropped-unlabeled")
+        );
+    }
+    let mode = match settings.vote {
+        VoteMode::Argmax => "every point's majority was unlabeled (the segmenter saw background                              there); try --vote probability with --unlabeled-weight below 1"
+            .to_string(),
+        VoteMode::Probability => format!(
+            "unlabeled outweighed every label at every point (unlabeled weight {}, min score {});              lower --unlabeled-weight or --min-score",
+            settings.unlabeled_weight, settings.min_score
+        ),
+    };
+    format!("{used} observations voted ({filtered} dropped by the subtitle filter), but {mode}.")
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -378,9 +441,10 @@ mod tests {
             &s.reconstruction,
             Path::new("model"),
             &s.label_images,
+            None,
             Path::new("masks"),
             &SubtitleFilter::None,
-            &BackprojectSettings::default(),
+            &BackprojectSettings::paper(),
             &s.table,
             &out,
             Vec::new(),

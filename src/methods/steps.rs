@@ -13,8 +13,8 @@ use super::{
 use indexmap::IndexMap;
 
 use crate::backproject::{
-    explain_point, load_label_maps, BackprojectSettings, Backprojection, ObservationRecord,
-    SubtitleFilter,
+    explain_point, load_label_maps, load_probability_maps, BackprojectSettings, Backprojection,
+    ObservationRecord, ProbabilityMaps, SubtitleFilter, VoteMode,
 };
 use crate::classify::ColorClassifier;
 use crate::keywords::KeywordsFile;
@@ -25,6 +25,7 @@ use crate::reconstruct::{
 };
 use crate::scene::{ImageId, LabelImage, Reconstruction};
 use crate::tour::{InputHasher, StepOutcome, Tour};
+use crate::video::FramesIndex;
 
 /// Which frames a reconstruction is built from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -132,27 +133,93 @@ pub enum FilterMode {
     Frame,
 }
 
-/// The subtitle filter for `reconstruction` from keywords.json.
+/// The subtitle filter for `reconstruction` from keywords.json. Per frame, a model image is
+/// matched to a keywords frame by the frame's file name in frames/ ("000001.jpg", the model of
+/// the tour's own frames) or, through frames.json (`frames`), by the source image it was taken
+/// from ("00000.jpg", the model of a tour made with `--colmap`); file stems match too.
+/// A per-frame filter that matches none of the model's images is an error saying why.
 pub fn filter_from_keywords(
     keywords: &KeywordsFile,
+    frames: Option<&FramesIndex>,
     reconstruction: &Reconstruction,
     mode: FilterMode,
-) -> SubtitleFilter {
-    match mode {
+    method: &str,
+) -> Result<SubtitleFilter, MethodError> {
+    Ok(match mode {
         FilterMode::None => SubtitleFilter::None,
         FilterMode::Video => {
             SubtitleFilter::WholeVideo(keywords.vocabulary.labels.iter().map(|l| l.id).collect())
         }
         FilterMode::Frame => {
+            let file_name = |f: &str| {
+                Path::new(f)
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| f.to_string())
+            };
+            let source_of: HashMap<u32, String> = frames
+                .map(|ix| {
+                    ix.frames
+                        .iter()
+                        .filter_map(|f| f.source.as_ref().map(|s| (f.number, file_name(s))))
+                        .collect()
+                })
+                .unwrap_or_default();
             let mut by_name: HashMap<String, BTreeSet<LabelId>> = HashMap::new();
             for frame in &keywords.frames {
                 let set: BTreeSet<LabelId> = frame.labels.iter().map(|l| l.id).collect();
-                let name = Path::new(&frame.file)
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned());
-                by_name.insert(name.unwrap_or_else(|| frame.file.clone()), set);
+                if let Some(source) = source_of.get(&frame.number) {
+                    by_name.insert(source.clone(), set.clone());
+                }
+                by_name.insert(file_name(&frame.file), set);
             }
-            SubtitleFilter::per_image_by_name(reconstruction, &by_name)
+            let filter = SubtitleFilter::per_image_by_name(reconstruction, &by_name);
+            if let SubtitleFilter::PerImage(per) = &filter {
+                if per.is_empty() && !reconstruction.images.is_empty() {
+                    let mut image_names: Vec<&str> = reconstruction
+                        .images
+                        .values()
+                        .map(|im| im.name.as_str())
+                        .collect();
+                    image_names.sort_unstable();
+                    let hint = if keywords.frames.is_empty() {
+                        ": keywords.json has no frames".to_string()
+                    } else if frames.is_none() {
+                        ": frames.json is missing, so frames cannot be traced to their source images".to_string()
+                    } else {
+                        String::new()
+                    };
+                    return Err(MethodError::FilterMatchesNoImage {
+                        method: method.to_string(),
+                        images: reconstruction.images.len(),
+                        keyword_example: keywords
+                            .frames
+                            .first()
+                            .map(|f| f.file.clone())
+                            .unwrap_or_default(),
+                        image_example: image_names.first().map(|s| s.to_string()).unwrap_or_default(),
+                        hint,
+                    });
+                }
+            }
+            filter
+        }
+    })
+}
+
+/// Back-projection settings of a tour: the `[backproject]` table of tour.toml over the
+/// defaults (a missing table: the defaults).
+pub fn tour_backproject_settings(tour: &Tour) -> Result<BackprojectSettings, MethodError> {
+    match tour.config.settings.other.get("backproject") {
+        None => Ok(BackprojectSettings::default()),
+        Some(value) => {
+            value
+                .clone()
+                .try_into()
+                .map_err(|e: toml::de::Error| MethodError::BackprojectSettings {
+                    tour: tour.dir().to_path_buf(),
+                    reason: e.to_string(),
+                })
         }
     }
 }
@@ -185,6 +252,8 @@ fn timed<T>(timings: &mut Vec<StageTiming>, stage: &str, f: impl FnOnce() -> T) 
 pub struct BackprojectProvenance {
     pub reconstruction: Reconstruction,
     pub maps: IndexMap<ImageId, LabelImage>,
+    /// Probability maps (probability votes only).
+    pub probabilities: Option<ProbabilityMaps>,
     pub filter: SubtitleFilter,
     pub settings: BackprojectSettings,
     pub result: Backprojection,
@@ -200,6 +269,7 @@ impl BackprojectProvenance {
         explain_point(
             &self.reconstruction,
             &self.maps,
+            self.probabilities.as_ref(),
             &self.filter,
             &self.settings,
             id,
@@ -290,6 +360,15 @@ pub fn run_method_with_provenance(
             let maps = timed(&mut timings, "reading label maps", || {
                 load_label_maps(&rec, &masks)
             })?;
+            let probabilities = match options.backproject.vote {
+                VoteMode::Argmax => None,
+                VoteMode::Probability => {
+                    progress.stage(format!("{}: reading probability maps", method.name()));
+                    Some(timed(&mut timings, "reading probability maps", || {
+                        load_probability_maps(&rec, &masks)
+                    })?)
+                }
+            };
             let filter = match options.filter {
                 FilterMode::None => SubtitleFilter::None,
                 mode => {
@@ -297,7 +376,8 @@ pub fn run_method_with_provenance(
                         return Err(MethodError::NoKeywords { tour: tour_dir });
                     }
                     let keywords = tour.load_keywords()?;
-                    filter_from_keywords(&keywords, &rec, mode)
+                    let frames = tour.frames_json().is_file().then(|| tour.load_frames()).transpose()?;
+                    filter_from_keywords(&keywords, frames.as_ref(), &rec, mode, method.name())?
                 }
             };
             let (result, summary) = run_backprojection(
@@ -305,6 +385,7 @@ pub fn run_method_with_provenance(
                 &rec,
                 &model_dir,
                 &maps,
+                probabilities.as_ref(),
                 &masks,
                 &filter,
                 &options.backproject,
@@ -320,6 +401,7 @@ pub fn run_method_with_provenance(
                 provenance: Some(BackprojectProvenance {
                     reconstruction: rec,
                     maps,
+                    probabilities,
                     filter,
                     settings: options.backproject.clone(),
                     result,

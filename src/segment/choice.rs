@@ -15,6 +15,8 @@ pub enum SegmenterKind {
     ClosedSet {
         model: Option<PathBuf>,
         keep_only_keyword_labels: bool,
+        /// Flip test-time augmentation (logits of the frame and its mirror averaged).
+        flip: bool,
     },
     /// Dense CLIP: the folder made by scripts/export_clip.py.
     OpenVocab { clip_model: Option<PathBuf> },
@@ -46,6 +48,7 @@ impl SegmenterChoice {
                 "closed-set" => SegmenterKind::ClosedSet {
                     model,
                     keep_only_keyword_labels: false,
+                    flip: false,
                 },
                 "open-vocab" => SegmenterKind::OpenVocab { clip_model },
                 other => {
@@ -88,6 +91,7 @@ impl SegmenterChoice {
             SegmenterKind::ClosedSet {
                 model,
                 keep_only_keyword_labels,
+                flip,
             } => {
                 let Some(model) = model else {
                     return Err(SegmentError::Choice(
@@ -98,6 +102,7 @@ impl SegmenterChoice {
                 let mut s =
                     super::closed_set::ClosedSetSegmenter::load(model, table, self.threads)?;
                 s.set_keep_only_keyword_labels(*keep_only_keyword_labels);
+                s.set_flip(*flip);
                 Ok(Box::new(s))
             }
             #[cfg(feature = "onnx")]

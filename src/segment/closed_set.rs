@@ -12,6 +12,7 @@ use super::preprocess::{
     fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence, Layout,
     ScoreGrid,
 };
+use super::probmap::{mirror_tensor, probability_planes, ProbabilityMap, DEFAULT_MAX_SIDE};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
 use crate::labels::{LabelTable, UNLABELED};
 use crate::scene::LabelImage;
@@ -78,6 +79,8 @@ pub struct ClosedSetSegmenter {
     settings_hash: String,
     keep_only_keyword_labels: bool,
     table: LabelTable,
+    /// Flip test-time augmentation: average the logits of the frame and its mirror.
+    flip: bool,
 }
 
 impl std::fmt::Debug for ClosedSetSegmenter {
@@ -213,6 +216,7 @@ impl ClosedSetSegmenter {
             settings_hash,
             keep_only_keyword_labels: keep,
             table: table.clone(),
+            flip: false,
         })
     }
 
@@ -225,47 +229,29 @@ impl ClosedSetSegmenter {
         &self.loaded
     }
 
-    fn run_model(&mut self, frame: &Frame) -> Result<(Vec<u16>, Vec<f32>), SegmentError> {
+    /// Average the logits of the frame and of its mirror image (flip test-time augmentation).
+    pub fn set_flip(&mut self, flip: bool) {
+        self.flip = flip;
+    }
+
+    /// Run the model on a prepared input tensor; the output's shape and a copy of its data.
+    fn infer<T: ort::value::PrimitiveTensorElementType + std::fmt::Debug + Copy + 'static>(
+        &mut self,
+        shape: [usize; 4],
+        input: &[T],
+    ) -> Result<ModelOutput, SegmentError> {
         let d = &self.loaded.description;
         let model_err = |reason: String| SegmentError::Model {
             path: self.loaded.model_path.clone(),
             reason,
         };
-        let (w, h) = (d.input.width, d.input.height);
-        let fitted = fit_frame(&frame.image, w, h, d.input.resize, d.input.pad);
-        let shape: [usize; 4] = match d.input.layout {
-            Layout::NHWC => [1, h, w, 3],
-            Layout::NCHW => [1, 3, h, w],
-        };
-        let (fw, fh) = (frame.image.width() as usize, frame.image.height() as usize);
-        let f32_data;
-        let u8_data;
-        let input_value: ort::session::SessionInputValue<'_> = match d.input.dtype {
-            InputDtype::F32 => {
-                let (scale, offset) = d.affine();
-                f32_data = to_f32_tensor(&fitted, d.input.layout, scale, offset);
-                TensorRef::from_array_view((shape, f32_data.as_slice()))
-                    .map_err(|e| model_err(e.to_string()))?
-                    .into()
-            }
-            InputDtype::U8 => {
-                u8_data = to_u8_tensor(&fitted, d.input.layout);
-                TensorRef::from_array_view((shape, u8_data.as_slice()))
-                    .map_err(|e| model_err(e.to_string()))?
-                    .into()
-            }
-        };
+        let input_value: ort::session::SessionInputValue<'_> =
+            TensorRef::from_array_view((shape, input))
+                .map_err(|e| model_err(e.to_string()))?
+                .into();
         let input_name = d.input.name.clone();
         let output_name = d.output.name.clone();
         let kind = d.output.kind;
-        let layout = d.output.layout;
-        let count = d.classes.count;
-        let placement = fitted.placement;
-        let model_path = self.loaded.model_path.clone();
-        let model_err = |reason: String| SegmentError::Model {
-            path: model_path.clone(),
-            reason,
-        };
         let outputs = self
             .session
             .run(ort::inputs![input_name.as_str() => input_value])
@@ -278,7 +264,64 @@ impl ClosedSetSegmenter {
                 let (oshape, data) = value
                     .try_extract_tensor::<f32>()
                     .map_err(|e| model_err(e.to_string()))?;
-                let dims: Vec<usize> = oshape.iter().map(|&d| d.max(0) as usize).collect();
+                Ok(ModelOutput::Logits(
+                    oshape.iter().map(|&d| d.max(0) as usize).collect(),
+                    data.to_vec(),
+                ))
+            }
+            OutputKind::ClassMap => {
+                let (oshape, classes) = extract_classes(value).map_err(model_err)?;
+                Ok(ModelOutput::Classes(oshape, classes))
+            }
+        }
+    }
+
+    /// Run the model on one frame (twice with the flip augmentation, logits models only):
+    /// class and confidence per frame pixel, and the final-label probabilities (logits models).
+    fn run_model(&mut self, frame: &Frame) -> Result<ModelAnswer, SegmentError> {
+        let d = self.loaded.description.clone();
+        let model_path = self.loaded.model_path.clone();
+        let model_err = |reason: String| SegmentError::Model {
+            path: model_path.clone(),
+            reason,
+        };
+        let (w, h) = (d.input.width, d.input.height);
+        let fitted = fit_frame(&frame.image, w, h, d.input.resize, d.input.pad);
+        let shape: [usize; 4] = match d.input.layout {
+            Layout::NHWC => [1, h, w, 3],
+            Layout::NCHW => [1, 3, h, w],
+        };
+        let (fw, fh) = (frame.image.width() as usize, frame.image.height() as usize);
+        let run = |this: &mut Self, mirrored: bool| -> Result<ModelOutput, SegmentError> {
+            match d.input.dtype {
+                InputDtype::F32 => {
+                    let (scale, offset) = d.affine();
+                    let mut t = to_f32_tensor(&fitted, d.input.layout, scale, offset);
+                    if mirrored {
+                        mirror_tensor(&mut t, d.input.layout, w, h);
+                    }
+                    this.infer(shape, &t)
+                }
+                InputDtype::U8 => {
+                    let mut t = to_u8_tensor(&fitted, d.input.layout);
+                    if mirrored {
+                        mirror_tensor(&mut t, d.input.layout, w, h);
+                    }
+                    this.infer(shape, &t)
+                }
+            }
+        };
+        let first = run(self, false)?;
+        let count = d.classes.count;
+        let layout = d.output.layout;
+        let placement = fitted.placement;
+        match first {
+            ModelOutput::Logits(dims, mut data) => {
+                if dims.len() != 4 {
+                    return Err(model_err(format!(
+                        "logits output has shape {dims:?}, expected 4 dimensions"
+                    )));
+                }
                 let (gh, gw, ch) = match layout {
                     Layout::NHWC => (dims[1], dims[2], dims[3]),
                     Layout::NCHW => (dims[2], dims[3], dims[1]),
@@ -288,18 +331,47 @@ impl ClosedSetSegmenter {
                         "output has {ch} channels, classes.count is {count}"
                     )));
                 }
+                if self.flip {
+                    let ModelOutput::Logits(dims2, mut mirrored) = run(self, true)? else {
+                        return Err(model_err("the mirrored run gave no logits".into()));
+                    };
+                    if dims2 != dims || mirrored.len() != data.len() {
+                        return Err(model_err(format!(
+                            "the mirrored run gave shape {dims2:?}, the first {dims:?}"
+                        )));
+                    }
+                    match layout {
+                        Layout::NHWC => mirror_tensor(&mut mirrored, Layout::NHWC, gw, gh),
+                        Layout::NCHW => mirror_tensor(&mut mirrored, Layout::NCHW, gw, gh),
+                    }
+                    for (a, b) in data.iter_mut().zip(&mirrored) {
+                        *a = 0.5 * (*a + b);
+                    }
+                }
                 let grid = ScoreGrid {
-                    data,
+                    data: &data,
                     width: gw,
                     height: gh,
                     channels: ch,
                     layout,
                 };
+                let probabilities = ProbabilityMap::from_logits(
+                    &grid,
+                    w,
+                    h,
+                    placement,
+                    &self.loaded.classes.to_final,
+                    probability_planes(&self.table),
+                    DEFAULT_MAX_SIDE,
+                );
                 let up = upsample_argmax(grid, w, h, placement, fw, fh, Confidence::Softmax, None);
-                Ok((up.class, up.confidence))
+                Ok(ModelAnswer {
+                    class: up.class,
+                    confidence: up.confidence,
+                    probabilities: Some(probabilities),
+                })
             }
-            OutputKind::ClassMap => {
-                let (oshape, classes) = extract_classes(value).map_err(model_err)?;
+            ModelOutput::Classes(oshape, classes) => {
                 let dims: Vec<usize> = oshape
                     .iter()
                     .map(|&d| d.max(0) as usize)
@@ -320,10 +392,29 @@ impl ClosedSetSegmenter {
                 }
                 let up = upsample_nearest(&classes, gw, gh, w, h, placement, fw, fh);
                 let n = up.len();
-                Ok((up, vec![1.0; n]))
+                Ok(ModelAnswer {
+                    class: up,
+                    confidence: vec![1.0; n],
+                    probabilities: None,
+                })
             }
         }
     }
+}
+
+/// What one inference gave back.
+enum ModelOutput {
+    /// Output dimensions and logits.
+    Logits(Vec<usize>, Vec<f32>),
+    /// Output shape and classes.
+    Classes(Vec<i64>, Vec<u16>),
+}
+
+/// A model's answer for one frame at frame resolution, plus its label probabilities.
+struct ModelAnswer {
+    class: Vec<u16>,
+    confidence: Vec<f32>,
+    probabilities: Option<ProbabilityMap>,
 }
 
 fn extract_classes(value: &ort::value::DynValue) -> Result<(Vec<i64>, Vec<u16>), String> {
@@ -356,8 +447,8 @@ impl Segmenter for ClosedSetSegmenter {
     fn settings_hash(&self) -> String {
         super::sha256_hex(
             format!(
-                "{}\nkeep={}",
-                self.settings_hash, self.keep_only_keyword_labels
+                "{}\nkeep={}\nflip={}\nprobabilities=v1",
+                self.settings_hash, self.keep_only_keyword_labels, self.flip
             )
             .as_bytes(),
         )
@@ -368,7 +459,11 @@ impl Segmenter for ClosedSetSegmenter {
         frame: &Frame,
         vocabulary: &Vocabulary,
     ) -> Result<Segmentation, SegmentError> {
-        let (class, confidence) = self.run_model(frame)?;
+        let ModelAnswer {
+            class,
+            confidence,
+            probabilities,
+        } = self.run_model(frame)?;
         let (w, h) = frame.image.dimensions();
         let keep = self
             .keep_only_keyword_labels
@@ -395,6 +490,7 @@ impl Segmenter for ClosedSetSegmenter {
             source_class: class,
             confidence,
             source_names: self.loaded.classes.names.clone(),
+            probabilities,
         })
     }
 }

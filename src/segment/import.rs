@@ -206,6 +206,7 @@ impl MaskImporter {
             source_class: source,
             confidence: vec![1.0; n],
             source_names: names,
+            probabilities: None,
         })
     }
 }

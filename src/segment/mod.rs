@@ -11,6 +11,7 @@ pub mod labelmap;
 pub mod npy;
 pub mod overlay;
 pub mod preprocess;
+pub mod probmap;
 pub mod runner;
 pub mod runtime;
 
@@ -158,6 +159,9 @@ pub struct Segmentation {
     pub confidence: Vec<f32>,
     /// Name of each source class (index = source class id), for legends and histograms.
     pub source_names: Vec<String>,
+    /// Probability of each final label per pixel, at the model's resolution (segmenters whose
+    /// model gives scores; `None` for class maps and imported masks).
+    pub probabilities: Option<probmap::ProbabilityMap>,
 }
 
 impl Segmentation {

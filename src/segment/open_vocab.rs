@@ -243,6 +243,7 @@ impl Segmenter for OpenVocabSegmenter {
                 source_class: vec![0; n],
                 confidence: vec![0.0; n],
                 source_names: names,
+                probabilities: None,
             });
         }
         let mut texts = Vec::with_capacity(vocabulary.words.len());
@@ -317,6 +318,7 @@ impl Segmenter for OpenVocabSegmenter {
             source_class: source,
             confidence: up.confidence.iter().map(|c| c.clamp(0.0, 1.0)).collect(),
             source_names: names,
+            probabilities: None,
         })
     }
 }

@@ -1,6 +1,7 @@
 //! Running a segmenter over a tour's frames with progress, ETA and cancellation, caching the
-//! results as `<out>/masks/<segmenter>/<stem>.png` (8-bit final label ids) + `preview/<stem>.png`
-//! + `<stem>.hash` (sha256 of frame bytes, segmenter settings and vocabulary): unchanged frames are skipped.
+//! results as `<out>/masks/<segmenter>/<stem>.png` (8-bit final label ids), `<stem>.prob` (label
+//! probabilities, from segmenters that give scores), `preview/<stem>.png` and `<stem>.hash`
+//! (sha256 of frame bytes, segmenter settings and vocabulary): unchanged frames are skipped.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -101,6 +102,17 @@ pub fn segment_frames(
                 &f.vocabulary,
             )?;
             write_label_map(&mask, &seg.final_labels)?;
+            let prob = super::probmap::prob_path_for_mask(&mask);
+            match &seg.probabilities {
+                Some(p) => p.write(&prob).map_err(|e| SegmentError::Write {
+                    path: prob.clone(),
+                    reason: e.to_string(),
+                })?,
+                // A stale map of an earlier segmenter must not be read with this mask.
+                None => {
+                    let _ = std::fs::remove_file(&prob);
+                }
+            }
             write_preview(
                 &preview_dir.join(format!("{stem}.png")),
                 &seg.final_labels,
@@ -394,6 +406,7 @@ mod tests {
                 source_class: vec![0; (w * h) as usize],
                 confidence: vec![1.0; (w * h) as usize],
                 source_names: vec!["x".into()],
+                probabilities: None,
             })
         }
     }

@@ -11,7 +11,7 @@ use std::sync::Arc;
 use egui::{Color32, RichText};
 
 use super::{chip, JobDone, PipelinePanel};
-use crate::backproject::{BackprojectSettings, ObservationRecord};
+use crate::backproject::{BackprojectSettings, ObservationRecord, VoteMode};
 use crate::classify::ColorClassifier;
 use crate::labels::LabelId;
 use crate::methods::steps::{
@@ -60,8 +60,8 @@ pub struct MethodsTab {
     /// Which of [`Method::ALL`] to run.
     pub selected: [bool; 4],
     pub filter: FilterMode,
-    pub min_votes: u32,
-    pub count_unlabeled: bool,
+    /// Vote settings (the tour's `[backproject]` table when a tour is opened).
+    pub backproject: BackprojectSettings,
     /// Colour classifier of the "-colmap" methods (the paper's cosine by default, as the CLI).
     pub classifier: ColorClassifier,
     /// Folder names under masks/ and overlays/ of the two roles.
@@ -76,8 +76,7 @@ impl Default for MethodsTab {
         MethodsTab {
             selected: [false, true, false, false],
             filter: FilterMode::Frame,
-            min_votes: 1,
-            count_unlabeled: true,
+            backproject: BackprojectSettings::default(),
             classifier: ColorClassifier::Cosine,
             csail_segmenter: SegmenterRole::Csail.dir_name().into(),
             ovseg_segmenter: SegmenterRole::Ovseg.dir_name().into(),
@@ -235,10 +234,7 @@ impl MethodsTab {
             .into_iter()
             .collect(),
             filter: self.filter,
-            backproject: BackprojectSettings {
-                min_votes: self.min_votes,
-                count_unlabeled: self.count_unlabeled,
-            },
+            backproject: self.backproject.clone(),
             classifier: self.classifier,
             // replaced by the tour's [colmap] settings on the worker thread
             colmap: Default::default(),
@@ -313,11 +309,60 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
         ui.radio_value(&mut m.filter, FilterMode::Video, "video");
         ui.radio_value(&mut m.filter, FilterMode::None, "none");
         ui.add(
-            egui::DragValue::new(&mut m.min_votes)
+            egui::DragValue::new(&mut m.backproject.min_votes)
                 .range(1..=100)
                 .prefix("min votes "),
         );
-        ui.checkbox(&mut m.count_unlabeled, "unlabeled pixels vote");
+        ui.checkbox(&mut m.backproject.count_unlabeled, "unlabeled pixels vote");
+    });
+    ui.horizontal_wrapped(|ui| {
+        let b = &mut m.backproject;
+        ui.label("vote:");
+        ui.radio_value(&mut b.vote, VoteMode::Probability, "probability")
+            .on_hover_text("each observation adds the label probabilities at its keypoint");
+        ui.radio_value(&mut b.vote, VoteMode::Argmax, "argmax (paper)")
+            .on_hover_text("one vote for the label map's pixel");
+        ui.add_enabled(
+            b.vote == VoteMode::Probability,
+            egui::DragValue::new(&mut b.unlabeled_weight)
+                .range(0.0..=2.0)
+                .speed(0.01)
+                .prefix("unlabeled weight "),
+        );
+        ui.add_enabled(
+            b.vote == VoteMode::Probability,
+            egui::DragValue::new(&mut b.min_score)
+                .range(0.0..=1.0)
+                .speed(0.01)
+                .prefix("min score "),
+        );
+        ui.add(
+            egui::DragValue::new(&mut b.smoothing.neighbours)
+                .range(0..=64)
+                .prefix("smooth over ")
+                .suffix(" neighbours"),
+        );
+        ui.add_enabled(
+            b.smoothing.neighbours > 0,
+            egui::DragValue::new(&mut b.smoothing.weight)
+                .range(0.0..=1.0)
+                .speed(0.01)
+                .prefix("weight "),
+        );
+        if ui
+            .button("paper rules")
+            .on_hover_text("argmax votes, no smoothing")
+            .clicked()
+        {
+            *b = BackprojectSettings::paper();
+        }
+        if ui
+            .button("defaults")
+            .on_hover_text("the built-in defaults, chosen on the real ScanNet benchmark")
+            .clicked()
+        {
+            *b = BackprojectSettings::default();
+        }
     });
     ui.horizontal_wrapped(|ui| {
         ui.label("colour classifier (-colmap):");
@@ -421,12 +466,13 @@ fn provenance(panel: &PipelinePanel, ui: &mut egui::Ui) {
     ui.label(format!("{} observations", p.observations.len()));
     egui::Grid::new("observations")
         .striped(true)
-        .num_columns(5)
+        .num_columns(6)
         .show(ui, |ui| {
             ui.label("crop");
             ui.label("image");
             ui.label("pixel");
             ui.label("label");
+            ui.label("probabilities");
             ui.label("vote");
             ui.end_row();
             for (i, o) in p.observations.iter().enumerate() {
@@ -455,6 +501,20 @@ fn provenance(panel: &PipelinePanel, ui: &mut egui::Ui) {
                         ui.label("-");
                     }
                 }
+                ui.horizontal(|ui| {
+                    if o.probabilities.is_empty() {
+                        ui.label("-");
+                    }
+                    for &(l, p) in &o.probabilities {
+                        let text = format!("{} {:.0}%", table.name(l), p * 100.0);
+                        if o.filtered.contains(&l) {
+                            ui.label(RichText::new(text).strikethrough().weak())
+                                .on_hover_text("not allowed by the subtitle filter: dropped");
+                        } else {
+                            chip(ui, text, PipelinePanel::label_color(table, l));
+                        }
+                    }
+                });
                 match o.dropped {
                     None => ui.label("voted"),
                     Some(r) => ui.colored_label(

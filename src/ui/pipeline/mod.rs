@@ -182,6 +182,10 @@ impl PipelinePanel {
                 self.tour_tab = TourTab::default();
                 self.segmentation.tour_changed(&data);
                 self.methods = MethodsTab::default();
+                match crate::methods::steps::tour_backproject_settings(&data.tour) {
+                    Ok(s) => self.methods.backproject = s,
+                    Err(e) => self.messages.push(e.to_string()),
+                }
                 self.images.clear();
                 self.data = Some(data);
                 self.open = true;

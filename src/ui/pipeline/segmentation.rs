@@ -39,6 +39,8 @@ pub struct SegmentationTab {
     /// Import: the folder of PNG masks.
     pub import_dir: String,
     pub keep_only_keyword_labels: bool,
+    /// Closed-set: flip test-time augmentation.
+    pub flip: bool,
     /// Also write overlay frames (for the "-colmap" methods).
     pub overlays: bool,
     /// Folders under masks/ that hold label maps.
@@ -63,6 +65,7 @@ impl Default for SegmentationTab {
             clip_model: String::new(),
             import_dir: String::new(),
             keep_only_keyword_labels: false,
+            flip: false,
             overlays: true,
             folders: Vec::new(),
             view: None,
@@ -139,6 +142,7 @@ impl SegmentationTab {
             SegmenterPick::ClosedSet => SegmenterKind::ClosedSet {
                 model: path(&self.model),
                 keep_only_keyword_labels: self.keep_only_keyword_labels,
+                flip: self.flip,
             },
             SegmenterPick::OpenVocab => SegmenterKind::OpenVocab {
                 clip_model: path(&self.clip_model),
@@ -271,6 +275,10 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
             ui.checkbox(
                 &mut s.keep_only_keyword_labels,
                 "keep only the labels the frame's keywords name",
+            );
+            ui.checkbox(
+                &mut s.flip,
+                "flip test-time augmentation (average with the mirror image; 2x model time)",
             );
         }
         ui.checkbox(

@@ -21,7 +21,17 @@
 //! The point takes the label with the most votes; a tie goes to the **smallest label id** among
 //! the tied labels (deterministic, independent of track order; so a tie with unlabeled leaves
 //! the point unlabeled). A point whose winning label has fewer than `min_votes` votes (or no
-//! votes at all) stays unlabeled (0).
+//! votes at all) stays unlabeled (0). That is [`VoteMode::Argmax`], the paper's rule.
+//!
+//! [`VoteMode::Probability`] (module `probability`) reads the segmenter's per-pixel label
+//! probabilities instead of its argmax, and `smooth` optionally averages each point's votes with
+//! its nearest neighbours'. [`backproject_with`] runs whichever the settings say.
+
+mod probability;
+mod smooth;
+
+pub use probability::{backproject_probability, load_probability_maps, ProbabilityMaps};
+pub use smooth::smooth_scores;
 
 use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
@@ -31,6 +41,7 @@ use rayon::prelude::*;
 
 use crate::labels::{LabelId, LabelTable, UNLABELED};
 use crate::scene::{ImageId, LabelImage, PointCloud, Reconstruction, TrackElement};
+use crate::segment::probmap::ProbabilityMap;
 
 /// Errors of loading label maps for back-projection.
 #[derive(Debug, thiserror::Error)]
@@ -41,6 +52,8 @@ pub enum BackprojectError {
     MapFormat { path: PathBuf, found: String },
     #[error("no label map in {dir} matches any of the model's {images} images (expected <frame stem>.png)")]
     NoMaps { dir: PathBuf, images: usize },
+    #[error(transparent)]
+    ProbabilityMap(#[from] crate::segment::probmap::ProbMapError),
 }
 
 /// Which labels a keypoint may vote for, from the subtitles.
@@ -87,21 +100,99 @@ impl SubtitleFilter {
     }
 }
 
-/// Settings of the vote.
+/// How an observation votes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VoteMode {
+    /// One vote for the label of the label map's pixel (the paper's rule).
+    #[default]
+    Argmax,
+    /// Each observation adds the probabilities of its allowed labels (bilinear at the
+    /// keypoint, from the segmenter's `.prob` maps; a one-hot of the label map where an image
+    /// has none); a filtered label's mass is dropped.
+    Probability,
+}
+
+impl VoteMode {
+    pub fn parse(text: &str) -> Result<Self, String> {
+        match text {
+            "argmax" => Ok(VoteMode::Argmax),
+            "probability" => Ok(VoteMode::Probability),
+            other => Err(format!("{other:?}: expected argmax or probability")),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            VoteMode::Argmax => "argmax",
+            VoteMode::Probability => "probability",
+        }
+    }
+}
+
+/// 3D smoothing of the votes: each point's vote shares blended with the mean of its
+/// `neighbours` nearest points' (`weight` 0 = own votes only, 1 = neighbours only).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Smoothing {
+    /// Nearest neighbours averaged (0 = off).
+    pub neighbours: usize,
+    pub weight: f32,
+}
+
+impl Smoothing {
+    pub const OFF: Smoothing = Smoothing {
+        neighbours: 0,
+        weight: 0.0,
+    };
+
+    pub fn is_on(&self) -> bool {
+        self.neighbours > 0 && self.weight > 0.0
+    }
+}
+
+impl Default for Smoothing {
+    fn default() -> Self {
+        Smoothing::OFF
+    }
+}
+
+/// Settings of the vote. Every field has a default, so a tour.toml `[backproject]` table may
+/// name only what it changes.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BackprojectSettings {
-    /// A point needs at least this many votes for its winning label, else it stays unlabeled.
+    /// A point needs at least this many votes for its winning label (argmax) or observations
+    /// (probability), else it stays unlabeled.
     pub min_votes: u32,
     /// Label 0 in a map is a vote for unlabeled (true) or no information (false).
     pub count_unlabeled: bool,
+    pub vote: VoteMode,
+    /// Probability votes: weight of the unlabeled mass (background, unmapped classes) against
+    /// the labels' (1). Below 1 a label that is likely but not most likely can win.
+    pub unlabeled_weight: f32,
+    /// Probability votes: the winning label's mean weighted score per observation must reach
+    /// this, else the point stays unlabeled.
+    pub min_score: f32,
+    pub smoothing: Smoothing,
+}
+
+impl BackprojectSettings {
+    /// The paper's rules: one argmax vote per observation, unlabeled pixels vote, majority.
+    pub fn paper() -> Self {
+        Self {
+            min_votes: 1,
+            count_unlabeled: true,
+            vote: VoteMode::Argmax,
+            unlabeled_weight: 1.0,
+            min_score: 0.0,
+            smoothing: Smoothing::OFF,
+        }
+    }
 }
 
 impl Default for BackprojectSettings {
     fn default() -> Self {
-        Self {
-            min_votes: 1,
-            count_unlabeled: true,
-        }
+        Self::paper()
     }
 }
 
@@ -122,11 +213,15 @@ pub enum DropReason {
 }
 
 /// Vote provenance of one 3D point: what the UI shows when the point is clicked.
-#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct PointVotes {
     /// (label, votes), sorted by label id; only labels with at least one vote (label 0 when
-    /// unlabeled votes are counted).
+    /// unlabeled votes are counted). Probability votes: each observation's most likely
+    /// allowed label (or unlabeled), for the same overview.
     pub votes: Vec<(LabelId, u32)>,
+    /// Probability votes (and smoothing): the weighted score per label (mean per observation,
+    /// after smoothing when on), sorted by label id, zeros left out. Empty for plain argmax.
+    pub scores: Vec<(LabelId, f32)>,
     /// Observations that voted.
     pub used: u32,
     pub dropped_filtered: u32,
@@ -199,6 +294,13 @@ pub struct ObservationRecord {
     pub map_pixel: Option<[u32; 2]>,
     /// The label found there, when looked up.
     pub label: Option<LabelId>,
+    /// Probability votes: the probabilities sampled there (label, p), labels above 0.5%, with
+    /// filtered labels included (they did not count: see `filtered`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub probabilities: Vec<(LabelId, f32)>,
+    /// Labels among `probabilities` the subtitle filter dropped.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub filtered: Vec<LabelId>,
     /// `None` when it voted.
     pub dropped: Option<DropReason>,
 }
@@ -250,6 +352,11 @@ pub fn labelled_cloud(
 struct ImageLookup<'a> {
     keypoints: &'a [crate::scene::Keypoint],
     map: Option<&'a LabelImage>,
+    /// Probability votes: the image's label probabilities, when the segmenter wrote them.
+    probs: Option<&'a ProbabilityMap>,
+    /// The camera's size (0 when unknown).
+    cam_w: f64,
+    cam_h: f64,
     scale_x: f64,
     scale_y: f64,
     /// allowed[label] for label 0..=255 (u8 maps).
@@ -276,6 +383,7 @@ impl<'a> Prepared<'a> {
     fn new(
         reconstruction: &'a Reconstruction,
         maps: &'a IndexMap<ImageId, LabelImage>,
+        probs: Option<&'a ProbabilityMaps>,
         filter: &SubtitleFilter,
         count_unlabeled: bool,
     ) -> Self {
@@ -326,6 +434,9 @@ impl<'a> Prepared<'a> {
             images.push(ImageLookup {
                 keypoints: &image.keypoints,
                 map,
+                probs: probs.and_then(|p| p.get(&image.id)),
+                cam_w,
+                cam_h,
                 scale_x,
                 scale_y,
                 allowed,
@@ -444,7 +555,7 @@ pub fn backproject(
     filter: &SubtitleFilter,
     settings: &BackprojectSettings,
 ) -> Backprojection {
-    let prepared = Prepared::new(reconstruction, maps, filter, settings.count_unlabeled);
+    let prepared = Prepared::new(reconstruction, maps, None, filter, settings.count_unlabeled);
     let codes: Vec<Option<Vec<u16>>> = (0..prepared.images.len())
         .into_par_iter()
         .map(|slot| prepared.keypoint_codes(slot))
@@ -512,16 +623,27 @@ pub fn backproject(
 }
 
 /// Every observation of one point with what it saw and whether it voted (for the UI); `None`
-/// when the point is not in the model. Same rules as [`backproject`].
+/// when the point is not in the model. Same rules as [`backproject_with`] (probability votes
+/// list the sampled probabilities).
 pub fn explain_point(
     reconstruction: &Reconstruction,
     maps: &IndexMap<ImageId, LabelImage>,
+    probs: Option<&ProbabilityMaps>,
     filter: &SubtitleFilter,
     settings: &BackprojectSettings,
     point_id: crate::scene::Point3DId,
 ) -> Option<Vec<ObservationRecord>> {
     let point = reconstruction.points3d.get(&point_id)?;
-    let prepared = Prepared::new(reconstruction, maps, filter, settings.count_unlabeled);
+    let probability = settings.vote == VoteMode::Probability;
+    let prepared = Prepared::new(
+        reconstruction,
+        maps,
+        probs.filter(|_| probability),
+        filter,
+        settings.count_unlabeled,
+    );
+    let planes = probability::planes_of(maps, probs);
+    let mut sampled = vec![0f32; planes];
     let records = point
         .track
         .iter()
@@ -530,22 +652,118 @@ pub fn explain_point(
             let xy = image
                 .and_then(|im| im.keypoints.get(el.point2d_idx as usize))
                 .map(|k| [k.xy.x, k.xy.y]);
-            let (map_pixel, label, dropped) = match prepared.observe(el) {
-                Outcome::Vote(l, px) => (Some(px), Some(l), None),
-                Outcome::Drop(r, px, l) => (px, l, Some(r)),
-            };
-            ObservationRecord {
+            let mut record = ObservationRecord {
                 image_id: el.image_id,
                 image_name: image.map(|im| im.name.clone()).unwrap_or_default(),
                 point2d_idx: el.point2d_idx,
                 xy,
-                map_pixel,
-                label,
-                dropped,
+                map_pixel: None,
+                label: None,
+                probabilities: Vec::new(),
+                filtered: Vec::new(),
+                dropped: None,
+            };
+            if probability {
+                let slot = prepared.slot(el.image_id) as usize;
+                match prepared.images.get(slot).map(|im| {
+                    probability::sample_observation(im, el.point2d_idx, &mut sampled)
+                }) {
+                    None => record.dropped = Some(DropReason::BadTrack),
+                    Some(Err((reason, px))) => {
+                        record.dropped = Some(reason);
+                        record.map_pixel = px;
+                    }
+                    Some(Ok(px)) => {
+                        record.map_pixel = Some(px);
+                        let im = &prepared.images[slot];
+                        let contribution = probability::contribution(
+                            &sampled,
+                            &im.allowed,
+                            settings.unlabeled_weight_or_zero(),
+                        );
+                        record.label = Some(contribution.top);
+                        record.dropped = contribution.dropped;
+                        for (l, &p) in sampled.iter().enumerate() {
+                            if p > 0.005 {
+                                record.probabilities.push((l as LabelId, p));
+                                if l > 0 && !im.allowed.get(l).copied().unwrap_or(false) {
+                                    record.filtered.push(l as LabelId);
+                                }
+                            }
+                        }
+                    }
+                }
+            } else {
+                let (map_pixel, label, dropped) = match prepared.observe(el) {
+                    Outcome::Vote(l, px) => (Some(px), Some(l), None),
+                    Outcome::Drop(r, px, l) => (px, l, Some(r)),
+                };
+                record.map_pixel = map_pixel;
+                record.label = label;
+                record.dropped = dropped;
             }
+            record
         })
         .collect();
     Some(records)
+}
+
+/// Back-project with the vote the settings name, then the optional 3D smoothing: the entry
+/// point of the methods. `probs` are the segmenter's probability maps (probability votes only;
+/// images without one vote with a one-hot of their label map).
+pub fn backproject_with(
+    reconstruction: &Reconstruction,
+    maps: &IndexMap<ImageId, LabelImage>,
+    probs: Option<&ProbabilityMaps>,
+    filter: &SubtitleFilter,
+    settings: &BackprojectSettings,
+) -> Backprojection {
+    match settings.vote {
+        VoteMode::Argmax if !settings.smoothing.is_on() => {
+            backproject(reconstruction, maps, filter, settings)
+        }
+        VoteMode::Argmax => {
+            let mut bp = backproject(reconstruction, maps, filter, settings);
+            let planes = probability::planes_of(maps, None);
+            let mut shares = vec![0f32; bp.votes.len() * planes];
+            for (v, out) in bp.votes.iter().zip(shares.chunks_exact_mut(planes)) {
+                let winner = v.votes.iter().map(|&(_, n)| n).max().unwrap_or(0);
+                if v.used == 0 || winner < settings.min_votes.max(1) {
+                    continue;
+                }
+                for &(l, n) in &v.votes {
+                    if let Some(o) = out.get_mut(l as usize) {
+                        *o = n as f32 / v.used as f32;
+                    }
+                }
+            }
+            let shares = smooth_scores(reconstruction, &shares, planes, settings.smoothing);
+            probability::decide_all(&mut bp, &shares, planes, 0.0);
+            bp
+        }
+        VoteMode::Probability => {
+            let (mut bp, shares, planes) =
+                backproject_probability(reconstruction, maps, probs, filter, settings);
+            let shares = if settings.smoothing.is_on() {
+                smooth_scores(reconstruction, &shares, planes, settings.smoothing)
+            } else {
+                shares
+            };
+            probability::decide_all(&mut bp, &shares, planes, settings.min_score);
+            bp
+        }
+    }
+}
+
+impl BackprojectSettings {
+    /// The weight of unlabeled mass in probability votes (0 when unlabeled does not vote).
+    fn unlabeled_weight_or_zero(&self) -> f32 {
+        if self.count_unlabeled {
+            self.unlabeled_weight.max(0.0)
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Read an 8-bit grey PNG label map (final label ids per pixel).
@@ -735,6 +953,7 @@ mod tests {
         let rec_ex = explain_point(
             &rec,
             &maps,
+            None,
             &SubtitleFilter::None,
             &BackprojectSettings::default(),
             Point3DId(0),
