@@ -13,6 +13,7 @@ pub mod io;
 pub mod keywords;
 pub mod labels;
 pub mod methods;
+pub mod posed;
 pub mod progress;
 pub mod reconstruct;
 pub mod scene;

@@ -744,6 +744,7 @@ pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, VideoError> {
                 .and_then(|r| r.with_guessed_format().ok())
                 .is_some_and(|r| r.format().is_some())
         })
+        .filter(|p| !is_depth_map(p))
         .collect();
     files.sort_by(|a, b| natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
     if files.is_empty() {
@@ -754,8 +755,19 @@ pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, VideoError> {
     Ok(files)
 }
 
+/// Whether an image file is a depth map rather than a frame: a 16-bit single-channel image
+/// (as an RGB-D folder's `NNNNN.png` beside its `NNNNN.jpg`). Reads the header only.
+pub fn is_depth_map(path: &Path) -> bool {
+    use image::ImageDecoder;
+    image::ImageReader::open(path)
+        .ok()
+        .and_then(|r| r.with_guessed_format().ok())
+        .and_then(|r| r.into_decoder().ok())
+        .is_some_and(|d| d.color_type() == image::ColorType::L16)
+}
+
 /// Compare strings with digit runs as numbers.
-fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
     let key = |s: &str| -> Vec<(String, u128)> {
         let mut out = Vec::new();
         let mut text = String::new();

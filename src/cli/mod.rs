@@ -7,6 +7,7 @@ pub mod frames;
 pub mod info;
 pub mod keywords;
 pub mod new;
+pub mod posed;
 pub mod reconstruct;
 #[cfg(feature = "render")]
 pub mod render;
@@ -42,6 +43,8 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Make a tour folder from a video or a folder of frames.
     New(new::NewArgs),
+    /// A COLMAP model (and an oracle narration) from posed RGB-D frames and a ground-truth cloud.
+    Posed(posed::PosedArgs),
     /// Extract the tour's frames (ffmpeg) with their timestamps.
     Frames(frames::FramesArgs),
     /// Read the tour's subtitles: a sidecar .srt/.vtt, an embedded stream, or a transcript.
@@ -75,6 +78,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
         Command::New(a) => new::run(a),
+        Command::Posed(a) => posed::run(a),
         Command::Frames(a) => frames::run(a),
         Command::Subtitles(a) => subtitles::run(a),
         #[cfg(feature = "speech")]

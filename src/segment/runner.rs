@@ -130,7 +130,7 @@ pub fn segment_frames(
     Ok(summary)
 }
 
-/// Frames of a folder: `*.jpg`, `*.jpeg`, `*.png` sorted by name.
+/// Frames of a folder: `*.jpg`, `*.jpeg`, `*.png` sorted by name (16-bit grey depth maps left out).
 pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, SegmentError> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|source| SegmentError::Read {
@@ -144,6 +144,8 @@ pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>, SegmentError> {
                 .and_then(|e| e.to_str())
                 .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "jpg" | "jpeg" | "png"))
         })
+        // An RGB-D folder's depth maps share the frames' stems: they are not frames.
+        .filter(|p| !crate::video::is_depth_map(p))
         .collect();
     v.sort();
     Ok(v)
