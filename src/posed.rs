@@ -141,9 +141,7 @@ pub fn read_posed_folder(dir: &Path) -> Result<PosedFrames, PosedError> {
                 .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "jpg" | "jpeg"))
         })
         .collect();
-    colour.sort_by(|a, b| {
-        crate::video::natural_cmp(&a.to_string_lossy(), &b.to_string_lossy())
-    });
+    colour.sort_by(|a, b| crate::video::natural_cmp(&a.to_string_lossy(), &b.to_string_lossy()));
     let Some(first) = colour.first() else {
         return Err(PosedError::NoFrames {
             dir: dir.to_path_buf(),
@@ -517,34 +515,42 @@ fn observe(
     // COLMAP pixel coordinates scale between resolutions as they are (pixel edges at integers).
     let sx = depth.width as f64 / w;
     let sy = depth.height as f64 / h;
-    let r = DMat3::from_quat(image.rotation);
+    let r = DMat3::from_quat(image.rotation).transpose();
+    let (rx, ry, rz) = (r.x_axis, r.y_axis, r.z_axis);
     let t = image.translation;
+    let f = camera.focal();
+    let c = camera.principal_point();
     let mut out = Vec::new();
     for (i, &p) in points.iter().enumerate() {
-        // Cheap cull with the matrix; the keypoint itself comes from the image's own pose.
-        let z = r.row(2).dot(p) + t.z;
+        // The test runs on the matrix form of the pose; an accepted point's keypoint is then
+        // computed with the image's own pose and camera, so it is exactly their reprojection.
+        let z = rz.dot(p) + t.z;
         if z <= 0.0 {
             continue;
         }
-        let p_cam = image.world_to_camera(p);
-        let Some(xy) = camera.project(p_cam) else {
-            continue;
-        };
-        if !(xy.x >= 0.0 && xy.x < w && xy.y >= 0.0 && xy.y < h) {
+        let x = f.x * (rx.dot(p) + t.x) / z + c.x;
+        let y = f.y * (ry.dot(p) + t.y) / z + c.y;
+        if !(x >= 0.0 && x < w && y >= 0.0 && y < h) {
             continue;
         }
-        let dx = ((xy.x * sx) as u32).min(depth.width - 1);
-        let dy = ((xy.y * sy) as u32).min(depth.height - 1);
+        let dx = ((x * sx) as u32).min(depth.width - 1);
+        let dy = ((y * sy) as u32).min(depth.height - 1);
         let raw = depth.mm[dy as usize * depth.width as usize + dx as usize];
         if raw == 0 {
             continue;
         }
         let d = raw as f64 / DEPTH_UNITS_PER_METRE;
-        let residual = (p_cam.z - d).abs();
+        let residual = (z - d).abs();
         let tolerance = options
             .depth_tolerance_m
             .max(options.depth_tolerance_relative * d);
-        if residual <= tolerance {
+        if residual > tolerance {
+            continue;
+        }
+        let Some(xy) = camera.project(image.world_to_camera(p)) else {
+            continue;
+        };
+        if xy.x >= 0.0 && xy.x < w && xy.y >= 0.0 && xy.y < h {
             out.push(Observation {
                 point: i as u32,
                 xy,

@@ -89,7 +89,12 @@ fn keypoints_are_the_reprojections() {
             let xy = camera
                 .project(image.world_to_camera(p.xyz))
                 .expect("in front");
-            assert!((xy - kp.xy).length() < 1e-6, "{}: {xy} vs {}", image.name, kp.xy);
+            assert!(
+                (xy - kp.xy).length() < 1e-6,
+                "{}: {xy} vs {}",
+                image.name,
+                kp.xy
+            );
             checked += 1;
         }
     }
@@ -99,12 +104,18 @@ fn keypoints_are_the_reprojections() {
 #[test]
 fn points_are_the_cloud_in_the_poses_frame() {
     let b = built();
-    let a = b.frames.axis_align.expect("the folder has axis_align_matrix.txt");
+    let a = b
+        .frames
+        .axis_align
+        .expect("the folder has axis_align_matrix.txt");
     for (i, p) in b.model.points3d.values().enumerate().step_by(1013) {
         let back = a.transform_point3(p.xyz).as_vec3().to_array();
         let want = b.cloud.positions[i];
         for k in 0..3 {
-            assert!((back[k] - want[k]).abs() < 1e-4, "point {i}: {back:?} vs {want:?}");
+            assert!(
+                (back[k] - want[k]).abs() < 1e-4,
+                "point {i}: {back:?} vs {want:?}"
+            );
         }
     }
 }
@@ -165,6 +176,24 @@ fn a_bad_pose_file_is_named() {
     .expect("copy");
     let bad: PathBuf = dir.path().join("00001.txt");
     std::fs::write(&bad, "-inf -inf -inf -inf\n-inf -inf -inf -inf\n").expect("write");
-    let e = read_posed_folder(dir.path()).expect_err("a bad pose").to_string();
+    let e = read_posed_folder(dir.path())
+        .expect_err("a bad pose")
+        .to_string();
     assert!(e.contains("00001.txt") && e.contains("not finite"), "{e}");
+}
+
+/// `tourlabel new POSED_DIR` and `run`'s segmenting take the colour frames only: the 16-bit
+/// depth PNGs beside them (same stems) are not frames.
+#[test]
+fn depth_maps_are_not_taken_as_frames() {
+    let dir = common::shared(POSED);
+    let images = tourlabel::video::list_images(&dir).expect("list images");
+    let frames = tourlabel::segment::runner::list_frames(&dir).expect("list frames");
+    for list in [&images, &frames] {
+        assert_eq!(list.len(), 150);
+        assert!(list
+            .iter()
+            .all(|p| p.extension().is_some_and(|e| e == "jpg")));
+    }
+    assert!(images[0].ends_with("00000.jpg") && images[149].ends_with("00149.jpg"));
 }

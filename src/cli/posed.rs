@@ -103,13 +103,8 @@ pub fn run(args: &PosedArgs) -> Result<()> {
             fps: args.fps,
             ..NarrationOptions::default()
         };
-        let cues = posed::narration_cues(
-            &frames,
-            &model,
-            nyu40,
-            &LabelTable::builtin(),
-            &narration,
-        );
+        let cues =
+            posed::narration_cues(&frames, &model, nyu40, &LabelTable::builtin(), &narration);
         crate::io::atomic::write_bytes_atomic(srt, crate::subtitles::to_srt(&cues).as_bytes())?;
         println!(
             "wrote {} ({} cues, oracle narration from the ground truth)",

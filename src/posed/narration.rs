@@ -169,9 +169,10 @@ fn sentence(counts: &BTreeMap<LabelId, BTreeMap<u32, usize>>) -> String {
     let noun_of = |label: LabelId| items.iter().find(|i| i.0 == label).map(|i| i.2);
     let mut text = String::new();
     let mut said = BTreeSet::new();
-    if let Some((a, b, template, na, nb)) = PAIRS.iter().find_map(|&(a, b, t)| {
-        Some((a, b, t, noun_of(a)?, noun_of(b)?))
-    }) {
+    if let Some((a, b, template, na, nb)) = PAIRS
+        .iter()
+        .find_map(|&(a, b, t)| Some((a, b, t, noun_of(a)?, noun_of(b)?)))
+    {
         text = template
             .replace("{A}", &capitalise(&na.indefinite()))
             .replace("{B}", &nb.indefinite())
@@ -224,7 +225,9 @@ pub fn narration_cues(
             let mut counts: BTreeMap<LabelId, BTreeMap<u32, usize>> = BTreeMap::new();
             let mut observed = 0usize;
             for kp in &image.keypoints {
-                let Some(index) = kp.point3d_id.and_then(|id| model.points3d.get_index_of(&id))
+                let Some(index) = kp
+                    .point3d_id
+                    .and_then(|id| model.points3d.get_index_of(&id))
                 else {
                     continue;
                 };
@@ -255,11 +258,7 @@ pub fn narration_cues(
         {
             for (label, classes) in &per_frame[end].1 {
                 for (class, n) in classes {
-                    *total
-                        .entry(*label)
-                        .or_default()
-                        .entry(*class)
-                        .or_default() += n;
+                    *total.entry(*label).or_default().entry(*class).or_default() += n;
                 }
             }
             end += 1;

@@ -46,7 +46,10 @@ fn folder() -> tempfile::TempDir {
     std::fs::write(d.join(AXIS_ALIGN_FILE), ALIGN).expect("align");
     // Frame 0: point 2 projects to COLMAP (17, 24) -> depth pixel (8, 12), covered at 1.5 m;
     // point 5 to (32.5, 13.5) -> (16, 6), no depth. Frame 1: point 5 to (57.5, 13.5) -> (28, 6).
-    write_depth(&d.join("00000.png"), &[(8, 11, 1500), (8, 12, 1500), (16, 6, 0)]);
+    write_depth(
+        &d.join("00000.png"),
+        &[(8, 11, 1500), (8, 12, 1500), (16, 6, 0)],
+    );
     write_depth(&d.join("00001.png"), &[(28, 6, 0)]);
     dir
 }
@@ -160,15 +163,21 @@ fn bad_poses_are_errors_naming_the_file() {
 fn missing_pose_depth_or_intrinsics_are_named() {
     let dir = folder();
     std::fs::remove_file(dir.path().join("00001.png")).expect("rm");
-    let e = read_posed_folder(dir.path()).expect_err("no depth").to_string();
+    let e = read_posed_folder(dir.path())
+        .expect_err("no depth")
+        .to_string();
     assert!(e.contains("00001.png") && e.contains("depth"), "{e}");
     let dir = folder();
     std::fs::remove_file(dir.path().join("00000.txt")).expect("rm");
-    let e = read_posed_folder(dir.path()).expect_err("no pose").to_string();
+    let e = read_posed_folder(dir.path())
+        .expect_err("no pose")
+        .to_string();
     assert!(e.contains("00000.txt") && e.contains("pose"), "{e}");
     let dir = folder();
     std::fs::write(dir.path().join(INTRINSICS_FILE), "1 2 3").expect("write");
-    let e = read_posed_folder(dir.path()).expect_err("bad K").to_string();
+    let e = read_posed_folder(dir.path())
+        .expect_err("bad K")
+        .to_string();
     assert!(e.contains(INTRINSICS_FILE), "{e}");
 }
 
