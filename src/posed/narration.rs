@@ -35,6 +35,9 @@ impl Default for NarrationOptions {
     }
 }
 
+/// Observed points per final label, per NYU40 class.
+type LabelCounts = BTreeMap<LabelId, BTreeMap<u32, usize>>;
+
 /// A noun as a narrator says it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Noun {
@@ -152,7 +155,7 @@ fn join_list(items: &[String]) -> String {
 }
 
 /// The sentence for labels seen with these point counts (per label, per NYU40 class).
-fn sentence(counts: &BTreeMap<LabelId, BTreeMap<u32, usize>>) -> String {
+fn sentence(counts: &LabelCounts) -> String {
     let mut items: Vec<(LabelId, usize, Noun)> = counts
         .iter()
         .map(|(&label, classes)| {
@@ -217,12 +220,12 @@ pub fn narration_cues(
         1.0
     };
     // Per frame: final label -> NYU40 class -> observed points.
-    let per_frame: Vec<(f64, BTreeMap<LabelId, BTreeMap<u32, usize>>)> = model
+    let per_frame: Vec<(f64, LabelCounts)> = model
         .images
         .values()
         .zip(&frames.frames)
         .map(|(image, frame)| {
-            let mut counts: BTreeMap<LabelId, BTreeMap<u32, usize>> = BTreeMap::new();
+            let mut counts: LabelCounts = BTreeMap::new();
             let mut observed = 0usize;
             for kp in &image.keypoints {
                 let Some(index) = kp
@@ -291,8 +294,8 @@ pub fn narration_srt(
 mod tests {
     use super::*;
 
-    fn counts(entries: &[(LabelId, u32, usize)]) -> BTreeMap<LabelId, BTreeMap<u32, usize>> {
-        let mut m: BTreeMap<LabelId, BTreeMap<u32, usize>> = BTreeMap::new();
+    fn counts(entries: &[(LabelId, u32, usize)]) -> LabelCounts {
+        let mut m: LabelCounts = BTreeMap::new();
         for &(l, c, n) in entries {
             m.entry(l).or_default().insert(c, n);
         }
