@@ -191,8 +191,21 @@ impl BackprojectSettings {
 }
 
 impl Default for BackprojectSettings {
+    /// Chosen on the real ScanNet benchmark (scripts/bench_scannet.py; tuned on frames 0-74,
+    /// checked on the held-out frames 75-149, see the README): probability votes with the
+    /// unlabeled mass weighted 0.1 (ADE20K gives most of an object's pixels a large "wall" or
+    /// "floor" share, so a label that is merely likely must win over it), and smoothing over 32
+    /// neighbours at weight 0.5 (it labels points no frame saw and repairs isolated votes).
     fn default() -> Self {
-        Self::paper()
+        Self {
+            vote: VoteMode::Probability,
+            unlabeled_weight: 0.1,
+            smoothing: Smoothing {
+                neighbours: 32,
+                weight: 0.5,
+            },
+            ..Self::paper()
+        }
     }
 }
 

@@ -15,7 +15,7 @@ use crate::methods::steps::{
 use crate::methods::{Method, SegmenterRole};
 use crate::progress::Progress;
 use crate::segment::choice::SegmenterChoice;
-use crate::segment::runner::{list_frames, mask_path, segment_folder};
+use crate::segment::runner::{list_frames, mask_path, segment_folder_only};
 use crate::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
@@ -140,14 +140,29 @@ fn prepare_inputs(
     }
     // With an existing COLMAP model, back-projection looks masks up by the model's image names,
     // which are the files of the images folder given to `tourlabel new --colmap`: segment those.
-    let frames_dir = match (
+    // Only the images the model has (it may use a subset of the folder).
+    let (frames_dir, only) = match (
         &tour.config.inputs.colmap_model,
         &tour.config.inputs.frames_dir,
     ) {
-        (Some(_), Some(images)) => images.clone(),
-        _ => tour.frames_dir(),
+        (Some(model), Some(images)) => {
+            let rec = crate::io::colmap::read_model(model)
+                .with_context(|| format!("reading the tour's COLMAP model {}", model.display()))?;
+            let names: std::collections::BTreeSet<String> =
+                rec.images.values().map(|im| im.name.clone()).collect();
+            (images.clone(), Some(names))
+        }
+        _ => (tour.frames_dir(), None),
     };
-    let frames = list_frames(&frames_dir)?;
+    let frames: Vec<PathBuf> = list_frames(&frames_dir)?
+        .into_iter()
+        .filter(|f| {
+            only.as_ref().is_none_or(|names| {
+                f.file_name()
+                    .is_some_and(|n| names.contains(n.to_string_lossy().as_ref()))
+            })
+        })
+        .collect();
     let defaults = segment_defaults(tour)?;
     let mut roles: Vec<SegmenterRole> = methods.iter().map(|m| m.segmenter).collect();
     roles.dedup();
@@ -199,9 +214,10 @@ fn prepare_inputs(
         let progress = Progress::new();
         let seg = segmenter.as_mut();
         let summary = super::watch_progress(&progress, || {
-            segment_folder(
+            segment_folder_only(
                 seg,
                 &frames_dir,
+                only.as_ref(),
                 keywords.as_deref(),
                 tour.dir(),
                 &table,

@@ -451,3 +451,94 @@ pub fn run_method_with_provenance(
         }
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::scene::{Camera, CameraId, CameraModel, Image};
+    use crate::video::{FrameInfo, FramesSource};
+    use glam::{DQuat, DVec3};
+
+    /// keywords.json of one frame, frames/000001.jpg, whose subtitles name the bed.
+    fn keywords() -> KeywordsFile {
+        serde_json::from_str(
+            r#"{"version":1,"cue_window_s":1.0,"cues":[],
+                "frames":[{"number":1,"file":"000001.jpg","timestamp":0.0,"cues":[],"keywords":[],
+                           "labels":[{"id":1,"name":"bed"}],"unmapped":[]}],
+                "vocabulary":{"keywords":[],"labels":[{"id":1,"name":"bed"}],"unmapped":[]}}"#,
+        )
+        .unwrap()
+    }
+
+    /// A model of one image named as the source image ("00000.jpg"), as with `new --colmap`.
+    fn model() -> Reconstruction {
+        let mut rec = Reconstruction::default();
+        rec.cameras.insert(
+            CameraId(1),
+            Camera {
+                id: CameraId(1),
+                model: CameraModel::Pinhole,
+                width: 10,
+                height: 10,
+                params: vec![5.0, 5.0, 5.0, 5.0],
+            },
+        );
+        rec.images.insert(
+            ImageId(7),
+            Image {
+                id: ImageId(7),
+                rotation: DQuat::IDENTITY,
+                translation: DVec3::ZERO,
+                camera_id: CameraId(1),
+                name: "00000.jpg".into(),
+                keypoints: Vec::new(),
+            },
+        );
+        rec
+    }
+
+    #[test]
+    fn per_frame_filter_matches_model_images_through_the_frame_sources() {
+        let frames = FramesIndex {
+            source: FramesSource::Images {
+                dir: PathBuf::from("/images"),
+                fps: 1.0,
+            },
+            settings: Default::default(),
+            frames: vec![FrameInfo {
+                number: 1,
+                file: "000001.jpg".into(),
+                timestamp: 0.0,
+                pts_time: None,
+                source: Some("00000.jpg".into()),
+                width: 10,
+                height: 10,
+            }],
+        };
+        let filter =
+            filter_from_keywords(&keywords(), Some(&frames), &model(), FilterMode::Frame, "m")
+                .unwrap();
+        let SubtitleFilter::PerImage(per) = filter else {
+            panic!("not a per-image filter");
+        };
+        assert_eq!(per.get(&ImageId(7)), Some(&[1].into_iter().collect()));
+        // Without frames.json nothing can be traced: an error that says why, not a silent
+        // all-unlabeled result.
+        let e = filter_from_keywords(&keywords(), None, &model(), FilterMode::Frame, "csail-bp")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("matches none of the model's 1 images")
+                && e.contains("000001.jpg")
+                && e.contains("00000.jpg")
+                && e.contains("--filter video"),
+            "{e}"
+        );
+        // The whole-video filter does not need the match.
+        assert!(matches!(
+            filter_from_keywords(&keywords(), None, &model(), FilterMode::Video, "m").unwrap(),
+            SubtitleFilter::WholeVideo(_)
+        ));
+    }
+}

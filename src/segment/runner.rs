@@ -291,12 +291,36 @@ pub fn segment_folder(
     progress: &Progress,
     overlays: bool,
 ) -> Result<RunSummary, SegmentError> {
+    segment_folder_only(
+        segmenter, frames_dir, None, keywords, out, table, progress, overlays,
+    )
+}
+
+/// [`segment_folder`] over only the frames whose file names are in `only` (e.g. the images of
+/// a COLMAP model that uses a subset of the folder); `None`: every frame.
+#[allow(clippy::too_many_arguments)]
+pub fn segment_folder_only(
+    segmenter: &mut dyn Segmenter,
+    frames_dir: &Path,
+    only: Option<&std::collections::BTreeSet<String>>,
+    keywords: Option<&Path>,
+    out: &Path,
+    table: &LabelTable,
+    progress: &Progress,
+    overlays: bool,
+) -> Result<RunSummary, SegmentError> {
     let vocab = match keywords {
         Some(k) => load_keywords(k)?,
         None => BTreeMap::new(),
     };
     let frames: Vec<FrameInput> = list_frames(frames_dir)?
         .into_iter()
+        .filter(|path| {
+            only.is_none_or(|names| {
+                path.file_name()
+                    .is_some_and(|n| names.contains(n.to_string_lossy().as_ref()))
+            })
+        })
         .map(|path| {
             let vocabulary = vocab.get(&stem_of(&path)).cloned().unwrap_or_default();
             FrameInput { path, vocabulary }
