@@ -40,12 +40,14 @@ impl ColorClassifier {
 }
 
 /// The paper's classifier: the label whose colour has the highest cosine similarity with `rgb`.
-/// A zero-vector label colour (black) scores 1 for a black point and 0 otherwise.
+/// A zero-vector label colour (black) scores 1 for a black point and 0 otherwise. Only unlabeled
+/// and the object labels compete: the background label is never an output.
 pub fn classify_cosine(rgb: [u8; 3], table: &LabelTable) -> LabelId {
     let p = rgb.map(f64::from);
     let pn = norm(p);
     let mut best = (UNLABELED, f64::NEG_INFINITY);
-    for label in table.labels() {
+    let candidates = table.label(UNLABELED).into_iter().chain(table.scored_labels());
+    for label in candidates {
         let c = label.color.map(f64::from);
         let cn = norm(c);
         let sim = if cn == 0.0 || pn == 0.0 {
@@ -101,7 +103,8 @@ const FEASIBLE_TOLERANCE: f64 = 12.0;
 pub struct PreparedClassifier {
     kind: ColorClassifier,
     table: LabelTable,
-    /// (label id, label colour, expected overlay colour in Lab) for labels other than unlabeled.
+    /// (label id, label colour, expected overlay colour in Lab) of the object labels (not
+    /// unlabeled, not background: colours never classify to background).
     lab_palette: Vec<(LabelId, [f64; 3], [f64; 3])>,
 }
 
@@ -110,9 +113,7 @@ impl PreparedClassifier {
         let lab_palette = match kind {
             ColorClassifier::Cosine => Vec::new(),
             ColorClassifier::Lab { alpha, .. } => table
-                .labels()
-                .iter()
-                .filter(|l| l.id != UNLABELED)
+                .scored_labels()
                 .map(|l| {
                     let blended = l.color.map(|c| {
                         (alpha * f64::from(c) + (1.0 - alpha) * 128.0)
@@ -194,11 +195,7 @@ pub fn blend_recovery_share(
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let prepared = PreparedClassifier::new(classifier, table);
-    let labels: Vec<_> = table
-        .labels()
-        .iter()
-        .filter(|l| l.id != UNLABELED)
-        .collect();
+    let labels: Vec<_> = table.scored_labels().collect();
     if labels.is_empty() || samples == 0 {
         return 0.0;
     }
@@ -232,18 +229,26 @@ mod tests {
     #[test]
     fn cosine_is_exact_on_pure_label_colours() {
         let table = LabelTable::builtin();
-        for l in table.labels() {
+        for l in table.labels().iter().filter(|l| !l.background) {
             assert_eq!(classify_cosine(l.color, &table), l.id, "label {}", l.name);
         }
+        // the background colour is never classified as background (its hue is nearest screen's)
+        let bg = table.color(crate::labels::BACKGROUND);
+        assert_ne!(classify_cosine(bg, &table), crate::labels::BACKGROUND);
     }
 
     #[test]
     fn lab_is_exact_on_expected_overlay_colours_and_unlabels_grey() {
         let table = LabelTable::builtin();
         let c = PreparedClassifier::new(ColorClassifier::default(), &table);
-        for l in table.labels().iter().filter(|l| l.id != UNLABELED) {
+        for l in table.scored_labels() {
             let px = l.color.map(|v| (0.5 * f64::from(v) + 64.0).round() as u8);
             assert_eq!(c.classify(px), l.id, "label {}", l.name);
+        }
+        // the background colour, pure or as an overlay, is no label colour
+        let bg = table.color(crate::labels::BACKGROUND);
+        for px in [bg, bg.map(|v| (0.5 * f64::from(v) + 64.0).round() as u8)] {
+            assert_ne!(c.classify(px), crate::labels::BACKGROUND, "{px:?}");
         }
         for grey in [0u8, 40, 128, 200, 255] {
             assert_eq!(c.classify([grey, grey, grey]), UNLABELED);

@@ -45,7 +45,13 @@ pub fn corrupt_labels(
     share: f64,
     seed: u64,
 ) -> Vec<LabelId> {
-    let ids: Vec<LabelId> = table.labels().iter().map(|l| l.id).collect();
+    // A prediction never holds background (segmenters do not predict it).
+    let ids: Vec<LabelId> = table
+        .labels()
+        .iter()
+        .filter(|l| !l.background)
+        .map(|l| l.id)
+        .collect();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     labels
         .iter()

@@ -1,17 +1,22 @@
 //! The label table: the final labels (ids, names, colours), the 150 ADE20K classes with their
 //! names and synonyms and their mapping onto final labels, NYU40 -> final, and keyword synonyms.
-//! Loaded from `assets/labels.toml` (built in) or a user-edited copy.
+//! Loaded from `assets/labels.toml` (built in) or a user-edited copy. One label may be marked
+//! `background` (known to be none of the object labels): paintable, never predicted, never scored.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-/// A final label id (0 = unlabeled, 1..=11 the paper's labels in Table 1 order).
+/// A final label id (0 = unlabeled, 1..=11 the paper's labels in Table 1 order, 12 background).
 pub type LabelId = u32;
 
 /// The id written for "no label".
 pub const UNLABELED: LabelId = 0;
+
+/// The id of the background label in the built-in table (a point known to be none of the 11
+/// object labels: wall, floor, curtain...). Use [`LabelTable::background`] for loaded tables.
+pub const BACKGROUND: LabelId = 12;
 
 /// The built-in table text (assets/labels.toml).
 pub const BUILTIN_TOML: &str = include_str!("../assets/labels.toml");
@@ -39,6 +44,10 @@ pub struct FinalLabel {
     pub id: LabelId,
     pub name: String,
     pub color: [u8; 3],
+    /// The background label (at most one per table): painted or mapped on points known to be
+    /// none of the object labels. Never predicted by a segmenter and never a class in mIoU.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub background: bool,
 }
 
 /// One ADE20K class (index 1..=150 in objectInfo150 order).
@@ -77,6 +86,8 @@ struct RawTable {
 #[derive(Debug, Clone, PartialEq)]
 pub struct LabelTable {
     labels: Vec<FinalLabel>,
+    /// Id of the label marked `background`, if any.
+    background: Option<LabelId>,
     ade20k: Vec<AdeClass>,
     /// ADE20K index -> final label id (0 when unmapped); index 0 ("other") -> 0.
     ade_to_final: Vec<LabelId>,
@@ -127,6 +138,19 @@ impl LabelTable {
                 return Err(invalid(format!("label name {:?} is used twice", w[0].name)));
             }
         }
+        let marked: Vec<&FinalLabel> = labels.iter().filter(|l| l.background).collect();
+        if let [first, second, ..] = marked[..] {
+            return Err(invalid(format!(
+                "labels {:?} and {:?} are both marked background; at most one may be",
+                first.name, second.name
+            )));
+        }
+        let background = marked.first().map(|l| l.id);
+        if background == Some(UNLABELED) {
+            return Err(invalid(
+                "label 0 (unlabeled) cannot be the background label".into(),
+            ));
+        }
         let by_name = |name: &str| labels.iter().find(|l| l.name == name).map(|l| l.id);
         let mut ade20k = raw.ade20k.classes;
         ade20k.sort_by_key(|c| c.index);
@@ -144,6 +168,14 @@ impl LabelTable {
                         c.name()
                     ))
                 })?;
+                if Some(id) == background {
+                    return Err(invalid(format!(
+                        "ADE20K class {} ({}) maps to the background label {f:?}: segmenters \
+                         never predict background, leave the class unmapped",
+                        c.index,
+                        c.name()
+                    )));
+                }
                 ade_to_final[c.index as usize] = id;
             }
         }
@@ -167,6 +199,7 @@ impl LabelTable {
         }
         Ok(LabelTable {
             labels,
+            background,
             ade20k,
             ade_to_final,
             nyu40_to_final,
@@ -179,13 +212,41 @@ impl LabelTable {
         &self.labels
     }
 
+    /// Id of the background label, `None` when the table has none.
+    pub fn background(&self) -> Option<LabelId> {
+        self.background
+    }
+
+    /// Whether `id` is an object label scored in mIoU: in the table, not unlabeled (0), not
+    /// the background label.
+    pub fn is_scored(&self, id: LabelId) -> bool {
+        id != UNLABELED && Some(id) != self.background && self.label(id).is_some()
+    }
+
+    /// The object labels (scored in mIoU, predicted by segmenters), by id: the 11 of the paper
+    /// in the built-in table.
+    pub fn scored_labels(&self) -> impl Iterator<Item = &FinalLabel> + '_ {
+        self.labels.iter().filter(|l| self.is_scored(l.id))
+    }
+
+    /// Labels a user can paint, by id: the object labels, then background (unlabeled is erasing).
+    pub fn paintable_labels(&self) -> impl Iterator<Item = &FinalLabel> + '_ {
+        self.scored_labels()
+            .chain(self.background.and_then(|b| self.label(b)))
+    }
+
     pub fn label(&self, id: LabelId) -> Option<&FinalLabel> {
         self.labels.iter().find(|l| l.id == id)
     }
 
+    /// The label a class or keyword name means for a *prediction* (case-insensitive): unlabeled
+    /// or an object label. The background label is not found by name: every caller maps a
+    /// segmenter's class name ("background" is class 0 of many models) or a keyword to a predicted
+    /// label, and background is never predicted. Look it up with [`LabelTable::background`].
     pub fn label_by_name(&self, name: &str) -> Option<&FinalLabel> {
         self.labels
             .iter()
+            .filter(|l| !l.background)
             .find(|l| l.name.eq_ignore_ascii_case(name))
     }
 
@@ -230,14 +291,17 @@ impl LabelTable {
     }
 
     /// Final label of an ADE20K class index (0 = "other" and unmapped classes -> unlabeled).
+    /// Never the background label: segmenters do not predict background.
     pub fn ade_to_final(&self, index: u32) -> LabelId {
         self.ade_to_final
             .get(index as usize)
             .copied()
+            .filter(|&id| Some(id) != self.background)
             .unwrap_or(UNLABELED)
     }
 
-    /// Final label of an NYU40 class id (unlisted -> unlabeled).
+    /// Final label of an NYU40 class id (unlisted -> unlabeled, i.e. unannotated; known
+    /// non-object classes -> background).
     pub fn nyu40_to_final(&self, class: u32) -> LabelId {
         self.nyu40_to_final
             .get(&class)
@@ -260,6 +324,11 @@ impl LabelTable {
             path: PathBuf::from("(edited table)"),
             reason,
         };
+        if label.is_some() && label == self.background {
+            return Err(invalid(
+                "segmenters never predict background: leave the ADE20K class unmapped".into(),
+            ));
+        }
         let name = match label.filter(|&l| l != UNLABELED) {
             Some(id) => Some(
                 self.label(id)
@@ -374,17 +443,27 @@ mod tests {
                 "cloth",
                 "painting",
                 "clock",
-                "rug"
+                "rug",
+                "background"
             ]
         );
         assert_eq!(t.label_by_name("clock").map(|l| l.id), Some(10));
-        // Every pair of non-black colours differs in direction (cosine < 0.96: adjacent hues are 33 degrees apart).
+        // Every pair of object colours differs in direction (cosine < 0.96: adjacent hues are 33 degrees apart).
         let dir = |c: [u8; 3]| {
             let v = glam::Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
             v / v.length()
         };
-        for a in &t.labels()[1..] {
-            for b in &t.labels()[1..] {
+        let objects: Vec<&FinalLabel> = t.scored_labels().collect();
+        assert_eq!(objects.len(), 11);
+        // The background neutral is far from every object colour, and not black.
+        let bg = t.color(BACKGROUND);
+        assert!(bg.iter().any(|&c| c > 60), "background too dark: {bg:?}");
+        for o in &objects {
+            let cos = dir(o.color).dot(dir(bg));
+            assert!(cos < 0.9, "background and {} too similar: cos {cos}", o.name);
+        }
+        for a in &objects {
+            for b in &objects {
                 if a.id < b.id {
                     let cos = dir(a.color).dot(dir(b.color));
                     assert!(
@@ -430,9 +509,51 @@ mod tests {
     fn nyu40_mapping() {
         let t = LabelTable::builtin();
         assert_eq!(t.nyu40_to_final(4), 1);
-        assert_eq!(t.nyu40_to_final(1), 0);
         assert_eq!(t.nyu40_to_final(25), 7);
-        assert_eq!(t.nyu40_to_final(99), 0);
+        // not annotated, and the catch-all classes that may hold a clock or a shelf
+        for unannotated in [0, 38, 39, 40, 99] {
+            assert_eq!(t.nyu40_to_final(unannotated), UNLABELED, "{unannotated}");
+        }
+        // wall, floor, door, window, curtain, ceiling, shower curtain, bag: background
+        for bg in [1, 2, 8, 9, 16, 22, 28, 37] {
+            assert_eq!(t.nyu40_to_final(bg), BACKGROUND, "{bg}");
+        }
+        // every NYU40 class 1..=37 is either an object label or background
+        assert!((1..=37).all(|c| t.nyu40_to_final(c) != UNLABELED));
+    }
+
+    #[test]
+    fn background_is_paintable_but_never_predicted_or_scored() {
+        let t = LabelTable::builtin();
+        assert_eq!(t.background(), Some(BACKGROUND));
+        assert_eq!(t.label(BACKGROUND).map(|l| l.background), Some(true));
+        assert_eq!(t.max_id(), BACKGROUND);
+        assert!(!t.is_scored(UNLABELED) && !t.is_scored(BACKGROUND) && !t.is_scored(13));
+        // a segmenter class called "background" is not the background label
+        assert!(t.label_by_name("Background").is_none());
+        assert_eq!(t.label_by_name("unlabeled").map(|l| l.id), Some(UNLABELED));
+        assert!((1..=11).all(|id| t.is_scored(id)));
+        let scored: Vec<LabelId> = t.scored_labels().map(|l| l.id).collect();
+        assert_eq!(scored, (1..=11).collect::<Vec<_>>());
+        let paintable: Vec<LabelId> = t.paintable_labels().map(|l| l.id).collect();
+        assert_eq!(paintable, (1..=12).collect::<Vec<_>>());
+        // no ADE20K class, not even wall or floor, gives background
+        assert!((0..=151).all(|i| t.ade_to_final(i) != BACKGROUND));
+        let mut edited = t.clone();
+        let e = edited.set_ade_final(1, Some(BACKGROUND)).unwrap_err();
+        assert!(e.to_string().contains("never predict background"), "{e}");
+        assert_eq!(edited, t);
+        // the flag survives the TOML round trip
+        let back = LabelTable::parse(&t.to_toml().unwrap(), Path::new("x.toml")).unwrap();
+        assert_eq!(back.background(), Some(BACKGROUND));
+        // a table without a background label still loads
+        let plain = LabelTable::parse(
+            "label = [{ id = 0, name = \"unlabeled\", color = [0,0,0] }, { id = 1, name = \"bed\", color = [9,0,0] }]\n[ade20k]\nclasses = []",
+            Path::new("p.toml"),
+        )
+        .unwrap();
+        assert_eq!(plain.background(), None);
+        assert!(plain.is_scored(1));
     }
 
     #[test]
@@ -452,6 +573,17 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("unknown label \"sofa\""), "{e}");
+        let two = "label = [{ id = 0, name = \"unlabeled\", color = [0,0,0] }, \
+                   { id = 1, name = \"wall\", color = [1,1,1], background = true }, \
+                   { id = 2, name = \"floor\", color = [2,2,2], background = true }]\n\
+                   [ade20k]\nclasses = []";
+        let e = LabelTable::parse(two, p).unwrap_err().to_string();
+        assert!(e.contains("\"wall\" and \"floor\" are both marked background"), "{e}");
+        let ade_bg = "label = [{ id = 0, name = \"unlabeled\", color = [0,0,0] }, \
+                      { id = 1, name = \"background\", color = [1,1,1], background = true }]\n\
+                      [ade20k]\nclasses = [{ index = 1, names = [\"wall\"], final = \"background\" }]";
+        let e = LabelTable::parse(ade_bg, p).unwrap_err().to_string();
+        assert!(e.contains("never predict background"), "{e}");
         let e = LabelTable::parse("not toml [", p).unwrap_err().to_string();
         assert!(e.contains("my.toml"), "{e}");
     }

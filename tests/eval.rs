@@ -14,11 +14,12 @@ use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tourlabel::eval::{
-    align_reconstructions, paper_iou, ransac_sim3, standard_iou, transfer_labels, umeyama,
-    ConfusionMatrix, EvalError, IncrementalConfusion, LabelChange, LabelSource, PaperCloud,
-    PaperConfig, Proximity, RansacConfig, Scores, Sim3,
+    align_reconstructions, paper_iou, ransac_sim3, standard_iou, standard_iou_rules,
+    transfer_labels, umeyama, ConfusionMatrix, EvalError, IncrementalConfusion, IouRules,
+    LabelChange, LabelSource, PaperCloud, PaperConfig, Proximity, RansacConfig, Scores, Sim3,
+    Unpainted,
 };
-use tourlabel::labels::{LabelTable, UNLABELED};
+use tourlabel::labels::{LabelTable, BACKGROUND, UNLABELED};
 use tourlabel::scene::{CameraId, Image, ImageId, PointCloud, Reconstruction};
 
 fn table() -> LabelTable {
@@ -84,18 +85,158 @@ fn standard_iou_small_cases_by_hand() {
     ));
 }
 
+/// A hand-made room: 4 bed points, 2 chair points and 14 wall points. Method `everything` labels
+/// every point (the walls as bed); method `objects` leaves the walls alone and misses one bed
+/// point. With background in the ground truth, `everything` must lose.
+#[test]
+fn labelling_walls_as_bed_loses_once_background_counts() {
+    let t = table();
+    let (bed, chair) = (1, 4);
+    let mut gt_bg = vec![bed; 4];
+    gt_bg.extend([chair; 2]);
+    gt_bg.extend([BACKGROUND; 14]);
+    let mut everything = vec![bed; 4];
+    everything.extend([chair; 2]);
+    everything.extend([bed; 14]);
+    let mut objects = vec![bed, bed, bed, UNLABELED];
+    objects.extend([chair; 2]);
+    objects.extend([UNLABELED; 14]);
+    // predicting background is predicting unlabeled
+    let objects_bg: Vec<u32> = objects
+        .iter()
+        .enumerate()
+        .map(|(i, &l)| if i >= 6 { BACKGROUND } else { l })
+        .collect();
+
+    // Background painted in the ground truth, default rules.
+    let e = standard_iou(&gt_bg, &everything, &t).unwrap();
+    let o = standard_iou(&gt_bg, &objects, &t).unwrap();
+    let b = e.class(bed).unwrap();
+    assert_eq!((b.tp, b.fp, b.fn_, b.iou), (4, 14, 0, Some(4.0 / 18.0)));
+    assert_eq!(e.miou, Some((4.0 / 18.0 + 1.0) / 2.0));
+    assert_eq!(e.accuracy, Some(6.0 / 20.0));
+    let b = o.class(bed).unwrap();
+    assert_eq!((b.tp, b.fp, b.fn_, b.iou), (3, 0, 1, Some(0.75)));
+    assert_eq!(o.miou, Some((0.75 + 1.0) / 2.0));
+    assert_eq!(o.accuracy, Some(19.0 / 20.0));
+    assert!(o.miou > e.miou, "{:?} vs {:?}", o.miou, e.miou);
+    assert_eq!((e.gt_background, e.no_background_warning()), (14, None));
+    assert!(e.class(BACKGROUND).is_none() && e.classes.len() == 11);
+    let mut o_bg = standard_iou(&gt_bg, &objects_bg, &t).unwrap();
+    assert_eq!(o_bg, o);
+
+    // The same room painted without background (walls left 0), read with Unpainted::Background.
+    let gt_unpainted: Vec<u32> = gt_bg
+        .iter()
+        .map(|&l| if l == BACKGROUND { UNLABELED } else { l })
+        .collect();
+    let unpainted_bg = IouRules::default().with_unpainted(Unpainted::Background);
+    let e2 = standard_iou_rules(&gt_unpainted, &everything, &t, unpainted_bg).unwrap();
+    let o2 = standard_iou_rules(&gt_unpainted, &objects, &t, unpainted_bg).unwrap();
+    assert_eq!((e2.miou, e2.accuracy), (e.miou, e.accuracy));
+    assert_eq!((o2.miou, o2.accuracy), (o.miou, o.accuracy));
+    assert_eq!(e2.classes, e.classes);
+    assert!(o2.miou > e2.miou);
+    // ... while with unpainted ignored nothing sees the walls, and the report says so
+    let e3 = standard_iou(&gt_unpainted, &everything, &t).unwrap();
+    let o3 = standard_iou(&gt_unpainted, &objects, &t).unwrap();
+    assert!(e3.miou > o3.miou);
+    assert!(e3
+        .no_background_warning()
+        .unwrap()
+        .contains("use --unpainted background"));
+
+    // The ScanNet rule gives the old numbers (walls ignored: labelling everything wins), from
+    // either ground truth, and it is reported beside the background-counted mIoU.
+    let old_everything = (Some(1.0), Some(1.0));
+    let old_objects = (Some((0.75 + 1.0) / 2.0), Some(5.0 / 6.0));
+    for gt in [&gt_bg, &gt_unpainted] {
+        for rules in [IouRules::scannet(), IouRules::scannet().with_unpainted(Unpainted::Background)] {
+            let e4 = standard_iou_rules(gt, &everything, &t, rules).unwrap();
+            let o4 = standard_iou_rules(gt, &objects, &t, rules).unwrap();
+            assert_eq!((e4.miou, e4.accuracy), old_everything);
+            assert_eq!((o4.miou, o4.accuracy), old_objects);
+            assert_eq!(e4.miou_scannet, e4.miou);
+            assert_eq!(e4.no_background_warning(), None);
+        }
+    }
+    assert_eq!(e.miou_scannet, old_everything.0);
+    assert_eq!(o.miou_scannet, old_objects.0);
+    assert_eq!(e2.miou_scannet, old_everything.0);
+    o_bg.rules = Some(IouRules::scannet());
+    assert_ne!(o_bg, o, "the rules are part of the scores");
+}
+
+/// The NYU40 mapping of the ScanNet cloud gives exactly the background / unannotated / per-label
+/// counts that numpy gives with the same table (tests/nyu40_mapping_check.py parses
+/// assets/labels.toml and the PLY itself).
+#[test]
+fn nyu40_mapping_of_scannet_equals_numpy() {
+    let t = table();
+    let ply_path = common::shared("data/scannet-scene0000_00/scene0000_00_nyu40.ply");
+    let cloud = tourlabel::io::ply::read_ply_path(&ply_path).unwrap();
+    let nyu40 = cloud.labels.expect("the ScanNet PLY has a label property");
+    let mapped: Vec<u32> = nyu40.iter().map(|&l| t.nyu40_to_final(l)).collect();
+    let out = Command::new(common::python())
+        .arg(common::root().join("tests/nyu40_mapping_check.py"))
+        .arg(common::root().join("assets/labels.toml"))
+        .arg(&ply_path)
+        .output()
+        .expect("run python");
+    assert!(
+        out.status.success(),
+        "nyu40_mapping_check.py failed (needs numpy and plyfile: scripts/setup-test-env): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let np: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let count = |id: u32| mapped.iter().filter(|&&l| l == id).count() as u64;
+    assert_eq!(np["points"].as_u64(), Some(mapped.len() as u64));
+    assert_eq!(np["unannotated"].as_u64(), Some(count(UNLABELED)));
+    assert_eq!(np["background"].as_u64(), Some(count(BACKGROUND)));
+    for l in t.labels() {
+        assert_eq!(
+            np["per_label"][l.id.to_string()].as_u64(),
+            Some(count(l.id)),
+            "{}",
+            l.name
+        );
+    }
+    let nyu_count = |c: u32| nyu40.iter().filter(|&&l| l == c).count() as u64;
+    for (k, v) in np["nyu40"].as_object().unwrap() {
+        assert_eq!(v.as_u64(), Some(nyu_count(k.parse().unwrap())), "NYU40 {k}");
+    }
+    // What the scene holds: walls and floors are background, NYU40 0 and otherprop /
+    // otherfurniture / otherstructure are unannotated.
+    let (bg, unannotated) = (count(BACKGROUND), count(UNLABELED));
+    assert!(bg >= nyu_count(1) + nyu_count(2), "{bg}");
+    assert_eq!(
+        unannotated,
+        nyu_count(0) + nyu_count(38) + nyu_count(39) + nyu_count(40)
+    );
+    assert!(bg > 30_000 && unannotated > 10_000, "{bg} {unannotated}");
+}
+
+/// Standard IoU with background, written from the rules in the README: argv = gt, pred,
+/// number of label ids, background id, unpainted (ignore|background), scannet (0|1).
 const NUMPY_IOU: &str = r#"
 import json, sys
 import numpy as np
 gt = np.fromfile(sys.argv[1], dtype="<u4").astype(np.int64)
 pred = np.fromfile(sys.argv[2], dtype="<u4").astype(np.int64)
-num = int(sys.argv[3])
-valid = gt != 0
+num, bg = int(sys.argv[3]), int(sys.argv[4])
+unpainted, scannet = sys.argv[5], sys.argv[6] == "1"
+scored = [c for c in range(1, num) if c != bg]
+obj = np.isin(gt, scored)
+if scannet:
+    counted = obj
+else:
+    counted = obj | (gt == bg) | ((gt == 0) if unpainted == "background" else False)
+bg_rows = counted & ~obj
 out = {"classes": []}
 ious = []
-for c in range(1, num):
+for c in scored:
     tp = int(np.sum((gt == c) & (pred == c)))
-    fp = int(np.sum(valid & (gt != c) & (pred == c)))
+    fp = int(np.sum(counted & (gt != c) & (pred == c)))
     fn = int(np.sum((gt == c) & (pred != c)))
     d = tp + fp + fn
     iou = tp / d if d > 0 else None
@@ -103,7 +244,9 @@ for c in range(1, num):
         ious.append(iou)
     out["classes"].append({"id": c, "tp": tp, "fp": fp, "fn": fn, "iou": iou})
 out["miou"] = float(np.mean(ious)) if ious else None
-out["accuracy"] = float(np.sum(valid & (gt == pred)) / np.sum(valid))
+correct = np.sum(obj & (gt == pred)) + np.sum(bg_rows & ((pred == 0) | (pred == bg)))
+out["accuracy"] = float(correct / np.sum(counted))
+out["background"] = int(np.sum(bg_rows))
 print(json.dumps(out))
 "#;
 
@@ -138,59 +281,75 @@ fn standard_iou_on_scannet_equals_numpy() {
     );
 
     let ours = standard_iou(&gt, &pred, &t).unwrap();
+    assert!(ours.gt_background > 30_000, "{}", ours.gt_background);
 
     let dir = tempfile::tempdir().unwrap();
     let (gt_path, pred_path) = (dir.path().join("gt.bin"), dir.path().join("pred.bin"));
     common::eval::write_u32_le(&gt_path, &gt);
     common::eval::write_u32_le(&pred_path, &pred);
-    let out = Command::new(common::python())
-        .arg("-c")
-        .arg(NUMPY_IOU)
-        .arg(&gt_path)
-        .arg(&pred_path)
-        .arg((t.max_id() + 1).to_string())
-        .output()
-        .expect("run python");
-    assert!(
-        out.status.success(),
-        "numpy failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let np: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let close = |a: Option<f64>, b: &serde_json::Value| match (a, b.as_f64()) {
         (Some(a), Some(b)) => (a - b).abs() <= 1e-12,
         (None, None) => b.is_null(),
         _ => false,
     };
-    assert!(
-        close(ours.miou, &np["miou"]),
-        "miou {:?} vs {}",
-        ours.miou,
-        np["miou"]
-    );
-    assert!(
-        close(ours.accuracy, &np["accuracy"]),
-        "accuracy {:?} vs {}",
-        ours.accuracy,
-        np["accuracy"]
-    );
-    let np_classes = np["classes"].as_array().unwrap();
-    assert_eq!(np_classes.len(), ours.classes.len());
-    for (c, n) in ours.classes.iter().zip(np_classes) {
-        assert_eq!(n["id"].as_u64(), Some(u64::from(c.id)));
-        assert_eq!(
-            (n["tp"].as_u64(), n["fp"].as_u64(), n["fn"].as_u64()),
-            (Some(c.tp), Some(c.fp), Some(c.fn_)),
-            "{}",
-            c.name
+    let unpainted_bg = IouRules::default().with_unpainted(Unpainted::Background);
+    for (rules, unpainted, scannet) in [
+        (IouRules::default(), "ignore", "0"),
+        (unpainted_bg, "background", "0"),
+        (IouRules::scannet(), "ignore", "1"),
+    ] {
+        let ours = standard_iou_rules(&gt, &pred, &t, rules).unwrap();
+        let out = Command::new(common::python())
+            .arg("-c")
+            .arg(NUMPY_IOU)
+            .arg(&gt_path)
+            .arg(&pred_path)
+            .arg((t.max_id() + 1).to_string())
+            .arg(BACKGROUND.to_string())
+            .arg(unpainted)
+            .arg(scannet)
+            .output()
+            .expect("run python");
+        assert!(
+            out.status.success(),
+            "numpy failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let np: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(
+            close(ours.miou, &np["miou"]),
+            "{rules:?}: miou {:?} vs {}",
+            ours.miou,
+            np["miou"]
         );
         assert!(
-            close(c.iou, &n["iou"]),
-            "{}: {:?} vs {}",
-            c.name,
-            c.iou,
-            n["iou"]
+            close(ours.accuracy, &np["accuracy"]),
+            "{rules:?}: accuracy {:?} vs {}",
+            ours.accuracy,
+            np["accuracy"]
         );
+        if !rules.scannet {
+            assert_eq!(np["background"].as_u64(), Some(ours.gt_background));
+        }
+        let np_classes = np["classes"].as_array().unwrap();
+        assert_eq!(np_classes.len(), ours.classes.len());
+        assert_eq!(ours.classes.len(), 11);
+        for (c, n) in ours.classes.iter().zip(np_classes) {
+            assert_eq!(n["id"].as_u64(), Some(u64::from(c.id)));
+            assert_eq!(
+                (n["tp"].as_u64(), n["fp"].as_u64(), n["fn"].as_u64()),
+                (Some(c.tp), Some(c.fp), Some(c.fn_)),
+                "{rules:?}: {}",
+                c.name
+            );
+            assert!(
+                close(c.iou, &n["iou"]),
+                "{rules:?}: {}: {:?} vs {}",
+                c.name,
+                c.iou,
+                n["iou"]
+            );
+        }
     }
 
     // The same labels through KITTI .label files score the same.
@@ -207,9 +366,9 @@ type EditCase = (Vec<u32>, Vec<u32>, Vec<(bool, usize, u32)>, Vec<usize>);
 fn edit_case() -> impl Strategy<Value = EditCase> {
     (50usize..400).prop_flat_map(|n| {
         (
-            prop::collection::vec(0u32..12, n),
-            prop::collection::vec(0u32..12, n),
-            prop::collection::vec((any::<bool>(), 0..n, 0u32..12), 1000..4000),
+            prop::collection::vec(0u32..13, n),
+            prop::collection::vec(0u32..13, n),
+            prop::collection::vec((any::<bool>(), 0..n, 0u32..13), 1000..4000),
             prop::collection::vec(1usize..300, 1..40),
         )
     })
@@ -219,9 +378,11 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     #[test]
-    fn incremental_equals_full_after_random_edits((gt, pred, edits, batch_sizes) in edit_case()) {
+    fn incremental_equals_full_after_random_edits((mut gt, pred, edits, batch_sizes) in edit_case()) {
         let t = table();
         let n = t.max_id() as usize + 1;
+        // background (12) in the ground truth from the start, besides what the edits paint
+        gt[0] = BACKGROUND;
         let mut inc = IncrementalConfusion::new(gt.clone(), pred.clone(), n).unwrap();
         let (mut gt_now, mut pred_now) = (gt, pred);
         let mut rest = &edits[..];
@@ -249,10 +410,16 @@ proptest! {
         }
         prop_assert_eq!(inc.ground_truth(), &gt_now[..]);
         prop_assert_eq!(inc.prediction(), &pred_now[..]);
-        prop_assert_eq!(
-            Scores::from_confusion(inc.matrix(), &t),
-            standard_iou(&gt_now, &pred_now, &t).unwrap()
-        );
+        for rules in [
+            IouRules::default(),
+            IouRules::default().with_unpainted(Unpainted::Background),
+            IouRules::scannet(),
+        ] {
+            prop_assert_eq!(
+                Scores::from_confusion(inc.matrix(), &t, rules),
+                standard_iou_rules(&gt_now, &pred_now, &t, rules).unwrap()
+            );
+        }
     }
 }
 

@@ -9,7 +9,8 @@ use anyhow::{bail, Result};
 use crate::eval::plot::{report_chart, save_png};
 use crate::eval::tour::{evaluate_tour, load_labelled_cloud, TourEvalOptions};
 use crate::eval::{
-    score_clouds, EvalMode, EvalReport, LabelSource, Matching, PaperConfig, Proximity, ScoreOptions,
+    score_clouds, EvalMode, EvalReport, IouRules, LabelSource, Matching, PaperConfig, Proximity,
+    ScoreOptions, Unpainted,
 };
 use crate::io::atomic::write_bytes_atomic;
 use crate::labels::LabelTable;
@@ -39,6 +40,16 @@ pub enum MappingArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnpaintedArg {
+    /// Ground-truth 0 is "not annotated": ignored. Background must be painted (or mapped, e.g.
+    /// NYU40 wall / floor) to count.
+    Ignore,
+    /// Ground-truth 0 is background: a predicted label on an unpainted point is a false
+    /// positive (for painted clouds with no background label at all).
+    Background,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum LabelSourceArg {
     /// The `label` property of the PLY (or the label file).
     Property,
@@ -59,6 +70,10 @@ pub struct EvalArgs {
     pub gt: Option<PathBuf>,
     #[arg(long, value_enum, default_value_t = ModeArg::Standard)]
     pub mode: ModeArg,
+    /// Standard mode: how unpainted (label 0) ground truth counts. Background-labelled ground
+    /// truth always counts; the ScanNet-rule mIoU (background ignored) is reported beside it.
+    #[arg(long, value_enum, default_value_t = UnpaintedArg::Ignore)]
+    pub unpainted: UnpaintedArg,
     /// Output format (written to stdout, or to --out).
     #[arg(long, value_enum, default_value_t = FormatArg::Md)]
     pub format: FormatArg,
@@ -104,6 +119,9 @@ pub struct EvalArgs {
 }
 
 pub fn run(args: &EvalArgs) -> Result<()> {
+    if args.mode == ModeArg::Paper && args.unpainted != UnpaintedArg::Ignore {
+        bail!("--unpainted applies to --mode standard; paper mode keeps the paper's rules");
+    }
     match &args.gt {
         Some(gt) => run_pair(args, gt),
         None if args.pred.is_dir() => run_tour(args, &args.pred),
@@ -154,6 +172,13 @@ fn source(arg: LabelSourceArg) -> LabelSource {
         LabelSourceArg::ExactColor => LabelSource::ExactColor,
         LabelSourceArg::CosineColor => LabelSource::CosineColor,
     }
+}
+
+fn rules(args: &EvalArgs) -> IouRules {
+    IouRules::default().with_unpainted(match args.unpainted {
+        UnpaintedArg::Ignore => Unpainted::Ignore,
+        UnpaintedArg::Background => Unpainted::Background,
+    })
 }
 
 fn mode(arg: ModeArg) -> EvalMode {
@@ -227,6 +252,7 @@ fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
         matching,
         paper: paper_config(args),
         pred_source,
+        rules: rules(args),
     };
     let scored = score_clouds(&gt, &pred, &options, &table)?;
     let report = EvalReport::new(
@@ -258,6 +284,7 @@ fn run_tour(args: &EvalArgs, tour: &Path) -> Result<()> {
         pred_labels: args.pred_labels.map(source),
         transfer_fraction: args.tour_transfer,
         gt_is_nyu40: args.gt_mapping == MappingArg::Nyu40,
+        rules: rules(args),
     };
     let table1 = evaluate_tour(tour, &options, &table)?;
     let text = match args.format {

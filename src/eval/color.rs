@@ -22,11 +22,11 @@ pub fn cosine_similarity(a: [u8; 3], b: [u8; 3]) -> f32 {
     }
 }
 
-/// The label whose colour is exactly `rgb`, else unlabeled.
+/// The object label whose colour is exactly `rgb`, else unlabeled (never background: a point
+/// coloured like the background label is a photo pixel, not a prediction).
 pub fn classify_exact(rgb: [u8; 3], table: &LabelTable) -> LabelId {
     table
-        .labels()
-        .iter()
+        .scored_labels()
         .find(|l| l.color == rgb)
         .map(|l| l.id)
         .unwrap_or(UNLABELED)
@@ -41,16 +41,16 @@ pub fn classify_cosine(rgb: [u8; 3], table: &LabelTable) -> LabelId {
 /// [`classify_cosine`] with the label directions computed once, for classifying many points.
 #[derive(Debug, Clone)]
 pub struct CosineClassifier {
-    /// (label id, unit colour direction) of every label with a non-black colour.
+    /// (label id, unit colour direction) of every object label with a non-black colour
+    /// (background is never an output).
     directions: Vec<(LabelId, [f32; 3])>,
 }
 
 impl CosineClassifier {
     pub fn new(table: &LabelTable) -> Self {
         let directions = table
-            .labels()
-            .iter()
-            .filter(|l| l.id != UNLABELED && l.color != [0, 0, 0])
+            .scored_labels()
+            .filter(|l| l.color != [0, 0, 0])
             .map(|l| {
                 let v = l.color.map(f32::from);
                 let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -85,7 +85,10 @@ mod tests {
     #[test]
     fn label_colours_classify_to_themselves() {
         let t = LabelTable::builtin();
-        for l in t.labels() {
+        let bg = t.color(crate::labels::BACKGROUND);
+        assert_eq!(classify_exact(bg, &t), UNLABELED);
+        assert_ne!(classify_cosine(bg, &t), crate::labels::BACKGROUND);
+        for l in t.labels().iter().filter(|l| !l.background) {
             assert_eq!(classify_cosine(l.color, &t), l.id, "{}", l.name);
             assert_eq!(classify_exact(l.color, &t), l.id, "{}", l.name);
             // darker and brighter shades keep their hue

@@ -20,7 +20,7 @@ use crate::labels::LabelId;
 pub use align::{align_reconstructions, ransac_sim3, umeyama, Alignment, RansacConfig, Sim3};
 pub use color::{classify_cosine, classify_exact, cosine_similarity};
 pub use confusion::{ConfusionMatrix, IncrementalConfusion, LabelChange};
-pub use iou::{standard_iou, ClassScore, Scores};
+pub use iou::{standard_iou, standard_iou_rules, ClassScore, IouRules, Scores, Unpainted};
 pub use paper::{paper_iou, LabelSource, PaperCloud, PaperConfig, Proximity};
 pub use report::{EvalMode, EvalReport, Table1, TABLE1_METHODS};
 pub use score::{score_clouds, Matching, ScoreOptions, Scored};

@@ -2,7 +2,8 @@
 //! points "intersect" when they are close in space AND similar in colour; per-label IoU from those
 //! intersections. Works on two different point sets; for the same point set prefer `iou`.
 //!
-//! Exact procedure, for every label c >= 1 (unlabeled points take part in no class):
+//! Exact procedure, for every object label c (unlabeled and background points take part in no
+//! class, as in the paper, where both are black):
 //! - G_c = ground-truth points labelled c, P_c = predicted points labelled c;
 //! - a pair (g in G_c, p in P_c) intersects when |g - p| <= r (Euclidean, inclusive) and
 //!   cos(colour(g), colour(p)) > `min_cosine` (paper: 0.9);
@@ -144,6 +145,7 @@ impl PaperCloud {
                 let by_color: std::collections::HashMap<[u8; 3], LabelId> = table
                     .labels()
                     .iter()
+                    .filter(|l| !l.background)
                     .rev()
                     .map(|l| (l.color, l.id))
                     .collect();
@@ -246,9 +248,11 @@ pub fn paper_iou(
     let radius_sq = (radius * radius) as f32;
     let gt_by_class = indices_by_class(&gt.labels, max);
     let pred_by_class = indices_by_class(&pred.labels, max);
-    let counts: Vec<Result<(u64, u64, u64), EvalError>> = (1..=max as usize)
-        .into_par_iter()
-        .map(|c| {
+    let ids: Vec<LabelId> = (1..=max).filter(|&id| table.is_scored(id)).collect();
+    let counts: Vec<Result<(u64, u64, u64), EvalError>> = ids
+        .par_iter()
+        .map(|&c| {
+            let c = c as usize;
             class_counts(
                 gt,
                 &gt_by_class[c],
@@ -259,12 +263,11 @@ pub fn paper_iou(
             )
         })
         .collect();
-    let mut classes = Vec::with_capacity(max as usize);
+    let mut classes = Vec::with_capacity(ids.len());
     let mut tp_sum = 0u64;
     let mut gt_sum = 0u64;
-    for (i, r) in counts.into_iter().enumerate() {
+    for (&id, r) in ids.iter().zip(counts) {
         let (tp, fp, fn_) = r?;
-        let id = i as LabelId + 1;
         tp_sum += tp;
         gt_sum += tp + fn_;
         classes.push(ClassScore {
@@ -281,6 +284,9 @@ pub fn paper_iou(
         miou: mean_iou(&classes),
         classes,
         accuracy,
+        rules: None,
+        miou_scannet: None,
+        gt_background: 0,
     })
 }
 

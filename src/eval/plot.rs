@@ -217,7 +217,7 @@ mod tests {
             *img.get_pixel(MARGIN + 1, origin + CELL + CELL / 2),
             Rgb(t.color(1))
         );
-        let s = Scores::from_confusion(&m, &t);
+        let s = Scores::from_confusion(&m, &t, Default::default());
         let bars = iou_bars(&s.classes, s.miou, &t);
         // bed IoU 0.75 -> bar up to 150 px above the base
         let x = MARGIN + 8 + 2;

@@ -4,7 +4,7 @@
 
 use super::align::Sim3;
 use super::confusion::ConfusionMatrix;
-use super::iou::Scores;
+use super::iou::{IouRules, Scores};
 use super::paper::{paper_iou, LabelSource, PaperCloud, PaperConfig, Proximity};
 use super::report::EvalMode;
 use super::transfer::{transfer_labels, DEFAULT_TRANSFER_FRACTION};
@@ -36,6 +36,9 @@ pub struct ScoreOptions {
     /// Paper mode: where the prediction's labels come from (the ground truth's always come from
     /// its label property).
     pub pred_source: LabelSource,
+    /// Standard mode: how unannotated and background ground truth count (paper mode keeps the
+    /// paper's rules).
+    pub rules: IouRules,
 }
 
 impl Default for ScoreOptions {
@@ -45,6 +48,7 @@ impl Default for ScoreOptions {
             matching: Matching::ByIndex,
             paper: PaperConfig::default(),
             pred_source: LabelSource::Property,
+            rules: IouRules::default(),
         }
     }
 }
@@ -110,7 +114,7 @@ pub fn score_clouds(
             let matrix =
                 ConfusionMatrix::from_labels(gt_labels, &pred_labels, table.max_id() as usize + 1)?;
             Ok(Scored {
-                scores: Scores::from_confusion(&matrix, table),
+                scores: Scores::from_confusion(&matrix, table, options.rules),
                 matrix: Some(matrix),
                 coverage,
             })

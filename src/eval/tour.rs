@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use super::plot::{report_chart, save_png};
 use super::report::Table1Row;
 use super::{
-    align_reconstructions, score_clouds, EvalError, EvalMode, EvalReport, LabelSource, Matching,
-    PaperConfig, Proximity, RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
+    align_reconstructions, score_clouds, EvalError, EvalMode, EvalReport, IouRules, LabelSource,
+    Matching, PaperConfig, Proximity, RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
 };
 use crate::io::atomic::write_bytes_atomic;
 use crate::io::label_files::{read_label_file, read_sidecar, sidecar_path, LabelFileKind};
@@ -52,6 +52,9 @@ pub struct TourEvalOptions {
     pub transfer_fraction: f64,
     /// The ground truth's label ids are NYU40 ids (ScanNet) to map with the table.
     pub gt_is_nyu40: bool,
+    /// Standard mode: how unannotated and background ground truth count (the ScanNet-rule mIoU
+    /// is reported beside it in every case).
+    pub rules: IouRules,
 }
 
 impl Default for TourEvalOptions {
@@ -62,6 +65,7 @@ impl Default for TourEvalOptions {
             pred_labels: None,
             transfer_fraction: super::transfer::DEFAULT_TRANSFER_FRACTION,
             gt_is_nyu40: false,
+            rules: IouRules::default(),
         }
     }
 }
@@ -272,6 +276,7 @@ pub fn evaluate_tour(
             matching,
             paper: options.paper,
             pred_source,
+            rules: options.rules,
         };
         let scored = score_clouds(&gt, &pred, &score_options, table).map_err(|source| {
             TourEvalError::Scoring {

@@ -162,6 +162,8 @@ pub struct TourlabelApp {
     pub viewports: Viewports,
     /// Error view: the class whose errors are highlighted (clicked in the IoU panel).
     pub highlight: Option<LabelId>,
+    /// Rules of the live IoU of every layer and of Table 1 (toggled in the IoU panel).
+    pub iou_rules: crate::eval::IouRules,
     pub jobs: Vec<LoadJob>,
     pub messages: Vec<String>,
     pub hover: Option<HoverInfo>,
@@ -175,6 +177,9 @@ pub struct TourlabelApp {
     pub(crate) last_hover_query: Option<(GVec2, glam::Mat4)>,
     pub pipeline: PipelinePanel, // pipeline panels
 }
+
+/// The key that picks the background label for painting (digits pick the object labels).
+pub const BACKGROUND_KEY: egui::Key = egui::Key::Backtick;
 
 /// Label counts per id up to `max_id`.
 pub(crate) fn label_counts(labels: Option<&[LabelId]>, max_id: LabelId) -> Vec<usize> {
@@ -237,6 +242,7 @@ impl TourlabelApp {
             tools,
             viewports: Viewports::default(),
             highlight: None,
+            iou_rules: crate::eval::IouRules::default(),
             jobs: Vec::new(),
             messages: Vec::new(),
             hover: None,
@@ -345,7 +351,7 @@ impl TourlabelApp {
             lines,
         } = loaded;
         let name = source.name();
-        let labels = match LayerLabels::new(
+        let mut labels = match LayerLabels::new(
             cloud.len(),
             ground_truth,
             cloud.labels.clone(),
@@ -358,6 +364,9 @@ impl TourlabelApp {
                 return;
             }
         };
+        if labels.rules() != self.iou_rules {
+            labels.set_rules(self.iou_rules, &self.table);
+        }
         ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
         if let Some(n) = note {
             self.messages.push(format!("{name}: {n}"));
@@ -633,17 +642,17 @@ impl TourlabelApp {
         let (tx, rx) = channel();
         let dir = tour.clone();
         let ctx = ctx.clone();
+        let options = crate::eval::tour::TourEvalOptions {
+            rules: self.iou_rules,
+            ..Default::default()
+        };
         std::thread::spawn(move || {
             let table = crate::tour::Tour::open(&dir)
                 .and_then(|t| t.label_table())
                 .map(|(t, _)| t)
                 .unwrap_or_else(|_| LabelTable::builtin());
-            let result = crate::eval::tour::evaluate_tour(
-                &dir,
-                &crate::eval::tour::TourEvalOptions::default(),
-                &table,
-            )
-            .map_err(|e| e.to_string());
+            let result = crate::eval::tour::evaluate_tour(&dir, &options, &table)
+                .map_err(|e| e.to_string());
             let _ = tx.send(result);
             ctx.request_repaint();
         });
@@ -792,23 +801,21 @@ impl TourlabelApp {
                 .find(|t| i.key_pressed(t.key()));
             let radius = (i.key_pressed(Key::OpenBracket) as i32)
                 - (i.key_pressed(Key::CloseBracket) as i32);
-            (plain, (digit, tool, radius))
+            let background = i.key_pressed(BACKGROUND_KEY);
+            (plain, (digit, tool, radius, background))
         });
         if !plain {
             return;
         }
-        let (digit, tool, radius) = keys;
+        let (digit, tool, radius, background) = keys;
         if let Some(d) = digit {
-            let paintable: Vec<LabelId> = self
-                .table
-                .labels()
-                .iter()
-                .map(|l| l.id)
-                .filter(|&id| id != crate::labels::UNLABELED)
-                .collect();
-            if let Some(&id) = paintable.get(d) {
+            let objects: Vec<LabelId> = self.table.scored_labels().map(|l| l.id).collect();
+            if let Some(&id) = objects.get(d) {
                 self.tools.label = id;
             }
+        }
+        if let Some(b) = self.table.background().filter(|_| background) {
+            self.tools.label = b;
         }
         if let Some(t) = tool {
             self.set_tool(t);

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use crate::annotate::{AnnotateError, Change, History, LabelLayers, LabelVisibility, PaintOptions};
 use crate::eval::confusion::{IncrementalConfusion, LabelChange};
-use crate::eval::iou::Scores;
+use crate::eval::iou::{IouRules, Scores};
 use crate::io::label_files::{
     journal_has_recoverable_edits, journal_path, read_journal, recover_onto, save_labels,
     table_rows, JournalWriter, LabelFileError,
@@ -61,6 +61,8 @@ pub struct LayerLabels {
     live: Option<IncrementalConfusion>,
     /// Standard IoU of the prediction against the ground truth, kept live.
     pub scores: Option<Scores>,
+    /// The rules `scores` follow (the matrix counts every pair, so any rule is cheap).
+    rules: IouRules,
     pub save: SaveTarget,
     journal: Option<JournalWriter>,
     /// Operations since the last save.
@@ -151,6 +153,7 @@ impl LayerLabels {
             grow_preview: None,
             live: None,
             scores: None,
+            rules: IouRules::default(),
             save,
             journal: None,
             unsaved_ops: 0,
@@ -183,7 +186,18 @@ impl LayerLabels {
         self.scores = self
             .live
             .as_ref()
-            .map(|l| Scores::from_confusion(l.matrix(), table));
+            .map(|l| Scores::from_confusion(l.matrix(), table, self.rules));
+    }
+
+    /// The IoU rules of the live scores.
+    pub fn rules(&self) -> IouRules {
+        self.rules
+    }
+
+    /// Score with other rules from now on (recomputed at once from the live matrix).
+    pub fn set_rules(&mut self, rules: IouRules, table: &LabelTable) {
+        self.rules = rules;
+        self.refresh_scores(table);
     }
 
     /// The live confusion matrix, when there is a prediction.
@@ -589,6 +603,35 @@ mod tests {
         let full = standard_iou(l.layers.ground_truth(), &pred, &t).unwrap();
         assert_eq!(l.scores.as_ref().unwrap(), &full);
         assert!(l.scores.as_ref().unwrap().miou.is_none());
+    }
+
+    #[test]
+    fn live_scores_follow_the_rules_and_background_paint() {
+        use crate::eval::iou::{standard_iou_rules, Unpainted};
+        use crate::labels::BACKGROUND;
+        let t = table();
+        // a method that calls every point bed; ground truth: two beds, the rest unpainted
+        let pred = vec![1; 6];
+        let mut l =
+            LayerLabels::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
+        l.paint(&[0, 1], 1, PaintOptions::default(), "bed", &t)
+            .unwrap();
+        assert_eq!(l.scores.as_ref().unwrap().miou, Some(1.0));
+        let unpainted_bg = IouRules::default().with_unpainted(Unpainted::Background);
+        l.set_rules(unpainted_bg, &t);
+        assert_eq!(l.rules(), unpainted_bg);
+        let full = standard_iou_rules(l.layers.ground_truth(), &pred, &t, unpainted_bg).unwrap();
+        assert_eq!(l.scores.as_ref().unwrap(), &full);
+        assert_eq!(full.miou, Some(2.0 / 6.0));
+        assert_eq!(full.miou_scannet, Some(1.0));
+        // painting the walls background counts them under the default rules as well
+        l.set_rules(IouRules::default(), &t);
+        l.paint(&[2, 3, 4, 5], BACKGROUND, PaintOptions::default(), "wall", &t)
+            .unwrap();
+        let s = l.scores.as_ref().unwrap();
+        assert_eq!(s.miou, Some(2.0 / 6.0));
+        assert_eq!(s.gt_background, 4);
+        assert!(s.class(BACKGROUND).is_none());
     }
 
     #[test]

@@ -7,10 +7,12 @@ use egui::{Color32, RichText, Sense, Vec2};
 use super::app::{color32, thousands, DialogPurpose, TourlabelApp};
 use super::loader::LoadSource;
 use super::paint::{Tool, ToolAction};
+use crate::eval::Unpainted;
 use crate::labels::{LabelId, UNLABELED};
 use crate::render::{NavigationMode, UpAxis};
 
-/// Labels shown with a number key, in palette order (1-9 then 0).
+/// Object labels shown with a number key, in palette order (1-9 then 0); background has its own
+/// key ([`super::app::BACKGROUND_KEY`], shown as "`").
 fn key_hint(index: usize) -> Option<&'static str> {
     ["1", "2", "3", "4", "5", "6", "7", "8", "9", "0"]
         .get(index)
@@ -449,13 +451,15 @@ impl TourlabelApp {
                 ui.label(if has_pred { "predicted" } else { "" });
                 ui.label("");
                 ui.end_row();
-                let mut paintable = 0usize;
+                let mut objects = 0usize;
                 for l in table.labels() {
-                    let key = if l.id == UNLABELED {
-                        None
+                    let key = if table.is_scored(l.id) {
+                        objects += 1;
+                        key_hint(objects - 1)
+                    } else if Some(l.id) == table.background() {
+                        Some("`")
                     } else {
-                        paintable += 1;
-                        key_hint(paintable - 1)
+                        None
                     };
                     if !search.is_empty() && !l.name.to_lowercase().contains(&search) {
                         continue;
@@ -469,9 +473,15 @@ impl TourlabelApp {
                     } else {
                         RichText::new(&l.name)
                     };
+                    let hover = if l.background {
+                        "paint with this label: known to be none of the labels (wall, floor, ...); \
+                         a label predicted here is a false positive"
+                    } else {
+                        "paint with this label"
+                    };
                     if ui
                         .selectable_label(l.id == active, name)
-                        .on_hover_text("paint with this label")
+                        .on_hover_text(hover)
                         .clicked()
                         && l.id != UNLABELED
                     {
@@ -620,6 +630,27 @@ impl TourlabelApp {
             ))
             .small(),
         );
+        let mut unpainted_background = self.iou_rules.unpainted == Unpainted::Background;
+        let toggled = ui
+            .checkbox(&mut unpainted_background, "unpainted = background")
+            .on_hover_text(
+                "count every unpainted point as background: a label predicted there is a false \
+                 positive (for a ground truth that paints objects only)",
+            )
+            .changed();
+        if let Some(rule) = scores.rule_line() {
+            ui.label(RichText::new(rule).small().weak());
+        }
+        if scores.no_background_warning().is_some() {
+            ui.label(
+                RichText::new(
+                    "ground truth has no background points: labels predicted on unpainted \
+                     points are not counted (paint background, or tick unpainted = background)",
+                )
+                .small()
+                .color(Color32::from_rgb(220, 160, 60)),
+            );
+        }
         let mut clicked = None;
         egui::Grid::new("iou")
             .striped(true)
@@ -657,12 +688,24 @@ impl TourlabelApp {
             Some(m) => ui.label(RichText::new(format!("mIoU {:.1} %", 100.0 * m)).strong()),
             None => ui.label("mIoU -"),
         };
+        ui.label(match scores.miou_scannet {
+            Some(m) => format!("mIoU ScanNet rule (background ignored) {:.1} %", 100.0 * m),
+            None => "mIoU ScanNet rule -".to_string(),
+        });
         match scores.accuracy {
             Some(a) => ui.label(format!("accuracy {:.1} %", 100.0 * a)),
             None => ui.label("accuracy -"),
         };
         if let Some(c) = clicked {
             self.highlight_class(Some(c).filter(|&c| self.highlight != Some(c)));
+        }
+        if toggled {
+            let unpainted = if unpainted_background {
+                Unpainted::Background
+            } else {
+                Unpainted::Ignore
+            };
+            self.set_iou_rules(self.iou_rules.with_unpainted(unpainted));
         }
         ui.horizontal(|ui| {
             if self.highlight.is_some() && ui.button("clear highlight").clicked() {
@@ -672,6 +715,15 @@ impl TourlabelApp {
                 self.show_evaluation = true;
             }
         });
+    }
+
+    /// Score the live IoU of every layer (and Table 1) with these rules.
+    pub fn set_iou_rules(&mut self, rules: crate::eval::IouRules) {
+        self.iou_rules = rules;
+        let table = self.table.clone();
+        for l in &mut self.layers {
+            l.labels.set_rules(rules, &table);
+        }
     }
 
     /// Highlight one class's TP / FP / FN in the error view (`None`: all classes).
@@ -782,6 +834,12 @@ impl TourlabelApp {
                     }
                     Some(super::app::Table1View::Done { tour, table: t1 }) => {
                         table1_grid(ui, t1);
+                        if let Some(r) = t1.rows.iter().find_map(|r| r.report.as_ref()) {
+                            ui.label(RichText::new(r.rule_line()).small());
+                            if let Some(w) = &r.warning {
+                                ui.label(RichText::new(w).small());
+                            }
+                        }
                         ui.label(
                             RichText::new(format!(
                                 "written to {}/results/table1.md, .csv, .json",
@@ -810,7 +868,10 @@ fn layer_charts(
     m: &crate::eval::confusion::ConfusionMatrix,
     table: &crate::labels::LabelTable,
 ) {
-    ui.label("Per-class IoU (standard rules; a class in neither labelling has no bar)");
+    ui.label(format!(
+        "Per-class IoU (standard IoU, {}; a class in neither labelling has no bar)",
+        scores.rule_line().unwrap_or_default()
+    ));
     let bars: Vec<egui_plot::Bar> = scores
         .classes
         .iter()
@@ -846,6 +907,9 @@ fn layer_charts(
         (Some(m), Some(a)) => format!("mIoU {:.1} %, accuracy {:.1} %", 100.0 * m, 100.0 * a),
         _ => "mIoU -".to_string(),
     });
+    if let Some(m) = scores.miou_scannet {
+        ui.label(format!("mIoU ScanNet rule (background ignored) {:.1} %", 100.0 * m));
+    }
     ui.label("Confusion matrix (rows: ground truth, columns: prediction; shade = row share)");
     confusion_heatmap(ui, m, table);
     if ui.button("Copy scores as Markdown").clicked() {
@@ -869,6 +933,8 @@ fn table1_grid(ui: &mut egui::Ui, t1: &crate::eval::Table1) {
                 ui.label(RichText::new(c).strong());
             }
             ui.label(RichText::new("mIoU").strong());
+            ui.label(RichText::new("mIoU ScanNet rule").strong())
+                .on_hover_text("background ground truth ignored like unlabeled, as ScanNet's script");
             ui.end_row();
             let pct = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.1}", 100.0 * x));
             for row in &t1.rows {
@@ -880,11 +946,12 @@ fn table1_grid(ui: &mut egui::Ui, t1: &crate::eval::Table1) {
                             ui.label(pct(v));
                         }
                         ui.label(RichText::new(pct(r.miou)).strong());
+                        ui.label(pct(r.miou_scannet));
                     }
                     None => {
                         let why = row.missing.clone().unwrap_or_default();
                         ui.label("n/a").on_hover_text(why);
-                        for _ in 0..t1.classes.len() {
+                        for _ in 0..=t1.classes.len() {
                             ui.label("");
                         }
                     }

@@ -536,7 +536,8 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                                     .width(110.0)
                                     .selected_text(edit.name(fin))
                                     .show_ui(ui, |ui| {
-                                        for l in edit.labels() {
+                                        // background is never predicted: not offered
+                                        for l in edit.labels().iter().filter(|l| !l.background) {
                                             if ui.selectable_label(l.id == fin, &l.name).clicked() {
                                                 pick_label = Some(l.id);
                                             }
