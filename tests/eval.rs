@@ -935,6 +935,52 @@ fn tour_table1_through_the_cli() {
     assert_close(pair["miou"].as_f64(), expected_bp.miou);
     assert_eq!(pair["classes"].as_array().unwrap().len(), 11);
     assert!(image::open(&png).unwrap().width() > 300);
+    // The rules are said: the synthetic ground truth paints no background, so the default
+    // (unpainted ignored) warns, and --unpainted background counts the walls.
+    assert_eq!(pair["rules"]["unpainted"], "ignore");
+    assert_close(pair["miou_scannet"].as_f64(), expected_bp.miou_scannet);
+    assert!(pair["warning"]
+        .as_str()
+        .unwrap()
+        .starts_with("ground truth has no background points"));
+    assert!(md.contains("| mIoU | mIoU ScanNet rule |"), "{md}");
+    assert!(md.contains("rules: background counted"), "{md}");
+    assert!(md.contains("warning: ground truth has no background points"), "{md}");
+    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .arg("eval")
+        .arg(tour.join("results/csail-bp/csail-bp.ply"))
+        .arg(tour.join("labels/ground_truth.ply"))
+        .args(["--unpainted", "background"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let unpainted_bg = IouRules::default().with_unpainted(Unpainted::Background);
+    let expected = standard_iou_rules(&gt_labels, &bp_labels, t, unpainted_bg).unwrap();
+    let pct = |v: Option<f64>| format!("{:.1} %", 100.0 * v.unwrap());
+    assert!(text.contains(&format!("mIoU: {}", pct(expected.miou))), "{text}");
+    assert!(
+        text.contains(&format!(
+            "mIoU (ScanNet rule, background ignored): {}",
+            pct(expected_bp.miou_scannet)
+        )),
+        "{text}"
+    );
+    assert!(text.contains("unpainted points read as background"), "{text}");
+    assert!(!text.contains("warning"), "{text}");
+    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .arg("eval")
+        .arg(tour.join("results/csail-bp/csail-bp.ply"))
+        .arg(tour.join("labels/ground_truth.ply"))
+        .args(["--unpainted", "background", "--mode", "paper"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("paper mode keeps the paper's rules"));
 
     // Different point counts without --transfer: a clear error, exit code 1.
     let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))

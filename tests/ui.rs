@@ -574,3 +574,67 @@ fn region_grow_previews_then_applies_from_the_panel() {
     );
     assert!(harness.state().layers[0].labels.grow_preview.is_none());
 }
+
+#[test]
+fn background_has_its_key_and_the_iou_panel_toggles_unpainted_as_background() {
+    use tourlabel::eval::{standard_iou_rules, IouRules, Unpainted};
+    use tourlabel::labels::BACKGROUND;
+    let mut harness = common::ui::app_harness(Vec::new(), egui::vec2(1100.0, 1000.0));
+    let start = Instant::now();
+    while harness.state().is_loading() {
+        assert!(start.elapsed() < Duration::from_secs(60), "the demo did not load");
+        std::thread::sleep(Duration::from_millis(50));
+        harness.step();
+    }
+    harness.run_steps(3);
+    // the palette lists background with its key; the key picks it
+    assert!(harness.query_all_by_label("background").count() >= 1);
+    assert!(harness.query_all_by_label("`").count() >= 1, "the key is shown");
+    harness.key_press(egui::Key::Backtick);
+    harness.run_steps(1);
+    assert_eq!(harness.state().tools.label, BACKGROUND);
+    // the demo paints no background: the panel says so, and background is never a bar
+    assert!(
+        harness
+            .query_all_by_label_contains("ground truth has no background points")
+            .count()
+            >= 1
+    );
+    assert!(harness.query_all_by_label_contains("mIoU ScanNet rule").count() >= 1);
+    let layer = &harness.state().layers[0];
+    let scores = layer.labels.scores.clone().unwrap();
+    assert!(scores.class(BACKGROUND).is_none() && scores.classes.len() == 11);
+    let gt = layer.labels.layers.ground_truth().to_vec();
+    let pred = layer.labels.layers.prediction().unwrap().to_vec();
+
+    if let Ok(dir) = std::env::var("UI_TEST_KEEP") {
+        harness
+            .render()
+            .unwrap()
+            .save(std::path::Path::new(&dir).join("ui_background_warning.png"))
+            .ok();
+    }
+    harness.get_by_label("unpainted = background").click();
+    harness.run_steps(2);
+    let rules = IouRules::default().with_unpainted(Unpainted::Background);
+    assert_eq!(harness.state().iou_rules, rules);
+    let table = tourlabel::labels::LabelTable::builtin();
+    let expected = standard_iou_rules(&gt, &pred, &table, rules).unwrap();
+    let live = harness.state().layers[0].labels.scores.clone().unwrap();
+    assert_eq!(live, expected);
+    assert!(live.miou < scores.miou, "labels on the walls now count");
+    assert_eq!(live.miou_scannet, scores.miou_scannet);
+    assert!(
+        harness
+            .query_all_by_label_contains("unpainted points read as background")
+            .count()
+            >= 1
+    );
+    if let Ok(dir) = std::env::var("UI_TEST_KEEP") {
+        harness
+            .render()
+            .unwrap()
+            .save(std::path::Path::new(&dir).join("ui_background.png"))
+            .ok();
+    }
+}
