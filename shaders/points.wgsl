@@ -20,6 +20,8 @@ struct Palette {
     colors: array<vec4<f32>, 256>,
     // error view: correct, wrong, unlabelled ground truth, missed (predicted unlabeled), dimmed
     error_colors: array<vec4<f32>, 8>,
+    // x: background label id (0 = none); a background point predicted unlabeled is correct
+    background: vec4<u32>,
 };
 
 @group(0) @binding(0) var<uniform> u: DrawUniforms;
@@ -71,7 +73,7 @@ fn point_color(idx: u32) -> vec4<f32> {
             if gt == 0u {
                 return palette.error_colors[2];
             }
-            if pred == gt {
+            if pred == gt || (gt == palette.background.x && pred == 0u) {
                 return palette.error_colors[0];
             }
             if pred == 0u {

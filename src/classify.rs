@@ -46,7 +46,10 @@ pub fn classify_cosine(rgb: [u8; 3], table: &LabelTable) -> LabelId {
     let p = rgb.map(f64::from);
     let pn = norm(p);
     let mut best = (UNLABELED, f64::NEG_INFINITY);
-    let candidates = table.label(UNLABELED).into_iter().chain(table.scored_labels());
+    let candidates = table
+        .label(UNLABELED)
+        .into_iter()
+        .chain(table.scored_labels());
     for label in candidates {
         let c = label.color.map(f64::from);
         let cn = norm(c);

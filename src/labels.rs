@@ -460,7 +460,11 @@ mod tests {
         assert!(bg.iter().any(|&c| c > 60), "background too dark: {bg:?}");
         for o in &objects {
             let cos = dir(o.color).dot(dir(bg));
-            assert!(cos < 0.9, "background and {} too similar: cos {cos}", o.name);
+            assert!(
+                cos < 0.9,
+                "background and {} too similar: cos {cos}",
+                o.name
+            );
         }
         for a in &objects {
             for b in &objects {
@@ -578,7 +582,10 @@ mod tests {
                    { id = 2, name = \"floor\", color = [2,2,2], background = true }]\n\
                    [ade20k]\nclasses = []";
         let e = LabelTable::parse(two, p).unwrap_err().to_string();
-        assert!(e.contains("\"wall\" and \"floor\" are both marked background"), "{e}");
+        assert!(
+            e.contains("\"wall\" and \"floor\" are both marked background"),
+            "{e}"
+        );
         let ade_bg = "label = [{ id = 0, name = \"unlabeled\", color = [0,0,0] }, \
                       { id = 1, name = \"background\", color = [1,1,1], background = true }]\n\
                       [ade20k]\nclasses = [{ index = 1, names = [\"wall\"], final = \"background\" }]";

@@ -151,7 +151,10 @@ fn labelling_walls_as_bed_loses_once_background_counts() {
     let old_everything = (Some(1.0), Some(1.0));
     let old_objects = (Some((0.75 + 1.0) / 2.0), Some(5.0 / 6.0));
     for gt in [&gt_bg, &gt_unpainted] {
-        for rules in [IouRules::scannet(), IouRules::scannet().with_unpainted(Unpainted::Background)] {
+        for rules in [
+            IouRules::scannet(),
+            IouRules::scannet().with_unpainted(Unpainted::Background),
+        ] {
             let e4 = standard_iou_rules(gt, &everything, &t, rules).unwrap();
             let o4 = standard_iou_rules(gt, &objects, &t, rules).unwrap();
             assert_eq!((e4.miou, e4.accuracy), old_everything);
@@ -945,7 +948,10 @@ fn tour_table1_through_the_cli() {
         .starts_with("ground truth has no background points"));
     assert!(md.contains("| mIoU | mIoU ScanNet rule |"), "{md}");
     assert!(md.contains("rules: background counted"), "{md}");
-    assert!(md.contains("warning: ground truth has no background points"), "{md}");
+    assert!(
+        md.contains("warning: ground truth has no background points"),
+        "{md}"
+    );
     let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
         .arg("eval")
         .arg(tour.join("results/csail-bp/csail-bp.ply"))
@@ -962,7 +968,10 @@ fn tour_table1_through_the_cli() {
     let unpainted_bg = IouRules::default().with_unpainted(Unpainted::Background);
     let expected = standard_iou_rules(&gt_labels, &bp_labels, t, unpainted_bg).unwrap();
     let pct = |v: Option<f64>| format!("{:.1} %", 100.0 * v.unwrap());
-    assert!(text.contains(&format!("mIoU: {}", pct(expected.miou))), "{text}");
+    assert!(
+        text.contains(&format!("mIoU: {}", pct(expected.miou))),
+        "{text}"
+    );
     assert!(
         text.contains(&format!(
             "mIoU (ScanNet rule, background ignored): {}",
@@ -970,7 +979,10 @@ fn tour_table1_through_the_cli() {
         )),
         "{text}"
     );
-    assert!(text.contains("unpainted points read as background"), "{text}");
+    assert!(
+        text.contains("unpainted points read as background"),
+        "{text}"
+    );
     assert!(!text.contains("warning"), "{text}");
     let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
         .arg("eval")

@@ -196,6 +196,66 @@ fn label_colours_land_where_the_camera_projects_the_clusters() {
     assert_eq!(pixel(&label, 200, Vec2::new(1.0, 1.0)), [0, 0, 0]);
 }
 
+/// Background ground truth in the error view: predicted unlabeled (or background) is correct, as
+/// the IoU counts it; predicted as an object label it is wrong (a false positive).
+#[test]
+fn error_view_shows_background_left_alone_as_correct() {
+    let off = offscreen();
+    let table = LabelTable::builtin();
+    let bg = tourlabel::labels::BACKGROUND;
+    let (mut cloud, _, centres) = cluster_scene();
+    // clusters: pred 0, pred background, pred bed, ... all on background ground truth
+    let preds = [0, bg, 1, 0, bg, 1];
+    cloud.labels = Some((0..300).map(|i| preds[i / 50]).collect());
+    let gt = vec![bg; 300];
+    let draw = CloudDrawData::build(&cloud, Some(&gt), 1000, 1);
+    let gpu_cloud = off
+        .renderer
+        .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
+        .expect("upload");
+    let bounds = Bounds::from_points(&cloud.positions);
+    let mut cam = OrbitCamera {
+        up: UpAxis::PosY,
+        yaw: 0.4,
+        pitch: 0.3,
+        ..OrbitCamera::default()
+    };
+    cam.fit(bounds.expect("bounds"), 200.0 / 160.0);
+    let view = cam.view(200, 160, bounds);
+    let mut target =
+        off.renderer
+            .create_view(&off.gpu.device, 200, 160, &Palette::from_table(&table, &[]));
+    let settings = DrawSettings {
+        color_mode: ColorMode::Error,
+        point_size: 4.0,
+        max_points: None,
+        highlight: 0,
+    };
+    let err = off
+        .render_rgba(
+            &mut target,
+            &view,
+            &[(&gpu_cloud, settings)],
+            &[],
+            BACKGROUND,
+        )
+        .expect("render");
+    for (c, centre) in centres.iter().enumerate() {
+        let p = view.project(*centre).expect("cluster visible").pixel;
+        let expected = if preds[c] == 1 {
+            tourlabel::render::gpu::ERROR_WRONG
+        } else {
+            tourlabel::render::gpu::ERROR_CORRECT
+        };
+        assert_eq!(
+            pixel(&err, 200, p),
+            expected,
+            "cluster {c} (pred {})",
+            preds[c]
+        );
+    }
+}
+
 #[test]
 fn colmap_camera_render_puts_points_where_the_pinhole_model_says() {
     let off = offscreen();

@@ -582,14 +582,20 @@ fn background_has_its_key_and_the_iou_panel_toggles_unpainted_as_background() {
     let mut harness = common::ui::app_harness(Vec::new(), egui::vec2(1100.0, 1000.0));
     let start = Instant::now();
     while harness.state().is_loading() {
-        assert!(start.elapsed() < Duration::from_secs(60), "the demo did not load");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the demo did not load"
+        );
         std::thread::sleep(Duration::from_millis(50));
         harness.step();
     }
     harness.run_steps(3);
     // the palette lists background with its key; the key picks it
     assert!(harness.query_all_by_label("background").count() >= 1);
-    assert!(harness.query_all_by_label("`").count() >= 1, "the key is shown");
+    assert!(
+        harness.query_all_by_label("`").count() >= 1,
+        "the key is shown"
+    );
     harness.key_press(egui::Key::Backtick);
     harness.run_steps(1);
     assert_eq!(harness.state().tools.label, BACKGROUND);
@@ -600,7 +606,12 @@ fn background_has_its_key_and_the_iou_panel_toggles_unpainted_as_background() {
             .count()
             >= 1
     );
-    assert!(harness.query_all_by_label_contains("mIoU ScanNet rule").count() >= 1);
+    assert!(
+        harness
+            .query_all_by_label_contains("mIoU ScanNet rule")
+            .count()
+            >= 1
+    );
     let layer = &harness.state().layers[0];
     let scores = layer.labels.scores.clone().unwrap();
     assert!(scores.class(BACKGROUND).is_none() && scores.classes.len() == 11);

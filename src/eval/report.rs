@@ -366,7 +366,10 @@ mod tests {
             .unwrap()
             .contains("use --unpainted background"));
         let md = r.to_markdown();
-        assert!(md.contains("mIoU (ScanNet rule, background ignored): 50.0 %"), "{md}");
+        assert!(
+            md.contains("mIoU (ScanNet rule, background ignored): 50.0 %"),
+            "{md}"
+        );
         assert!(md.contains("rules: background counted"), "{md}");
         assert!(md.contains("warning: ground truth has no background points: false positives on unpainted points are not counted; use --unpainted background"), "{md}");
         // With a background point the warning goes; the bed on it is a false positive of bed,
@@ -377,7 +380,11 @@ mod tests {
         assert_eq!(r2.gt_background, 1);
         assert_eq!(r2.miou, Some((1.0 / 3.0 + 0.5) / 2.0));
         assert_eq!(r2.miou_scannet, Some(0.5));
-        assert!(r2.to_csv().contains("miou_scannet,,0.500000,,,\n"), "{}", r2.to_csv());
+        assert!(
+            r2.to_csv().contains("miou_scannet,,0.500000,,,\n"),
+            "{}",
+            r2.to_csv()
+        );
         assert!(
             r.to_csv().contains("shelf,2,0.500000,1,1,0\n"),
             "{}",
@@ -404,7 +411,10 @@ mod tests {
         // the rules, the ScanNet-rule column and the missing-background warning are said
         assert!(md.contains(" mIoU | mIoU ScanNet rule |"), "{md}");
         assert!(md.contains("rules: background counted"), "{md}");
-        assert!(md.contains("warning: ground truth has no background points"), "{md}");
+        assert!(
+            md.contains("warning: ground truth has no background points"),
+            "{md}"
+        );
         let csv = table.to_csv();
         assert!(
             csv.lines()

@@ -18,7 +18,8 @@ pub enum ColorMode {
     Label,
     /// The ground-truth label's colour.
     GroundTruth,
-    /// Error view: correct / wrong / missed (predicted unlabeled) / ground truth unlabelled;
+    /// Error view: correct (background predicted unlabeled too) / wrong / missed (predicted
+    /// unlabeled) / ground truth unlabelled;
     /// with a highlighted class: its TP / FP / FN / ignored points, everything else dimmed.
     Error,
     /// Ground-truth label colour where a point has one, its RGB where it has none (painting).
@@ -76,6 +77,9 @@ pub struct Palette {
     pub colors: [[f32; 4]; PALETTE_SIZE],
     /// See the `ERROR_*` constants: correct, wrong, unlabelled, missed, dimmed.
     pub error_colors: [[f32; 4]; 8],
+    /// x: the background label id (0: the table has none). The error view shows a background
+    /// point predicted unlabeled as correct, as the IoU counts it. y, z, w: padding.
+    pub background: [u32; 4],
 }
 
 /// Error view: correct prediction.
@@ -105,6 +109,7 @@ impl Palette {
         let mut p = Palette {
             colors: [[0.5, 0.5, 0.5, 1.0]; PALETTE_SIZE],
             error_colors: [[0.0; 4]; 8],
+            background: [0; 4],
         };
         for (i, c) in colors.iter().take(PALETTE_SIZE).enumerate() {
             p.colors[i] = unorm(*c, !hidden.contains(&(i as u32)));
@@ -120,7 +125,9 @@ impl Palette {
     /// The palette of a label table (colour of every id up to its largest).
     pub fn from_table(table: &crate::labels::LabelTable, hidden: &[u32]) -> Palette {
         let colors: Vec<[u8; 3]> = (0..=table.max_id()).map(|id| table.color(id)).collect();
-        Palette::from_colors(&colors, hidden)
+        let mut p = Palette::from_colors(&colors, hidden);
+        p.background[0] = table.background().unwrap_or(0);
+        p
     }
 }
 
@@ -158,7 +165,7 @@ mod tests {
     #[test]
     fn struct_sizes_match_the_wgsl_layouts() {
         assert_eq!(std::mem::size_of::<DrawUniforms>(), 96);
-        assert_eq!(std::mem::size_of::<Palette>(), (PALETTE_SIZE + 8) * 16);
+        assert_eq!(std::mem::size_of::<Palette>(), (PALETTE_SIZE + 8 + 1) * 16);
         assert_eq!(std::mem::size_of::<LineVertex>(), 16);
     }
 

@@ -651,8 +651,8 @@ impl TourlabelApp {
                 .and_then(|t| t.label_table())
                 .map(|(t, _)| t)
                 .unwrap_or_else(|_| LabelTable::builtin());
-            let result = crate::eval::tour::evaluate_tour(&dir, &options, &table)
-                .map_err(|e| e.to_string());
+            let result =
+                crate::eval::tour::evaluate_tour(&dir, &options, &table).map_err(|e| e.to_string());
             let _ = tx.send(result);
             ctx.request_repaint();
         });

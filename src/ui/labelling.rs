@@ -626,8 +626,14 @@ mod tests {
         assert_eq!(full.miou_scannet, Some(1.0));
         // painting the walls background counts them under the default rules as well
         l.set_rules(IouRules::default(), &t);
-        l.paint(&[2, 3, 4, 5], BACKGROUND, PaintOptions::default(), "wall", &t)
-            .unwrap();
+        l.paint(
+            &[2, 3, 4, 5],
+            BACKGROUND,
+            PaintOptions::default(),
+            "wall",
+            &t,
+        )
+        .unwrap();
         let s = l.scores.as_ref().unwrap();
         assert_eq!(s.miou, Some(2.0 / 6.0));
         assert_eq!(s.gt_background, 4);

@@ -908,7 +908,10 @@ fn layer_charts(
         _ => "mIoU -".to_string(),
     });
     if let Some(m) = scores.miou_scannet {
-        ui.label(format!("mIoU ScanNet rule (background ignored) {:.1} %", 100.0 * m));
+        ui.label(format!(
+            "mIoU ScanNet rule (background ignored) {:.1} %",
+            100.0 * m
+        ));
     }
     ui.label("Confusion matrix (rows: ground truth, columns: prediction; shade = row share)");
     confusion_heatmap(ui, m, table);
@@ -934,7 +937,9 @@ fn table1_grid(ui: &mut egui::Ui, t1: &crate::eval::Table1) {
             }
             ui.label(RichText::new("mIoU").strong());
             ui.label(RichText::new("mIoU ScanNet rule").strong())
-                .on_hover_text("background ground truth ignored like unlabeled, as ScanNet's script");
+                .on_hover_text(
+                    "background ground truth ignored like unlabeled, as ScanNet's script",
+                );
             ui.end_row();
             let pct = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.1}", 100.0 * x));
             for row in &t1.rows {
