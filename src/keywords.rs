@@ -16,13 +16,82 @@ use crate::video::FramesIndex;
 pub const LEXICON_TEXT: &str = include_str!("../assets/lexicon.txt");
 
 /// Version of the keywords.json layout.
-pub const KEYWORDS_FILE_VERSION: u32 = 1;
+pub const KEYWORDS_FILE_VERSION: u32 = 2;
+
+/// Cosine below which an embedding-mapped keyword stays unmapped (chosen on 40 house-tour
+/// words the label table lacks: tests/embed.rs and README "Keywords").
+pub const DEFAULT_EMBEDDING_THRESHOLD: f32 = 0.55;
+
+/// `[settings.keywords]` of tour.toml.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct KeywordSettings {
+    /// Map keywords the label table lacks with the sentence-embedding model when installed.
+    pub embedding: bool,
+    /// Cosine similarity an embedding match needs.
+    pub embedding_threshold: f32,
+}
+
+impl Default for KeywordSettings {
+    fn default() -> Self {
+        KeywordSettings {
+            embedding: true,
+            embedding_threshold: DEFAULT_EMBEDDING_THRESHOLD,
+        }
+    }
+}
 
 /// Errors of the keyword step.
 #[derive(Debug, thiserror::Error)]
 pub enum KeywordError {
     #[error(transparent)]
     Cancelled(#[from] Cancelled),
+    #[error("loading the embedding model for keywords: {reason}")]
+    EmbeddingModel { reason: String },
+    #[error("mapping keyword {keyword:?} by embedding: {reason}")]
+    OpenVocabulary { keyword: String, reason: String },
+}
+
+/// How a keyword got its ADE20K class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MappedBy {
+    /// Its head is an ADE20K name of the label table.
+    Table,
+    /// Its head is a `[keywords]` synonym of the label table.
+    Synonym,
+    /// The sentence-embedding model chose the closest ADE20K class (see `embedding`).
+    Embedding,
+}
+
+/// An ADE20K class chosen by embedding similarity, with its cosine.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ClassMatch {
+    pub index: u32,
+    pub score: f32,
+}
+
+/// The embedding mapping recorded in keywords.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EmbeddingMatch {
+    pub class: AdeRef,
+    /// Cosine similarity of the keyword and the class names.
+    pub score: f32,
+    /// Threshold it was compared with.
+    pub threshold: f32,
+}
+
+/// Maps a keyword the label table does not know to an ADE20K class (open vocabulary); the
+/// embedding mapper of `crate::embed` is one.
+pub trait OpenVocabulary {
+    /// The closest ADE20K class of `text`, or None when nothing is close enough.
+    fn closest_class(
+        &self,
+        text: &str,
+    ) -> Result<Option<ClassMatch>, Box<dyn std::error::Error + Send + Sync>>;
+
+    /// The threshold the mapper uses (recorded in keywords.json).
+    fn threshold(&self) -> f32;
 }
 
 /// An ADE20K class a keyword maps to.
@@ -63,13 +132,20 @@ pub struct Keyword {
     /// Final label (the first of `ade20k` that has one), or None: an "unmapped keyword".
     pub label: Option<LabelRef>,
     pub found_by: FoundBy,
+    /// How `ade20k` was chosen; None when it is empty.
+    #[serde(default)]
+    pub mapped_by: Option<MappedBy>,
+    /// For `mapped_by: embedding`: the class and its score.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub embedding: Option<EmbeddingMatch>,
 }
 
 /// What a word or phrase is to the noun finder.
 #[derive(Debug, Clone, PartialEq)]
 enum Entry {
-    /// An object name in the label table: ADE20K class indices.
-    Table(Vec<u32>),
+    /// An object name in the label table: ADE20K class indices, and whether it is a class
+    /// name or a `[keywords]` synonym.
+    Table(Vec<u32>, MappedBy),
     /// A place or abstract noun, or a modifier: joins a compound but is never a keyword alone.
     Modifier,
     /// Function word, verb, adverb, adjective: ends a compound.
@@ -271,6 +347,51 @@ fn verb_bases(w: &str) -> Vec<String> {
     out
 }
 
+/// The base of a 3rd-person singular verb form ("seats" -> "seat", "lies" -> "lie",
+/// "touches" -> "touch"), or None when the word does not end in -s.
+fn third_person_base(w: &str) -> Option<String> {
+    if w.len() < 3 || !w.ends_with('s') || w.ends_with("ss") || NOT_PLURAL.contains(&w) {
+        return None;
+    }
+    for suffix in ["ches", "shes", "sses", "xes", "zes"] {
+        if w.ends_with(suffix) {
+            return Some(w[..w.len() - 2].to_string());
+        }
+    }
+    if let Some(stem) = w.strip_suffix("ies") {
+        if stem.len() >= 2 {
+            return Some(format!("{stem}y"));
+        }
+    }
+    Some(w[..w.len() - 1].to_string())
+}
+
+/// Words that start the object of a verb (or its particle): after "table seats", "posters
+/// cover", "lamp lights" they make the word a verb.
+const OBJECT_STARTERS: &[&str] = &[
+    "the", "a", "an", "this", "that", "these", "those", "my", "our", "your", "his", "her",
+    "their", "its", "every", "each", "all", "both", "some", "any", "most", "it", "them", "us",
+    "you", "me", "him", "up", "out", "two", "three", "four", "five", "six", "seven", "eight",
+    "nine", "ten", "twelve", "one", "nicely", "perfectly", "beautifully", "right", "straight",
+    "directly", "neatly",
+];
+
+/// Verbs of position: a preposition after them is a place ("stands in the corner").
+const POSITION_VERBS: &[&str] = &[
+    "stand", "sit", "hang", "lie", "rest", "run", "back", "face", "lean", "perch", "tuck",
+    "nestle", "float", "stretch", "live", "stay", "go", "come", "fit", "slide", "open", "look",
+    "overlook", "sink", "tower", "loom", "dangle", "drape", "wrap", "span", "stack", "pile",
+    "line", "mount",
+];
+
+/// Prepositions that start a place after a verb of position.
+const PLACE_PREPOSITIONS: &[&str] = &[
+    "in", "on", "at", "under", "above", "over", "by", "near", "beside", "behind", "against",
+    "onto", "into", "across", "along", "around", "between", "below", "next", "underneath",
+    "beneath", "atop", "inside", "outside", "off", "from", "through", "toward", "towards",
+    "down", "alongside", "opposite",
+];
+
 /// Endings that mark an unknown word as an adjective, adverb or verb form, not a noun.
 const NON_NOUN_ENDINGS: &[&str] = &[
     "ly", "ous", "ful", "ive", "able", "ible", "less", "ic", "ical", "ish", "ing", "ed", "est",
@@ -353,7 +474,7 @@ struct Segment {
 
 #[derive(Debug, Clone, PartialEq)]
 enum SegmentKind {
-    Table(Vec<u32>),
+    Table(Vec<u32>, MappedBy),
     Modifier,
     Noun,
     Guess,
@@ -392,26 +513,26 @@ impl KeywordExtractor {
         };
         // Synonyms first, then first names, so that a class's own name wins ("screen" is the
         // projection screen, not "screen door").
-        let add = |k: String, classes: Vec<u32>, phrases: &mut HashMap<String, Entry>| {
+        let add = |k: String, classes: (Vec<u32>, MappedBy), phrases: &mut HashMap<String, Entry>| {
             if k.is_empty() {
                 return;
             }
-            phrases.insert(k, Entry::Table(classes));
+            phrases.insert(k, Entry::Table(classes.0, classes.1));
         };
         for c in table.ade20k().iter().rev() {
             for n in c.names.iter().skip(1) {
-                add(key(n), vec![c.index], &mut phrases);
+                add(key(n), (vec![c.index], MappedBy::Table), &mut phrases);
             }
         }
         for c in table.ade20k().iter().rev() {
-            add(key(c.name()), vec![c.index], &mut phrases);
+            add(key(c.name()), (vec![c.index], MappedBy::Table), &mut phrases);
         }
         for (word, classes) in table.keyword_synonyms() {
             let idx: Vec<u32> = classes
                 .iter()
                 .filter_map(|n| table.ade_class_by_name(n).map(|c| c.index))
                 .collect();
-            add(key(word), idx, &mut phrases);
+            add(key(word), (idx, MappedBy::Synonym), &mut phrases);
         }
         // Place/abstract phrases of the lexicon ("living room") override table words in them.
         for s in lexicon.scene.iter().chain(&lexicon.modifier) {
@@ -570,7 +691,7 @@ impl KeywordExtractor {
                 }
             }
             let (n, lemma, kind) = match matched {
-                Some((1, key, Entry::Table(classes))) => {
+                Some((1, key, Entry::Table(classes, by))) => {
                     // A noun/verb word after a pronoun or modal is a verb ("we light", "you can stand").
                     let lex = &self.lexicon;
                     let is_verb = verb_bases(text).iter().any(|b| lex.verb.contains(b));
@@ -580,10 +701,12 @@ impl KeywordExtractor {
                     if is_verb && verb_context {
                         (1, key, SegmentKind::Other)
                     } else {
-                        (1, key, SegmentKind::Table(classes))
+                        (1, key, SegmentKind::Table(classes, by))
                     }
                 }
-                Some((n, key, Entry::Table(classes))) => (n, key, SegmentKind::Table(classes)),
+                Some((n, key, Entry::Table(classes, by))) => {
+                    (n, key, SegmentKind::Table(classes, by))
+                }
                 Some((n, key, Entry::Modifier)) => (n, key, SegmentKind::Modifier),
                 Some((n, key, Entry::Other)) => (n, key, SegmentKind::Other),
                 None => (
@@ -591,6 +714,19 @@ impl KeywordExtractor {
                     singular(text),
                     self.classify_word(text, prev_word.as_deref()),
                 ),
+            };
+            // A verb after a noun is not part of it: "the table seats eight", "a lamp stands
+            // in the corner", "posters cover the wall".
+            let kind = if n == 1
+                && matches!(
+                    kind,
+                    SegmentKind::Table(..) | SegmentKind::Noun | SegmentKind::Guess
+                )
+                && self.is_verb_after_noun(out.last(), prev_word.as_deref(), text, tokens.get(i + 1))
+            {
+                SegmentKind::Other
+            } else {
+                kind
             };
             let said_text = words[..n]
                 .iter()
@@ -610,7 +746,61 @@ impl KeywordExtractor {
         out
     }
 
-    fn keyword(&self, text: String, said: String, classes: &[u32], found_by: FoundBy) -> Keyword {
+    /// Whether `word`, right after a noun, is a verb: a 3rd-person -s form after a singular
+    /// noun ("table seats", "lamp stands"), a base form after a plural noun ("posters cover"),
+    /// or an -ing/-ed form, followed by what starts an object or a place: a determiner, number
+    /// or pronoun ("seats eight", "cover the wall", "lights up"), or, for verbs of position
+    /// ("stand", "sit", "hang"), a preposition ("stands in the corner").
+    fn is_verb_after_noun(
+        &self,
+        prev: Option<&Segment>,
+        prev_word: Option<&str>,
+        word: &str,
+        next: Option<&Token>,
+    ) -> bool {
+        let Some(prev) = prev else {
+            return false;
+        };
+        if !matches!(
+            prev.kind,
+            SegmentKind::Table(..) | SegmentKind::Noun | SegmentKind::Guess | SegmentKind::Modifier
+        ) || prev.possessive
+        {
+            return false;
+        }
+        let Some(Token::Word { text: next, .. }) = next else {
+            return false;
+        };
+        let lex = &self.lexicon;
+        let prev_plural = prev_word.is_some_and(|w| singular(w) != w);
+        let base = if let Some(b) = third_person_base(word).filter(|_| !prev_plural) {
+            b
+        } else if prev_plural && lex.verb.contains(word) {
+            word.to_string()
+        } else if word.ends_with("ing") || word.ends_with("ed") {
+            match verb_bases(word).into_iter().skip(1).find(|b| lex.verb.contains(b)) {
+                Some(b) => b,
+                None => return false,
+            }
+        } else {
+            return false;
+        };
+        if !lex.verb.contains(&base) {
+            return false;
+        }
+        let next = next.as_str();
+        OBJECT_STARTERS.contains(&next)
+            || (POSITION_VERBS.contains(&base.as_str()) && PLACE_PREPOSITIONS.contains(&next))
+    }
+
+    fn keyword(
+        &self,
+        text: String,
+        said: String,
+        classes: &[u32],
+        found_by: FoundBy,
+        mapped_by: Option<MappedBy>,
+    ) -> Keyword {
         let ade20k = classes
             .iter()
             .filter_map(|i| {
@@ -629,7 +819,28 @@ impl KeywordExtractor {
             ade20k,
             label,
             found_by,
+            mapped_by: (!classes.is_empty()).then_some(mapped_by).flatten(),
+            embedding: None,
         }
+    }
+
+    /// Give a keyword without an ADE20K class the class an open-vocabulary mapper chose.
+    pub fn apply_embedding(&self, k: &mut Keyword, m: ClassMatch, threshold: f32) {
+        let Some(name) = self.ade_names.get(&m.index) else {
+            return;
+        };
+        let class = AdeRef {
+            index: m.index,
+            name: name.clone(),
+        };
+        k.ade20k = vec![class.clone()];
+        k.label = self.ade_to_final.get(&m.index).cloned();
+        k.mapped_by = Some(MappedBy::Embedding);
+        k.embedding = Some(EmbeddingMatch {
+            class,
+            score: m.score,
+            threshold,
+        });
     }
 
     /// The keywords of one text, in order of appearance, each once (by `text`).
@@ -644,7 +855,7 @@ impl KeywordExtractor {
         let nominal = |k: &SegmentKind| {
             matches!(
                 k,
-                SegmentKind::Table(_)
+                SegmentKind::Table(..)
                     | SegmentKind::Modifier
                     | SegmentKind::Noun
                     | SegmentKind::Guess
@@ -691,16 +902,22 @@ impl KeywordExtractor {
                 .collect::<Vec<_>>()
                 .join(" ");
             let kw = match &segs[h].kind {
-                SegmentKind::Table(classes) => {
-                    self.keyword(text, said, classes, FoundBy::LabelTable)
+                SegmentKind::Table(classes, by) => {
+                    self.keyword(text, said, classes, FoundBy::LabelTable, Some(*by))
                 }
-                SegmentKind::Noun => self.keyword(text, said, &[], FoundBy::Lexicon),
-                _ => self.keyword(text, said, &[], FoundBy::Guess),
+                SegmentKind::Noun => self.keyword(text, said, &[], FoundBy::Lexicon, None),
+                _ => self.keyword(text, said, &[], FoundBy::Guess, None),
             };
             out.push(kw);
         }
         for g in trailing_guesses.into_iter().rev() {
-            out.push(self.keyword(g.lemma.clone(), g.said.clone(), &[], FoundBy::Guess));
+            out.push(self.keyword(
+                g.lemma.clone(),
+                g.said.clone(),
+                &[],
+                FoundBy::Guess,
+                None,
+            ));
         }
     }
 }
@@ -754,6 +971,24 @@ pub struct KeywordsFile {
     pub cues: Vec<CueKeywords>,
     pub frames: Vec<FrameKeywords>,
     pub vocabulary: Vocabulary,
+    /// Whether unknown keywords were mapped by embedding (missing in version 1 files).
+    #[serde(default)]
+    pub embedding: EmbeddingUse,
+}
+
+/// Whether the keywords step mapped unknown keywords with the embedding model.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EmbeddingUse {
+    /// Mapped, with this threshold.
+    Used { threshold: f32 },
+    /// Switched off in tour.toml (`[settings.keywords] embedding = false`).
+    Disabled,
+    /// The model is not installed (`tourlabel setup minilm`).
+    NotInstalled,
+    /// This build has no embedding model (cargo feature `embed`), or the file predates it.
+    #[default]
+    Unavailable,
 }
 
 impl KeywordsFile {
@@ -785,16 +1020,54 @@ fn labels_and_unmapped<'a>(
     (labels, unmapped)
 }
 
+/// The keywords of `text`, with those the label table lacks mapped by `open_vocabulary`
+/// (each distinct text asked once, remembered in `memo`).
+pub fn extract_mapped(
+    extractor: &KeywordExtractor,
+    open_vocabulary: Option<&dyn OpenVocabulary>,
+    text: &str,
+    memo: &mut HashMap<String, Option<ClassMatch>>,
+) -> Result<Vec<Keyword>, KeywordError> {
+    let mut keywords = extractor.extract(text);
+    let Some(ov) = open_vocabulary else {
+        return Ok(keywords);
+    };
+    for k in keywords.iter_mut().filter(|k| k.ade20k.is_empty()) {
+        let m = match memo.get(&k.text) {
+            Some(m) => *m,
+            None => {
+                let m = ov
+                    .closest_class(&k.text)
+                    .map_err(|e| KeywordError::OpenVocabulary {
+                        keyword: k.text.clone(),
+                        reason: e.to_string(),
+                    })?;
+                memo.insert(k.text.clone(), m);
+                m
+            }
+        };
+        if let Some(m) = m {
+            extractor.apply_embedding(k, m, ov.threshold());
+        }
+    }
+    Ok(keywords)
+}
+
 /// Keywords per cue, per frame (cues within +/- `window` s of the frame's timestamp) and for
-/// the whole video.
+/// the whole video; keywords the label table lacks go through `open_vocabulary` when given
+/// (`embedding` records what was done).
+#[allow(clippy::too_many_arguments)]
 pub fn build_keywords_file(
     extractor: &KeywordExtractor,
+    open_vocabulary: Option<&dyn OpenVocabulary>,
+    embedding: EmbeddingUse,
     cues: &[Cue],
     frames: &FramesIndex,
     window: f64,
     progress: &Progress,
 ) -> Result<KeywordsFile, KeywordError> {
     let mut cue_keywords = Vec::with_capacity(cues.len());
+    let mut memo = HashMap::new();
     for (k, c) in cues.iter().enumerate() {
         progress.check()?;
         cue_keywords.push(CueKeywords {
@@ -802,7 +1075,7 @@ pub fn build_keywords_file(
             start: c.start,
             end: c.end,
             text: c.text.clone(),
-            keywords: extractor.extract(&c.text),
+            keywords: extract_mapped(extractor, open_vocabulary, &c.text, &mut memo)?,
         });
         progress.set_done(k + 1, cues.len());
     }
@@ -851,6 +1124,7 @@ pub fn build_keywords_file(
             labels,
             unmapped,
         },
+        embedding,
     })
 }
 
@@ -879,6 +1153,84 @@ mod tests {
         ] {
             assert_eq!(singular(p), s, "{p}");
         }
+    }
+
+    /// Maps "credenza" to buffet (100) with 0.7; everything else is too far.
+    struct FakeMapper;
+    impl OpenVocabulary for FakeMapper {
+        fn closest_class(
+            &self,
+            text: &str,
+        ) -> Result<Option<ClassMatch>, Box<dyn std::error::Error + Send + Sync>> {
+            Ok((text == "credenza").then_some(ClassMatch {
+                index: 100,
+                score: 0.7,
+            }))
+        }
+        fn threshold(&self) -> f32 {
+            0.5
+        }
+    }
+
+    #[test]
+    fn embedding_mapping_is_recorded_and_round_trips() {
+        let mut table = LabelTable::builtin();
+        // A table without "credenza", so that only the open vocabulary can map it.
+        table.set_keyword_classes("credenza", vec![]).unwrap();
+        let ex = KeywordExtractor::new(&table);
+        let cues = [Cue {
+            index: 1,
+            start: 0.0,
+            end: 2.0,
+            text: "A walnut credenza and a couch, with a zorbleflute".into(),
+        }];
+        let frames = FramesIndex {
+            source: crate::video::FramesSource::Images {
+                dir: "photos".into(),
+                fps: 1.0,
+            },
+            settings: Default::default(),
+            frames: vec![crate::video::FrameInfo {
+                number: 1,
+                file: "000001.jpg".into(),
+                timestamp: 1.0,
+                pts_time: None,
+                source: None,
+                width: 4,
+                height: 4,
+            }],
+        };
+        let file = build_keywords_file(
+            &ex,
+            Some(&FakeMapper),
+            EmbeddingUse::Used { threshold: 0.5 },
+            &cues,
+            &frames,
+            2.0,
+            &Progress::new(),
+        )
+        .unwrap();
+        let kws = &file.cues[0].keywords;
+        let credenza = kws.iter().find(|k| k.text == "credenza").unwrap();
+        assert_eq!(credenza.mapped_by, Some(MappedBy::Embedding));
+        assert_eq!(credenza.label.as_ref().map(|l| l.name.as_str()), Some("cabinet"));
+        let e = credenza.embedding.as_ref().unwrap();
+        assert_eq!((e.class.index, e.class.name.as_str()), (100, "buffet"));
+        assert_eq!((e.score, e.threshold), (0.7, 0.5));
+        let couch = kws.iter().find(|k| k.text == "couch").unwrap();
+        assert_eq!(couch.mapped_by, Some(MappedBy::Synonym));
+        assert!(couch.embedding.is_none());
+        let flute = kws.iter().find(|k| k.text == "zorbleflute").unwrap();
+        assert_eq!((flute.mapped_by, flute.label.as_ref()), (None, None));
+        assert_eq!(file.frames[0].unmapped, ["zorbleflute"]);
+        let json = serde_json::to_string_pretty(&file).unwrap();
+        assert!(json.contains("\"mapped_by\": \"embedding\""), "{json}");
+        let back: KeywordsFile = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, file);
+        // A version-1 keyword (no mapped_by, no embedding) still reads.
+        let old = r#"{"text":"bed","said":"bed","ade20k":[],"label":null,"found_by":"lexicon"}"#;
+        let k: Keyword = serde_json::from_str(old).unwrap();
+        assert_eq!((k.mapped_by, k.embedding), (None, None));
     }
 
     #[test]

@@ -8,6 +8,8 @@ pub mod backproject;
 pub mod classify;
 pub mod cli;
 pub mod demo;
+#[cfg(feature = "embed")]
+pub mod embed;
 pub mod eval;
 pub mod io;
 pub mod keywords;

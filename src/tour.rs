@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::io::atomic::{write_bytes_atomic, AtomicWriteError};
-use crate::keywords::{KeywordError, KeywordsFile};
+use crate::keywords::{EmbeddingUse, KeywordError, KeywordSettings, KeywordsFile, OpenVocabulary};
 use crate::labels::{LabelTable, LabelTableError, BUILTIN_TOML};
 use crate::progress::{Cancelled, Progress};
 use crate::subtitles::{self, Cue, SubtitleError, DEFAULT_CUE_WINDOW_S};
@@ -148,6 +148,7 @@ impl Default for SubtitleSettings {
 pub struct TourSettings {
     pub frames: FrameSettings,
     pub subtitles: SubtitleSettings,
+    pub keywords: crate::keywords::KeywordSettings,
     #[serde(flatten)]
     pub other: BTreeMap<String, toml::Value>,
 }
@@ -737,6 +738,13 @@ impl Tour {
             "settings.subtitles.cue_window_s",
             &self.config.settings.subtitles.cue_window_s,
         );
+        let settings = &self.config.settings.keywords;
+        h.add_serialized("settings.keywords", settings);
+        let model_dir = embedding_model_dir(settings);
+        if let Some(d) = &model_dir {
+            let size = std::fs::metadata(d.join("model.safetensors")).map_or(0, |m| m.len());
+            h.add_serialized("embedding model", &(d, size));
+        }
         let record = h.finish("keywords");
         if Self::is_fresh(&out, &record) {
             if let Ok(file) = self.load_keywords() {
@@ -745,8 +753,20 @@ impl Tour {
         }
         Self::clear_record(&out)?;
         let extractor = crate::keywords::KeywordExtractor::new(&table);
+        let open_vocabulary =
+            load_open_vocabulary(model_dir.as_deref(), &table, settings.embedding_threshold)?;
+        let embedding = match (&open_vocabulary, settings.embedding) {
+            (Some(ov), _) => EmbeddingUse::Used {
+                threshold: ov.threshold(),
+            },
+            (None, false) => EmbeddingUse::Disabled,
+            (None, true) if cfg!(feature = "embed") => EmbeddingUse::NotInstalled,
+            (None, true) => EmbeddingUse::Unavailable,
+        };
         let file = crate::keywords::build_keywords_file(
             &extractor,
+            open_vocabulary.as_deref(),
+            embedding,
             &cues,
             &frames,
             self.config.settings.subtitles.cue_window_s,
@@ -759,6 +779,43 @@ impl Tour {
         write_bytes_atomic(&out, text.as_bytes())?;
         Self::write_record(&out, &record)?;
         Ok((StepOutcome::Ran, file))
+    }
+}
+
+/// The installed embedding model's folder, when the keywords step should use it.
+fn embedding_model_dir(settings: &KeywordSettings) -> Option<PathBuf> {
+    #[cfg(feature = "embed")]
+    if settings.embedding && crate::embed::MiniLm::is_installed() {
+        return crate::embed::cache_dir().ok();
+    }
+    let _ = settings;
+    None
+}
+
+/// The embedding mapper of the model in `dir` for `table`.
+fn load_open_vocabulary(
+    dir: Option<&Path>,
+    table: &LabelTable,
+    threshold: f32,
+) -> Result<Option<Box<dyn OpenVocabulary>>, KeywordError> {
+    let Some(dir) = dir else {
+        return Ok(None);
+    };
+    #[cfg(feature = "embed")]
+    {
+        let load = || -> Result<_, crate::embed::EmbedError> {
+            let model = crate::embed::MiniLm::load(dir)?;
+            crate::embed::ClassMapper::new(model, table, threshold)
+        };
+        let mapper = load().map_err(|e| KeywordError::EmbeddingModel {
+            reason: e.to_string(),
+        })?;
+        Ok(Some(Box::new(mapper)))
+    }
+    #[cfg(not(feature = "embed"))]
+    {
+        let _ = (dir, table, threshold);
+        Ok(None)
     }
 }
 

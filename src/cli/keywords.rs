@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::keywords::{Keyword, KeywordsFile};
+use crate::keywords::{EmbeddingUse, Keyword, KeywordsFile, MappedBy};
 use crate::tour::{StepOutcome, Tour};
 
 #[derive(Debug, Clone, clap::Args)]
@@ -19,6 +19,9 @@ pub fn run(args: &KeywordsArgs) -> Result<()> {
     let progress = crate::progress::Progress::new();
     let (outcome, file) = super::watch_progress(&progress, || tour.run_keywords(&progress))?;
     print!("{}", format_tables(&file));
+    if let Some(note) = embedding_note(&file) {
+        println!("{note}");
+    }
     let verb = match outcome {
         StepOutcome::Ran => "wrote",
         StepOutcome::Skipped => "up to date (inputs unchanged):",
@@ -28,9 +31,40 @@ pub fn run(args: &KeywordsArgs) -> Result<()> {
 }
 
 fn keyword_cell(k: &Keyword) -> String {
+    let by = match &k.embedding {
+        Some(e) => format!(" (by embedding: {} {:.2})", e.class.name, e.score),
+        None => String::new(),
+    };
     match &k.label {
-        Some(l) => format!("{} -> {}", k.text, l.name),
-        None => format!("{} (unmapped)", k.text),
+        Some(l) => format!("{} -> {}{by}", k.text, l.name),
+        None => format!("{} (unmapped{by})", k.text),
+    }
+}
+
+/// What the step says about unknown words: how many stayed unmapped and why.
+pub fn embedding_note(file: &KeywordsFile) -> Option<String> {
+    let unknown = file
+        .vocabulary
+        .keywords
+        .iter()
+        .filter(|e| e.keyword.ade20k.is_empty())
+        .count();
+    match file.embedding {
+        EmbeddingUse::NotInstalled if unknown > 0 => Some(format!(
+            "{unknown} keywords unmapped; `tourlabel setup minilm` maps unknown words"
+        )),
+        EmbeddingUse::Used { threshold } => {
+            let mapped = file
+                .vocabulary
+                .keywords
+                .iter()
+                .filter(|e| e.keyword.mapped_by == Some(MappedBy::Embedding))
+                .count();
+            Some(format!(
+                "{mapped} keywords mapped by embedding (cosine >= {threshold:.2}); {unknown} unknown keywords left unmapped"
+            ))
+        }
+        _ => None,
     }
 }
 

@@ -493,12 +493,13 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
             });
             egui::Grid::new("keyword mapping")
                 .striped(true)
-                .num_columns(4)
+                .num_columns(5)
                 .show(ui, |ui| {
                     ui.label("keyword");
                     ui.label("cues");
                     ui.label("ADE20K class");
                     ui.label("final label");
+                    ui.label("mapped");
                     ui.end_row();
                     for (row, entry) in keywords.vocabulary.keywords.iter().enumerate() {
                         let k = &entry.keyword;
@@ -553,6 +554,39 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                                 ui.label("-");
                             }
                         }
+                        let synonym = edit.keyword_synonyms().get(&k.text).cloned();
+                        match (&k.embedding, &synonym) {
+                            (Some(e), None) => {
+                                ui.horizontal(|ui| {
+                                    ui.label(format!("by embedding {:.2}", e.score))
+                                        .on_hover_text(format!(
+                                            "all-MiniLM-L6-v2: cosine {:.3} with \"{}\" \
+                                             (threshold {:.2})",
+                                            e.score, e.class.name, e.threshold
+                                        ));
+                                    if ui
+                                        .small_button("Accept")
+                                        .on_hover_text(
+                                            "Keep this class: add the keyword to the tour's \
+                                             labels.toml [keywords]",
+                                        )
+                                        .clicked()
+                                    {
+                                        let class = vec![e.class.name.clone()];
+                                        if let Err(err) = edit.set_keyword_classes(&k.text, class)
+                                        {
+                                            panel.messages.push(err.to_string());
+                                        }
+                                    }
+                                });
+                            }
+                            (_, Some(_)) if !data.table.keyword_synonyms().contains_key(&k.text) => {
+                                ui.label("edited (unsaved)");
+                            }
+                            _ => {
+                                ui.label(mapped_by_text(k));
+                            }
+                        }
                         ui.end_row();
                     }
                 });
@@ -562,6 +596,18 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
     }
     if save {
         save_mapping(panel, &ctx);
+    }
+}
+
+/// How a keyword of the mapping table got its class.
+fn mapped_by_text(k: &crate::keywords::Keyword) -> String {
+    use crate::keywords::MappedBy;
+    match (k.mapped_by, &k.embedding) {
+        (Some(MappedBy::Table), _) => "by table".into(),
+        (Some(MappedBy::Synonym), _) => "by synonym".into(),
+        (Some(MappedBy::Embedding), Some(e)) => format!("by embedding {:.2}", e.score),
+        (Some(MappedBy::Embedding), None) => "by embedding".into(),
+        (None, _) => "-".into(),
     }
 }
 
