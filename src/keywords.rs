@@ -20,7 +20,7 @@ pub const KEYWORDS_FILE_VERSION: u32 = 2;
 
 /// Cosine below which an embedding-mapped keyword stays unmapped (chosen on 40 house-tour
 /// words the label table lacks: tests/embed.rs and README "Keywords").
-pub const DEFAULT_EMBEDDING_THRESHOLD: f32 = 0.55;
+pub const DEFAULT_EMBEDDING_THRESHOLD: f32 = 0.50;
 
 /// `[settings.keywords]` of tour.toml.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -369,11 +369,53 @@ fn third_person_base(w: &str) -> Option<String> {
 /// Words that start the object of a verb (or its particle): after "table seats", "posters
 /// cover", "lamp lights" they make the word a verb.
 const OBJECT_STARTERS: &[&str] = &[
-    "the", "a", "an", "this", "that", "these", "those", "my", "our", "your", "his", "her",
-    "their", "its", "every", "each", "all", "both", "some", "any", "most", "it", "them", "us",
-    "you", "me", "him", "up", "out", "two", "three", "four", "five", "six", "seven", "eight",
-    "nine", "ten", "twelve", "one", "nicely", "perfectly", "beautifully", "right", "straight",
-    "directly", "neatly",
+    "the",
+    "a",
+    "an",
+    "this",
+    "that",
+    "these",
+    "those",
+    "my",
+    "our",
+    "your",
+    "his",
+    "her",
+    "their",
+    "its",
+    "every",
+    "each",
+    "all",
+    "both",
+    "some",
+    "any",
+    "most",
+    "it",
+    "them",
+    "us",
+    "you",
+    "me",
+    "him",
+    "up",
+    "out",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "nine",
+    "ten",
+    "twelve",
+    "one",
+    "nicely",
+    "perfectly",
+    "beautifully",
+    "right",
+    "straight",
+    "directly",
+    "neatly",
 ];
 
 /// Verbs of position: a preposition after them is a place ("stands in the corner").
@@ -386,10 +428,38 @@ const POSITION_VERBS: &[&str] = &[
 
 /// Prepositions that start a place after a verb of position.
 const PLACE_PREPOSITIONS: &[&str] = &[
-    "in", "on", "at", "under", "above", "over", "by", "near", "beside", "behind", "against",
-    "onto", "into", "across", "along", "around", "between", "below", "next", "underneath",
-    "beneath", "atop", "inside", "outside", "off", "from", "through", "toward", "towards",
-    "down", "alongside", "opposite",
+    "in",
+    "on",
+    "at",
+    "under",
+    "above",
+    "over",
+    "by",
+    "near",
+    "beside",
+    "behind",
+    "against",
+    "onto",
+    "into",
+    "across",
+    "along",
+    "around",
+    "between",
+    "below",
+    "next",
+    "underneath",
+    "beneath",
+    "atop",
+    "inside",
+    "outside",
+    "off",
+    "from",
+    "through",
+    "toward",
+    "towards",
+    "down",
+    "alongside",
+    "opposite",
 ];
 
 /// Endings that mark an unknown word as an adjective, adverb or verb form, not a noun.
@@ -513,19 +583,24 @@ impl KeywordExtractor {
         };
         // Synonyms first, then first names, so that a class's own name wins ("screen" is the
         // projection screen, not "screen door").
-        let add = |k: String, classes: (Vec<u32>, MappedBy), phrases: &mut HashMap<String, Entry>| {
-            if k.is_empty() {
-                return;
-            }
-            phrases.insert(k, Entry::Table(classes.0, classes.1));
-        };
+        let add =
+            |k: String, classes: (Vec<u32>, MappedBy), phrases: &mut HashMap<String, Entry>| {
+                if k.is_empty() {
+                    return;
+                }
+                phrases.insert(k, Entry::Table(classes.0, classes.1));
+            };
         for c in table.ade20k().iter().rev() {
             for n in c.names.iter().skip(1) {
                 add(key(n), (vec![c.index], MappedBy::Table), &mut phrases);
             }
         }
         for c in table.ade20k().iter().rev() {
-            add(key(c.name()), (vec![c.index], MappedBy::Table), &mut phrases);
+            add(
+                key(c.name()),
+                (vec![c.index], MappedBy::Table),
+                &mut phrases,
+            );
         }
         for (word, classes) in table.keyword_synonyms() {
             let idx: Vec<u32> = classes
@@ -722,8 +797,12 @@ impl KeywordExtractor {
                     kind,
                     SegmentKind::Table(..) | SegmentKind::Noun | SegmentKind::Guess
                 )
-                && self.is_verb_after_noun(out.last(), prev_word.as_deref(), text, tokens.get(i + 1))
-            {
+                && self.is_verb_after_noun(
+                    out.last(),
+                    prev_word.as_deref(),
+                    text,
+                    tokens.get(i + 1),
+                ) {
                 SegmentKind::Other
             } else {
                 kind
@@ -778,7 +857,11 @@ impl KeywordExtractor {
         } else if prev_plural && lex.verb.contains(word) {
             word.to_string()
         } else if word.ends_with("ing") || word.ends_with("ed") {
-            match verb_bases(word).into_iter().skip(1).find(|b| lex.verb.contains(b)) {
+            match verb_bases(word)
+                .into_iter()
+                .skip(1)
+                .find(|b| lex.verb.contains(b))
+            {
                 Some(b) => b,
                 None => return false,
             }
@@ -911,13 +994,7 @@ impl KeywordExtractor {
             out.push(kw);
         }
         for g in trailing_guesses.into_iter().rev() {
-            out.push(self.keyword(
-                g.lemma.clone(),
-                g.said.clone(),
-                &[],
-                FoundBy::Guess,
-                None,
-            ));
+            out.push(self.keyword(g.lemma.clone(), g.said.clone(), &[], FoundBy::Guess, None));
         }
     }
 }
@@ -1213,7 +1290,10 @@ mod tests {
         let kws = &file.cues[0].keywords;
         let credenza = kws.iter().find(|k| k.text == "credenza").unwrap();
         assert_eq!(credenza.mapped_by, Some(MappedBy::Embedding));
-        assert_eq!(credenza.label.as_ref().map(|l| l.name.as_str()), Some("cabinet"));
+        assert_eq!(
+            credenza.label.as_ref().map(|l| l.name.as_str()),
+            Some("cabinet")
+        );
         let e = credenza.embedding.as_ref().unwrap();
         assert_eq!((e.class.index, e.class.name.as_str()), (100, "buffet"));
         assert_eq!((e.score, e.threshold), (0.7, 0.5));

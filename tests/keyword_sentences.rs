@@ -11,27 +11,79 @@ use tourlabel::keywords::KeywordExtractor;
 use tourlabel::labels::LabelTable;
 
 /// (sentence, final labels, keyword texts)
-type Sentence = (&'static str, &'static [&'static str], &'static [&'static str]);
+type Sentence = (
+    &'static str,
+    &'static [&'static str],
+    &'static [&'static str],
+);
 
 const SENTENCES: &[Sentence] = &[
-    ("The dining table seats eight", &["table"], &["dining table"]),
-    ("A floor lamp stands in the corner", &["lamp"], &["floor lamp"]),
+    (
+        "The dining table seats eight",
+        &["table"],
+        &["dining table"],
+    ),
+    (
+        "A floor lamp stands in the corner",
+        &["lamp"],
+        &["floor lamp"],
+    ),
     ("Posters cover the wall", &["painting"], &["poster", "wall"]),
     ("The lamp lights up the room", &["lamp"], &["lamp"]),
-    ("A rug runs under the table", &["rug", "table"], &["rug", "table"]),
+    (
+        "A rug runs under the table",
+        &["rug", "table"],
+        &["rug", "table"],
+    ),
     ("Shelves line the walls", &["shelf"], &["shelf", "wall"]),
-    ("The TV sits above the fireplace", &["screen"], &["tv", "fireplace"]),
-    ("The chair backs onto the window", &["chair"], &["chair", "window"]),
-    ("The sofa faces the TV", &["chair", "screen"], &["sofa", "tv"]),
+    (
+        "The TV sits above the fireplace",
+        &["screen"],
+        &["tv", "fireplace"],
+    ),
+    (
+        "The chair backs onto the window",
+        &["chair"],
+        &["chair", "window"],
+    ),
+    (
+        "The sofa faces the TV",
+        &["chair", "screen"],
+        &["sofa", "tv"],
+    ),
     ("The bed sleeps two comfortably", &["bed"], &["bed"]),
     ("A mirror hangs over the sink", &[], &["mirror", "sink"]),
     ("The curtains frame the window", &[], &["curtain", "window"]),
-    ("Two armchairs face the fireplace", &["chair"], &["armchair", "fireplace"]),
-    ("The desk lamp sits on the desk", &["lamp", "table"], &["desk lamp", "desk"]),
-    ("Cushions cover the sofa", &["chair", "cloth"], &["cushion", "sofa"]),
-    ("A blanket covers the bed", &["bed", "cloth"], &["blanket", "bed"]),
-    ("The bookcase holds our books", &["shelf"], &["bookcase", "book"]),
-    ("The clock stands on the mantel", &["clock"], &["clock", "mantel"]),
+    (
+        "Two armchairs face the fireplace",
+        &["chair"],
+        &["armchair", "fireplace"],
+    ),
+    (
+        "The desk lamp sits on the desk",
+        &["lamp", "table"],
+        &["desk lamp", "desk"],
+    ),
+    (
+        "Cushions cover the sofa",
+        &["chair", "cloth"],
+        &["cushion", "sofa"],
+    ),
+    (
+        "A blanket covers the bed",
+        &["bed", "cloth"],
+        &["blanket", "bed"],
+    ),
+    (
+        "The bookcase holds our books",
+        &["shelf"],
+        &["bookcase", "book"],
+    ),
+    (
+        "The clock stands on the mantel",
+        &["clock"],
+        &["clock", "mantel"],
+    ),
     ("Paintings line the hallway", &["painting"], &["painting"]),
     (
         "The pendant lights over the island are new",
@@ -43,17 +95,41 @@ const SENTENCES: &[Sentence] = &[
         &["bed", "lamp"],
         &["wall light", "bed"],
     ),
-    ("The coffee table stands on a rug", &["rug", "table"], &["coffee table", "rug"]),
-    ("The monitor stands on my desk", &["screen", "table"], &["monitor", "desk"]),
-    ("The TV stand holds the speakers", &["cabinet"], &["tv stand", "speaker"]),
-    ("The bed frame rests against the wall", &["bed"], &["bed frame", "wall"]),
-    ("A painting hangs above the sofa", &["chair", "painting"], &["painting", "sofa"]),
+    (
+        "The coffee table stands on a rug",
+        &["rug", "table"],
+        &["coffee table", "rug"],
+    ),
+    (
+        "The monitor stands on my desk",
+        &["screen", "table"],
+        &["monitor", "desk"],
+    ),
+    (
+        "The TV stand holds the speakers",
+        &["cabinet"],
+        &["tv stand", "speaker"],
+    ),
+    (
+        "The bed frame rests against the wall",
+        &["bed"],
+        &["bed frame", "wall"],
+    ),
+    (
+        "A painting hangs above the sofa",
+        &["chair", "painting"],
+        &["painting", "sofa"],
+    ),
     (
         "The chest of drawers sits by the door",
         &["cabinet"],
         &["chest of drawer", "door"],
     ),
-    ("The wardrobe takes up the whole wall", &["cabinet"], &["wardrobe", "wall"]),
+    (
+        "The wardrobe takes up the whole wall",
+        &["cabinet"],
+        &["wardrobe", "wall"],
+    ),
     (
         "The ottoman doubles as a coffee table",
         &["chair", "table"],
@@ -65,19 +141,43 @@ const SENTENCES: &[Sentence] = &[
         &["nightstand", "lamp", "alarm clock"],
     ),
     ("The rug ties the room together", &["rug"], &["rug"]),
-    ("The sofa seats five people", &["chair"], &["sofa", "person"]),
-    ("The cushions match the curtains", &["cloth"], &["cushion", "curtain"]),
-    ("The screen folds away into the wall", &["screen"], &["screen", "wall"]),
+    (
+        "The sofa seats five people",
+        &["chair"],
+        &["sofa", "person"],
+    ),
+    (
+        "The cushions match the curtains",
+        &["cloth"],
+        &["cushion", "curtain"],
+    ),
+    (
+        "The screen folds away into the wall",
+        &["screen"],
+        &["screen", "wall"],
+    ),
     ("Our desk faces the window", &["table"], &["desk", "window"]),
-    ("The floor lamp lights the reading corner", &["lamp"], &["floor lamp"]),
+    (
+        "The floor lamp lights the reading corner",
+        &["lamp"],
+        &["floor lamp"],
+    ),
     ("A runner runs down the hallway", &["rug"], &["runner"]),
-    ("Towels hang by the bathtub", &["cloth"], &["towel", "bathtub"]),
+    (
+        "Towels hang by the bathtub",
+        &["cloth"],
+        &["towel", "bathtub"],
+    ),
     (
         "The chandelier hangs over the dining table",
         &["lamp", "table"],
         &["chandelier", "dining table"],
     ),
-    ("Pillows line the headboard", &["bed", "cloth"], &["pillow", "headboard"]),
+    (
+        "Pillows line the headboard",
+        &["bed", "cloth"],
+        &["pillow", "headboard"],
+    ),
     (
         "The bench sits at the foot of the bed",
         &["bed", "chair"],
@@ -98,7 +198,11 @@ const SENTENCES: &[Sentence] = &[
         &["screen", "table"],
         &["computer", "desk"],
     ),
-    ("The sconce lights the stairs", &["lamp"], &["sconce", "stair"]),
+    (
+        "The sconce lights the stairs",
+        &["lamp"],
+        &["sconce", "stair"],
+    ),
     ("The bed faces the window", &["bed"], &["bed", "window"]),
     (
         "A clock sits on the shelf above the desk",
@@ -110,45 +214,109 @@ const SENTENCES: &[Sentence] = &[
         &["chair", "cloth"],
         &["throw pillow", "couch"],
     ),
-    ("The dresser stands against the wall", &["cabinet"], &["dresser", "wall"]),
+    (
+        "The dresser stands against the wall",
+        &["cabinet"],
+        &["dresser", "wall"],
+    ),
     (
         "The poster above the desk covers a crack",
         &["painting", "table"],
         &["poster", "desk", "crack"],
     ),
-    ("The kitchen table seats six", &["table"], &["kitchen table"]),
-    ("The lamps light the living room nicely", &["lamp"], &["lamp"]),
-    ("A big rug covers most of the floor", &["rug"], &["rug", "floor"]),
+    (
+        "The kitchen table seats six",
+        &["table"],
+        &["kitchen table"],
+    ),
+    (
+        "The lamps light the living room nicely",
+        &["lamp"],
+        &["lamp"],
+    ),
+    (
+        "A big rug covers most of the floor",
+        &["rug"],
+        &["rug", "floor"],
+    ),
     ("The blinds cover the windows", &[], &["blind", "window"]),
-    ("The pillows stack up on the bed", &["bed", "cloth"], &["pillow", "bed"]),
-    ("The cabinet houses the TV", &["cabinet", "screen"], &["cabinet", "tv"]),
+    (
+        "The pillows stack up on the bed",
+        &["bed", "cloth"],
+        &["pillow", "bed"],
+    ),
+    (
+        "The cabinet houses the TV",
+        &["cabinet", "screen"],
+        &["cabinet", "tv"],
+    ),
     (
         "The armchair by the window is my favourite spot",
         &["chair"],
         &["armchair", "window"],
     ),
-    ("The mattress sits on a low platform", &["bed"], &["mattress", "platform"]),
-    ("The desk chair rolls over the rug", &["chair", "rug"], &["desk chair", "rug"]),
+    (
+        "The mattress sits on a low platform",
+        &["bed"],
+        &["mattress", "platform"],
+    ),
+    (
+        "The desk chair rolls over the rug",
+        &["chair", "rug"],
+        &["desk chair", "rug"],
+    ),
     (
         "The shelf above the bed holds plants",
         &["bed", "shelf"],
         &["shelf", "bed", "plant"],
     ),
-    ("The table lamp sits beside the bed", &["bed", "lamp"], &["table lamp", "bed"]),
+    (
+        "The table lamp sits beside the bed",
+        &["bed", "lamp"],
+        &["table lamp", "bed"],
+    ),
     (
         "The sofa backs onto the kitchen island",
         &["chair", "table"],
         &["sofa", "kitchen island"],
     ),
-    ("Curtains run along the whole wall", &[], &["curtain", "wall"]),
-    ("The desk tucks into the alcove", &["table"], &["desk", "alcove"]),
+    (
+        "Curtains run along the whole wall",
+        &[],
+        &["curtain", "wall"],
+    ),
+    (
+        "The desk tucks into the alcove",
+        &["table"],
+        &["desk", "alcove"],
+    ),
     ("The bunk beds sleep four kids", &["bed"], &["bed"]),
-    ("A wall clock hangs in the kitchen", &["clock"], &["wall clock"]),
+    (
+        "A wall clock hangs in the kitchen",
+        &["clock"],
+        &["wall clock"],
+    ),
     ("The TV mounts on the wall", &["screen"], &["tv", "wall"]),
-    ("The pool table takes up the basement", &["table"], &["pool table"]),
-    ("The bedspread matches the pillows", &["cloth"], &["bedspread", "pillow"]),
-    ("The kids' toys fill the bookshelf", &["shelf"], &["toy", "bookshelf"]),
-    ("Bar stools line the counter", &["chair"], &["bar stool", "counter"]),
+    (
+        "The pool table takes up the basement",
+        &["table"],
+        &["pool table"],
+    ),
+    (
+        "The bedspread matches the pillows",
+        &["cloth"],
+        &["bedspread", "pillow"],
+    ),
+    (
+        "The kids' toys fill the bookshelf",
+        &["shelf"],
+        &["toy", "bookshelf"],
+    ),
+    (
+        "Bar stools line the counter",
+        &["chair"],
+        &["bar stool", "counter"],
+    ),
     // The noun reading stays where no verb follows.
     ("The duvet cover is linen", &["cloth"], &["duvet cover"]),
     ("The seat cushions are new", &["cloth"], &["seat cushion"]),
@@ -162,8 +330,16 @@ fn precision_recall(pairs: &[(BTreeSet<String>, BTreeSet<String>)]) -> (f64, f64
         predicted += got.len();
         expected += want.len();
     }
-    let p = if predicted == 0 { 1.0 } else { tp as f64 / predicted as f64 };
-    let r = if expected == 0 { 1.0 } else { tp as f64 / expected as f64 };
+    let p = if predicted == 0 {
+        1.0
+    } else {
+        tp as f64 / predicted as f64
+    };
+    let r = if expected == 0 {
+        1.0
+    } else {
+        tp as f64 / expected as f64
+    };
     (p, r)
 }
 
@@ -218,8 +394,12 @@ fn the_three_sentences_of_the_issue() {
     assert_eq!(texts("a floor lamp stands in the corner"), ["floor lamp"]);
     let k = ex.extract("posters cover the wall");
     assert!(
-        k.iter().all(|k| k.label.as_ref().is_none_or(|l| l.name != "cloth")),
+        k.iter()
+            .all(|k| k.label.as_ref().is_none_or(|l| l.name != "cloth")),
         "{k:?}"
     );
-    assert_eq!(k[0].label.as_ref().map(|l| l.name.as_str()), Some("painting"));
+    assert_eq!(
+        k[0].label.as_ref().map(|l| l.name.as_str()),
+        Some("painting")
+    );
 }

@@ -66,8 +66,8 @@ pub fn sha256_file(path: &Path) -> Result<String, EmbedError> {
 
 /// Whether `dir` holds every file, with the pinned size and sha256s.
 pub fn is_installed(dir: &Path) -> bool {
-    let size_ok = std::fs::metadata(dir.join("model.safetensors"))
-        .is_ok_and(|m| m.len() == MODEL_SIZE);
+    let size_ok =
+        std::fs::metadata(dir.join("model.safetensors")).is_ok_and(|m| m.len() == MODEL_SIZE);
     size_ok
         && FILES.iter().all(|(name, _, sha)| {
             let p = dir.join(name);

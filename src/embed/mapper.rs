@@ -1,7 +1,7 @@
-//! Open vocabulary: a keyword the label table does not know ("credenza", "hutch") goes to the
-//! ADE20K class whose names (all of them, joined) have the closest MiniLM embedding, when the
-//! cosine reaches a threshold. Class embeddings are computed once per table and kept in memory
-//! and in a cache file beside the model.
+//! Open vocabulary: a keyword the label table does not know ("torchiere", "coverlet") goes to
+//! the indoor ADE20K class with the closest MiniLM embedding of one of its WordNet names, when
+//! the cosine reaches a threshold. Name embeddings are computed once per table and kept in
+//! memory and in a cache file beside the model.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -20,17 +20,72 @@ pub const DEFAULT_THRESHOLD: f32 = crate::keywords::DEFAULT_EMBEDDING_THRESHOLD;
 #[derive(Debug)]
 pub struct ClassMapper {
     model: MiniLm,
-    /// (ADE20K index, unit embedding of its joined names)
-    classes: Vec<(u32, Vec<f32>)>,
+    /// (ADE20K index, unit embedding of each of its names)
+    classes: Vec<(u32, Vec<Vec<f32>>)>,
     threshold: f32,
     memo: Mutex<HashMap<String, ClassMatch>>,
 }
 
-/// The text embedded for an ADE20K class: its WordNet names joined ("chest of drawers, chest,
-/// bureau, dresser").
-pub fn class_text(names: &[String]) -> String {
-    names.join(", ")
-}
+/// ADE20K classes (first names) a house-tour keyword never means: outdoor scenery and
+/// vehicles. Left out of the candidates, they would catch rare words by their word pieces
+/// ("rocker" -> rock, "skylight" -> sky, "watercolour" -> water).
+pub const OUTDOOR_CLASSES: &[&str] = &[
+    "building",
+    "sky",
+    "tree",
+    "road",
+    "grass",
+    "sidewalk",
+    "earth",
+    "mountain",
+    "car",
+    "water",
+    "sea",
+    "field",
+    "fence",
+    "rock",
+    "sand",
+    "skyscraper",
+    "grandstand",
+    "path",
+    "runway",
+    "river",
+    "bridge",
+    "hill",
+    "palm",
+    "boat",
+    "hovel",
+    "bus",
+    "truck",
+    "tower",
+    "awning",
+    "streetlight",
+    "booth",
+    "airplane",
+    "dirt track",
+    "pole",
+    "land",
+    "escalator",
+    "stage",
+    "van",
+    "ship",
+    "fountain",
+    "conveyer belt",
+    "canopy",
+    "swimming pool",
+    "waterfall",
+    "tent",
+    "minibike",
+    "lake",
+    "traffic light",
+    "pier",
+    "house",
+    "signboard",
+    "trade name",
+    "tank",
+    "barrel",
+    "arcade machine",
+];
 
 impl ClassMapper {
     /// Embed every ADE20K class of `table` (or read them from the cache beside the model).
@@ -38,20 +93,28 @@ impl ClassMapper {
         let texts: Vec<(u32, String)> = table
             .ade20k()
             .iter()
-            .map(|c| (c.index, class_text(&c.names)))
+            .filter(|c| !OUTDOOR_CLASSES.contains(&c.name()))
+            .flat_map(|c| c.names.iter().map(|n| (c.index, n.clone())))
             .collect();
         let cache = cache_file(&model, &texts);
-        let classes = match read_cache(&cache, texts.len()) {
-            Some(vectors) => texts.iter().map(|t| t.0).zip(vectors).collect(),
+        let vectors = match read_cache(&cache, texts.len()) {
+            Some(v) => v,
             None => {
-                let mut classes = Vec::with_capacity(texts.len());
-                for (index, text) in &texts {
-                    classes.push((*index, model.embed(text)?));
+                let mut v = Vec::with_capacity(texts.len());
+                for (_, text) in &texts {
+                    v.push(model.embed(text)?);
                 }
-                write_cache(&cache, &classes);
-                classes
+                write_cache(&cache, &v);
+                v
             }
         };
+        let mut classes: Vec<(u32, Vec<Vec<f32>>)> = Vec::new();
+        for ((index, _), v) in texts.iter().zip(vectors) {
+            match classes.last_mut() {
+                Some((i, names)) if i == index => names.push(v),
+                _ => classes.push((*index, vec![v])),
+            }
+        }
         Ok(ClassMapper {
             model,
             classes,
@@ -74,8 +137,17 @@ impl ClassMapper {
         let (index, score) = self
             .classes
             .iter()
-            .map(|(i, c)| (*i, cosine(&e, c)))
-            .fold((0, f32::NEG_INFINITY), |best, x| if x.1 > best.1 { x } else { best });
+            .map(|(i, names)| {
+                let s = names
+                    .iter()
+                    .map(|n| cosine(&e, n))
+                    .fold(f32::NEG_INFINITY, f32::max);
+                (*i, s)
+            })
+            .fold(
+                (0, f32::NEG_INFINITY),
+                |best, x| if x.1 > best.1 { x } else { best },
+            );
         let m = ClassMatch { index, score };
         if let Ok(mut memo) = self.memo.lock() {
             memo.insert(text.to_string(), m);
@@ -103,7 +175,7 @@ impl OpenVocabulary for ClassMapper {
     }
 }
 
-/// `<model dir>/classes-<sha256 of the model size and the class texts>.f32`.
+/// `<model dir>/classes-<sha256 of the model size and the class names>.f32`.
 fn cache_file(model: &MiniLm, texts: &[(u32, String)]) -> PathBuf {
     let mut sha = Sha256::new();
     let size = std::fs::metadata(model.dir().join(super::MODEL_FILE)).map_or(0, |m| m.len());
@@ -134,12 +206,15 @@ fn read_cache(path: &std::path::Path, count: usize) -> Option<Vec<Vec<f32>>> {
 }
 
 /// Best effort: a cache that cannot be written is only slower next time.
-fn write_cache(path: &std::path::Path, classes: &[(u32, Vec<f32>)]) {
-    let bytes: Vec<u8> = classes
+fn write_cache(path: &std::path::Path, vectors: &[Vec<f32>]) {
+    let bytes: Vec<u8> = vectors
         .iter()
-        .flat_map(|(_, v)| v.iter().flat_map(|x| x.to_le_bytes()))
+        .flat_map(|v| v.iter().flat_map(|x| x.to_le_bytes()))
         .collect();
     if let Err(e) = crate::io::atomic::write_bytes_atomic(path, &bytes) {
-        log::warn!("cannot write the class embedding cache {}: {e}", path.display());
+        log::warn!(
+            "cannot write the class embedding cache {}: {e}",
+            path.display()
+        );
     }
 }

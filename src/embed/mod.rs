@@ -16,7 +16,9 @@ pub use tokenizer::WordPiece;
 /// Errors of loading and running the embedding model.
 #[derive(Debug, thiserror::Error)]
 pub enum EmbedError {
-    #[error("the MiniLM model is not installed in {dir} ({file} missing): run `tourlabel setup minilm`")]
+    #[error(
+        "the MiniLM model is not installed in {dir} ({file} missing): run `tourlabel setup minilm`"
+    )]
     NotInstalled { dir: PathBuf, file: &'static str },
     #[error("neither XDG_CACHE_HOME nor HOME is set: cannot place the model cache")]
     NoCacheDir,

@@ -65,8 +65,8 @@ impl SafeTensors {
             if name == "__metadata__" {
                 continue;
             }
-            let info: TensorInfo = serde_json::from_value(value)
-                .map_err(|e| bad(format!("tensor {name}: {e}")))?;
+            let info: TensorInfo =
+                serde_json::from_value(value).map_err(|e| bad(format!("tensor {name}: {e}")))?;
             if info.dtype != "F32" {
                 continue;
             }
@@ -206,7 +206,11 @@ impl Encoder {
             .map(|(shape, _)| shape.first().copied().unwrap_or(0))
             .unwrap_or(0);
         let word = st.matrix("embeddings.word_embeddings.weight", vocab, HIDDEN)?;
-        let position = st.matrix("embeddings.position_embeddings.weight", max_positions, HIDDEN)?;
+        let position = st.matrix(
+            "embeddings.position_embeddings.weight",
+            max_positions,
+            HIDDEN,
+        )?;
         let token_type = st.matrix("embeddings.token_type_embeddings.weight", 2, HIDDEN)?;
         let embedding_norm = st.layer_norm("embeddings.LayerNorm")?;
         let mut layers = Vec::with_capacity(LAYERS);
@@ -218,7 +222,11 @@ impl Encoder {
                 value: st.linear(&format!("{p}.attention.self.value"), HIDDEN, HIDDEN)?,
                 attention_out: st.linear(&format!("{p}.attention.output.dense"), HIDDEN, HIDDEN)?,
                 attention_norm: st.layer_norm(&format!("{p}.attention.output.LayerNorm"))?,
-                intermediate: st.linear(&format!("{p}.intermediate.dense"), HIDDEN, INTERMEDIATE)?,
+                intermediate: st.linear(
+                    &format!("{p}.intermediate.dense"),
+                    HIDDEN,
+                    INTERMEDIATE,
+                )?,
                 output: st.linear(&format!("{p}.output.dense"), INTERMEDIATE, HIDDEN)?,
                 output_norm: st.layer_norm(&format!("{p}.output.LayerNorm"))?,
             });
@@ -319,7 +327,8 @@ fn erf(x: f64) -> f64 {
     let t = 1.0 / (1.0 + 0.327_591_1 * x);
     let poly = t
         * (0.254_829_592
-            + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     sign * (1.0 - poly * (-x * x).exp())
 }
 
@@ -358,7 +367,10 @@ mod tests {
         let err = SafeTensors::parse(&bytes[..bytes.len() - 1], Path::new("m.safetensors"))
             .unwrap_err()
             .to_string();
-        assert!(err.contains("m.safetensors") && err.contains("tensor a"), "{err}");
+        assert!(
+            err.contains("m.safetensors") && err.contains("tensor a"),
+            "{err}"
+        );
         let err = SafeTensors::parse(&bytes[..4], Path::new("m.safetensors")).unwrap_err();
         assert!(err.to_string().contains("8-byte"), "{err}");
     }

@@ -573,14 +573,15 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                                         .clicked()
                                     {
                                         let class = vec![e.class.name.clone()];
-                                        if let Err(err) = edit.set_keyword_classes(&k.text, class)
-                                        {
+                                        if let Err(err) = edit.set_keyword_classes(&k.text, class) {
                                             panel.messages.push(err.to_string());
                                         }
                                     }
                                 });
                             }
-                            (_, Some(_)) if !data.table.keyword_synonyms().contains_key(&k.text) => {
+                            (_, Some(_))
+                                if !data.table.keyword_synonyms().contains_key(&k.text) =>
+                            {
                                 ui.label("edited (unsaved)");
                             }
                             _ => {
