@@ -295,3 +295,76 @@ fn threshold_on_house_tour_words_the_table_lacks() {
     );
     assert!(precision >= 0.65, "mapping precision {precision:.3}");
 }
+
+#[test]
+fn the_keywords_step_maps_unknown_words_unless_switched_off() {
+    use tourlabel::keywords::{EmbeddingUse, MappedBy};
+    use tourlabel::progress::Progress;
+    use tourlabel::tour::{StepOutcome, Tour};
+    model(); // fails with the setup command when the model is missing
+    let fx = common::tour::video_fixture();
+    let tmp = tempfile::tempdir().unwrap();
+    let srt = tmp.path().join("tour.srt");
+    std::fs::write(
+        &srt,
+        "1\n00:00:00,500 --> 00:00:03,000\nA coverlet on the bed and a torchiere by the zorblet\n",
+    )
+    .unwrap();
+    let dir = tmp.path().join("t");
+    let tour = Tour::create(&fx.images, &dir).unwrap();
+    let p = Progress::new();
+    tour.run_frames(&p).unwrap();
+    tour.run_subtitles(Some(&srt), &p).unwrap();
+    let (_, kw) = tour.run_keywords(&p).unwrap();
+    assert_eq!(
+        kw.embedding,
+        EmbeddingUse::Used {
+            threshold: DEFAULT_THRESHOLD
+        }
+    );
+    let find = |kw: &tourlabel::keywords::KeywordsFile, text: &str| {
+        kw.vocabulary
+            .keywords
+            .iter()
+            .map(|e| e.keyword.clone())
+            .find(|k| k.text == text)
+            .unwrap_or_else(|| panic!("no keyword {text}: {kw:?}"))
+    };
+    let coverlet = find(&kw, "coverlet");
+    assert_eq!(coverlet.mapped_by, Some(MappedBy::Embedding));
+    assert_eq!(
+        coverlet.label.as_ref().map(|l| l.name.as_str()),
+        Some("cloth")
+    );
+    let e = coverlet.embedding.as_ref().unwrap();
+    assert_eq!(e.class.name, "blanket");
+    assert!(e.score >= DEFAULT_THRESHOLD);
+    assert_eq!(
+        find(&kw, "torchiere").label.map(|l| l.name),
+        Some("lamp".to_string())
+    );
+    assert_eq!(find(&kw, "bed").mapped_by, Some(MappedBy::Table));
+    let zorblet = find(&kw, "zorblet");
+    assert!(zorblet.label.is_none() && zorblet.embedding.is_none());
+    assert_eq!(kw.vocabulary.unmapped, ["zorblet"]);
+    assert_eq!(
+        tour.load_keywords().unwrap(),
+        kw,
+        "keywords.json round trip"
+    );
+
+    // `[settings.keywords] embedding = false` switches it off (and re-runs the step).
+    let mut off = Tour::open(&dir).unwrap();
+    off.config.settings.keywords.embedding = false;
+    off.save().unwrap();
+    let off = Tour::open(&dir).unwrap();
+    let (outcome, kw) = off.run_keywords(&p).unwrap();
+    assert_eq!(outcome, StepOutcome::Ran);
+    assert_eq!(kw.embedding, EmbeddingUse::Disabled);
+    assert!(find(&kw, "coverlet").label.is_none());
+    let toml = std::fs::read_to_string(dir.join("tour.toml")).unwrap();
+    assert!(
+        toml.contains("[settings.keywords]") && toml.contains("embedding = false"),
+        "{toml}"
+    );
+}

@@ -133,3 +133,42 @@ pub fn format_tables(file: &KeywordsFile) -> String {
     );
     s
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::keywords::{Vocabulary, VocabularyEntry};
+
+    #[test]
+    fn the_step_says_how_to_map_unknown_words() {
+        let table = crate::labels::LabelTable::builtin();
+        let ex = crate::keywords::KeywordExtractor::new(&table);
+        let keywords = ex
+            .extract("a zorblet and a frobnitz by the bed")
+            .into_iter()
+            .map(|keyword| VocabularyEntry {
+                keyword,
+                cue_count: 1,
+            })
+            .collect();
+        let mut file = KeywordsFile {
+            version: crate::keywords::KEYWORDS_FILE_VERSION,
+            cue_window_s: 2.0,
+            cues: vec![],
+            frames: vec![],
+            vocabulary: Vocabulary {
+                keywords,
+                labels: vec![],
+                unmapped: vec![],
+            },
+            embedding: EmbeddingUse::NotInstalled,
+        };
+        assert_eq!(
+            embedding_note(&file).unwrap(),
+            "2 keywords unmapped; `tourlabel setup minilm` maps unknown words"
+        );
+        file.embedding = EmbeddingUse::Disabled;
+        assert_eq!(embedding_note(&file), None);
+    }
+}
