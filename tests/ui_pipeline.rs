@@ -162,6 +162,54 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     assert!(h.query_all_by_label("plant -> painting").count() >= 1);
     assert_eq!(h.query_all_by_label("plant (unmapped)").count(), 0);
 
+    // A keyword mapped by embedding shows its score; Accept stages a [keywords] synonym.
+    {
+        use tourlabel::keywords::{
+            AdeRef, EmbeddingMatch, FoundBy, LabelRef, MappedBy, VocabularyEntry,
+        };
+        let data = h.state_mut().pipeline.data.as_mut().unwrap();
+        let kw = data.keywords.as_mut().unwrap();
+        let mut k = kw.vocabulary.keywords[0].keyword.clone();
+        let blanket = AdeRef {
+            index: 132,
+            name: "blanket".into(),
+        };
+        k.text = "coverlet".into();
+        k.said = "coverlet".into();
+        k.found_by = FoundBy::Guess;
+        k.ade20k = vec![blanket.clone()];
+        k.label = Some(LabelRef {
+            id: 8,
+            name: "cloth".into(),
+        });
+        k.mapped_by = Some(MappedBy::Embedding);
+        k.embedding = Some(EmbeddingMatch {
+            class: blanket,
+            score: 0.705,
+            threshold: 0.5,
+        });
+        kw.vocabulary.keywords.push(VocabularyEntry {
+            keyword: k,
+            cue_count: 1,
+        });
+    }
+    h.state_mut().pipeline.tour_tab.table_edit = None;
+    h.run_steps(2);
+    h.get_by_label("by embedding 0.70");
+    h.get_by_label("Accept").scroll_to_me();
+    h.run_steps(3);
+    h.get_by_label("Accept").click();
+    h.run_steps(3);
+    let staged = h.state().pipeline.tour_tab.table_edit.clone().unwrap();
+    assert_eq!(
+        staged.keyword_synonyms().get("coverlet"),
+        Some(&vec!["blanket".to_string()])
+    );
+    h.get_by_label("edited (unsaved)");
+    assert!(h.query_all_by_label_contains("by table").count() >= 1);
+    h.state_mut().pipeline.tour_tab.table_edit = None;
+    h.run_steps(1);
+
     // Segmentation: import masks made here, with known pixel counts per label
     let masks_in = tmp.path().join("masks-in");
     std::fs::create_dir_all(&masks_in).unwrap();
