@@ -124,13 +124,12 @@ def main():
         pred = tour / "results" / "csail-bp" / "csail-bp.ply"
         summary = json.loads((tour / "results" / "csail-bp" / "summary.json").read_text())
         counted = score(binary, pred, [])
-        scannet = score(binary, pred, ["--rule", "scannet"])
         labelled = sum(n for k, n in summary["label_counts"].items() if k != "unlabeled")
         rows.append({
             "setting": name,
             "flags": " ".join(flags),
             "miou_background": counted.get("miou"),
-            "miou_scannet": scannet.get("miou"),
+            "miou_scannet": counted.get("miou_scannet"),
             "accuracy": counted.get("accuracy"),
             "classes": {c["name"]: c.get("iou") for c in counted["classes"]},
             "labelled_share": labelled / max(summary["points"], 1),

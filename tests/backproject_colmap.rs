@@ -220,16 +220,19 @@ fn run_segments_missing_masks_itself_given_a_model() {
         tourlabel::io::ply::read_ply_path(&tour.join("results/csail-bp/csail-bp.ply")).unwrap();
     let rec = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
     let maps = load_label_maps(&rec, &masks).unwrap();
-    let bp = backproject(
+    let probs = tourlabel::backproject::load_probability_maps(&rec, &masks).unwrap();
+    assert_eq!(probs.len(), 12, "the closed-set model wrote a probability map per frame");
+    let bp = tourlabel::backproject::backproject_with(
         &rec,
         &maps,
+        Some(&probs),
         &SubtitleFilter::None,
         &BackprojectSettings::default(),
     );
     assert_eq!(
         ply.labels.as_deref(),
         Some(&bp.labels[..]),
-        "labels of the masks run made"
+        "labels of the masks run made, by the default vote"
     );
     // A second run reuses the masks (no model needed any more).
     let again = run(&[]);

@@ -45,7 +45,9 @@ fn backprojection_in_a_tour_with_its_own_model() {
     let options = RunOptions {
         segmenters: Default::default(),
         filter: FilterMode::None,
-        backproject: Default::default(),
+        // The paper's argmax votes: oracle masks give the ground truth exactly (the default
+        // smoothing would move edge points).
+        backproject: tourlabel::backproject::BackprojectSettings::paper(),
         classifier: Default::default(),
         colmap: Default::default(),
     };

@@ -143,7 +143,13 @@ impl MaskImporter {
                                     self.table.max_id()
                                 )));
                             }
-                            id as LabelId
+                            // A mask is a prediction: background (known non-object) is
+                            // ground truth only, so it reads as unlabeled here.
+                            if Some(id as LabelId) == self.table.background() {
+                                UNLABELED
+                            } else {
+                                id as LabelId
+                            }
                         }
                     };
                     source.push(id);
@@ -160,6 +166,7 @@ impl MaskImporter {
                 for p in rgb.pixels() {
                     let (best, dist) = labels
                         .iter()
+                        .filter(|l| !l.background)
                         .map(|l| {
                             let d: u32 = (0..3)
                                 .map(|k| (p.0[k] as i32 - l.color[k] as i32).unsigned_abs())

@@ -329,7 +329,7 @@ pub fn probability_planes(table: &crate::labels::LabelTable) -> usize {
     table
         .labels()
         .iter()
-        .filter(|l| l.name != "background")
+        .filter(|l| Some(l.id) != table.background())
         .map(|l| l.id as usize + 1)
         .max()
         .unwrap_or(1)
