@@ -363,8 +363,13 @@ impl LayerLabels {
         let n = self.edit(name, table, |h, l| {
             h.paint(l, indices, label, options, name)
         })?;
-        if n > 0 && !options.continue_stroke {
-            self.unsaved_ops += 1;
+        if n > 0 {
+            if options.continue_stroke {
+                // Counted once, when the stroke ends.
+                self.stroke_changed = true;
+            } else {
+                self.unsaved_ops += 1;
+            }
         }
         Ok(n)
     }
@@ -692,5 +697,25 @@ mod tests {
         assert_eq!(again.layers.ground_truth()[1..3], [3, 3]);
         assert!(sidecar.exists(), "recovered labels are saved at once");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_brush_stroke_counts_as_one_unsaved_edit() {
+        let t = table();
+        let mut l = LayerLabels::new(10, None, None, SaveTarget::default(), &t).unwrap();
+        let brush = PaintOptions {
+            protect_labelled: false,
+            continue_stroke: true,
+        };
+        // Every dab of a brush stroke continues it (as the view sends them).
+        for dab in [[0u32, 1], [1, 2], [3, 4]] {
+            l.paint(&dab, 2, brush, "brush", &t).unwrap();
+        }
+        l.end_stroke();
+        assert_eq!(l.unsaved_ops, 1, "a brush-only stroke is one unsaved edit");
+        // A stroke that changes nothing is not an edit.
+        l.paint(&[0, 1], 2, brush, "brush", &t).unwrap();
+        l.end_stroke();
+        assert_eq!(l.unsaved_ops, 1);
     }
 }
