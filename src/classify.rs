@@ -10,8 +10,9 @@ use crate::labels::{LabelId, LabelTable, UNLABELED};
 #[serde(rename_all = "kebab-case", tag = "kind")]
 pub enum ColorClassifier {
     /// The paper: highest cosine similarity between the point's RGB and the 12 label colours
-    /// (11 labels + black for unlabeled). Black (a zero vector) has no direction: it wins only
-    /// for a pure black point; ties go to the smallest label id.
+    /// (11 labels + black for unlabeled). Black and near-black points (every channel at most
+    /// [`crate::eval::color::NEAR_BLACK_MAX_CHANNEL`]) have no reliable hue and are unlabeled;
+    /// ties go to the smallest label id. The default, as in the CLI and GUI.
     Cosine,
     /// Nearest (CIE76 distance in CIELAB, D65) to each label's *expected overlay colour*, i.e.
     /// the label colour blended at `alpha` over mid grey (the mean of an unknown background).
@@ -21,15 +22,21 @@ pub enum ColorClassifier {
 }
 
 impl Default for ColorClassifier {
+    /// The paper's cosine classifier (the CLI's and GUI's default).
     fn default() -> Self {
+        ColorClassifier::Cosine
+    }
+}
+
+impl ColorClassifier {
+    /// The CIELAB classifier with its tested settings (overlay alpha 0.5, chroma threshold 12).
+    pub fn lab() -> Self {
         ColorClassifier::Lab {
             alpha: 0.5,
             min_chroma: 12.0,
         }
     }
-}
 
-impl ColorClassifier {
     /// "cosine" or "lab".
     pub fn name(&self) -> &'static str {
         match self {
@@ -39,38 +46,11 @@ impl ColorClassifier {
     }
 }
 
-/// The paper's classifier: the label whose colour has the highest cosine similarity with `rgb`.
-/// A zero-vector label colour (black) scores 1 for a black point and 0 otherwise. Only unlabeled
-/// and the object labels compete: the background label is never an output.
+/// The paper's classifier: the label whose colour has the highest cosine similarity with `rgb`;
+/// black and near-black colours are unlabeled. One implementation,
+/// [`crate::eval::color::CosineClassifier`], shared with the evaluation.
 pub fn classify_cosine(rgb: [u8; 3], table: &LabelTable) -> LabelId {
-    let p = rgb.map(f64::from);
-    let pn = norm(p);
-    let mut best = (UNLABELED, f64::NEG_INFINITY);
-    let candidates = table
-        .label(UNLABELED)
-        .into_iter()
-        .chain(table.scored_labels());
-    for label in candidates {
-        let c = label.color.map(f64::from);
-        let cn = norm(c);
-        let sim = if cn == 0.0 || pn == 0.0 {
-            if cn == 0.0 && pn == 0.0 {
-                1.0
-            } else {
-                0.0
-            }
-        } else {
-            (p[0] * c[0] + p[1] * c[1] + p[2] * c[2]) / (pn * cn)
-        };
-        if sim > best.1 {
-            best = (label.id, sim);
-        }
-    }
-    best.0
-}
-
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    crate::eval::color::classify_cosine(rgb, table)
 }
 
 /// sRGB (8 bit) -> CIELAB (D65 white).
@@ -105,7 +85,7 @@ const FEASIBLE_TOLERANCE: f64 = 12.0;
 #[derive(Debug, Clone)]
 pub struct PreparedClassifier {
     kind: ColorClassifier,
-    table: LabelTable,
+    cosine: crate::eval::color::CosineClassifier,
     /// (label id, label colour, expected overlay colour in Lab) of the object labels (not
     /// unlabeled, not background: colours never classify to background).
     lab_palette: Vec<(LabelId, [f64; 3], [f64; 3])>,
@@ -129,14 +109,14 @@ impl PreparedClassifier {
         };
         Self {
             kind,
-            table: table.clone(),
+            cosine: crate::eval::color::CosineClassifier::new(table),
             lab_palette,
         }
     }
 
     pub fn classify(&self, rgb: [u8; 3]) -> LabelId {
         match self.kind {
-            ColorClassifier::Cosine => classify_cosine(rgb, &self.table),
+            ColorClassifier::Cosine => self.cosine.classify(rgb),
             ColorClassifier::Lab { alpha, min_chroma } => {
                 let lab = srgb_to_lab(rgb);
                 if lab[1].hypot(lab[2]) < min_chroma {
@@ -241,9 +221,32 @@ mod tests {
     }
 
     #[test]
+    fn one_cosine_classifier_unlabels_near_black() {
+        let table = LabelTable::builtin();
+        let prepared = PreparedClassifier::new(ColorClassifier::default(), &table);
+        let shared = crate::eval::color::CosineClassifier::new(&table);
+        // Dim label hues (the paper-literal rule gave each its hue's label) and noise.
+        for rgb in [[0u8, 0, 0], [20, 0, 0], [0, 24, 3], [24, 24, 24], [10, 20, 5], [1, 0, 2]] {
+            assert_eq!(classify_cosine(rgb, &table), UNLABELED, "{rgb:?}");
+            assert_eq!(prepared.classify(rgb), UNLABELED, "{rgb:?}");
+            assert_eq!(crate::eval::classify_cosine(rgb, &table), UNLABELED);
+        }
+        // Every colour agrees between the methods' classifier and the evaluation's.
+        for r in (0..=255u8).step_by(15) {
+            for g in (0..=255u8).step_by(15) {
+                for b in (0..=255u8).step_by(15) {
+                    assert_eq!(prepared.classify([r, g, b]), shared.classify([r, g, b]));
+                }
+            }
+        }
+        assert_eq!(ColorClassifier::default(), ColorClassifier::Cosine);
+        assert_eq!(ColorClassifier::lab().name(), "lab");
+    }
+
+    #[test]
     fn lab_is_exact_on_expected_overlay_colours_and_unlabels_grey() {
         let table = LabelTable::builtin();
-        let c = PreparedClassifier::new(ColorClassifier::default(), &table);
+        let c = PreparedClassifier::new(ColorClassifier::lab(), &table);
         for l in table.scored_labels() {
             let px = l.color.map(|v| (0.5 * f64::from(v) + 64.0).round() as u8);
             assert_eq!(c.classify(px), l.id, "label {}", l.name);
@@ -276,9 +279,9 @@ mod tests {
         let table = LabelTable::builtin();
         let share = |c, b| blend_recovery_share(c, &table, 0.5, b, 110_000, 1);
         let cos = share(ColorClassifier::Cosine, Backgrounds::UniformRgb);
-        let lab = share(ColorClassifier::default(), Backgrounds::UniformRgb);
+        let lab = share(ColorClassifier::lab(), Backgrounds::UniformRgb);
         let cos_grey = share(ColorClassifier::Cosine, Backgrounds::Greyish);
-        let lab_grey = share(ColorClassifier::default(), Backgrounds::Greyish);
+        let lab_grey = share(ColorClassifier::lab(), Backgrounds::Greyish);
         println!(
             "alpha-0.5 blends: uniform RGB backgrounds cosine {:.1}% lab {:.1}%; greyish backgrounds cosine {:.1}% lab {:.1}%",
             cos * 100.0,
@@ -294,7 +297,7 @@ mod tests {
             "greyish: lab {lab_grey} cosine {cos_grey}"
         );
         // Unblended grey-ish pixels (unlabeled parts of an overlay): lab says unlabeled, cosine cannot.
-        let c = PreparedClassifier::new(ColorClassifier::default(), &table);
+        let c = PreparedClassifier::new(ColorClassifier::lab(), &table);
         let unlabeled = (0..=255u8)
             .step_by(5)
             .filter(|&g| c.classify([g, g.saturating_add(6), g]) == UNLABELED)

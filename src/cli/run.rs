@@ -245,7 +245,7 @@ fn parse_filter(text: &str) -> Result<FilterMode, String> {
 fn parse_classifier(text: &str) -> Result<ColorClassifier, String> {
     match text {
         "cosine" => Ok(ColorClassifier::Cosine),
-        "lab" => Ok(ColorClassifier::default()),
+        "lab" => Ok(ColorClassifier::lab()),
         other => Err(format!("{other:?}: expected cosine or lab")),
     }
 }

@@ -367,7 +367,7 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
     ui.horizontal_wrapped(|ui| {
         ui.label("colour classifier (-colmap):");
         ui.radio_value(&mut m.classifier, ColorClassifier::Cosine, "cosine (paper)");
-        ui.radio_value(&mut m.classifier, ColorClassifier::default(), "CIELAB");
+        ui.radio_value(&mut m.classifier, ColorClassifier::lab(), "CIELAB");
     });
     ui.horizontal(|ui| {
         ui.label("masks: csail role");
