@@ -38,25 +38,17 @@ fn ffmpeg(args: &[&str]) {
 }
 
 /// The Whisper base model from the per-user cache (installed by scripts/setup-test-env with
-/// `tourlabel setup whisper`). In CI (or with TOURLABEL_REQUIRE_WHISPER=1) a missing model is
-/// a failure; elsewhere the model tests are skipped with a message.
-fn base_model() -> Option<&'static SpeechModel> {
-    static MODEL: OnceLock<Option<SpeechModel>> = OnceLock::new();
-    MODEL
-        .get_or_init(|| match SpeechModel::load_named("base") {
-            Ok(m) => Some(m),
-            Err(e) => {
-                let required = std::env::var_os("CI").is_some()
-                    || std::env::var("TOURLABEL_REQUIRE_WHISPER").is_ok_and(|v| v == "1");
-                assert!(
-                    !required,
-                    "Whisper base is required here (CI / TOURLABEL_REQUIRE_WHISPER=1) but cannot be loaded: {e}. Run scripts/setup-test-env or `tourlabel setup whisper --model base`"
-                );
-                eprintln!("SKIPPED: Whisper base not available ({e})");
-                None
-            }
+/// `tourlabel setup whisper`). A missing model is a failure, never a silent pass.
+fn base_model() -> &'static SpeechModel {
+    static MODEL: OnceLock<SpeechModel> = OnceLock::new();
+    MODEL.get_or_init(|| {
+        SpeechModel::load_named("base").unwrap_or_else(|e| {
+            panic!(
+                "Whisper base is required by this test but cannot be loaded: {e}. Install it with \
+                 `tourlabel setup whisper --model base` (scripts/setup-test-env does)"
+            )
         })
-        .as_ref()
+    })
 }
 
 fn le_string(out: &mut Vec<u8>, s: &str) {
@@ -325,7 +317,7 @@ fn speech_extent(samples: &[f32]) -> (f64, f64) {
 /// An MP4 (gray video + AAC audio) of espeak-ng saying `text`, with 0.5 s of silence before it.
 #[test]
 fn espeak_tour_transcribed_by_whisper_base() {
-    let Some(model) = base_model() else { return };
+    let model = base_model();
     let dir = tempfile::tempdir().unwrap();
     let video = common::speech::espeak_video(dir.path(), SENTENCE);
     let samples = speech::read_audio(&Ffmpeg::locate().unwrap(), &video).unwrap();
@@ -382,7 +374,7 @@ fn espeak_tour_transcribed_by_whisper_base() {
 
 #[test]
 fn tour_transcript_feeds_the_subtitles_step() {
-    let Some(_) = base_model() else { return };
+    base_model();
     let dir = tempfile::tempdir().unwrap();
     let video = common::speech::espeak_video(dir.path(), SENTENCE);
     let tour = Tour::create(&video, &dir.path().join("tour")).unwrap();
@@ -419,7 +411,7 @@ fn tour_transcript_feeds_the_subtitles_step() {
 
 #[test]
 fn audio_without_speech_gives_no_segments() {
-    let Some(model) = base_model() else { return };
+    let model = base_model();
     // 5 s of silence, then 5 s of faint noise.
     let mut state = 7u64;
     let samples: Vec<f32> = (0..10 * SAMPLE_RATE)

@@ -496,14 +496,10 @@ fn closed_set_segmentation_from_the_tab() {
 #[test]
 fn transcribe_button_turns_speech_into_keywords() {
     if let Err(e) = tourlabel::speech::SpeechModel::load_named("base") {
-        let required = std::env::var_os("CI").is_some()
-            || std::env::var("TOURLABEL_REQUIRE_WHISPER").is_ok_and(|v| v == "1");
-        assert!(
-            !required,
-            "Whisper base is required here but cannot be loaded: {e}"
+        panic!(
+            "Whisper base is required by this test but cannot be loaded: {e}. Install it with \
+             `tourlabel setup whisper --model base` (scripts/setup-test-env does)"
         );
-        eprintln!("SKIPPED: Whisper base not available ({e})");
-        return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let video = common::speech::espeak_video(tmp.path(), common::speech::SENTENCE);
