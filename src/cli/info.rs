@@ -25,10 +25,11 @@ pub enum LabelNames {
 pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
     let table = LabelTable::builtin();
     let cloud = if args.path.is_dir() {
-        let rec = crate::io::colmap::read_model(&args.path)
-            .with_context(|| format!("reading COLMAP model {}", args.path.display()))?;
+        let dir = crate::io::colmap::find_model_dir(&args.path)?;
+        let rec = crate::io::colmap::read_model(&dir)
+            .with_context(|| format!("reading COLMAP model {}", dir.display()))?;
         let s = rec.stats();
-        println!("COLMAP model {}", args.path.display());
+        println!("COLMAP model {}", dir.display());
         println!("  cameras:      {}", s.cameras);
         println!("  images:       {}", s.images);
         println!("  points:       {}", s.points);

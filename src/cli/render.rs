@@ -83,7 +83,7 @@ fn load(path: &Path) -> anyhow::Result<Source> {
         });
     }
     if path.is_dir() {
-        let rec = crate::io::colmap::read_model(path)?;
+        let rec = crate::io::colmap::read_model(&crate::io::colmap::find_model_dir(path)?)?;
         let cloud = rec.to_point_cloud();
         return Ok(Source {
             cloud,

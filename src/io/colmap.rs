@@ -200,6 +200,46 @@ pub fn detect_format(dir: &Path) -> Result<ModelFormat, ColmapError> {
     }
 }
 
+/// The model folder a user means by `dir`: `dir` itself when it holds a model, else `dir/sparse`,
+/// else the numbered model `dir/sparse/N` (or `dir/N`, for a `sparse` folder) with the most
+/// images, as COLMAP's mapper leaves them (`TOUR/colmap/original` -> `.../sparse/0`). Falls
+/// back to `dir`, so that reading it gives the usual "no COLMAP model" error.
+pub fn find_model_dir(dir: &Path) -> Result<PathBuf, ColmapError> {
+    for candidate in [dir.to_path_buf(), dir.join("sparse")] {
+        if detect_format(&candidate).is_ok() {
+            return Ok(candidate);
+        }
+    }
+    let mut best: Option<(usize, PathBuf)> = None;
+    for parent in [dir.join("sparse"), dir.to_path_buf()] {
+        let Ok(entries) = std::fs::read_dir(&parent) else {
+            continue;
+        };
+        let mut numbered: Vec<(u64, PathBuf)> = entries
+            .flatten()
+            .filter_map(|e| {
+                let n = e.file_name().to_str()?.parse::<u64>().ok()?;
+                Some((n, e.path()))
+            })
+            .filter(|(_, p)| detect_format(p).is_ok())
+            .collect();
+        numbered.sort();
+        for (_, path) in numbered {
+            let images = match detect_format(&path)? {
+                ModelFormat::Bin => read_images_file(&path.join(format!("{IMAGES}.bin")))?,
+                ModelFormat::Txt => read_images_file(&path.join(format!("{IMAGES}.txt")))?,
+            };
+            if best.as_ref().is_none_or(|(n, _)| images.len() > *n) {
+                best = Some((images.len(), path));
+            }
+        }
+        if best.is_some() {
+            break;
+        }
+    }
+    Ok(best.map_or_else(|| dir.to_path_buf(), |(_, p)| p))
+}
+
 /// Reads the model in `dir` (binary or text, detected), failing only on unreadable or corrupt
 /// files. Track inconsistencies are logged as warnings; use [`read_model_checked`] to get them.
 pub fn read_model(dir: &Path) -> Result<Reconstruction, ColmapError> {
