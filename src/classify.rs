@@ -226,7 +226,14 @@ mod tests {
         let prepared = PreparedClassifier::new(ColorClassifier::default(), &table);
         let shared = crate::eval::color::CosineClassifier::new(&table);
         // Dim label hues (the paper-literal rule gave each its hue's label) and noise.
-        for rgb in [[0u8, 0, 0], [20, 0, 0], [0, 24, 3], [24, 24, 24], [10, 20, 5], [1, 0, 2]] {
+        for rgb in [
+            [0u8, 0, 0],
+            [20, 0, 0],
+            [0, 24, 3],
+            [24, 24, 24],
+            [10, 20, 5],
+            [1, 0, 2],
+        ] {
             assert_eq!(classify_cosine(rgb, &table), UNLABELED, "{rgb:?}");
             assert_eq!(prepared.classify(rgb), UNLABELED, "{rgb:?}");
             assert_eq!(crate::eval::classify_cosine(rgb, &table), UNLABELED);

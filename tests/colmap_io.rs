@@ -541,6 +541,186 @@ fn truncated_files_are_errors_naming_the_file() {
     );
 }
 
+/// What a byte of a binary model file belongs to, for [`corrupted_bytes_never_panic`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FieldKind {
+    /// A record count, keypoint count, track length or name terminator: the reader checks each
+    /// against the bytes that follow (and the file's end), so any change is an error.
+    Length,
+    /// An f64 or a colour byte: every bit pattern is a value, so it may parse.
+    Float,
+    /// An id, camera model, image size, name byte, track entry or keypoint's point id: may parse
+    /// (to a different value) or be refused (unknown model, duplicate id, bad UTF-8).
+    Value,
+}
+
+/// The fields of a binary model file as (start, end, kind), in file order, from the model it was
+/// written from (the layout of `write_*_bin`).
+fn bin_fields(stem: &str, model: &Reconstruction) -> Vec<(usize, usize, FieldKind)> {
+    use FieldKind::*;
+    let mut fields = Vec::new();
+    let mut at = 0;
+    let mut push = |len: usize, kind: FieldKind| {
+        fields.push((at, at + len, kind));
+        at += len;
+    };
+    push(8, Length);
+    match stem {
+        "cameras" => {
+            for cam in model.cameras.values() {
+                push(4, Value); // id
+                push(4, Value); // model id
+                push(8, Value); // width
+                push(8, Value); // height
+                for _ in &cam.params {
+                    push(8, Float);
+                }
+            }
+        }
+        "images" => {
+            for im in model.images.values() {
+                push(4, Value);
+                for _ in 0..7 {
+                    push(8, Float); // quaternion wxyz, translation
+                }
+                push(4, Value); // camera id
+                if !im.name.is_empty() {
+                    push(im.name.len(), Value);
+                }
+                push(1, Length); // the name's NUL
+                push(8, Length); // keypoint count
+                for _ in &im.keypoints {
+                    push(8, Float);
+                    push(8, Float);
+                    push(8, Value); // point3D id (u64::MAX: none)
+                }
+            }
+        }
+        _ => {
+            for p in model.points3d.values() {
+                push(8, Value);
+                for _ in 0..3 {
+                    push(8, Float);
+                }
+                for _ in 0..3 {
+                    push(1, Float); // rgb: every byte is a colour
+                }
+                push(8, Float); // error
+                push(8, Length); // track length
+                for _ in &p.track {
+                    push(4, Value);
+                    push(4, Value);
+                }
+            }
+        }
+    }
+    fields
+}
+
+/// Every scalar of a parsed file in record order (floats by their bits), to find which values a
+/// corruption changed.
+fn cameras_flat(m: &IndexMap<CameraId, Camera>) -> Vec<String> {
+    let mut v = Vec::new();
+    for c in m.values() {
+        v.push(format!("{:?}", c.id));
+        v.push(format!("{:?}", c.model));
+        v.push(c.width.to_string());
+        v.push(c.height.to_string());
+        v.extend(c.params.iter().map(|p| p.to_bits().to_string()));
+    }
+    v
+}
+
+fn images_flat(m: &IndexMap<ImageId, Image>) -> Vec<String> {
+    let mut v = Vec::new();
+    for im in m.values() {
+        v.push(format!("{:?}", im.id));
+        let q = im.rotation;
+        for f in [
+            q.w,
+            q.x,
+            q.y,
+            q.z,
+            im.translation.x,
+            im.translation.y,
+            im.translation.z,
+        ] {
+            v.push(f.to_bits().to_string());
+        }
+        v.push(format!("{:?}", im.camera_id));
+        v.push(format!("{:?}", im.name));
+        v.push(im.keypoints.len().to_string());
+        for kp in &im.keypoints {
+            v.push(kp.xy.x.to_bits().to_string());
+            v.push(kp.xy.y.to_bits().to_string());
+            v.push(format!("{:?}", kp.point3d_id));
+        }
+    }
+    v
+}
+
+fn points_flat(m: &IndexMap<Point3DId, Point3D>) -> Vec<String> {
+    let mut v = Vec::new();
+    for p in m.values() {
+        v.push(format!("{:?}", p.id));
+        for f in [p.xyz.x, p.xyz.y, p.xyz.z] {
+            v.push(f.to_bits().to_string());
+        }
+        v.extend(p.rgb.iter().map(|c| c.to_string()));
+        v.push(p.error.to_bits().to_string());
+        v.push(p.track.len().to_string());
+        for e in &p.track {
+            v.push(format!("{:?}", e.image_id));
+            v.push(e.point2d_idx.to_string());
+        }
+    }
+    v
+}
+
+fn parse_bin_flat(stem: &str, bytes: &[u8], path: &Path) -> Result<Vec<String>, ColmapError> {
+    match stem {
+        "cameras" => parse_cameras_bin(bytes, path).map(|m| cameras_flat(&m)),
+        "images" => parse_images_bin(bytes, path).map(|m| images_flat(&m)),
+        _ => parse_points3d_bin(bytes, path).map(|m| points_flat(&m)),
+    }
+}
+
+fn parse_txt_flat(stem: &str, bytes: &[u8], path: &Path) -> Result<Vec<String>, ColmapError> {
+    let text = String::from_utf8(bytes.to_vec()).map_err(|_| ColmapError::NonUtf8Text {
+        path: path.to_path_buf(),
+        line: 0,
+    })?;
+    match stem {
+        "cameras" => parse_cameras_txt(&text, path).map(|m| cameras_flat(&m)),
+        "images" => parse_images_txt(&text, path).map(|m| images_flat(&m)),
+        _ => parse_points3d_txt(&text, path).map(|m| points_flat(&m)),
+    }
+}
+
+/// How many values differ (None: a different number of values, i.e. records or lists changed).
+fn values_changed(a: &[String], b: &[String]) -> Option<usize> {
+    (a.len() == b.len()).then(|| a.iter().zip(b).filter(|(x, y)| x != y).count())
+}
+
+fn corrupt_byte(rng: &mut ChaCha8Rng, old: u8) -> u8 {
+    loop {
+        let new = match rng.random_range(0..4) {
+            0 => 0xff,
+            1 => 0,
+            2 => old ^ (1 << rng.random_range(0..8)),
+            _ => rng.random(),
+        };
+        if new != old {
+            return new;
+        }
+    }
+}
+
+/// Corruptions are classified by the field they land in. Binary files: 1-4 bytes of one field
+/// changed; a length-checked field (count, keypoint count, track length, name terminator) must
+/// be an error, any other field may parse, and then exactly that one value differs. Text files:
+/// one byte changed; an error or a parse that differs in at most one value (a comment or a digit
+/// below f64 precision changes none). Errors name the file; nothing panics.
 #[test]
 fn corrupted_bytes_never_panic() {
     let model = random_model(7, 5, 40);
@@ -548,42 +728,127 @@ fn corrupted_bytes_never_panic() {
     write_model_bin(tmp.path(), &model).unwrap();
     write_model_txt(tmp.path(), &model).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(99);
-    let mut failures = 0;
+    let mut tally: IndexMap<String, (usize, usize)> = IndexMap::new();
     for stem in FILES {
-        for ext in ["bin", "txt"] {
-            let path = tmp.path().join(format!("{stem}.{ext}"));
-            let original = fs::read(&path).unwrap();
-            for _ in 0..1500 {
-                let mut bytes = original.clone();
-                for _ in 0..rng.random_range(1..5) {
-                    let i = rng.random_range(0..bytes.len());
-                    bytes[i] = match rng.random_range(0..4) {
-                        0 => 0xff,
-                        1 => 0,
-                        2 => bytes[i] ^ (1 << rng.random_range(0..8)),
-                        _ => rng.random(),
-                    };
+        let path = tmp.path().join(format!("{stem}.bin"));
+        let original = fs::read(&path).unwrap();
+        let fields = bin_fields(stem, &model);
+        assert_eq!(
+            fields.last().unwrap().1,
+            original.len(),
+            "{stem}.bin layout"
+        );
+        let clean = parse_bin_flat(stem, &original, &path).unwrap();
+        // A third of the corruptions hit each kind of field (a file has few length fields).
+        let by_kind: Vec<Vec<(usize, usize, FieldKind)>> =
+            [FieldKind::Length, FieldKind::Float, FieldKind::Value]
+                .iter()
+                .map(|k| fields.iter().copied().filter(|f| f.2 == *k).collect())
+                .collect();
+        for trial in 0..1500 {
+            let of_kind = &by_kind[trial % 3];
+            let (start, end, kind) = of_kind[rng.random_range(0..of_kind.len())];
+            let mut bytes = original.clone();
+            for _ in 0..rng.random_range(1..5) {
+                let i = rng.random_range(start..end);
+                bytes[i] = corrupt_byte(&mut rng, original[i]);
+            }
+            let result = parse_bin_flat(stem, &bytes, &path);
+            let entry = tally.entry(format!("{stem}.bin {kind:?}")).or_default();
+            match result {
+                Err(e) => {
+                    entry.1 += 1;
+                    assert!(e.to_string().contains(&format!("{stem}.bin")), "{e}");
                 }
-                let result = if ext == "bin" {
-                    parse_bin(stem, &bytes, &path)
-                } else {
-                    match String::from_utf8(bytes) {
-                        Ok(text) => parse_txt(stem, &text, &path),
-                        Err(_) => Err(ColmapError::NonUtf8Text {
-                            path: path.clone(),
-                            line: 0,
-                        }),
-                    }
-                };
-                if let Err(e) = result {
-                    failures += 1;
-                    assert!(e.to_string().contains(&format!("{stem}.{ext}")), "{e}");
+                Ok(values) => {
+                    entry.0 += 1;
+                    assert_ne!(
+                        kind,
+                        FieldKind::Length,
+                        "{stem}.bin: bytes {start}..{end} (a length) corrupted but it parsed"
+                    );
+                    assert_eq!(
+                        values_changed(&clean, &values),
+                        Some(1),
+                        "{stem}.bin: bytes {start}..{end} ({kind:?}) corrupted: not exactly that value changed"
+                    );
+                }
+            }
+        }
+        let path = tmp.path().join(format!("{stem}.txt"));
+        let original = fs::read(&path).unwrap();
+        let clean = parse_txt_flat(stem, &original, &path).unwrap();
+        for _ in 0..1500 {
+            let i = rng.random_range(0..original.len());
+            let mut bytes = original.clone();
+            bytes[i] = corrupt_byte(&mut rng, original[i]);
+            let entry = tally.entry(format!("{stem}.txt")).or_default();
+            match parse_txt_flat(stem, &bytes, &path) {
+                Err(e) => {
+                    entry.1 += 1;
+                    assert!(e.to_string().contains(&format!("{stem}.txt")), "{e}");
+                }
+                Ok(values) => {
+                    entry.0 += 1;
+                    let changed = values_changed(&clean, &values);
+                    assert!(
+                        changed.is_some_and(|n| n <= 1),
+                        "{stem}.txt: byte {i} {:?} -> {:?} changed {changed:?} values",
+                        original[i] as char,
+                        bytes[i] as char
+                    );
                 }
             }
         }
     }
-    // Most corruptions are caught (the rest hit float bytes, which any value is valid for).
-    assert!(failures > 1000, "only {failures} corruptions detected");
+    // (parsed, refused) per file and field kind, for the README.
+    println!("corruptions (parsed, refused): {tally:?}");
+    for stem in FILES {
+        for kind in ["Length", "Float", "Value"] {
+            let (parsed, refused) = tally[&format!("{stem}.bin {kind}")];
+            assert_eq!(parsed + refused, 500, "{stem}.bin {kind}");
+        }
+    }
+}
+
+#[test]
+fn model_folder_is_found_below_a_tour_folder() {
+    use tourlabel::io::colmap::find_model_dir;
+    let tmp = tempfile::tempdir().unwrap();
+    let original = tmp.path().join("colmap/original");
+    // COLMAP's mapper output: sparse/0 (small) and sparse/1 (the largest).
+    let small = random_model(3, 2, 5);
+    let large = random_model(4, 6, 5);
+    fs::create_dir_all(original.join("sparse/0")).unwrap();
+    fs::create_dir_all(original.join("sparse/1")).unwrap();
+    write_model_bin(&original.join("sparse/0"), &small).unwrap();
+    write_model_txt(&original.join("sparse/1"), &large).unwrap();
+    assert_eq!(
+        find_model_dir(&original).unwrap(),
+        original.join("sparse/1")
+    );
+    assert_eq!(
+        find_model_dir(&original.join("sparse")).unwrap(),
+        original.join("sparse/1")
+    );
+    // A single model, and a folder that is the model itself.
+    fs::remove_dir_all(original.join("sparse/1")).unwrap();
+    assert_eq!(
+        find_model_dir(&original).unwrap(),
+        original.join("sparse/0")
+    );
+    let model = original.join("sparse/0");
+    assert_eq!(find_model_dir(&model).unwrap(), model);
+    let read = read_model(&find_model_dir(&original).unwrap()).unwrap();
+    assert_eq!(read.images.len(), small.images.len());
+    // No model anywhere: the folder itself, so reading it says "no COLMAP model".
+    let empty = tmp.path().join("empty");
+    fs::create_dir_all(&empty).unwrap();
+    assert_eq!(find_model_dir(&empty).unwrap(), empty);
+    assert!(read_model(&empty)
+        .unwrap_err()
+        .to_string()
+        .contains("no COLMAP model"));
 }
 
 /// Writes `bytes` as `stem.bin` next to a valid model and returns the folder reader's error.
