@@ -51,6 +51,9 @@ fn synth_info_and_convert_round_trip() {
     }
     let (ok, stdout, _) = tourlabel(&["info", &d("room/sparse")]);
     assert!(ok && stdout.contains("images:       8"), "{stdout}");
+    // A folder above the model (as TOUR/colmap/original above sparse/0) finds it.
+    let (ok, stdout, stderr) = tourlabel(&["info", &d("room")]);
+    assert!(ok && stdout.contains("images:       8"), "{stdout}{stderr}");
 
     // bin -> txt -> bin is byte-identical.
     assert!(tourlabel(&["convert", &d("room/sparse"), &d("txt")]).0);

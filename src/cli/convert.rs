@@ -42,9 +42,10 @@ pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
         _ => PlyFormat::BinaryLittleEndian,
     };
     if args.input.is_dir() {
-        let in_format = colmap::detect_format(&args.input)?;
-        let rec = colmap::read_model(&args.input)
-            .with_context(|| format!("reading COLMAP model {}", args.input.display()))?;
+        let input = colmap::find_model_dir(&args.input)?;
+        let in_format = colmap::detect_format(&input)?;
+        let rec = colmap::read_model(&input)
+            .with_context(|| format!("reading COLMAP model {}", input.display()))?;
         if out_is_ply {
             let cloud = rec.to_point_cloud();
             ply::write_ply_path_as(&args.output, &cloud, ply_format)?;
