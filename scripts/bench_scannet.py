@@ -33,31 +33,27 @@ LABELS = ["bed", "shelf", "table", "chair", "cabinet", "lamp", "screen", "cloth"
 
 # (name, masks folder, `tourlabel run` flags). "paper" is the paper's rules: argmax votes and
 # the per-frame subtitle filter. The defaults row runs with no vote flags at all.
+PAPER = ["--paper-rules"]
+PROB = PAPER + ["--vote", "probability"]
 SETTINGS = [
-    ("paper: argmax, frame filter", "csail", ["--paper-rules", "--filter", "frame"]),
-    ("argmax, video filter", "csail", ["--paper-rules", "--filter", "video"]),
-    ("argmax, no filter", "csail", ["--paper-rules", "--filter", "none"]),
+    ("paper: argmax, frame filter", "csail", PAPER + ["--filter", "frame"]),
+    ("argmax, video filter", "csail", PAPER + ["--filter", "video"]),
+    ("argmax, no filter", "csail", PAPER + ["--filter", "none"]),
 ]
-for f in ["frame", "video"]:
-    for w in ["1.0", "0.7", "0.5", "0.35", "0.25"]:
-        SETTINGS.append((f"probability, {f} filter, unlabeled weight {w}", "csail",
-                         ["--paper-rules", "--vote", "probability", "--filter", f,
-                          "--unlabeled-weight", w]))
-for f in ["frame", "video"]:
-    for w in ["0.5", "0.35"]:
-        for k, sw in [("8", "0.5"), ("16", "0.5"), ("16", "0.7")]:
-            SETTINGS.append((f"probability, {f}, weight {w}, smooth {k} x {sw}", "csail",
-                             ["--paper-rules", "--vote", "probability", "--filter", f,
-                              "--unlabeled-weight", w, "--smooth", k, "--smooth-weight", sw]))
-for f in ["frame", "video"]:
-    for w in ["0.5", "0.35"]:
-        SETTINGS.append((f"flip TTA, probability, {f}, weight {w}, smooth 16 x 0.5",
-                         "csail-flip",
-                         ["--paper-rules", "--vote", "probability", "--filter", f,
-                          "--unlabeled-weight", w, "--smooth", "16", "--smooth-weight", "0.5"]))
+for w in ["1.0", "0.5", "0.25", "0.1", "0.05"]:
+    SETTINGS.append((f"probability, frame filter, unlabeled weight {w}", "csail",
+                     PROB + ["--filter", "frame", "--unlabeled-weight", w]))
+SETTINGS.append(("probability, video filter, unlabeled weight 0.1", "csail",
+                 PROB + ["--filter", "video", "--unlabeled-weight", "0.1"]))
+for w, k, sw in [("0.1", "16", "0.5"), ("0.1", "32", "0.5"), ("0.1", "32", "0.7"),
+                 ("0.05", "32", "0.5")]:
+    SETTINGS.append((f"probability, frame, weight {w}, smooth {k} x {sw}", "csail",
+                     PROB + ["--filter", "frame", "--unlabeled-weight", w, "--smooth", k,
+                             "--smooth-weight", sw]))
+SETTINGS.append(("flip TTA, paper rules", "csail-flip", PAPER + ["--filter", "frame"]))
+SETTINGS.append(("flip TTA, defaults", "csail-flip", []))
 SETTINGS.append(("defaults (no vote flags)", "csail", []))
-QUICK = {"paper: argmax, frame filter", "defaults (no vote flags)",
-         "probability, frame filter, unlabeled weight 0.5"}
+QUICK = {"paper: argmax, frame filter", "defaults (no vote flags)"}
 
 
 def run(cmd, **kw):

@@ -221,7 +221,11 @@ fn run_segments_missing_masks_itself_given_a_model() {
     let rec = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
     let maps = load_label_maps(&rec, &masks).unwrap();
     let probs = tourlabel::backproject::load_probability_maps(&rec, &masks).unwrap();
-    assert_eq!(probs.len(), 12, "the closed-set model wrote a probability map per frame");
+    assert_eq!(
+        probs.len(),
+        12,
+        "the closed-set model wrote a probability map per frame"
+    );
     let bp = tourlabel::backproject::backproject_with(
         &rec,
         &maps,

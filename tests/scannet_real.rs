@@ -4,6 +4,8 @@
 //! included) and scored against ScanNet's ground truth. The CI subset of
 //! scripts/bench_scannet.py, with floors on what it must reach.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use std::path::{Path, PathBuf};
@@ -42,7 +44,11 @@ fn tour() -> PathBuf {
         let gt = common::shared("data/scannet-scene0000_00/scene0000_00_nyu40.ply");
         let model = common::shared("models/ade20k-deeplabv3-mnv2/model.onnx");
         let dir = common::fixture_dir("scannet-real");
-        let (sparse, srt, tour) = (dir.join("model"), dir.join("narration.srt"), dir.join("tour"));
+        let (sparse, srt, tour) = (
+            dir.join("model"),
+            dir.join("narration.srt"),
+            dir.join("tour"),
+        );
         let _ = std::fs::remove_dir_all(&tour);
         tourlabel(&[
             os("posed"),
@@ -108,7 +114,11 @@ fn default_settings_label_a_colmap_tour_of_real_frames() {
     let table = LabelTable::builtin();
     let gt = ground_truth(&table);
     let defaults = result_labels(&tour);
-    assert_eq!(defaults.len(), gt.len(), "the model keeps the cloud's points");
+    assert_eq!(
+        defaults.len(),
+        gt.len(),
+        "the model keeps the cloud's points"
+    );
     let default_scores = standard_iou_rules(&gt, &defaults, &table, IouRules::default()).unwrap();
     let default_scannet = standard_iou_rules(&gt, &defaults, &table, IouRules::scannet()).unwrap();
     // The paper's rules on the same masks: argmax votes, per-frame filter.

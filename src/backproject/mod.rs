@@ -678,9 +678,11 @@ pub fn explain_point(
             };
             if probability {
                 let slot = prepared.slot(el.image_id) as usize;
-                match prepared.images.get(slot).map(|im| {
-                    probability::sample_observation(im, el.point2d_idx, &mut sampled)
-                }) {
+                match prepared
+                    .images
+                    .get(slot)
+                    .map(|im| probability::sample_observation(im, el.point2d_idx, &mut sampled))
+                {
                     None => record.dropped = Some(DropReason::BadTrack),
                     Some(Err((reason, px))) => {
                         record.dropped = Some(reason);

@@ -197,7 +197,10 @@ pub fn filter_from_keywords(
                             .first()
                             .map(|f| f.file.clone())
                             .unwrap_or_default(),
-                        image_example: image_names.first().map(|s| s.to_string()).unwrap_or_default(),
+                        image_example: image_names
+                            .first()
+                            .map(|s| s.to_string())
+                            .unwrap_or_default(),
                         hint,
                     });
                 }
@@ -212,15 +215,12 @@ pub fn filter_from_keywords(
 pub fn tour_backproject_settings(tour: &Tour) -> Result<BackprojectSettings, MethodError> {
     match tour.config.settings.other.get("backproject") {
         None => Ok(BackprojectSettings::default()),
-        Some(value) => {
-            value
-                .clone()
-                .try_into()
-                .map_err(|e: toml::de::Error| MethodError::BackprojectSettings {
-                    tour: tour.dir().to_path_buf(),
-                    reason: e.to_string(),
-                })
-        }
+        Some(value) => value.clone().try_into().map_err(|e: toml::de::Error| {
+            MethodError::BackprojectSettings {
+                tour: tour.dir().to_path_buf(),
+                reason: e.to_string(),
+            }
+        }),
     }
 }
 
@@ -376,7 +376,11 @@ pub fn run_method_with_provenance(
                         return Err(MethodError::NoKeywords { tour: tour_dir });
                     }
                     let keywords = tour.load_keywords()?;
-                    let frames = tour.frames_json().is_file().then(|| tour.load_frames()).transpose()?;
+                    let frames = tour
+                        .frames_json()
+                        .is_file()
+                        .then(|| tour.load_frames())
+                        .transpose()?;
                     filter_from_keywords(&keywords, frames.as_ref(), &rec, mode, method.name())?
                 }
             };

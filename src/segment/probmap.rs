@@ -446,7 +446,9 @@ mod tests {
         lie[8..12].copy_from_slice(&1_000_000u32.to_le_bytes());
         lie[12..16].copy_from_slice(&1_000_000u32.to_le_bytes());
         lie.extend_from_slice(&bytes[HEADER_LEN..]);
-        let e = ProbabilityMap::from_bytes(&lie, &p).unwrap_err().to_string();
+        let e = ProbabilityMap::from_bytes(&lie, &p)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("more than its"), "{e}");
     }
 
