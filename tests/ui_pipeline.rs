@@ -323,6 +323,14 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
     h.run_steps(2);
     h.get_by_label("none").click(); // no keywords in this tour: no subtitle filter
     h.run_steps(1);
+    // The paper's argmax votes: oracle masks must give the ground truth exactly (the default
+    // smoothing moves edge points), and the button must set them.
+    h.get_by_label("paper rules").click();
+    h.run_steps(1);
+    assert_eq!(
+        h.state().pipeline.methods.backproject,
+        tourlabel::backproject::BackprojectSettings::paper()
+    );
     assert_eq!(
         h.state().pipeline.methods.selected,
         [false, true, false, false],
