@@ -15,6 +15,7 @@ pub mod io;
 pub mod keywords;
 pub mod labels;
 pub mod methods;
+pub mod pip;
 pub mod posed;
 pub mod progress;
 pub mod reconstruct;
