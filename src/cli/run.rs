@@ -57,7 +57,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub paper_rules: bool,
     /// Closed-set segmentation run by this command (frames without masks): flip test-time
-    /// augmentation. Default: `[segment] flip` in tour.toml.
+    /// augmentation. Default: `[settings.segment] flip` in tour.toml.
     #[arg(long)]
     pub flip: bool,
     /// Colour classifier of the "-colmap" methods: `cosine` (the paper) or `lab` (CIELAB nearest
@@ -71,18 +71,18 @@ pub struct RunArgs {
     #[arg(long, default_value = "ovseg")]
     pub ovseg_segmenter: String,
     /// Closed-set model (description .toml or .onnx) for the CSAIL role, used when its masks are
-    /// missing; default: `[segment] model` in tour.toml.
+    /// missing; default: `[settings.segment] model` in tour.toml.
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Open-vocabulary CLIP model folder for the OVSeg role, used when its masks are missing;
-    /// default: `[segment] clip_model` in tour.toml.
+    /// default: `[settings.segment] clip_model` in tour.toml.
     #[arg(long)]
     pub clip_model: Option<PathBuf>,
     #[command(flatten)]
     pub colmap: super::reconstruct::ColmapArgs,
 }
 
-/// Models named in tour.toml's `[segment]` table (relative paths are relative to the tour).
+/// Models named in tour.toml's `[settings.segment]` table (relative paths are relative to the tour).
 #[derive(Debug, Default, serde::Deserialize)]
 struct SegmentDefaults {
     model: Option<PathBuf>,
@@ -95,10 +95,12 @@ fn segment_defaults(tour: &Tour) -> Result<SegmentDefaults> {
     let Some(value) = tour.config.settings.other.get("segment") else {
         return Ok(SegmentDefaults::default());
     };
-    let d: SegmentDefaults = value
-        .clone()
-        .try_into()
-        .with_context(|| format!("{}: the [segment] table", tour.toml_path().display()))?;
+    let d: SegmentDefaults = value.clone().try_into().with_context(|| {
+        format!(
+            "{}: the [settings.segment] table",
+            tour.toml_path().display()
+        )
+    })?;
     let abs = |p: Option<PathBuf>| {
         p.map(|p| {
             if p.is_relative() {
@@ -196,7 +198,7 @@ fn prepare_inputs(
         if model.is_none() && clip.is_none() {
             bail!(
                 "{missing} of {} frames have no masks/{folder} label map: give {flag}, set it in \
-                 tour.toml's [segment] table, or run `tourlabel segment {}` first",
+                 tour.toml's [settings.segment] table, or run `tourlabel segment {}` first",
                 frames.len(),
                 tour.dir().display()
             );

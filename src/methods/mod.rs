@@ -56,9 +56,9 @@ pub enum MethodError {
     },
     #[error("tour {tour}: the subtitle filter needs keywords.json: run `tourlabel keywords {tour}` first, or use --filter none")]
     NoKeywords { tour: PathBuf },
-    #[error("tour {tour}: [colmap] settings in tour.toml: {reason}")]
+    #[error("tour {tour}: [settings.colmap] settings in tour.toml: {reason}")]
     ColmapSettings { tour: PathBuf, reason: String },
-    #[error("tour {tour}: [backproject] settings in tour.toml: {reason}")]
+    #[error("tour {tour}: [settings.backproject] settings in tour.toml: {reason}")]
     BackprojectSettings { tour: PathBuf, reason: String },
     #[error("{method}: the per-frame subtitle filter matches none of the model's {images} images (keywords.json names frames like {keyword_example:?}, the model's images are named like {image_example:?}{hint}); run `tourlabel keywords TOUR` again after `tourlabel frames`, or use --filter video")]
     FilterMatchesNoImage {

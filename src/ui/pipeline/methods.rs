@@ -236,7 +236,7 @@ impl MethodsTab {
             filter: self.filter,
             backproject: self.backproject.clone(),
             classifier: self.classifier,
-            // replaced by the tour's [colmap] settings on the worker thread
+            // replaced by the tour's [settings.colmap] settings on the worker thread
             colmap: Default::default(),
         }
     }
