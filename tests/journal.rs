@@ -308,3 +308,44 @@ fn saving_restarts_the_journal_and_a_stale_journal_is_not_replayed() {
     assert!(report.warning.unwrap().contains("belongs to save"));
     assert_eq!(labels, layers.ground_truth());
 }
+
+/// The UI thread never waits for the disk: with every sync taking 500 ms (a slow-disk double),
+/// appends made while the flush thread is syncing still return at once, and every record still
+/// reaches the file. Before the flush thread released the lock for its sync, an append could
+/// wait the whole 500 ms.
+#[test]
+fn appends_never_wait_for_a_slow_disk() {
+    let dir = tempfile::tempdir().unwrap();
+    let sidecar_file = dir.path().join("labels.tourlabel");
+    let saved = new_sidecar(&sidecar_file);
+    let jp = journal_path(&sidecar_file);
+    let mut j = JournalWriter::create(&jp, saved.generation).unwrap();
+    j.simulate_slow_disk(Duration::from_millis(500));
+    let started = std::time::Instant::now();
+    let mut worst = Duration::ZERO;
+    let mut appended = 0usize;
+    // 1.6 s of edits: the flush thread syncs (500 ms each) about three times meanwhile.
+    while started.elapsed() < Duration::from_millis(1600) {
+        let indices: Vec<u32> = (0..64).map(|i| (appended as u32 * 7 + i) % 1000).collect();
+        let t = std::time::Instant::now();
+        j.append_labels(
+            "brush",
+            &indices,
+            tourlabel::annotate::NewLabels::Uniform(3),
+        )
+        .unwrap();
+        worst = worst.max(t.elapsed());
+        appended += 1;
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    println!("worst append latency with a 500 ms sync: {worst:?} over {appended} appends");
+    // Under 1 ms measured here; the bound leaves room for a loaded test machine's scheduler,
+    // and is far below the 500 ms an append waited behind a sync before.
+    assert!(
+        worst < Duration::from_millis(50),
+        "an append waited {worst:?}"
+    );
+    j.flush().unwrap();
+    assert_eq!(read_journal(&jp).unwrap().records.len(), appended);
+    drop(j);
+}

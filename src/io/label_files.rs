@@ -16,7 +16,7 @@
 //! [n x u32 labels if kind 1]. Undo and redo are journaled as the changes they make.
 
 use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
@@ -704,19 +704,30 @@ pub fn journal_has_recoverable_edits(journal: &Path, generation: u64) -> bool {
     }
 }
 
-struct JournalState {
-    file: BufWriter<File>,
-    dirty: bool,
+/// Records appended but not yet written: the only thing `append` locks, for a memcpy.
+struct Pending {
+    bytes: Vec<u8>,
+    /// The last write or sync error of the flush thread, reported by the next append.
     error: Option<String>,
 }
 
-/// Append-only autosave journal. Records are buffered and a background thread flushes and
-/// syncs them every `JOURNAL_FLUSH_INTERVAL`, so an edit reaches the disk within 1 s.
+/// What the UI thread and the flush thread share. `pending` is held only to add or take bytes;
+/// `file` is held while writing and syncing, which may take long on a slow disk, and `append`
+/// never takes it, so the UI never waits for the disk.
+struct JournalShared {
+    pending: Mutex<Pending>,
+    file: Mutex<File>,
+    /// Extra time each sync takes (a slow-disk double for tests; zero otherwise).
+    sync_delay: Mutex<Duration>,
+}
+
+/// Append-only autosave journal. Records are queued in memory and a background thread writes
+/// and syncs them every `JOURNAL_FLUSH_INTERVAL`, so an edit reaches the disk within 1 s.
 pub struct JournalWriter {
     path: PathBuf,
     generation: u64,
     seq: u64,
-    state: Arc<Mutex<JournalState>>,
+    shared: Arc<JournalShared>,
     stop: Option<mpsc::Sender<()>>,
     thread: Option<JoinHandle<()>>,
 }
@@ -738,22 +749,43 @@ fn lock_err(path: &Path) -> LabelFileError {
     }
 }
 
-fn flush_state(state: &mut JournalState) -> std::io::Result<()> {
-    if state.dirty {
-        state.file.flush()?;
-        state.file.get_ref().sync_data()?;
-        state.dirty = false;
+impl JournalShared {
+    /// Write and sync what is pending. The file lock is held throughout (one flusher at a
+    /// time, in order); the pending lock only while taking the bytes.
+    fn flush(&self) -> std::io::Result<()> {
+        let mut file = self
+            .file
+            .lock()
+            .map_err(|_| std::io::Error::other("journal file lock poisoned"))?;
+        let bytes = match self.pending.lock() {
+            Ok(mut p) => std::mem::take(&mut p.bytes),
+            Err(_) => return Err(std::io::Error::other("journal queue lock poisoned")),
+        };
+        if bytes.is_empty() {
+            return Ok(());
+        }
+        let result = file.write_all(&bytes).and_then(|()| {
+            let delay = self.sync_delay.lock().map(|d| *d).unwrap_or_default();
+            if !delay.is_zero() {
+                std::thread::sleep(delay);
+            }
+            file.sync_data()
+        });
+        if let Err(e) = &result {
+            if let Ok(mut p) = self.pending.lock() {
+                p.error = Some(e.to_string());
+            }
+        }
+        result
     }
-    Ok(())
 }
 
-fn start_journal_file(path: &Path, generation: u64) -> Result<BufWriter<File>, LabelFileError> {
+fn start_journal_file(path: &Path, generation: u64) -> Result<File, LabelFileError> {
     write_bytes_atomic(path, &journal_header(generation))?;
-    let file = OpenOptions::new()
+    OpenOptions::new()
         .append(true)
         .open(path)
-        .map_err(io_err(path))?;
-    Ok(BufWriter::with_capacity(1 << 20, file))
+        .map_err(io_err(path))
 }
 
 impl JournalWriter {
@@ -761,22 +793,22 @@ impl JournalWriter {
     /// `path` atomically: recover from it first).
     pub fn create(path: &Path, generation: u64) -> Result<Self, LabelFileError> {
         let file = start_journal_file(path, generation)?;
-        let state = Arc::new(Mutex::new(JournalState {
-            file,
-            dirty: false,
-            error: None,
-        }));
+        let shared = Arc::new(JournalShared {
+            pending: Mutex::new(Pending {
+                bytes: Vec::new(),
+                error: None,
+            }),
+            file: Mutex::new(file),
+            sync_delay: Mutex::new(Duration::ZERO),
+        });
         let (tx, rx) = mpsc::channel::<()>();
-        let shared = Arc::clone(&state);
+        let flusher = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name("journal-flush".into())
             .spawn(move || {
                 while let Err(RecvTimeoutError::Timeout) = rx.recv_timeout(JOURNAL_FLUSH_INTERVAL) {
-                    if let Ok(mut s) = shared.lock() {
-                        if let Err(e) = flush_state(&mut s) {
-                            s.error = Some(e.to_string());
-                        }
-                    }
+                    // an error is kept in `pending` and reported by the next append
+                    let _ = flusher.flush();
                 }
             })
             .map_err(io_err(path))?;
@@ -784,7 +816,7 @@ impl JournalWriter {
             path: path.to_path_buf(),
             generation,
             seq: 0,
-            state,
+            shared,
             stop: Some(tx),
             thread: Some(thread),
         })
@@ -798,6 +830,13 @@ impl JournalWriter {
         self.generation
     }
 
+    /// Make every sync take `delay` longer: a slow disk, for tests of what waits for it.
+    pub fn simulate_slow_disk(&self, delay: Duration) {
+        if let Ok(mut d) = self.shared.sync_delay.lock() {
+            *d = delay;
+        }
+    }
+
     /// Journal one change (as reported by `History`), under the operation's name.
     pub fn append(&mut self, name: &str, change: &Change<'_>) -> Result<(), LabelFileError> {
         let new = match change.new {
@@ -807,7 +846,7 @@ impl JournalWriter {
         self.append_labels(name, change.indices, new)
     }
 
-    /// Journal new labels for `indices`.
+    /// Journal new labels for `indices`. Only queues the record: never waits for the disk.
     pub fn append_labels(
         &mut self,
         name: &str,
@@ -831,31 +870,38 @@ impl JournalWriter {
             new,
         };
         let bytes = rec.encode();
-        let mut s = self.state.lock().map_err(|_| lock_err(&self.path))?;
-        if let Some(e) = s.error.take() {
+        let mut p = self
+            .shared
+            .pending
+            .lock()
+            .map_err(|_| lock_err(&self.path))?;
+        if let Some(e) = p.error.take() {
             return Err(LabelFileError::Io {
                 path: self.path.clone(),
                 source: std::io::Error::other(e),
             });
         }
-        s.file.write_all(&bytes).map_err(io_err(&self.path))?;
-        s.dirty = true;
+        p.bytes.extend_from_slice(&bytes);
         Ok(())
     }
 
-    /// Flush and sync now (the background thread does this within `JOURNAL_FLUSH_INTERVAL`).
+    /// Write and sync now (the background thread does this within `JOURNAL_FLUSH_INTERVAL`).
     pub fn flush(&self) -> Result<(), LabelFileError> {
-        let mut s = self.state.lock().map_err(|_| lock_err(&self.path))?;
-        flush_state(&mut s).map_err(io_err(&self.path))
+        self.shared.flush().map_err(io_err(&self.path))
     }
 
     /// After saving the sidecar as `generation`: restart the journal empty on it (atomically).
     pub fn rotate(&mut self, generation: u64) -> Result<(), LabelFileError> {
-        let mut s = self.state.lock().map_err(|_| lock_err(&self.path))?;
-        let _ = flush_state(&mut s);
-        s.file = start_journal_file(&self.path, generation)?;
-        s.dirty = false;
-        s.error = None;
+        let _ = self.shared.flush();
+        let mut file = self.shared.file.lock().map_err(|_| lock_err(&self.path))?;
+        *file = start_journal_file(&self.path, generation)?;
+        let mut p = self
+            .shared
+            .pending
+            .lock()
+            .map_err(|_| lock_err(&self.path))?;
+        p.bytes.clear();
+        p.error = None;
         self.generation = generation;
         self.seq = 0;
         Ok(())
@@ -868,9 +914,7 @@ impl Drop for JournalWriter {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
-        if let Ok(mut s) = self.state.lock() {
-            let _ = flush_state(&mut s);
-        }
+        let _ = self.shared.flush();
     }
 }
 
