@@ -27,10 +27,14 @@
 //! probabilities instead of its argmax, and `smooth` optionally averages each point's votes with
 //! its nearest neighbours'. [`backproject_with`] runs whichever the settings say.
 
+mod explain;
+mod maps;
 mod probability;
 mod smooth;
 
-pub use probability::{backproject_probability, load_probability_maps, ProbabilityMaps};
+pub use explain::explain_point;
+pub use maps::{load_label_maps, load_probability_maps, read_label_map, ProbabilityMaps};
+pub use probability::backproject_probability;
 pub use smooth::smooth_scores;
 
 use std::collections::{BTreeSet, HashMap};
@@ -635,94 +639,6 @@ pub fn backproject(
     Backprojection { labels, votes }
 }
 
-/// Every observation of one point with what it saw and whether it voted (for the UI); `None`
-/// when the point is not in the model. Same rules as [`backproject_with`] (probability votes
-/// list the sampled probabilities).
-pub fn explain_point(
-    reconstruction: &Reconstruction,
-    maps: &IndexMap<ImageId, LabelImage>,
-    probs: Option<&ProbabilityMaps>,
-    filter: &SubtitleFilter,
-    settings: &BackprojectSettings,
-    point_id: crate::scene::Point3DId,
-) -> Option<Vec<ObservationRecord>> {
-    let point = reconstruction.points3d.get(&point_id)?;
-    let probability = settings.vote == VoteMode::Probability;
-    let prepared = Prepared::new(
-        reconstruction,
-        maps,
-        probs.filter(|_| probability),
-        filter,
-        settings.count_unlabeled,
-    );
-    let planes = probability::planes_of(maps, probs);
-    let mut sampled = vec![0f32; planes];
-    let records = point
-        .track
-        .iter()
-        .map(|el| {
-            let image = reconstruction.images.get(&el.image_id);
-            let xy = image
-                .and_then(|im| im.keypoints.get(el.point2d_idx as usize))
-                .map(|k| [k.xy.x, k.xy.y]);
-            let mut record = ObservationRecord {
-                image_id: el.image_id,
-                image_name: image.map(|im| im.name.clone()).unwrap_or_default(),
-                point2d_idx: el.point2d_idx,
-                xy,
-                map_pixel: None,
-                label: None,
-                probabilities: Vec::new(),
-                filtered: Vec::new(),
-                dropped: None,
-            };
-            if probability {
-                let slot = prepared.slot(el.image_id) as usize;
-                match prepared
-                    .images
-                    .get(slot)
-                    .map(|im| probability::sample_observation(im, el.point2d_idx, &mut sampled))
-                {
-                    None => record.dropped = Some(DropReason::BadTrack),
-                    Some(Err((reason, px))) => {
-                        record.dropped = Some(reason);
-                        record.map_pixel = px;
-                    }
-                    Some(Ok(px)) => {
-                        record.map_pixel = Some(px);
-                        let im = &prepared.images[slot];
-                        let contribution = probability::contribution(
-                            &sampled,
-                            &im.allowed,
-                            settings.unlabeled_weight_or_zero(),
-                        );
-                        record.label = Some(contribution.top);
-                        record.dropped = contribution.dropped;
-                        for (l, &p) in sampled.iter().enumerate() {
-                            if p > 0.005 {
-                                record.probabilities.push((l as LabelId, p));
-                                if l > 0 && !im.allowed.get(l).copied().unwrap_or(false) {
-                                    record.filtered.push(l as LabelId);
-                                }
-                            }
-                        }
-                    }
-                }
-            } else {
-                let (map_pixel, label, dropped) = match prepared.observe(el) {
-                    Outcome::Vote(l, px) => (Some(px), Some(l), None),
-                    Outcome::Drop(r, px, l) => (px, l, Some(r)),
-                };
-                record.map_pixel = map_pixel;
-                record.label = label;
-                record.dropped = dropped;
-            }
-            record
-        })
-        .collect();
-    Some(records)
-}
-
 /// Back-project with the vote the settings name, then the optional 3D smoothing: the entry
 /// point of the methods. `probs` are the segmenter's probability maps (probability votes only;
 /// images without one vote with a one-hot of their label map).
@@ -779,65 +695,6 @@ impl BackprojectSettings {
             0.0
         }
     }
-}
-
-/// Read an 8-bit grey PNG label map (final label ids per pixel).
-pub fn read_label_map(path: &Path) -> Result<LabelImage, BackprojectError> {
-    let reader = image::ImageReader::open(path)
-        .and_then(|r| r.with_guessed_format())
-        .map_err(|e| BackprojectError::ReadMap {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
-    let img = reader.decode().map_err(|e| BackprojectError::ReadMap {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    match img {
-        image::DynamicImage::ImageLuma8(g) => {
-            let (width, height) = g.dimensions();
-            Ok(LabelImage {
-                width,
-                height,
-                labels: g.into_raw(),
-            })
-        }
-        other => Err(BackprojectError::MapFormat {
-            path: path.to_path_buf(),
-            found: format!("{:?}", other.color()),
-        }),
-    }
-}
-
-/// Load `masks_dir/<image stem>.png` for every image of the model. Images without a file get no
-/// map (their observations are dropped as missing-map); no map at all is an error.
-pub fn load_label_maps(
-    reconstruction: &Reconstruction,
-    masks_dir: &Path,
-) -> Result<IndexMap<ImageId, LabelImage>, BackprojectError> {
-    let wanted: Vec<(ImageId, PathBuf)> = reconstruction
-        .images
-        .values()
-        .filter_map(|im| {
-            let stem = Path::new(&im.name).file_stem()?;
-            let mut file = stem.to_os_string();
-            file.push(".png");
-            Some((im.id, masks_dir.join(file)))
-        })
-        .filter(|(_, p)| p.is_file())
-        .collect();
-    let loaded: Result<Vec<(ImageId, LabelImage)>, BackprojectError> = wanted
-        .par_iter()
-        .map(|(id, p)| read_label_map(p).map(|m| (*id, m)))
-        .collect();
-    let maps: IndexMap<ImageId, LabelImage> = loaded?.into_iter().collect();
-    if maps.is_empty() && !reconstruction.images.is_empty() {
-        return Err(BackprojectError::NoMaps {
-            dir: masks_dir.to_path_buf(),
-            images: reconstruction.images.len(),
-        });
-    }
-    Ok(maps)
 }
 
 #[cfg(test)]

@@ -3,46 +3,17 @@
 //! subtitle filter removes the mass of labels it does not allow (never handing it to
 //! unlabeled), unlabeled mass is weighted, and the point takes the best mean score.
 
-use std::path::{Path, PathBuf};
-
 use indexmap::IndexMap;
 use rayon::prelude::*;
 
 use super::{
-    BackprojectError, BackprojectSettings, Backprojection, DropReason, ImageLookup, PointVotes,
-    Prepared, SubtitleFilter,
+    BackprojectSettings, Backprojection, DropReason, ImageLookup, PointVotes, Prepared,
+    ProbabilityMaps, SubtitleFilter,
 };
 use crate::labels::{LabelId, UNLABELED};
 use crate::scene::{ImageId, LabelImage, Reconstruction};
-use crate::segment::probmap::{prob_path_for_mask, ProbabilityMap};
-
-/// Probability map per image id.
-pub type ProbabilityMaps = IndexMap<ImageId, ProbabilityMap>;
-
-/// Load `masks_dir/<image stem>.prob` for every image of the model that has one (none is fine:
-/// probability votes then use the label maps' one-hot). A file that is there but unreadable is
-/// an error naming it.
-pub fn load_probability_maps(
-    reconstruction: &Reconstruction,
-    masks_dir: &Path,
-) -> Result<ProbabilityMaps, BackprojectError> {
-    let wanted: Vec<(ImageId, PathBuf)> = reconstruction
-        .images
-        .values()
-        .filter_map(|im| {
-            let stem = Path::new(&im.name).file_stem()?;
-            let mut file = stem.to_os_string();
-            file.push(".png");
-            Some((im.id, prob_path_for_mask(&masks_dir.join(file))))
-        })
-        .filter(|(_, p)| p.is_file())
-        .collect();
-    let loaded: Result<Vec<(ImageId, ProbabilityMap)>, BackprojectError> = wanted
-        .par_iter()
-        .map(|(id, p)| Ok((*id, ProbabilityMap::read(p)?)))
-        .collect();
-    Ok(loaded?.into_iter().collect())
-}
+#[cfg(test)]
+use crate::segment::probmap::ProbabilityMap;
 
 /// Planes of the score vectors: the most planes of any probability map, and at least one past
 /// the largest label of any label map.
