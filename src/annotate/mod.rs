@@ -1,12 +1,16 @@
 //! Headless ground-truth labelling: label layers with live counts, undoable paint operations,
-//! screen-space selection (brush, rectangle, lasso/polygon) and region grow.
+//! screen-space selection (brush, rectangle, lasso/polygon), region grow, superpoints and planes.
 //! No GUI here: the viewer calls these functions and draws the results.
 
+pub mod accept;
 pub mod grow;
 pub mod history;
 pub mod layers;
+pub mod planes;
 pub mod select;
+pub mod superpoints;
 
+pub use accept::AcceptScope;
 pub use grow::{GrowParams, RegionGrower};
 pub use history::{Change, History, HistoryEntry, LabelValues, NewLabels, Operation, PaintOptions};
 pub use layers::{LabelLayers, LabelVisibility, MAX_LABEL_ID};

@@ -1,0 +1,155 @@
+//! Superpoints and planes on the synthetic room: segments respect the objects' boundaries, the
+//! hierarchy coarsens, and the floor is found as a horizontal plane within a degree.
+
+use tourlabel::annotate::planes::{detect_planes, Orientation, PlaneSettings};
+use tourlabel::annotate::superpoints::{compute, SuperpointSettings};
+use tourlabel::progress::Progress;
+use tourlabel::synthetic::{generate, SyntheticConfig};
+
+fn room() -> (Vec<[f32; 3]>, Vec<[u8; 3]>, Vec<u32>) {
+    let scene = generate(&SyntheticConfig::default());
+    let rec = &scene.reconstruction;
+    let positions = rec
+        .points3d
+        .values()
+        .map(|p| p.xyz.as_vec3().to_array())
+        .collect();
+    let colors = rec.points3d.values().map(|p| p.rgb).collect();
+    (positions, colors, scene.point_labels)
+}
+
+/// Per segment: (points, points not of its most common ground-truth label).
+fn straddling(segments: &[u32], labels: &[u32]) -> Vec<(usize, usize)> {
+    let count = segments.iter().max().map_or(0, |&m| m as usize + 1);
+    let mut votes = vec![std::collections::HashMap::<u32, usize>::new(); count];
+    for (&s, &l) in segments.iter().zip(labels) {
+        *votes[s as usize].entry(l).or_default() += 1;
+    }
+    votes
+        .iter()
+        .map(|v| {
+            let total: usize = v.values().sum();
+            let best = v.values().copied().max().unwrap_or(0);
+            (total, total - best)
+        })
+        .collect()
+}
+
+#[test]
+fn superpoints_keep_to_the_objects_of_the_synthetic_room() {
+    let (positions, colors, labels) = room();
+    let sp = compute(
+        &positions,
+        &colors,
+        &SuperpointSettings::default(),
+        &Progress::new(),
+    )
+    .expect("superpoints");
+    assert_eq!(sp.len(), positions.len());
+    let mut counts = Vec::new();
+    for level in 0..sp.levels() {
+        let per_segment = straddling(&sp.segments_at(level), &labels);
+        let foreign: usize = per_segment.iter().map(|s| s.1).sum();
+        let worst = per_segment
+            .iter()
+            .map(|&(n, f)| f as f64 / n as f64)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "level {level}: {} segments, {:.2}% of points in another object's segment, worst segment {:.1}% foreign",
+            sp.segment_count(level),
+            100.0 * foreign as f64 / positions.len() as f64,
+            100.0 * worst
+        );
+        counts.push((sp.segment_count(level), foreign, worst));
+    }
+    for level in 1..counts.len() {
+        assert!(
+            counts[level].0 < counts[level - 1].0,
+            "level {level} does not coarsen: {counts:?}"
+        );
+    }
+    // The levels a person clicks (the finest three): at most 2% of the points lie in a segment
+    // that belongs to another object (the undersegmentation error; single small segments at an
+    // object's edge can be mixed, so this is counted over all points, not per segment).
+    for (level, &(_, foreign, _)) in counts.iter().enumerate().take(3) {
+        let share = foreign as f64 / positions.len() as f64;
+        assert!(
+            share <= 0.02,
+            "level {level}: {:.2}% of the points are in another object's segment",
+            100.0 * share
+        );
+    }
+}
+
+#[test]
+fn the_floor_of_the_synthetic_room_is_a_horizontal_plane_within_a_degree() {
+    let (positions, _, _) = room();
+    let planes = detect_planes(
+        &positions,
+        [0.0, 0.0, 1.0],
+        &PlaneSettings::default(),
+        &Progress::new(),
+    )
+    .expect("planes");
+    assert!(!planes.is_empty());
+    // the floor is the top face z = 0 of the floor box
+    let floor = planes
+        .iter()
+        .filter(|p| p.orientation == Orientation::Horizontal)
+        .find(|p| (p.offset.abs() / 1.0) < 0.05)
+        .expect("a horizontal plane at z = 0");
+    let angle = floor.angle_to_deg([0.0, 0.0, 1.0]);
+    assert!(
+        angle < 1.0,
+        "floor normal {:?} is {angle} degrees off",
+        floor.normal
+    );
+    let walls = planes
+        .iter()
+        .filter(|p| p.orientation == Orientation::Vertical)
+        .count();
+    assert!(walls >= 2, "{planes:#?}");
+}
+
+/// The real dev cloud (ScanNet scene0000_00 with NYU40 labels): how settings trade segment count
+/// against segments that straddle two classes. Run by hand to choose the defaults:
+/// `cargo test --release --test superpoints -- --ignored --nocapture`.
+#[test]
+#[ignore = "tuning sweep on the real dev cloud, run by hand"]
+fn tune_on_the_scannet_cloud() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/scannet-scene0000_00/scene0000_00_nyu40.ply");
+    let cloud = tourlabel::io::ply::read_ply_path(&path).expect("the ScanNet cloud in ../shared");
+    let labels = cloud.labels.clone().expect("NYU40 labels");
+    let base = SuperpointSettings::default();
+    for color_weight in [4.0] {
+        for merge_threshold in [0.05, 0.1, 0.2] {
+            for min_size in [6, 12] {
+                let s = SuperpointSettings {
+                    color_weight,
+                    merge_threshold,
+                    min_size,
+                    ..base
+                };
+                let t = std::time::Instant::now();
+                let sp =
+                    compute(&cloud.positions, &cloud.colors, &s, &Progress::new()).expect("sp");
+                let mut line = format!(
+                    "cw {color_weight} k {} merge {merge_threshold} min {min_size} ({:.2} s):",
+                    s.threshold,
+                    t.elapsed().as_secs_f64()
+                );
+                for level in 0..sp.levels() {
+                    let per = straddling(&sp.segments_at(level), &labels);
+                    let foreign: usize = per.iter().map(|p| p.1).sum();
+                    line += &format!(
+                        "  L{level} {} / {:.2}%",
+                        sp.segment_count(level),
+                        100.0 * foreign as f64 / labels.len() as f64
+                    );
+                }
+                eprintln!("{line}");
+            }
+        }
+    }
+}
