@@ -259,6 +259,56 @@ fn sample_surfaces(prims: &[Primitive], density: f64, rng: &mut ChaCha8Rng) -> V
     out
 }
 
+/// About `n` points sampled uniformly on the visible faces of the room's boxes (each box's faces
+/// that do not lie inside another box), coloured by the box with a little noise, with their
+/// ground-truth labels: a large labelled cloud for benchmarks (superpoints, time-to-label) without
+/// cameras. Deterministic for a given `n` and `seed`.
+pub fn surface_cloud(n: usize, seed: u64) -> (crate::scene::PointCloud, Vec<LabelId>) {
+    let prims = room();
+    // Faces of every box: (primitive, axis, side), with their areas.
+    let mut faces = Vec::new();
+    for (k, p) in prims.iter().enumerate() {
+        let size = p.max - p.min;
+        for axis in 0..3 {
+            let area = size[(axis + 1) % 3] * size[(axis + 2) % 3];
+            for side in 0..2 {
+                faces.push((k, axis, side, area));
+            }
+        }
+    }
+    let total: f64 = faces.iter().map(|f| f.3).sum();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut cloud = crate::scene::PointCloud::with_capacity(n);
+    let mut labels = Vec::with_capacity(n);
+    let inside_other = |x: DVec3, own: usize| {
+        prims
+            .iter()
+            .enumerate()
+            .any(|(j, q)| j != own && (x.cmpgt(q.min + 1e-6).all() && x.cmplt(q.max - 1e-6).all()))
+    };
+    for &(k, axis, side, area) in &faces {
+        let p = &prims[k];
+        let count = (n as f64 * area / total).round() as usize;
+        for _ in 0..count {
+            let mut x = DVec3::new(
+                rng.random_range(p.min.x..=p.max.x),
+                rng.random_range(p.min.y..=p.max.y),
+                rng.random_range(p.min.z..=p.max.z),
+            );
+            x[axis] = if side == 0 { p.min[axis] } else { p.max[axis] };
+            if inside_other(x, k) {
+                continue;
+            }
+            let noise = rng.random_range(-12i32..=12);
+            let c = p.color.map(|v| (v as i32 + noise).clamp(0, 255) as u8);
+            cloud.positions.push(x.as_vec3().to_array());
+            cloud.colors.push(c);
+            labels.push(p.label);
+        }
+    }
+    (cloud, labels)
+}
+
 /// Generate a scene. Deterministic for a given config.
 pub fn generate(config: &SyntheticConfig) -> SyntheticScene {
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);

@@ -15,6 +15,7 @@ pub mod run;
 pub mod segment;
 pub mod setup;
 pub mod subtitles;
+pub mod superpoints;
 pub mod synth;
 #[cfg(feature = "speech")]
 pub mod transcribe;
@@ -41,6 +42,8 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
     Eval(eval::EvalArgs),
+    /// Superpoints (and planes) of a cloud for the segment tool, cached beside it.
+    Superpoints(superpoints::SuperpointsArgs),
     /// Make a tour folder from a video or a folder of frames.
     New(new::NewArgs),
     /// A COLMAP model (and an oracle narration) from posed RGB-D frames and a ground-truth cloud.
@@ -77,6 +80,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Convert(a) => convert::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Superpoints(a) => superpoints::run(a),
         Command::New(a) => new::run(a),
         Command::Posed(a) => posed::run(a),
         Command::Frames(a) => frames::run(a),

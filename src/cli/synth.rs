@@ -19,9 +19,23 @@ pub struct SynthArgs {
     /// Image width in pixels (height is 3/4 of it).
     #[arg(long, default_value_t = 320)]
     pub width: u32,
+    /// Instead of the COLMAP scene: about N points sampled on the room's surfaces with their
+    /// labels, written to DIR/surface.ply (a large labelled cloud for benchmarks).
+    #[arg(long)]
+    pub surface_points: Option<usize>,
 }
 
 pub fn run(args: &SynthArgs) -> anyhow::Result<()> {
+    if let Some(n) = args.surface_points {
+        let (mut cloud, labels) = crate::synthetic::surface_cloud(n, args.seed);
+        cloud.labels = Some(labels);
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("creating {}", args.out.display()))?;
+        let path = args.out.join("surface.ply");
+        crate::io::ply::write_ply_path(&path, &cloud)?;
+        println!("wrote {}: {} labelled points", path.display(), cloud.len());
+        return Ok(());
+    }
     let config = SyntheticConfig {
         seed: args.seed,
         num_images: args.images,

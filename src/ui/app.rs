@@ -70,6 +70,8 @@ pub struct Layer {
     pub bounds: Option<Bounds>,
     /// KD-tree for region grow, built on first use.
     pub(crate) grower: Option<Arc<RegionGrower>>,
+    /// Superpoints (segment tool) and planes, computed on demand.
+    pub segments: super::superpoints::LayerSegments,
 }
 
 impl Layer {
@@ -119,6 +121,14 @@ impl Layer {
 pub struct HoverInfo {
     pub layer: LayerId,
     pub pick: Pick,
+}
+
+/// Which predicted labels "Accept prediction" takes (see `annotate::AcceptScope`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AcceptKind {
+    Class,
+    Selection,
+    AgreesWithSegment,
 }
 
 /// What a file dialog that is open was opened for.
@@ -295,6 +305,20 @@ impl TourlabelApp {
         if let LoadSource::Path(p) = &source {
             if super::pipeline::is_tour_dir(p) {
                 self.pipeline.open_tour(p);
+                // Its clouds open as layers: the reconstruction to paint, each method's result.
+                let clouds = super::pipeline::tour_layer_paths(p);
+                if clouds.is_empty() {
+                    self.messages.push(format!(
+                        "{}: no reconstruction or result yet; run the pipeline (Tour window) to make them",
+                        p.display()
+                    ));
+                }
+                for cloud in clouds {
+                    let source = LoadSource::Path(cloud);
+                    if !self.layers.iter().any(|l| l.source == source) {
+                        self.open(source, ctx);
+                    }
+                }
                 return;
             }
         }
@@ -391,6 +415,7 @@ impl TourlabelApp {
             reconstruction,
             bounds,
             grower: None,
+            segments: Default::default(),
         });
         if self.selected.is_none() {
             self.selected = Some(id);
@@ -508,6 +533,53 @@ impl TourlabelApp {
         };
         let r = l.labels.copy_prediction(protect, &table);
         self.report("copy prediction", r);
+    }
+
+    /// Accept the selected layer's prediction into its ground truth for one class (the active
+    /// label), the selection, or the points agreeing with their superpoint (computed first if
+    /// needed).
+    pub fn accept_prediction(&mut self, kind: AcceptKind) {
+        use crate::annotate::AcceptScope;
+        let table = self.table.clone();
+        let protect = self.tools.settings.protect_labelled;
+        let label = self.tools.label;
+        if kind == AcceptKind::AgreesWithSegment
+            && self
+                .selected_layer()
+                .is_some_and(|l| l.segments.superpoints.is_none())
+        {
+            self.ensure_superpoints();
+            self.messages.push(
+                "accept prediction: computing the superpoints first; choose it again when they are ready"
+                    .into(),
+            );
+            return;
+        }
+        let Some(l) = self.selected_layer_mut() else {
+            return;
+        };
+        let segments;
+        let selection = l.labels.selection.clone();
+        let scope = match kind {
+            AcceptKind::Class => AcceptScope::Class(label),
+            AcceptKind::Selection => AcceptScope::Selection(&selection),
+            AcceptKind::AgreesWithSegment => {
+                segments = l
+                    .segments
+                    .superpoints
+                    .as_ref()
+                    .map(|sp| sp.segments_at(l.segments.level))
+                    .unwrap_or_default();
+                AcceptScope::AgreesWithSegment(&segments)
+            }
+        };
+        let r = l.labels.accept_prediction(scope, protect, &table);
+        if let Some(0) = self.report("accept prediction", r) {
+            self.messages.push(
+                "accept prediction: no point changed (nothing predicted there, or all protected)"
+                    .into(),
+            );
+        }
     }
 
     /// Open a file dialog on a helper thread, so the UI keeps running.
@@ -698,6 +770,7 @@ impl TourlabelApp {
         self.poll_jobs();
         self.poll_dialog(&ctx);
         self.poll_table1();
+        self.poll_segments();
         let dropped: Vec<PathBuf> = ctx.input(|i| {
             i.raw
                 .dropped_files
@@ -720,6 +793,8 @@ impl TourlabelApp {
                         self.layers_panel(ui);
                         ui.separator();
                         self.tools_panel(ui);
+                        ui.separator();
+                        self.segments_panel(ui);
                         ui.separator();
                         self.history_panel(ui);
                     })
@@ -756,9 +831,11 @@ impl TourlabelApp {
         }
     }
 
-    /// Keyboard shortcuts that work anywhere (unless a text field has focus).
+    /// Keyboard shortcuts that work anywhere (unless a text field has focus). Only a text field
+    /// blocks them: a click in the view or on a button gives that widget focus, and Ctrl+Z or a
+    /// number key must still work right after it.
     fn shortcuts(&mut self, ctx: &egui::Context) {
-        if ctx.egui_wants_keyboard_input() {
+        if ctx.text_edit_focused() {
             return;
         }
         use egui::{Key, KeyboardShortcut, Modifiers};
@@ -830,6 +907,9 @@ impl TourlabelApp {
     pub fn set_tool(&mut self, tool: super::paint::Tool) {
         self.tools.cancel();
         self.tools.settings.tool = tool;
+        if tool == super::paint::Tool::Segment {
+            self.ensure_superpoints();
+        }
         if tool != super::paint::Tool::Navigate {
             if let Some(l) = self.selected_layer_mut() {
                 if matches!(l.color_mode, ColorMode::Rgb | ColorMode::Label) {

@@ -90,6 +90,25 @@ impl ViewerGpu {
         }
     }
 
+    /// Rewrite the packed colours of points `first..` of a layer (superpoint colours on / off).
+    pub fn write_colors(
+        render_state: &egui_wgpu::RenderState,
+        id: LayerId,
+        first: usize,
+        packed: &[u32],
+    ) {
+        if let Some(gpu) = render_state
+            .renderer
+            .read()
+            .callback_resources
+            .get::<ViewerGpu>()
+        {
+            if let Some(cloud) = gpu.clouds.get(&id) {
+                cloud.write_colors(&render_state.queue, first, packed);
+            }
+        }
+    }
+
     /// Free a layer's GPU data.
     pub fn remove_layer(render_state: &egui_wgpu::RenderState, id: LayerId) {
         if let Some(gpu) = render_state

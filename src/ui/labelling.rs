@@ -395,6 +395,20 @@ impl LayerLabels {
         Ok(n)
     }
 
+    /// Accept the prediction for `scope` into the ground truth (as one operation).
+    pub fn accept_prediction(
+        &mut self,
+        scope: crate::annotate::AcceptScope<'_>,
+        protect_labelled: bool,
+        table: &LabelTable,
+    ) -> Result<usize, LabellingError> {
+        let n = self.edit("accept prediction", table, |h, l| {
+            h.accept_prediction(l, scope, protect_labelled)
+        })?;
+        self.unsaved_ops += (n > 0) as usize;
+        Ok(n)
+    }
+
     /// Replace the whole ground truth (import) as one operation.
     pub fn replace_ground_truth(
         &mut self,

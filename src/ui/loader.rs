@@ -133,7 +133,9 @@ fn read_source(source: &LoadSource, progress: &Progress) -> Result<ReadResult, S
 fn read_path(path: &Path, progress: &Progress) -> Result<ReadResult, String> {
     if path.is_dir() {
         progress.stage(format!("reading COLMAP model {}", path.display()));
-        let rec = crate::io::colmap::read_model(path).map_err(|e| e.to_string())?;
+        // A tour's `colmap/original` keeps its model in `sparse/0`: look there too.
+        let model = crate::io::colmap::find_model_dir(path).map_err(|e| e.to_string())?;
+        let rec = crate::io::colmap::read_model(&model).map_err(|e| e.to_string())?;
         return Ok((rec.to_point_cloud(), None, Some(rec), UpAxis::NegY));
     }
     progress.stage(format!("reading {}", path.display()));

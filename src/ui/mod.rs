@@ -9,6 +9,7 @@ pub mod loader;
 pub mod paint;
 pub mod panels;
 pub mod pipeline;
+pub mod superpoints;
 pub mod view;
 
 use std::path::PathBuf;

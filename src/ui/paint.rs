@@ -22,16 +22,20 @@ pub enum Tool {
     Polygon,
     /// Click a point: grow a region of similar colour from it (preview, then apply).
     Grow,
+    /// Click or drag over superpoints: paint each touched segment whole (Shift: grow to
+    /// neighbouring segments of similar colour).
+    Segment,
 }
 
 impl Tool {
-    pub const ALL: [Tool; 6] = [
+    pub const ALL: [Tool; 7] = [
         Tool::Navigate,
         Tool::Brush,
         Tool::Rect,
         Tool::Lasso,
         Tool::Polygon,
         Tool::Grow,
+        Tool::Segment,
     ];
 
     pub fn name(self) -> &'static str {
@@ -42,6 +46,7 @@ impl Tool {
             Tool::Lasso => "Lasso",
             Tool::Polygon => "Polygon",
             Tool::Grow => "Region grow",
+            Tool::Segment => "Segment",
         }
     }
 
@@ -54,6 +59,7 @@ impl Tool {
             Tool::Lasso => egui::Key::L,
             Tool::Polygon => egui::Key::P,
             Tool::Grow => egui::Key::G,
+            Tool::Segment => egui::Key::S,
         }
     }
 }
@@ -147,6 +153,12 @@ pub enum PaintCommand {
     },
     /// Grow a region from this point (preview).
     GrowFrom { seed: u32 },
+    /// Paint the superpoints of these points whole, as part of the current stroke (Shift-click:
+    /// `grow_similar`, also the neighbouring segments of similar colour).
+    Segments {
+        points: Vec<u32>,
+        grow_similar: bool,
+    },
 }
 
 /// An in-progress gesture in the view.
@@ -155,6 +167,7 @@ enum Gesture {
     Brush { last: Vec2, stroke: StrokeSelection },
     Rect { start: Pos2, current: Pos2 },
     Lasso { points: Vec<Pos2> },
+    Segments { last: Vec2 },
 }
 
 /// The cached projection of one layer for the current camera (rebuilt when any input changes).
@@ -175,6 +188,8 @@ pub struct PaintTools {
     /// The viewport the gesture or polygon started in.
     viewport: usize,
     projection: Option<ProjectionCache>,
+    /// The point under the mouse while the segment tool hovers (its segment is highlighted).
+    pub hover_point: Option<u32>,
 }
 
 /// What the tools need to know about the layer being painted.
@@ -302,6 +317,9 @@ impl PaintTools {
         let mode = self.settings.select_mode();
         let radius_px = self.settings.brush_radius * ppp;
         let inside = pointer.filter(|p| rect.contains(*p));
+        if self.settings.tool != Tool::Segment || !response.hovered() {
+            self.hover_point = None;
+        }
         match self.settings.tool {
             Tool::Navigate => {}
             Tool::Brush => {
@@ -412,6 +430,60 @@ impl PaintTools {
                             out.push(PaintCommand::GrowFrom { seed });
                         }
                     }
+                }
+            }
+            Tool::Segment => {
+                let pick_radius = (point_size_px * 2.0).max(6.0);
+                let shift = ui.input(|i| i.modifiers.shift);
+                if pressed && inside.is_some() && response.hovered() {
+                    let at = to_px(inside.unwrap_or_default());
+                    let view = self.projected(&target, view_proj, viewport_px, point_size_px);
+                    let picked = view.pick(at, pick_radius);
+                    self.gesture = Some(Gesture::Segments { last: at });
+                    if let Some(p) = picked {
+                        out.push(PaintCommand::Segments {
+                            points: vec![p],
+                            grow_similar: shift,
+                        });
+                    }
+                } else if let Some(Gesture::Segments { last }) = self
+                    .gesture
+                    .take_if(|g| matches!(g, Gesture::Segments { .. }))
+                {
+                    let mut last = last;
+                    if let Some(at) = pointer.filter(|_| down).map(to_px) {
+                        if at != last {
+                            // Pick along the drag every few pixels, so a fast stroke skips none.
+                            let view =
+                                self.projected(&target, view_proj, viewport_px, point_size_px);
+                            let steps =
+                                ((at - last).length() / (pick_radius * 0.5)).ceil().max(1.0);
+                            let mut points = Vec::new();
+                            for k in 1..=steps as usize {
+                                let q = last + (at - last) * (k as f32 / steps);
+                                if let Some(p) = view.pick(q, pick_radius) {
+                                    points.push(p);
+                                }
+                            }
+                            points.dedup();
+                            if !points.is_empty() {
+                                out.push(PaintCommand::Segments {
+                                    points,
+                                    grow_similar: false,
+                                });
+                            }
+                            last = at;
+                        }
+                    }
+                    if released || !down {
+                        out.push(PaintCommand::EndStroke);
+                    } else {
+                        self.gesture = Some(Gesture::Segments { last });
+                    }
+                } else if let Some(p) = inside.filter(|_| response.hovered()) {
+                    let at = to_px(p);
+                    let view = self.projected(&target, view_proj, viewport_px, point_size_px);
+                    self.hover_point = view.pick(at, pick_radius);
                 }
             }
         }

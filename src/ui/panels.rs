@@ -4,7 +4,7 @@
 
 use egui::{Color32, RichText, Sense, Vec2};
 
-use super::app::{color32, thousands, DialogPurpose, TourlabelApp};
+use super::app::{color32, thousands, AcceptKind, DialogPurpose, TourlabelApp};
 use super::loader::LoadSource;
 use super::paint::{Tool, ToolAction};
 use crate::eval::Unpainted;
@@ -106,6 +106,24 @@ impl TourlabelApp {
                     self.copy_prediction();
                     ui.close();
                 }
+                ui.add_enabled_ui(has_pred, |ui| {
+                    ui.menu_button("Accept prediction", |ui| {
+                        let items = [
+                            (AcceptKind::Class, "for the active label"),
+                            (AcceptKind::Selection, "for the selection"),
+                            (
+                                AcceptKind::AgreesWithSegment,
+                                "where it agrees with its superpoint",
+                            ),
+                        ];
+                        for (kind, text) in items {
+                            if ui.button(text).clicked() {
+                                self.accept_prediction(kind);
+                                ui.close();
+                            }
+                        }
+                    });
+                });
             });
             ui.menu_button("Tour", |ui| self.pipeline.menu(ui)); // pipeline panels
             ui.menu_button("Edit", |ui| {
@@ -351,6 +369,18 @@ impl TourlabelApp {
                         .text("max points"),
                 );
                 ui.label(RichText::new("Click a point: the region is previewed in cyan.").small());
+            }
+            Tool::Segment => {
+                ui.add(
+                    egui::Label::new(
+                        RichText::new(
+                            "Click paints the highlighted superpoint; drag paints each one it \
+                             touches; Shift+click adds similar neighbours.",
+                        )
+                        .small(),
+                    )
+                    .wrap(),
+                );
             }
         }
         ui.checkbox(&mut s.visible_only, "Visible only")

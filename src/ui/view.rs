@@ -505,6 +505,16 @@ impl TourlabelApp {
                     }
                     continue;
                 }
+                PaintCommand::Segments {
+                    points,
+                    grow_similar,
+                } => match segment_points(layer, &points, grow_similar, &settings, scene_radius) {
+                    Ok(indices) => (indices, true, "segment"),
+                    Err(e) => {
+                        problems.push(e);
+                        continue;
+                    }
+                },
                 PaintCommand::Stroke { indices } => (indices, true, "brush"),
                 PaintCommand::Shape { indices, name } => (indices, false, name),
             };
@@ -571,6 +581,9 @@ impl TourlabelApp {
             }
         };
         dots(&layer.labels.selection, Color32::from_rgb(255, 230, 80));
+        if let Some(preview) = layer.segments.preview_points(self.tools.hover_point) {
+            dots(&preview, Color32::from_rgb(255, 255, 255));
+        }
         if let Some(g) = &layer.labels.grow_preview {
             dots(g, Color32::from_rgb(80, 230, 255));
         }
@@ -711,4 +724,68 @@ mod tests {
             }
         }
     }
+}
+
+/// The points the segment tool paints for `points` (picked under the cursor): their whole
+/// superpoints at the current level, with `grow_similar` also the segments that a colour region
+/// grow from the first point covers at least half of; hidden labels are left out.
+fn segment_points(
+    layer: &mut crate::ui::app::Layer,
+    points: &[u32],
+    grow_similar: bool,
+    settings: &super::paint::ToolSettings,
+    scene_radius: f32,
+) -> Result<Vec<u32>, String> {
+    let (Some(sp), Some(members)) = (layer.segments.superpoints.clone(), layer.segments.members())
+    else {
+        let file = match &layer.source {
+            super::loader::LoadSource::Path(p) if p.is_file() => Some(p.clone()),
+            _ => None,
+        };
+        let cloud = layer.cloud.clone();
+        layer.segments.ensure(&cloud, file);
+        return Err(format!(
+            "{}: the superpoints are still being computed; the segment tool paints once they are ready",
+            layer.name
+        ));
+    };
+    let level = layer.segments.level;
+    let mut segments: Vec<u32> = points
+        .iter()
+        .filter_map(|&p| sp.segment_of(level, p as usize))
+        .collect();
+    if let (true, Some(&seed)) = (grow_similar, points.first()) {
+        if layer.grower.is_none() {
+            let g = crate::annotate::RegionGrower::new(&layer.cloud.positions)
+                .map_err(|e| format!("region grow: {e}"))?;
+            layer.grower = Some(std::sync::Arc::new(g));
+        }
+        if let Some(grower) = &layer.grower {
+            let colors = if layer.cloud.colors.len() == layer.cloud.len() {
+                layer.cloud.colors.clone()
+            } else {
+                vec![[128, 128, 128]; layer.cloud.len()]
+            };
+            let region = grower
+                .grow(
+                    &layer.cloud.positions,
+                    &colors,
+                    seed,
+                    &settings.grow_params(scene_radius),
+                    None,
+                )
+                .map_err(|e| format!("region grow: {e}"))?;
+            segments.extend(crate::annotate::superpoints::segments_covered(
+                &sp, level, &members, &region, 0.5,
+            ));
+        }
+    }
+    segments.sort_unstable();
+    segments.dedup();
+    let mask = layer.labels.point_mask();
+    Ok(segments
+        .iter()
+        .flat_map(|&s| members.points(s).iter().copied())
+        .filter(|&i| mask.as_ref().is_none_or(|m| m[i as usize]))
+        .collect())
 }

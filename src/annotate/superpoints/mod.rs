@@ -221,6 +221,14 @@ pub fn segments_covered(
     out
 }
 
+/// A bright colour for segment `s` (a hash, so neighbours rarely look alike), for showing
+/// segments.
+pub fn segment_color(s: u32) -> [u8; 3] {
+    let h = s.wrapping_mul(0x9E37_79B9).rotate_left(13) ^ 0x5bd1_e995;
+    let c = |k: u32| 60 + ((h >> (8 * k)) & 0xff) as u8 % 196;
+    [c(0), c(1), c(2)]
+}
+
 /// Points grouped by segment (compressed rows): `points(s)` lists segment `s`'s points.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SegmentMembers {
@@ -915,6 +923,13 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn segment_colours_differ_and_stay_bright() {
+        let colours: std::collections::HashSet<[u8; 3]> = (0..1000).map(segment_color).collect();
+        assert!(colours.len() > 990);
+        assert!(colours.iter().all(|c| c.iter().all(|&v| v >= 60)));
     }
 
     #[test]

@@ -174,6 +174,49 @@ pub fn is_tour_dir(path: &Path) -> bool {
     path.join("tour.toml").is_file()
 }
 
+/// The clouds a tour folder holds, in layer order: the reconstruction of the original frames
+/// (`colmap/original`, with the ground truth painted on it in its sidecar), each method's result
+/// (`results/<method>/<method>.ply`, by method name) and labelled PLYs in `labels/`.
+pub fn tour_layer_paths(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let original = dir.join("colmap").join("original");
+    if original.is_dir() && crate::io::colmap::find_model_dir(&original).is_ok() {
+        out.push(original);
+    }
+    let plys_in = |folder: &Path| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(folder)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("ply")))
+            .collect();
+        v.sort();
+        v
+    };
+    let mut methods: Vec<PathBuf> = std::fs::read_dir(dir.join("results"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_dir())
+        .collect();
+    methods.sort();
+    for m in methods {
+        let own = m.join(format!(
+            "{}.ply",
+            m.file_name().unwrap_or_default().to_string_lossy()
+        ));
+        if own.is_file() {
+            out.push(own);
+        } else {
+            out.extend(plys_in(&m));
+        }
+    }
+    out.extend(plys_in(&dir.join("labels")));
+    out
+}
+
 impl PipelinePanel {
     /// Open a tour folder in the panel (and show the panel).
     pub fn open_tour(&mut self, dir: &Path) {

@@ -1,0 +1,386 @@
+//! A layer's superpoints and planes in the app: computed on a helper thread with progress and
+//! cancel (cached beside the cloud file), the level the slider picks, the members of each segment
+//! for the segment tool, and the planes list with its hover preview.
+
+use std::path::PathBuf;
+use std::sync::mpsc::{channel, Receiver, TryRecvError};
+use std::sync::Arc;
+
+use crate::annotate::planes::{detect_planes, Plane, PlaneSettings};
+use crate::annotate::superpoints::{
+    cache, segment_color, SegmentMembers, SuperpointSettings, Superpoints,
+};
+use crate::progress::Progress;
+use crate::scene::PointCloud;
+
+/// A background computation with its progress and result channel.
+struct Job<T> {
+    progress: Progress,
+    rx: Receiver<Result<T, String>>,
+}
+
+impl<T: Send + 'static> Job<T> {
+    fn spawn(work: impl FnOnce(&Progress) -> Result<T, String> + Send + 'static) -> Self {
+        let progress = Progress::new();
+        let (tx, rx) = channel();
+        let p = progress.clone();
+        std::thread::spawn(move || {
+            let _ = tx.send(work(&p));
+        });
+        Job { progress, rx }
+    }
+
+    /// `Some` once finished.
+    fn poll(&self) -> Option<Result<T, String>> {
+        match self.rx.try_recv() {
+            Ok(r) => Some(r),
+            Err(TryRecvError::Empty) => None,
+            Err(TryRecvError::Disconnected) => {
+                Some(Err("the computation stopped unexpectedly".into()))
+            }
+        }
+    }
+}
+
+/// What the superpoint job hands back.
+type Computed = (Superpoints, cache::CacheUse, Vec<Arc<SegmentMembers>>);
+
+/// The superpoints and planes of one layer.
+#[derive(Default)]
+pub struct LayerSegments {
+    pub superpoints: Option<Arc<Superpoints>>,
+    job: Option<Job<Computed>>,
+    /// The level the slider shows (0 = finest).
+    pub level: usize,
+    /// The members of every segment, per level (grouped on the helper thread, so a level change
+    /// is instant).
+    members: Vec<Arc<SegmentMembers>>,
+    /// Whether the layer is drawn in superpoint colours.
+    pub show_colors: bool,
+    /// The colours on the GPU need rewriting (superpoint colours switched or level changed).
+    pub colors_dirty: bool,
+    pub planes: Option<Vec<Plane>>,
+    planes_job: Option<Job<Vec<Plane>>>,
+    /// The plane under the mouse in the planes list (previewed in the view).
+    pub hovered_plane: Option<usize>,
+    /// The last problem (shown in the panel).
+    pub problem: Option<String>,
+    /// How the last computation ended ("computed" / "reused the cache").
+    pub status: Option<String>,
+}
+
+impl LayerSegments {
+    pub fn computing(&self) -> Option<&Progress> {
+        self.job.as_ref().map(|j| &j.progress)
+    }
+
+    pub fn detecting_planes(&self) -> Option<&Progress> {
+        self.planes_job.as_ref().map(|j| &j.progress)
+    }
+
+    /// Start computing (or loading from the cache beside `file`) unless done or running.
+    pub fn ensure(&mut self, cloud: &Arc<PointCloud>, file: Option<PathBuf>) {
+        if self.superpoints.is_some() || self.job.is_some() {
+            return;
+        }
+        self.problem = None;
+        let cloud = cloud.clone();
+        self.job = Some(Job::spawn(move |progress| {
+            let settings = SuperpointSettings::default();
+            let colors: &[[u8; 3]] = if cloud.colors.len() == cloud.len() {
+                &cloud.colors
+            } else {
+                &[]
+            };
+            let (sp, used) = match &file {
+                Some(f) => cache::load_or_compute(f, &cloud.positions, colors, &settings, progress),
+                None => crate::annotate::superpoints::compute(
+                    &cloud.positions,
+                    colors,
+                    &settings,
+                    progress,
+                )
+                .map(|s| (s, cache::CacheUse::Computed)),
+            }
+            .map_err(|e| e.to_string())?;
+            let members = (0..sp.levels()).map(|l| Arc::new(sp.members(l))).collect();
+            Ok((sp, used, members))
+        }));
+    }
+
+    pub fn cancel(&mut self) {
+        if let Some(j) = &self.job {
+            j.progress.cancel();
+        }
+        if let Some(j) = &self.planes_job {
+            j.progress.cancel();
+        }
+    }
+
+    /// Start plane detection with `up` as the scene's up direction.
+    pub fn detect_planes(&mut self, cloud: &Arc<PointCloud>, up: [f32; 3]) {
+        if self.planes_job.is_some() {
+            return;
+        }
+        let cloud = cloud.clone();
+        self.planes_job = Some(Job::spawn(move |progress| {
+            detect_planes(&cloud.positions, up, &PlaneSettings::default(), progress)
+                .map_err(|e| e.to_string())
+        }));
+    }
+
+    /// Collect finished jobs; true when something changed.
+    pub fn poll(&mut self) -> bool {
+        let mut changed = false;
+        if let Some(result) = self.job.as_ref().and_then(Job::poll) {
+            self.job = None;
+            changed = true;
+            match result {
+                Ok((sp, used, members)) => {
+                    self.status = Some(format!(
+                        "{} segments at the finest level ({})",
+                        sp.segment_count(0),
+                        match used {
+                            cache::CacheUse::Reused => "from the cache beside the cloud",
+                            cache::CacheUse::Computed => "computed",
+                        }
+                    ));
+                    self.level = self.level.min(sp.levels().saturating_sub(1));
+                    self.superpoints = Some(Arc::new(sp));
+                    self.members = members;
+                    self.colors_dirty |= self.show_colors;
+                }
+                Err(e) => self.problem = Some(format!("superpoints: {e}")),
+            }
+        }
+        if let Some(result) = self.planes_job.as_ref().and_then(Job::poll) {
+            self.planes_job = None;
+            changed = true;
+            match result {
+                Ok(planes) => {
+                    if planes.is_empty() {
+                        self.problem = Some(
+                            "planes: no plane holds 2% of the points (the cloud may be a single object or too sparse)"
+                                .into(),
+                        );
+                    }
+                    self.planes = Some(planes);
+                }
+                Err(e) => self.problem = Some(format!("planes: {e}")),
+            }
+        }
+        changed
+    }
+
+    /// Pick another level; the members and colours follow on next use.
+    pub fn set_level(&mut self, level: usize) {
+        if level != self.level {
+            self.level = level;
+            self.colors_dirty |= self.show_colors;
+        }
+    }
+
+    /// The members of every segment at the current level.
+    pub fn members(&self) -> Option<Arc<SegmentMembers>> {
+        self.members.get(self.level).cloned()
+    }
+
+    /// The points of the hovered plane or of the segment of `hover_point`, for the preview.
+    pub fn preview_points(&self, hover_point: Option<u32>) -> Option<Vec<u32>> {
+        if let Some(k) = self.hovered_plane {
+            return self.planes.as_ref()?.get(k).map(|p| p.points.clone());
+        }
+        let s = self.segment_of(hover_point?)?;
+        Some(self.members()?.points(s).to_vec())
+    }
+
+    /// The segment of `point` at the current level.
+    pub fn segment_of(&self, point: u32) -> Option<u32> {
+        self.superpoints
+            .as_ref()?
+            .segment_of(self.level, point as usize)
+    }
+
+    /// A random-looking but stable colour per segment of the current level, packed per point.
+    pub fn segment_colors(&self) -> Option<Vec<[u8; 3]>> {
+        let sp = self.superpoints.as_ref()?;
+        Some(
+            sp.segments_at(self.level)
+                .iter()
+                .map(|&s| segment_color(s))
+                .collect(),
+        )
+    }
+}
+
+impl super::TourlabelApp {
+    /// Start the selected layer's superpoints if they are neither computed nor running.
+    pub(crate) fn ensure_superpoints(&mut self) {
+        if let Some(l) = self.selected_layer_mut() {
+            let file = match &l.source {
+                super::loader::LoadSource::Path(p) if p.is_file() => Some(p.clone()),
+                _ => None,
+            };
+            let cloud = l.cloud.clone();
+            l.segments.ensure(&cloud, file);
+        }
+    }
+
+    /// Collect finished superpoint and plane jobs; rewrite colours where the superpoint colours
+    /// were switched.
+    pub(crate) fn poll_segments(&mut self) {
+        for l in &mut self.layers {
+            l.segments.poll();
+            if std::mem::take(&mut l.segments.colors_dirty) {
+                let colors = if l.segments.show_colors {
+                    l.segments.segment_colors()
+                } else {
+                    None
+                };
+                let colors = colors.as_deref().unwrap_or(&l.cloud.colors);
+                let packed: Vec<u32> = colors
+                    .iter()
+                    .map(|c| crate::render::gpu::pack_color(*c))
+                    .collect();
+                super::bridge::ViewerGpu::write_colors(&self.render_state, l.id, 0, &packed);
+            }
+        }
+    }
+
+    /// The superpoints and planes of the selected layer: compute, level, colours, planes list.
+    pub(crate) fn segments_panel(&mut self, ui: &mut egui::Ui) {
+        use egui::RichText;
+        ui.heading("Superpoints & planes");
+        let up = self.camera.up.vector().to_array();
+        let label = self.tools.label;
+        let protect = self.tools.settings.protect_labelled;
+        let table = self.table.clone();
+        let Some(layer) = self.selected_layer_mut() else {
+            ui.label("Select a layer.");
+            return;
+        };
+        let mut start = false;
+        let mut apply_plane = None;
+        let seg = &mut layer.segments;
+        if let Some(p) = seg.computing() {
+            ui.horizontal(|ui| {
+                // A fixed width: a bar that fills the row would push Cancel out and widen the panel.
+                let width = (ui.available_width() - 70.0).max(60.0);
+                ui.add(
+                    egui::ProgressBar::new(p.fraction() as f32)
+                        .desired_width(width)
+                        .text(p.stage_text()),
+                );
+                if ui.button("Cancel").clicked() {
+                    p.cancel();
+                }
+            });
+        } else if let Some(sp) = seg.superpoints.clone() {
+            let mut level = seg.level;
+            ui.add(
+                egui::Slider::new(&mut level, 0..=sp.levels().saturating_sub(1))
+                    .text("level (coarser ->)"),
+            );
+            seg.set_level(level);
+            ui.label(
+                RichText::new(format!(
+                    "{} segments at this level",
+                    sp.segment_count(level)
+                ))
+                .small(),
+            );
+            if ui
+                .checkbox(&mut seg.show_colors, "Show superpoints")
+                .changed()
+            {
+                seg.colors_dirty = true;
+            }
+        } else if ui
+            .button("Compute superpoints")
+            .on_hover_text("Over-segment the cloud for the segment tool (key S)")
+            .clicked()
+        {
+            start = true;
+        }
+        if let Some(s) = &seg.status {
+            ui.label(RichText::new(s).small());
+        }
+        ui.separator();
+        if let Some(p) = seg.detecting_planes() {
+            ui.horizontal(|ui| {
+                let width = (ui.available_width() - 70.0).max(60.0);
+                ui.add(
+                    egui::ProgressBar::new(p.fraction() as f32)
+                        .desired_width(width)
+                        .text("finding planes"),
+                );
+                if ui.button("Cancel").clicked() {
+                    p.cancel();
+                }
+            });
+        } else if ui
+            .button("Find planes")
+            .on_hover_text("Floor, walls, ceiling, table tops (RANSAC), largest first")
+            .clicked()
+        {
+            let cloud = layer.cloud.clone();
+            seg.detect_planes(&cloud, up);
+        }
+        seg.hovered_plane = None;
+        if let Some(planes) = &seg.planes {
+            let name = table.name(label);
+            for (k, plane) in planes.iter().enumerate() {
+                let row = ui.horizontal_wrapped(|ui| {
+                    ui.label(format!(
+                        "{} {}, {} points",
+                        k + 1,
+                        plane.orientation.name(),
+                        super::app::thousands(plane.points.len())
+                    ));
+                    if ui
+                        .small_button(format!("label {name}"))
+                        .on_hover_text("Paint every point of this plane with the active label")
+                        .clicked()
+                    {
+                        apply_plane = Some(k);
+                    }
+                });
+                if row.response.contains_pointer() {
+                    seg.hovered_plane = Some(k);
+                }
+            }
+        }
+        if let Some(problem) = &seg.problem {
+            ui.label(
+                RichText::new(problem)
+                    .small()
+                    .color(egui::Color32::from_rgb(230, 170, 90)),
+            );
+        }
+        if let Some(k) = apply_plane {
+            let points = seg
+                .planes
+                .as_ref()
+                .and_then(|p| p.get(k))
+                .map(|p| p.points.clone())
+                .unwrap_or_default();
+            let options = crate::annotate::PaintOptions {
+                protect_labelled: protect,
+                continue_stroke: false,
+            };
+            let mask = layer.labels.point_mask();
+            let points: Vec<u32> = match &mask {
+                Some(m) => points.into_iter().filter(|&i| m[i as usize]).collect(),
+                None => points,
+            };
+            let r =
+                layer
+                    .labels
+                    .paint(&points, label, options, &format!("plane {}", k + 1), &table);
+            self.report("plane", r);
+        }
+        if start {
+            self.ensure_superpoints();
+        }
+    }
+}

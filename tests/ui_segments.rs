@@ -1,0 +1,247 @@
+//! The segment tool and the planes list through egui_kittest on the demo room: choosing the tool
+//! computes the superpoints in the background, hovering highlights the segment under the mouse,
+//! a click paints that segment whole as one undo step, the level slider coarsens them, and a
+//! detected plane is labelled with one click.
+#![cfg(feature = "gui")]
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use tourlabel::ui::paint::Tool;
+use tourlabel::ui::TourlabelApp;
+
+fn step_until(
+    harness: &mut Harness<'static, TourlabelApp>,
+    what: &str,
+    done: impl Fn(&TourlabelApp) -> bool,
+) {
+    let start = Instant::now();
+    while !done(harness.state()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "{what} within 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+        harness.step();
+    }
+    harness.run_steps(2);
+}
+
+fn demo() -> Harness<'static, TourlabelApp> {
+    let mut harness = common::ui::app_harness(Vec::new(), egui::vec2(1000.0, 900.0));
+    step_until(&mut harness, "the demo loads", |app| !app.is_loading());
+    harness
+}
+
+fn view_centre() -> egui::Pos2 {
+    egui::pos2(500.0, 420.0)
+}
+
+#[test]
+fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() {
+    let mut harness = demo();
+    harness.state_mut().set_tool(Tool::Segment);
+    harness.state_mut().tools.label = 9;
+    step_until(&mut harness, "the superpoints are computed", |app| {
+        app.layers[0].segments.superpoints.is_some()
+    });
+    assert!(
+        harness
+            .query_all_by_label_contains("segments at this level")
+            .count()
+            >= 1,
+        "the panel shows the level and its segment count"
+    );
+    harness.hover_at(view_centre());
+    harness.run_steps(2);
+    if let Ok(img) = harness.render() {
+        let _ = img.save(std::env::temp_dir().join("tourlabel-ui-segment-hover.png"));
+    }
+    let hovered = harness
+        .state()
+        .tools
+        .hover_point
+        .expect("a point under the mouse");
+    let segment = {
+        let seg = &harness.state().layers[0].segments;
+        seg.preview_points(Some(hovered))
+            .expect("the hovered segment is previewed")
+    };
+    assert!(
+        segment.len() > 1,
+        "a segment, not a point: {}",
+        segment.len()
+    );
+    let layers = &harness.state().layers[0].labels.layers;
+    let already = segment
+        .iter()
+        .filter(|&&i| layers.ground_truth()[i as usize] == 9)
+        .count() as u64;
+    let before = layers.count(9);
+    let entries_before = harness.state().layers[0].labels.history.entries().len();
+    harness.drag_at(view_centre());
+    harness.step();
+    harness.drop_at(view_centre());
+    harness.run_steps(2);
+    let after = harness.state().layers[0].labels.layers.count(9);
+    assert_eq!(
+        after,
+        before + segment.len() as u64 - already,
+        "the whole segment is painted"
+    );
+    for &i in &segment {
+        assert_eq!(
+            harness.state().layers[0].labels.layers.ground_truth()[i as usize],
+            9
+        );
+    }
+    let entries = harness.state().layers[0].labels.history.entries();
+    assert_eq!(entries.len(), entries_before + 1, "one undo step");
+    assert_eq!(entries.last().map(|e| e.name.as_str()), Some("segment"));
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run_steps(2);
+    let history: Vec<(String, usize, bool)> = harness.state().layers[0]
+        .labels
+        .history
+        .entries()
+        .iter()
+        .map(|e| (e.name.clone(), e.point_count, e.applied))
+        .collect();
+    assert_eq!(
+        harness.state().layers[0].labels.layers.count(9),
+        before,
+        "Ctrl+Z restores; history {history:?}"
+    );
+
+    // a coarser level has fewer, larger segments
+    let sp = harness.state().layers[0]
+        .segments
+        .superpoints
+        .clone()
+        .expect("computed");
+    assert!(sp.segment_count(2) < sp.segment_count(0));
+    harness.state_mut().layers[0].segments.set_level(2);
+    harness.run_steps(1);
+    let coarse = harness.state().layers[0]
+        .segments
+        .preview_points(Some(hovered))
+        .expect("segment");
+    assert!(coarse.len() >= segment.len());
+}
+
+#[test]
+fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
+    let mut harness = demo();
+    harness
+        .state_mut()
+        .camera
+        .set_up(tourlabel::render::UpAxis::PosZ);
+    harness.get_by_label("Find planes").click();
+    harness.run_steps(1);
+    step_until(&mut harness, "planes are found", |app| {
+        app.layers[0].segments.planes.is_some()
+    });
+    let planes = harness.state().layers[0]
+        .segments
+        .planes
+        .clone()
+        .expect("planes");
+    assert!(!planes.is_empty());
+    let k = planes
+        .iter()
+        .position(|p| p.orientation == tourlabel::annotate::planes::Orientation::Horizontal)
+        .expect("a horizontal plane (the floor)");
+    assert!(
+        harness.query_all_by_label_contains("horizontal").count() >= 1,
+        "the list says which planes are horizontal"
+    );
+    harness.state_mut().tools.label = tourlabel::labels::BACKGROUND;
+    harness.run_steps(2);
+    if let Ok(img) = harness.render() {
+        let _ = img.save(std::env::temp_dir().join("tourlabel-ui-planes.png"));
+    }
+    let label_buttons: Vec<_> = harness
+        .query_all_by_label_contains("label background")
+        .collect();
+    assert_eq!(label_buttons.len(), planes.len(), "one button per plane");
+    label_buttons[k].click();
+    harness.run_steps(2);
+    let gt = harness.state().layers[0]
+        .labels
+        .layers
+        .ground_truth()
+        .to_vec();
+    assert!(
+        planes[k]
+            .points
+            .iter()
+            .all(|&i| gt[i as usize] == tourlabel::labels::BACKGROUND),
+        "every floor point is background now"
+    );
+    let entries = harness.state().layers[0].labels.history.entries();
+    assert!(entries.last().is_some_and(|e| e.name.starts_with("plane")));
+}
+
+#[test]
+fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
+    use tourlabel::ui::loader::LoadSource;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let frames = dir.path().join("frames in");
+    std::fs::create_dir_all(&frames).expect("frames dir");
+    for k in 0..2 {
+        image::RgbImage::from_pixel(32, 24, image::Rgb([100, 120, 140]))
+            .save(frames.join(format!("{k:05}.png")))
+            .expect("frame");
+    }
+    let tour_dir = dir.path().join("tour");
+    tourlabel::tour::Tour::create(&frames, &tour_dir).expect("a tour from frames");
+    // what the pipeline leaves: the original model in colmap/original/sparse/0 and a result
+    let scene = tourlabel::synthetic::generate(&tourlabel::synthetic::SyntheticConfig::default());
+    let sparse = tour_dir.join("colmap/original/sparse/0");
+    std::fs::create_dir_all(&sparse).expect("sparse dir");
+    tourlabel::io::colmap::write_model_bin(&sparse, &scene.reconstruction).expect("model");
+    let result = tour_dir.join("results/csail-bp");
+    std::fs::create_dir_all(&result).expect("results dir");
+    let mut cloud = scene.reconstruction.to_point_cloud();
+    cloud.labels = Some(scene.point_labels.clone());
+    tourlabel::io::ply::write_ply_path(&result.join("csail-bp.ply"), &cloud).expect("result ply");
+
+    let mut harness = common::ui::app_harness(
+        vec![LoadSource::Path(tour_dir.clone())],
+        egui::vec2(1000.0, 900.0),
+    );
+    step_until(&mut harness, "the tour's clouds load", |app| {
+        !app.is_loading() && app.layers.len() >= 2
+    });
+    let names: Vec<String> = harness
+        .state()
+        .layers
+        .iter()
+        .map(|l| l.name.clone())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    let sources: Vec<LoadSource> = harness
+        .state()
+        .layers
+        .iter()
+        .map(|l| l.source.clone())
+        .collect();
+    assert!(
+        sources.contains(&LoadSource::Path(tour_dir.join("colmap/original"))),
+        "{sources:?}"
+    );
+    assert!(
+        sources.contains(&LoadSource::Path(result.join("csail-bp.ply"))),
+        "{sources:?}"
+    );
+    let original = harness
+        .state()
+        .layers
+        .iter()
+        .find(|l| l.source == LoadSource::Path(tour_dir.join("colmap/original")))
+        .expect("the original model");
+    assert_eq!(original.cloud.len(), scene.reconstruction.points3d.len());
+}
