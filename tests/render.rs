@@ -421,8 +421,11 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
         .expect("upload");
-    let small_chunks =
-        tourlabel::render::PointCloudRenderer::new(&off.gpu.device).with_chunk_points(300);
+    let small_chunks = tourlabel::render::PointCloudRenderer::with_error_sink(
+        &off.gpu.device,
+        off.gpu.errors.clone(),
+    )
+    .with_chunk_points(300);
     let chunked = small_chunks
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
         .expect("upload");

@@ -413,6 +413,99 @@ fn autosaved_edits_of_a_ply_are_offered_for_recovery() {
 }
 
 #[test]
+fn gpu_errors_are_shown_and_a_lost_device_keeps_the_painted_labels() {
+    use tourlabel::ui::loader::LoadSource;
+    let dir = std::env::temp_dir().join(format!("tl-ui-gpu-lost-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ply = dir.join("room.ply");
+    let scene = tourlabel::synthetic::generate(&tourlabel::synthetic::SyntheticConfig {
+        points_per_m2: 300.0,
+        ..Default::default()
+    });
+    tourlabel::io::ply::write_ply_path(&ply, &scene.reconstruction.to_point_cloud()).unwrap();
+    let render_state = common::ui::render_state();
+    let device = render_state.device.clone();
+    let mut harness = common::ui::app_harness_on(
+        render_state,
+        vec![LoadSource::Path(ply.clone())],
+        egui::vec2(900.0, 560.0),
+    );
+    let start = Instant::now();
+    while harness.state().is_loading() {
+        assert!(start.elapsed() < Duration::from_secs(60), "loading");
+        std::thread::sleep(Duration::from_millis(50));
+        harness.step();
+    }
+    let n = harness.state().layers[0].cloud.len();
+    let indices: Vec<u32> = (0..n as u32).step_by(5).collect();
+    harness.state_mut().tools.label = 3;
+    harness.state_mut().apply_paint_commands(
+        vec![tourlabel::ui::paint::PaintCommand::Shape {
+            indices: indices.clone(),
+            name: "rectangle",
+        }],
+        false,
+    );
+    harness.run_steps(2);
+
+    // a validation error (wgpu's default handler panics) is shown and the app goes on
+    let _bad = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("deliberately bad"),
+        size: 256,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    harness.run_steps(2);
+    let shown = |h: &Harness<'static, TourlabelApp>, what: &str| {
+        h.state().messages.iter().any(|m| m.contains(what))
+    };
+    assert!(
+        shown(&harness, "GPU validation error"),
+        "{:?}",
+        harness.state().messages
+    );
+    assert!(
+        harness
+            .query_all_by_label_contains("GPU validation error")
+            .count()
+            >= 1
+    );
+    harness.render().expect("the view still renders");
+
+    // the device is lost: the loss is shown, the journal is flushed, painting goes on
+    device.destroy();
+    let _ = device.poll(wgpu::PollType::wait_indefinitely());
+    harness.run_steps(2);
+    assert!(
+        shown(&harness, "device was lost"),
+        "{:?}",
+        harness.state().messages
+    );
+    // the session ends without Drop (no flush on exit): the edits are in the journal already
+    std::mem::forget(harness);
+    let mut second = common::ui::app_harness(vec![LoadSource::Path(ply)], egui::vec2(900.0, 560.0));
+    let start = Instant::now();
+    while second.state().is_loading() {
+        assert!(start.elapsed() < Duration::from_secs(60), "loading");
+        std::thread::sleep(Duration::from_millis(50));
+        second.step();
+    }
+    second.run_steps(2);
+    assert!(
+        second.state().layers[0].labels.recovery.is_some(),
+        "edits offered"
+    );
+    second.get_by_label("Recover them").click();
+    second.run_steps(3);
+    assert_eq!(
+        second.state().layers[0].labels.layers.count(3),
+        indices.len() as u64,
+        "every edit painted before the loss is back"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn the_evaluation_window_scores_a_tour_as_table_1() {
     let table = tourlabel::labels::LabelTable::builtin();
     let scene = tourlabel::synthetic::generate(&tourlabel::synthetic::SyntheticConfig::default());

@@ -181,7 +181,25 @@ fn render_to_rgba(
     mode: ColorMode,
     point_size: f32,
 ) -> anyhow::Result<Vec<u8>> {
-    let off = OffscreenRenderer::new()?;
+    let mut off = OffscreenRenderer::new()?;
+    match render_once(&off, source, view, mode, point_size) {
+        // a device lost mid-frame (driver reset): one more try on a new device
+        Err(crate::render::RenderError::DeviceLost(why)) => {
+            eprintln!("the GPU device was lost ({why}); rendering again on a new one");
+            off.recover()?;
+            Ok(render_once(&off, source, view, mode, point_size)?)
+        }
+        r => Ok(r?),
+    }
+}
+
+fn render_once(
+    off: &OffscreenRenderer,
+    source: &Source,
+    view: &CameraView,
+    mode: ColorMode,
+    point_size: f32,
+) -> Result<Vec<u8>, crate::render::RenderError> {
     let draw = CloudDrawData::build(&source.cloud, source.ground_truth.as_deref(), 0, 0);
     let gpu_cloud =
         off.renderer
@@ -199,13 +217,13 @@ fn render_to_rgba(
         max_points: None,
         highlight: 0,
     };
-    Ok(off.render_rgba(
+    off.render_rgba(
         &mut target,
         view,
         &[(&gpu_cloud, settings)],
         &[],
         [0.08, 0.08, 0.1, 1.0],
-    )?)
+    )
 }
 
 fn write_png(out: &Path, width: u32, height: u32, rgba: Vec<u8>) -> anyhow::Result<()> {

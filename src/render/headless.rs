@@ -1,8 +1,14 @@
-//! A wgpu device without a window or surface, and read-back of a render target as RGBA pixels:
-//! what `tourlabel render`, the benchmarks and the render tests use.
+//! A wgpu device without a window or surface (its errors go to a `GpuErrors` sink), and
+//! read-back of a render target as RGBA pixels, in bands that fit the device's buffer limit.
 
-use super::renderer::RenderTarget;
+use std::sync::Arc;
+
+use super::errors::{check_buffer_size, poll_wait, Binding, GpuErrors};
+use super::target::RenderTarget;
 use super::RenderError;
+
+/// How the device's limits are chosen from the adapter's (tests lower them).
+pub type LimitsFn = fn(wgpu::Limits) -> wgpu::Limits;
 
 /// Device and queue on the first adapter wgpu finds (honours `WGPU_BACKEND`, e.g. `vulkan`
 /// for Mesa's lavapipe).
@@ -10,14 +16,23 @@ pub struct HeadlessGpu {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub adapter_info: wgpu::AdapterInfo,
+    /// The device's uncaptured errors and its loss (installed at creation).
+    pub errors: Arc<GpuErrors>,
 }
 
 impl HeadlessGpu {
+    /// A device with every limit the adapter offers.
     pub fn new() -> Result<HeadlessGpu, RenderError> {
-        pollster::block_on(Self::new_async())
+        HeadlessGpu::with_limits(|adapter| adapter)
     }
 
-    async fn new_async() -> Result<HeadlessGpu, RenderError> {
+    /// A device with the limits `limits` makes of the adapter's (e.g. a lowered
+    /// `max_buffer_size`, so tests reach the limits with a modest cloud).
+    pub fn with_limits(limits: LimitsFn) -> Result<HeadlessGpu, RenderError> {
+        pollster::block_on(Self::new_async(limits))
+    }
+
+    async fn new_async(limits: LimitsFn) -> Result<HeadlessGpu, RenderError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = instance
@@ -34,15 +49,17 @@ impl HeadlessGpu {
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("tourlabel headless"),
                 required_features: wgpu::Features::empty(),
-                required_limits: adapter.limits(),
+                required_limits: limits(adapter.limits()),
                 ..Default::default()
             })
             .await
             .map_err(|e| RenderError::RequestDevice(e.to_string()))?;
+        let errors = GpuErrors::install(&device);
         Ok(HeadlessGpu {
             device,
             queue,
             adapter_info,
+            errors,
         })
     }
 
@@ -53,14 +70,12 @@ impl HeadlessGpu {
 
     /// Block until all submitted work has finished.
     pub fn wait(&self) -> Result<(), RenderError> {
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map(|_| ())
-            .map_err(|e| RenderError::Readback(e.to_string()))
+        poll_wait(&self.device)
     }
 }
 
-/// Copy a target's colour texture into CPU memory (RGBA8, tightly packed rows).
+/// Copy a target's colour texture into CPU memory (RGBA8, tightly packed rows), in bands of
+/// rows whose staging buffer fits the device's `max_buffer_size`.
 pub fn read_rgba(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
@@ -69,9 +84,33 @@ pub fn read_rgba(
     let (w, h) = (target.width, target.height);
     let row = w * 4;
     let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let limits = device.limits();
+    check_buffer_size(&limits, "readback row", padded as u64, Binding::None)?;
+    let band_rows = (limits.max_buffer_size / padded as u64).clamp(1, h.max(1) as u64) as u32;
+    let mut out = Vec::with_capacity((row * h) as usize);
+    let mut y0 = 0;
+    while y0 < h {
+        let rows = band_rows.min(h - y0);
+        read_band(device, queue, target, y0, rows, padded, &mut out)?;
+        y0 += rows;
+    }
+    Ok(out)
+}
+
+/// Append rows `y0..y0 + rows` of `target` to `out`.
+fn read_band(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    target: &RenderTarget,
+    y0: u32,
+    rows: u32,
+    padded: u32,
+    out: &mut Vec<u8>,
+) -> Result<(), RenderError> {
+    let row = target.width * 4;
     let buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
-        size: padded as u64 * h as u64,
+        size: padded as u64 * rows as u64,
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
@@ -82,7 +121,7 @@ pub fn read_rgba(
         wgpu::TexelCopyTextureInfo {
             texture: &target.color,
             mip_level: 0,
-            origin: wgpu::Origin3d::ZERO,
+            origin: wgpu::Origin3d { x: 0, y: y0, z: 0 },
             aspect: wgpu::TextureAspect::All,
         },
         wgpu::TexelCopyBufferInfo {
@@ -90,12 +129,12 @@ pub fn read_rgba(
             layout: wgpu::TexelCopyBufferLayout {
                 offset: 0,
                 bytes_per_row: Some(padded),
-                rows_per_image: Some(h),
+                rows_per_image: Some(rows),
             },
         },
         wgpu::Extent3d {
-            width: w,
-            height: h,
+            width: target.width,
+            height: rows,
             depth_or_array_layers: 1,
         },
     );
@@ -104,23 +143,20 @@ pub fn read_rgba(
     buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
     });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
+    poll_wait(device)?;
+    rx.try_recv()
+        .map_err(|_| RenderError::Readback("the GPU never finished the copy".into()))?
         .map_err(|e| RenderError::Readback(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| RenderError::Readback(e.to_string()))?
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    let mut out = Vec::with_capacity((row * h) as usize);
     {
         let view = buffer
             .slice(..)
             .get_mapped_range()
             .map_err(|e| RenderError::Readback(e.to_string()))?;
-        for y in 0..h as usize {
+        for y in 0..rows as usize {
             let start = y * padded as usize;
             out.extend_from_slice(&view[start..start + row as usize]);
         }
     }
     buffer.unmap();
-    Ok(out)
+    Ok(())
 }

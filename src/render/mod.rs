@@ -5,18 +5,22 @@
 pub mod camera;
 pub mod composite;
 pub mod draw_data;
+pub mod errors;
 pub mod gpu;
 pub mod headless;
 pub mod offscreen;
 pub mod picking;
 pub mod renderer;
 pub mod scene_lines;
+pub mod target;
 
 pub use camera::{Bounds, CameraView, Intrinsics, NavigationMode, OrbitCamera, UpAxis};
 pub use draw_data::CloudDrawData;
+pub use errors::{GpuErrors, GpuEvent, GpuEventKind};
 pub use gpu::{ColorMode, Palette};
 pub use headless::HeadlessGpu;
-pub use renderer::{CloudGpu, DrawSettings, PointCloudRenderer, RenderTarget, ViewResources};
+pub use renderer::{CloudGpu, DrawSettings, PointCloudRenderer, ViewResources};
+pub use target::RenderTarget;
 
 /// Errors of the renderer.
 #[derive(Debug, thiserror::Error)]
@@ -33,4 +37,17 @@ pub enum RenderError {
         colors: usize,
         labels: usize,
     },
+    #[error("the {what} buffer needs {bytes} bytes but this GPU allows {limit} ({name})")]
+    BufferTooLarge {
+        what: &'static str,
+        bytes: u64,
+        limit: u64,
+        name: &'static str,
+    },
+    #[error("the GPU device was lost ({0}); the renderer must be recreated")]
+    DeviceLost(String),
+    #[error("{count} GPU error(s) while rendering; the latest: {latest}")]
+    Gpu { count: usize, latest: String },
+    #[error("a cloud drawn was uploaded by another renderer (before the device was recreated); upload it again")]
+    StaleCloud,
 }

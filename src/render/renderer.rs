@@ -2,23 +2,28 @@
 //! colours, labels, LOD order: uploaded once, in chunks), per-view draw data (uniform slots,
 //! palette, own colour + depth target) and line sets for camera frustums and paths.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
 use glam::Mat4;
 use wgpu::util::DeviceExt;
 
 use super::draw_data::CloudDrawData;
+use super::errors::{check_buffer_size, max_storage_bytes, Binding, GpuErrors, GpuEvent};
 use super::gpu::{ColorMode, DrawUniforms, LineUniforms, LineVertex, Palette};
+pub use super::target::{RenderTarget, COLOR_FORMAT, DEPTH_FORMAT};
 use super::RenderError;
 use crate::scene::PointCloud;
-
-/// Colour format of the renderer's own target (plain 8-bit RGBA, no sRGB conversion, so label
-/// colours come back byte-exact).
-pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Bytes between two uniform slots (wgpu's minimum uniform offset alignment is at most 256).
 const UNIFORM_SLOT: u64 = 256;
 /// Upload in pieces of this many bytes so no single staging allocation is huge.
 const UPLOAD_CHUNK_BYTES: usize = 16 << 20;
+/// Bytes per point of the largest per-point buffer (positions, 3 x f32).
+const POSITION_BYTES: u64 = 12;
+/// Tells renderers apart, so a cloud uploaded by one is never drawn by another (whose device
+/// may be a new one after a loss).
+static NEXT_GENERATION: AtomicU64 = AtomicU64::new(1);
 
 pub const POINTS_WGSL: &str = include_str!("../../shaders/points.wgsl");
 pub const LINES_WGSL: &str = include_str!("../../shaders/lines.wgsl");
@@ -30,60 +35,14 @@ pub struct PointCloudRenderer {
     view_layout: wgpu::BindGroupLayout,
     cloud_layout: wgpu::BindGroupLayout,
     line_layout: wgpu::BindGroupLayout,
-    /// Points per GPU chunk (bounded by the device's storage binding size).
+    /// Points per GPU chunk (bounded by the device's storage binding and buffer sizes).
     chunk_points: usize,
-}
-
-/// A colour + depth texture pair the renderer draws into.
-pub struct RenderTarget {
-    pub color: wgpu::Texture,
-    pub color_view: wgpu::TextureView,
-    pub depth: wgpu::Texture,
-    pub depth_view: wgpu::TextureView,
-    pub width: u32,
-    pub height: u32,
-}
-
-impl RenderTarget {
-    pub fn new(device: &wgpu::Device, width: u32, height: u32) -> RenderTarget {
-        let size = wgpu::Extent3d {
-            width: width.max(1),
-            height: height.max(1),
-            depth_or_array_layers: 1,
-        };
-        let color = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("points colour target"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: COLOR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let depth = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("points depth target"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
-        let color_view = color.create_view(&wgpu::TextureViewDescriptor::default());
-        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
-        RenderTarget {
-            color,
-            color_view,
-            depth,
-            depth_view,
-            width: size.width,
-            height: size.height,
-        }
-    }
+    /// The device's limits, checked before every buffer is created.
+    limits: wgpu::Limits,
+    /// Where the device's uncaptured errors and its loss are recorded.
+    errors: Arc<GpuErrors>,
+    /// This renderer's id; its clouds and line sets carry it.
+    generation: u64,
 }
 
 struct CloudChunk {
@@ -98,6 +57,7 @@ struct CloudChunk {
 /// One cloud on the GPU: uploaded once; colour modes switch in the uniforms, labels can be
 /// rewritten in place (painting) without touching positions.
 pub struct CloudGpu {
+    generation: u64,
     chunks: Vec<CloudChunk>,
     /// First point index of each chunk.
     chunk_starts: Vec<usize>,
@@ -117,6 +77,11 @@ impl CloudGpu {
     /// Points available to motion (LOD) frames.
     pub fn lod_len(&self) -> usize {
         self.lod_len
+    }
+
+    /// How many GPU chunks (buffers per attribute, draws per frame) hold the cloud.
+    pub fn chunk_count(&self) -> usize {
+        self.chunks.len()
     }
 
     /// Overwrite the packed labels of points `first..first + labels.len()` (see `pack_labels`).
@@ -156,10 +121,12 @@ impl CloudGpu {
     }
 }
 
-/// Line segments (pairs of vertices), e.g. camera frustums and the camera path.
+/// Line segments (pairs of vertices), e.g. camera frustums and the camera path, in vertex
+/// buffers no larger than the device allows.
 pub struct LineSetGpu {
-    vertices: wgpu::Buffer,
-    count: u32,
+    generation: u64,
+    /// (vertex buffer, vertex count): counts are even, so no segment is split.
+    chunks: Vec<(wgpu::Buffer, u32)>,
 }
 
 /// How one layer is drawn this frame.
@@ -204,7 +171,14 @@ impl ViewResources {
 }
 
 impl PointCloudRenderer {
+    /// The renderer for `device`, installing a new error sink on it (see `GpuErrors`): use
+    /// `with_error_sink` for a second renderer on a device that has one.
     pub fn new(device: &wgpu::Device) -> PointCloudRenderer {
+        PointCloudRenderer::with_error_sink(device, GpuErrors::install(device))
+    }
+
+    /// The renderer for `device`, whose errors already go to `errors`.
+    pub fn with_error_sink(device: &wgpu::Device, errors: Arc<GpuErrors>) -> PointCloudRenderer {
         let storage = |binding| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::VERTEX,
@@ -318,8 +292,8 @@ impl PointCloudRenderer {
             multiview_mask: None,
             cache: None,
         });
-        let max_binding = device.limits().max_storage_buffer_binding_size as usize;
-        let chunk_points = (max_binding / 12).clamp(1, 1 << 24);
+        let limits = device.limits();
+        let chunk_points = (max_storage_bytes(&limits) / POSITION_BYTES).clamp(1, 1 << 24) as usize;
         PointCloudRenderer {
             points_pipeline,
             lines_pipeline,
@@ -327,7 +301,30 @@ impl PointCloudRenderer {
             cloud_layout,
             line_layout,
             chunk_points,
+            limits,
+            errors,
+            generation: NEXT_GENERATION.fetch_add(1, Ordering::Relaxed),
         }
+    }
+
+    /// The sink of this renderer's device errors (shared with whoever installed it).
+    pub fn gpu_errors(&self) -> &Arc<GpuErrors> {
+        &self.errors
+    }
+
+    /// The GPU errors recorded since the last call, and how many more were only counted.
+    pub fn take_gpu_errors(&self) -> (Vec<GpuEvent>, usize) {
+        self.errors.take()
+    }
+
+    /// Why the device was lost, once it is (nothing drawn on it will show any more).
+    pub fn device_lost(&self) -> Option<String> {
+        self.errors.lost()
+    }
+
+    /// The device limits this renderer checks buffers against.
+    pub fn limits(&self) -> &wgpu::Limits {
+        &self.limits
     }
 
     /// Use smaller chunks than the device allows (tests exercise multi-chunk clouds with it).
@@ -391,7 +388,7 @@ impl PointCloudRenderer {
         width: u32,
         height: u32,
     ) {
-        if view.target.width != width.max(1) || view.target.height != height.max(1) {
+        if !view.target.fits(device, width, height) {
             view.target = RenderTarget::new(device, width, height);
         }
     }
@@ -459,30 +456,15 @@ impl PointCloudRenderer {
                 .filter(|&&i| (start..end).contains(&(i as usize)))
                 .map(|&i| i - start as u32)
                 .collect();
-            let positions = upload_buffer(
-                device,
-                queue,
+            let upload =
+                |what, bytes: &[u8]| upload_buffer(device, queue, &self.limits, what, bytes);
+            let positions = upload(
                 "positions",
                 bytemuck::cast_slice(&cloud.positions[start..end]),
-            );
-            let colors = upload_buffer(
-                device,
-                queue,
-                "colours",
-                bytemuck::cast_slice(&draw.colors[start..end]),
-            );
-            let labels = upload_buffer(
-                device,
-                queue,
-                "labels",
-                bytemuck::cast_slice(&draw.labels[start..end]),
-            );
-            let order = upload_buffer(
-                device,
-                queue,
-                "lod order",
-                bytemuck::cast_slice(&local_order),
-            );
+            )?;
+            let colors = upload("colours", bytemuck::cast_slice(&draw.colors[start..end]))?;
+            let labels = upload("labels", bytemuck::cast_slice(&draw.labels[start..end]))?;
+            let order = upload("lod order", bytemuck::cast_slice(&local_order))?;
             let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("points cloud group"),
                 layout: &self.cloud_layout,
@@ -519,6 +501,7 @@ impl PointCloudRenderer {
             start = end;
         }
         Ok(CloudGpu {
+            generation: self.generation,
             chunks,
             chunk_starts,
             len: n,
@@ -526,25 +509,33 @@ impl PointCloudRenderer {
         })
     }
 
-    /// Upload line segments (consecutive vertex pairs).
+    /// Upload line segments (consecutive vertex pairs; an odd last vertex is dropped), in as
+    /// many vertex buffers as the device's `max_buffer_size` needs.
     pub fn upload_lines(&self, device: &wgpu::Device, vertices: &[LineVertex]) -> LineSetGpu {
-        let data: &[LineVertex] = if vertices.is_empty() {
-            &[LineVertex {
-                position: [0.0; 3],
-                color: [0; 4],
-            }]
-        } else {
-            vertices
-        };
-        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("lines"),
-            contents: bytemuck::cast_slice(data),
-            usage: wgpu::BufferUsages::VERTEX,
-        });
+        let vertex_bytes = std::mem::size_of::<LineVertex>() as u64;
+        let per_buffer = ((self.limits.max_buffer_size / vertex_bytes) / 2 * 2).clamp(2, 1 << 24);
+        let segments = &vertices[..vertices.len() / 2 * 2];
+        let chunks = segments
+            .chunks(per_buffer as usize)
+            .map(|part| {
+                let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("lines"),
+                    contents: bytemuck::cast_slice(part),
+                    usage: wgpu::BufferUsages::VERTEX,
+                });
+                (buffer, part.len() as u32)
+            })
+            .collect();
         LineSetGpu {
-            vertices: buffer,
-            count: (vertices.len() / 2 * 2) as u32,
+            generation: self.generation,
+            chunks,
         }
+    }
+
+    /// True when `cloud` was uploaded by this renderer (else it lives on another, possibly
+    /// lost, device and is not drawn).
+    pub fn owns(&self, cloud: &CloudGpu) -> bool {
+        cloud.generation == self.generation
     }
 
     /// Record the frame into `encoder`: clear `view`'s target to `background`, draw each
@@ -561,8 +552,20 @@ impl PointCloudRenderer {
         lines: &[&LineSetGpu],
         background: [f32; 4],
     ) {
+        // Clouds of another renderer (a lost device's) would be a validation error: skip them.
+        let stale = items.iter().filter(|(c, _)| !self.owns(c)).count();
+        if stale > 0 {
+            log::warn!("skipping {stale} cloud(s) uploaded by another renderer");
+        }
+        let items: Vec<(&CloudGpu, DrawSettings)> = items
+            .iter()
+            .filter(|(c, _)| self.owns(c))
+            .copied()
+            .collect();
+        let max_slots = (self.limits.max_buffer_size / UNIFORM_SLOT).max(1) as usize;
+        let items = &items[..items.len().min(max_slots)];
         if items.len() > view.slots {
-            view.slots = items.len().next_power_of_two();
+            view.slots = items.len().next_power_of_two().min(max_slots);
             view.uniforms = self.uniform_slots(device, view.slots);
             view.view_group = self.view_group(device, &view.uniforms, &view.palette);
         }
@@ -634,27 +637,32 @@ impl PointCloudRenderer {
                 }
             }
         }
-        let lines: Vec<_> = lines.iter().filter(|l| l.count > 0).collect();
+        let lines: Vec<_> = lines
+            .iter()
+            .filter(|l| l.generation == self.generation && !l.chunks.is_empty())
+            .collect();
         if !lines.is_empty() {
             pass.set_pipeline(&self.lines_pipeline);
             pass.set_bind_group(0, &view.line_group, &[]);
-            for l in lines {
-                pass.set_vertex_buffer(0, l.vertices.slice(..));
-                pass.draw(0..l.count, 0..1);
+            for (buffer, count) in lines.iter().flat_map(|l| &l.chunks) {
+                pass.set_vertex_buffer(0, buffer.slice(..));
+                pass.draw(0..*count, 0..1);
             }
         }
     }
 }
 
 /// A storage buffer filled in pieces of `UPLOAD_CHUNK_BYTES` (never empty: wgpu bindings need
-/// a non-zero size).
+/// a non-zero size), after checking its size against the device's limits.
 fn upload_buffer(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
-    label: &str,
+    limits: &wgpu::Limits,
+    label: &'static str,
     bytes: &[u8],
-) -> wgpu::Buffer {
+) -> Result<wgpu::Buffer, RenderError> {
     let size = (bytes.len().max(4) as u64).next_multiple_of(4);
+    check_buffer_size(limits, label, size, Binding::Storage)?;
     let buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
         size,
@@ -664,5 +672,5 @@ fn upload_buffer(
     for (i, piece) in bytes.chunks(UPLOAD_CHUNK_BYTES).enumerate() {
         queue.write_buffer(&buffer, (i * UPLOAD_CHUNK_BYTES) as u64, piece);
     }
-    buffer
+    Ok(buffer)
 }

@@ -692,9 +692,33 @@ impl TourlabelApp {
         }
     }
 
+    /// Show the GPU errors recorded since the last frame; on a device loss, flush every
+    /// journal first so no edit depends on the GPU (eframe owns the device and cannot replace
+    /// it: the message asks for a restart, which offers to recover the journalled edits).
+    pub(crate) fn poll_gpu_errors(&mut self) {
+        let (events, dropped) = self.renderer.take_gpu_errors();
+        let lost = events
+            .iter()
+            .any(|e| e.kind == crate::render::GpuEventKind::DeviceLost);
+        self.messages.extend(events.iter().map(|e| e.to_string()));
+        if dropped > 0 {
+            self.messages
+                .push(format!("{dropped} more GPU errors (see the log)"));
+        }
+        if lost {
+            self.flush_journals();
+            self.messages.push(
+                "The GPU device was lost, so the view cannot draw any more. Every label edit is \
+                 in the autosave journal: save, then restart tourlabel to go on."
+                    .into(),
+            );
+        }
+    }
+
     /// The whole UI for one frame.
     pub fn show(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
+        self.poll_gpu_errors();
         self.poll_jobs();
         self.poll_dialog(&ctx);
         self.poll_table1();

@@ -10,7 +10,9 @@ use glam::Mat4;
 
 use crate::render::composite::Compositor;
 use crate::render::renderer::LineSetGpu;
-use crate::render::{CloudGpu, DrawSettings, Palette, PointCloudRenderer, ViewResources};
+use crate::render::{
+    CloudGpu, DrawSettings, GpuErrors, Palette, PointCloudRenderer, ViewResources,
+};
 
 /// Identifies a loaded layer across the UI and its GPU data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -36,9 +38,14 @@ pub struct ViewerGpu {
 
 impl ViewerGpu {
     /// Create the renderer for `render_state`'s device and put it into its callback resources;
-    /// the returned handle uploads clouds (from any thread) with matching layouts.
+    /// the returned handle uploads clouds (from any thread) with matching layouts. Installs the
+    /// error sink on eframe's device, so a GPU error is shown instead of wgpu's default panic.
     pub fn install(render_state: &egui_wgpu::RenderState) -> Arc<PointCloudRenderer> {
-        let renderer = Arc::new(PointCloudRenderer::new(&render_state.device));
+        let errors = GpuErrors::install(&render_state.device);
+        let renderer = Arc::new(PointCloudRenderer::with_error_sink(
+            &render_state.device,
+            errors,
+        ));
         let compositor = Compositor::new(&render_state.device, render_state.target_format);
         let gpu = ViewerGpu {
             renderer: renderer.clone(),
@@ -144,7 +151,7 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
                 composite_group,
             }
         });
-        if slot.view.target.width != w.max(1) || slot.view.target.height != h.max(1) {
+        if !slot.view.target.fits(device, w, h) {
             renderer.resize_view(device, &mut slot.view, w, h);
             slot.composite_group = compositor.bind_target(device, &slot.view.target);
         }

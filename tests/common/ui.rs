@@ -7,10 +7,23 @@ use tourlabel::ui::{TourlabelApp, ViewerSettings};
 /// The app on `sources` (the demo when empty) in a harness of `size` points; loads run in the
 /// background, so callers step until `is_loading()` is false when they need the layers.
 pub fn app_harness(sources: Vec<LoadSource>, size: egui::Vec2) -> Harness<'static, TourlabelApp> {
-    let render_state = egui_kittest::wgpu::create_render_state(
+    app_harness_on(render_state(), sources, size)
+}
+
+/// A wgpu render state like the one eframe hands the app (keep a clone to reach its device).
+pub fn render_state() -> egui_wgpu::RenderState {
+    egui_kittest::wgpu::create_render_state(
         egui_kittest::wgpu::default_wgpu_setup(),
         egui_wgpu::RendererOptions::PREDICTABLE,
-    );
+    )
+}
+
+/// `app_harness` on a given render state.
+pub fn app_harness_on(
+    render_state: egui_wgpu::RenderState,
+    sources: Vec<LoadSource>,
+    size: egui::Vec2,
+) -> Harness<'static, TourlabelApp> {
     let ctx = egui::Context::default();
     let app = TourlabelApp::new(
         render_state.clone(),
