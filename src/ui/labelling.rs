@@ -99,6 +99,9 @@ fn label_changes(change: &Change<'_>) -> Vec<LabelChange> {
         .collect()
 }
 
+/// Log target of the per-edit debug lines (`edit "NAME" at UNIX_MS POINT:LABEL ...`).
+pub const EDIT_LOG_TARGET: &str = "tourlabel::edits";
+
 /// Book-keeping after every applied change: journal, live confusion, GPU dirty list.
 fn after_change(
     change: &Change<'_>,
@@ -108,6 +111,18 @@ fn after_change(
     dirty: &mut Vec<u32>,
     problem: &mut Option<String>,
 ) {
+    // Every applied edit, point by point, for `RUST_LOG=tourlabel::edits=debug`: the crash test
+    // (tests/crash_recovery.rs) compares what recovery restores with what the app really did.
+    if log::log_enabled!(target: EDIT_LOG_TARGET, log::Level::Debug) {
+        let unix_ms = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_millis());
+        let points: Vec<String> = change
+            .iter()
+            .map(|(i, _, new)| format!("{i}:{new}"))
+            .collect();
+        log::debug!(target: EDIT_LOG_TARGET, "edit {name:?} at {unix_ms} {}", points.join(" "));
+    }
     if let Some(j) = journal {
         if let Err(e) = j.append(name, change) {
             *problem = Some(format!("autosave failed (labels kept in memory): {e}"));

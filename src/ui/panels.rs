@@ -764,7 +764,14 @@ impl TourlabelApp {
                         ui.label(RichText::new(w).small());
                     }
                     ui.horizontal(|ui| {
-                        if ui.button("Recover them").clicked() {
+                        let recover = ui.button("Recover them");
+                        // The offer takes the keyboard once: Enter (or Space) recovers.
+                        let asked = egui::Id::unique(("recovery focus", layer.id.0));
+                        if !ui.data(|d| d.get_temp::<bool>(asked).unwrap_or(false)) {
+                            ui.data_mut(|d| d.insert_temp(asked, true));
+                            recover.request_focus();
+                        }
+                        if recover.clicked() {
                             results.push(layer.labels.accept_recovery(&table));
                         }
                         if ui
