@@ -17,6 +17,10 @@ use crate::progress::{Cancelled, Progress};
 use crate::subtitles::{self, Cue, SubtitleError, DEFAULT_CUE_WINDOW_S};
 use crate::video::{self, FramesIndex, VideoError};
 
+mod sources;
+
+pub use sources::{find_sidecar, find_sidecars, SubtitleSource};
+
 /// Name of the settings file inside a tour folder.
 pub const TOUR_TOML: &str = "tour.toml";
 
@@ -54,6 +58,13 @@ pub enum TourError {
     NoFrames { tour: PathBuf },
     #[error("tour {tour}: no subtitles found: {tried}. Give a file with `tourlabel subtitles {tour} --srt FILE` or transcribe the audio")]
     NoSubtitles { tour: PathBuf, tried: String },
+    #[error("tour {tour}: there is no {asked}. The video's subtitle tracks: {tracks}; subtitle files beside it: {sidecars}. Choose with `tourlabel subtitles {tour} --subtitle-track N` or `--subtitle-language LANG`")]
+    NoSuchSubtitles {
+        tour: PathBuf,
+        asked: String,
+        tracks: String,
+        sidecars: String,
+    },
     #[error("tour {tour}: no subtitles yet: run `tourlabel subtitles {tour}` first")]
     NoSubtitlesYet { tour: PathBuf },
     #[error(transparent)]
@@ -130,6 +141,15 @@ pub struct SubtitleSettings {
     /// A frame gets the cues active within +/- this many seconds of its timestamp.
     pub cue_window_s: f64,
     pub prefer: SubtitlePreference,
+    /// The embedded subtitle track to read (1-based among the video's subtitle streams);
+    /// unset: see `language`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track: Option<u32>,
+    /// The subtitle language to read (`en`, `fra`, `French`, ...): a sidecar tagged with it
+    /// (`house.fr.srt`) or the embedded track in it. Neither set: an untagged sidecar, else the
+    /// first English track, else the track marked default, else the first text track.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub language: Option<String>,
 }
 
 impl Default for SubtitleSettings {
@@ -137,6 +157,8 @@ impl Default for SubtitleSettings {
         SubtitleSettings {
             cue_window_s: DEFAULT_CUE_WINDOW_S,
             prefer: SubtitlePreference::Authored,
+            track: None,
+            language: None,
         }
     }
 }
@@ -405,6 +427,16 @@ impl Tour {
                 "settings.subtitles.cue_window_s must be >= 0, not {w}"
             ));
         }
+        let sub = &self.config.settings.subtitles;
+        if sub.track == Some(0) {
+            return bad("settings.subtitles.track counts from 1".into());
+        }
+        if sub.track.is_some() && sub.language.is_some() {
+            return bad("settings.subtitles: set track or language, not both".into());
+        }
+        if sub.language.as_deref().is_some_and(|l| l.trim().is_empty()) {
+            return bad("settings.subtitles.language is empty".into());
+        }
         Ok(())
     }
 
@@ -624,7 +656,7 @@ impl Tour {
         h.add_described("source", &source.describe());
         match &source {
             SubtitleSource::File { path, .. } => h.add_file("file", path)?,
-            SubtitleSource::Embedded { video, stream } => {
+            SubtitleSource::Embedded { video, stream, .. } => {
                 h.add_file("video", video)?;
                 h.add("stream", &stream.to_string());
             }
@@ -636,7 +668,7 @@ impl Tour {
         Self::clear_record(&out)?;
         let cues = match &source {
             SubtitleSource::File { path, .. } => subtitles::read_subtitles(path)?,
-            SubtitleSource::Embedded { video, stream } => {
+            SubtitleSource::Embedded { video, stream, .. } => {
                 let tools = video::Ffmpeg::locate()?;
                 let text = video::extract_subtitle_stream(&tools, video, *stream, progress)?;
                 subtitles::parse_srt(&text, &video.with_extension(format!("stream{stream}.srt")))?
@@ -646,76 +678,6 @@ impl Tour {
         Self::write_record(&out, &record)?;
         progress.set_fraction(1.0);
         Ok(StepOutcome::Ran)
-    }
-
-    /// Where the subtitles come from, following the preference order; a clear error naming what
-    /// was tried when there are none.
-    pub fn find_subtitle_source(
-        &self,
-        explicit: Option<&Path>,
-    ) -> Result<SubtitleSource, TourError> {
-        let mut tried = Vec::new();
-        let file = |path: &Path, kind: &'static str| SubtitleSource::File {
-            path: path.to_path_buf(),
-            kind,
-        };
-        if let Some(p) = explicit.or(self.config.inputs.subtitles.as_deref()) {
-            if !p.is_file() {
-                return Err(TourError::MissingInput {
-                    path: p.to_path_buf(),
-                });
-            }
-            return Ok(file(p, "explicit"));
-        }
-        let transcript = self.transcript_srt();
-        // A subtitles.srt that the subtitles step did not write (no record) is a transcript too.
-        let foreign = self.subtitles_srt();
-        let transcript_path = if transcript.is_file() {
-            Some(transcript.clone())
-        } else if foreign.is_file() && Self::record(&foreign).is_none() {
-            Some(foreign)
-        } else {
-            None
-        };
-        let prefer_transcript =
-            self.config.settings.subtitles.prefer == SubtitlePreference::Transcribed;
-        if prefer_transcript {
-            if let Some(p) = &transcript_path {
-                return Ok(file(p, "transcribed"));
-            }
-        }
-        if let Some(video) = &self.config.inputs.video {
-            if let Some(side) = find_sidecar(video) {
-                return Ok(file(&side, "sidecar"));
-            }
-            tried.push(format!(
-                "no {} next to the video",
-                video.with_extension("srt|vtt").display()
-            ));
-            if video.is_file() {
-                let tools = video::Ffmpeg::locate()?;
-                let info = video::probe(&tools, video)?;
-                if let Some(s) = info.subtitle_streams.iter().find(|s| s.is_text()) {
-                    return Ok(SubtitleSource::Embedded {
-                        video: video.clone(),
-                        stream: s.index,
-                    });
-                }
-                if info.subtitle_streams.is_empty() {
-                    tried.push("no subtitle stream in the video".into());
-                } else {
-                    tried.push("the video's subtitle streams are images (not text)".into());
-                }
-            }
-        }
-        if let Some(p) = &transcript_path {
-            return Ok(file(p, "transcribed"));
-        }
-        tried.push(format!("no transcript {}", transcript.display()));
-        Err(TourError::NoSubtitles {
-            tour: self.dir.clone(),
-            tried: tried.join("; "),
-        })
     }
 
     /// Keywords step: nouns of every cue, mapped to labels, per cue and per frame
@@ -817,58 +779,6 @@ fn load_open_vocabulary(
         let _ = (dir, table, threshold);
         Ok(None)
     }
-}
-
-/// Where a tour's subtitles come from.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SubtitleSource {
-    /// A file: `kind` is "explicit", "sidecar" or "transcribed".
-    File { path: PathBuf, kind: &'static str },
-    /// A text subtitle stream in the video (ffprobe stream index).
-    Embedded { video: PathBuf, stream: u32 },
-}
-
-impl SubtitleSource {
-    pub fn describe(&self) -> String {
-        match self {
-            SubtitleSource::File { path, kind } => format!("{kind} file {}", path.display()),
-            SubtitleSource::Embedded { video, stream } => {
-                format!("stream #{stream} of {}", video.display())
-            }
-        }
-    }
-}
-
-/// A subtitle file beside `video` with the same stem: `house.srt`, `house.vtt`, or a
-/// language-tagged `house.en.srt` (the plain name first, then tagged ones in name order).
-pub fn find_sidecar(video: &Path) -> Option<PathBuf> {
-    for ext in ["srt", "vtt", "SRT", "VTT"] {
-        let side = video.with_extension(ext);
-        if side.is_file() {
-            return Some(side);
-        }
-    }
-    let stem = video.file_stem()?.to_string_lossy().into_owned();
-    let dir = video
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tagged: Vec<PathBuf> = std::fs::read_dir(dir)
-        .ok()?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            let name = p
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let lower = name.to_ascii_lowercase();
-            name.starts_with(&format!("{stem}."))
-                && (lower.ends_with(".srt") || lower.ends_with(".vtt"))
-                && p.is_file()
-        })
-        .collect();
-    tagged.sort();
-    tagged.into_iter().next()
 }
 
 fn absolute(p: &Path) -> Result<PathBuf, TourError> {

@@ -1,4 +1,5 @@
-//! `tourlabel info PATH`: what a COLMAP model folder or a PLY file holds.
+//! `tourlabel info PATH`: what a COLMAP model folder, a PLY file or a video holds (a video: size
+//! as displayed, rotation, frame rate, audio and subtitle tracks).
 
 use std::path::{Path, PathBuf};
 
@@ -9,7 +10,7 @@ use crate::scene::PointCloud;
 
 #[derive(Debug, clap::Args)]
 pub struct InfoArgs {
-    /// A COLMAP model folder (bin or txt) or a .ply file.
+    /// A COLMAP model folder (bin or txt), a .ply file or a video.
     pub path: PathBuf,
     /// How to name label values: final label ids (the label table) or NYU40 ids (ScanNet).
     #[arg(long, value_enum, default_value_t = LabelNames::Final)]
@@ -24,6 +25,19 @@ pub enum LabelNames {
 
 pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
     let table = LabelTable::builtin();
+    // A PLY by extension or by its first bytes; any other file is probed as a video.
+    let is_ply = args
+        .path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ply"))
+        || starts_with_ply(&args.path);
+    if args.path.is_file() && !is_ply {
+        let tools = crate::video::Ffmpeg::locate()?;
+        let info = crate::video::probe(&tools, &args.path)?;
+        println!("video {}", args.path.display());
+        print_video(&info);
+        return Ok(());
+    }
     let cloud = if args.path.is_dir() {
         let dir = crate::io::colmap::find_model_dir(&args.path)?;
         let rec = crate::io::colmap::read_model(&dir)
@@ -47,6 +61,59 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
     };
     print_cloud_summary(&cloud, &table, args.labels, &args.path);
     Ok(())
+}
+
+fn starts_with_ply(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 3];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok()
+        && &head == b"ply"
+}
+
+/// The lines `info` and `new` print about a video.
+pub fn print_video(info: &crate::video::VideoInfo) {
+    let turned = match info.rotation_cw {
+        0 => String::new(),
+        r => format!(
+            " (stored {}x{}, turned {r}° clockwise for display; frames are upright)",
+            info.coded_width, info.coded_height
+        ),
+    };
+    println!("  size:         {}x{}{turned}", info.width, info.height);
+    let variable = if info.variable_frame_rate {
+        " on average (variable frame rate)"
+    } else {
+        ""
+    };
+    println!("  frame rate:   {:.3} fps{variable}", info.frame_rate);
+    println!("  duration:     {:.3} s", info.duration);
+    let audio = if info.audio_streams.is_empty() {
+        "none (transcription needs sound: give subtitles instead)".to_string()
+    } else {
+        info.audio_streams
+            .iter()
+            .map(|a| {
+                format!(
+                    "{} ({}, stream #{})",
+                    a.codec,
+                    a.language.as_deref().unwrap_or("no language"),
+                    a.index
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    println!("  audio:        {audio}");
+    if info.subtitle_streams.is_empty() {
+        println!("  subtitles:    none");
+    } else {
+        println!("  subtitle tracks (--subtitle-track N / --subtitle-language LANG):");
+        for s in &info.subtitle_streams {
+            println!("    {}", s.describe());
+        }
+    }
 }
 
 fn print_cloud_summary(cloud: &PointCloud, table: &LabelTable, names: LabelNames, _path: &Path) {

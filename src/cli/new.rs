@@ -29,6 +29,15 @@ pub struct NewArgs {
     /// A subtitle file (.srt or .vtt) for the tour.
     #[arg(long)]
     pub srt: Option<PathBuf>,
+    /// Read this embedded subtitle track (1-based among the video's subtitle tracks, as
+    /// `tourlabel info VIDEO` lists them).
+    #[arg(long, conflicts_with_all = ["srt", "subtitle_language"])]
+    pub subtitle_track: Option<u32>,
+    /// Read subtitles in this language (en, eng, fr, fra, French, ...): a sidecar tagged with it
+    /// (`house.fr.srt`) or the embedded track in it. Default: an untagged sidecar, else the first
+    /// English track, else the track marked default, else the first text track.
+    #[arg(long, conflicts_with = "srt")]
+    pub subtitle_language: Option<String>,
     /// An existing COLMAP model folder to use instead of reconstructing.
     #[arg(long)]
     pub colmap: Option<PathBuf>,
@@ -47,6 +56,8 @@ pub fn run(args: &NewArgs) -> Result<()> {
     if let Some(w) = args.cue_window {
         settings.subtitles.cue_window_s = w;
     }
+    settings.subtitles.track = args.subtitle_track;
+    settings.subtitles.language = args.subtitle_language.clone();
     let mut tour = Tour::create_with(&args.input, &args.out, settings)?;
     let abs =
         |p: &PathBuf| std::fs::canonicalize(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()));
@@ -62,6 +73,19 @@ pub fn run(args: &NewArgs) -> Result<()> {
         tour.dir().display(),
         tour.toml_path().display()
     );
+    if let Some(video) = &tour.config.inputs.video {
+        match crate::video::Ffmpeg::locate().and_then(|t| crate::video::probe(&t, video)) {
+            Ok(info) => super::info::print_video(&info),
+            Err(e) => println!("  (cannot probe the video yet: {e})"),
+        }
+    }
+    // Say which subtitles the subtitles step will read; a track or language asked for that
+    // does not exist is an error now rather than at that step.
+    match tour.find_subtitle_source(None) {
+        Ok(source) => println!("subtitles: {}", source.describe()),
+        Err(e @ crate::tour::TourError::NoSuchSubtitles { .. }) => return Err(e.into()),
+        Err(e) => println!("subtitles: none yet ({e})"),
+    }
     println!(
         "next: tourlabel frames {0} && tourlabel subtitles {0} && tourlabel keywords {0}",
         tour.dir().display()

@@ -1,5 +1,6 @@
-//! `tourlabel subtitles TOUR [--srt FILE]`: pick the tour's subtitle source (explicit file,
-//! sidecar beside the video, embedded stream, transcript) and write TOUR/subtitles.srt.
+//! `tourlabel subtitles TOUR [--srt FILE | --subtitle-track N | --subtitle-language LANG]`: pick
+//! the tour's subtitle source (explicit file, sidecar beside the video, embedded track,
+//! transcript) and write TOUR/subtitles.srt.
 
 use std::path::PathBuf;
 
@@ -14,6 +15,14 @@ pub struct SubtitlesArgs {
     /// Use this .srt or .vtt file (remembered in tour.toml).
     #[arg(long)]
     pub srt: Option<PathBuf>,
+    /// Read this embedded subtitle track (1-based, as `tourlabel info VIDEO` lists them;
+    /// remembered in tour.toml as settings.subtitles.track).
+    #[arg(long, conflicts_with_all = ["srt", "subtitle_language"])]
+    pub subtitle_track: Option<u32>,
+    /// Read subtitles in this language (en, fra, French, ...): a sidecar tagged with it or the
+    /// embedded track in it (remembered as settings.subtitles.language).
+    #[arg(long, conflicts_with = "srt")]
+    pub subtitle_language: Option<String>,
 }
 
 pub fn run(args: &SubtitlesArgs) -> Result<()> {
@@ -25,6 +34,17 @@ pub fn run(args: &SubtitlesArgs) -> Result<()> {
             tour.config.inputs.subtitles = Some(abs);
             tour.save()?;
         }
+    }
+    if args.subtitle_track.is_some() || args.subtitle_language.is_some() {
+        // Check the choice on a copy first, so that one that matches nothing is not saved.
+        let mut chosen = tour.clone();
+        chosen.config.settings.subtitles.track = args.subtitle_track;
+        chosen.config.settings.subtitles.language = args.subtitle_language.clone();
+        chosen.find_subtitle_source(None)?;
+        if chosen.config != tour.config {
+            chosen.save()?;
+        }
+        tour = chosen;
     }
     let source = tour.find_subtitle_source(None)?;
     let progress = crate::progress::Progress::new();

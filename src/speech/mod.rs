@@ -46,8 +46,16 @@ pub enum SpeechError {
     },
     #[error("unknown language {code}: the model knows {known}")]
     UnknownLanguage { code: String, known: String },
-    #[error("{input} has no audio stream to transcribe")]
+    #[error(
+        "{input} has no audio stream to transcribe; add subtitles instead: a .srt/.vtt file \
+         beside the video with the same name, or `tourlabel subtitles TOUR --srt FILE`"
+    )]
     NoAudio { input: PathBuf },
+    #[error(
+        "{input}: its audio stream decodes to no sound at all; add subtitles instead: a .srt/.vtt \
+         file beside the video with the same name, or `tourlabel subtitles TOUR --srt FILE`"
+    )]
+    EmptyAudio { input: PathBuf },
     #[error("ffmpeg could not decode the audio of {input}: {stderr}")]
     Ffmpeg { input: PathBuf, stderr: String },
     #[error("tour {tour} has no video to take audio from (it was made from a frames folder)")]
@@ -276,10 +284,16 @@ impl SpeechModel {
 }
 
 /// Decode the first audio stream of any media file to 16 kHz mono f32 samples with ffmpeg.
+/// A file without an audio stream is [`SpeechError::NoAudio`] (asked of ffprobe first).
 pub fn read_audio(tools: &Ffmpeg, input: &Path) -> Result<Vec<f32>, SpeechError> {
+    if crate::video::audio_streams(tools, input)?.is_empty() {
+        return Err(SpeechError::NoAudio {
+            input: input.to_path_buf(),
+        });
+    }
     let mut child = Command::new(&tools.ffmpeg)
         .args(["-nostdin", "-hide_banner", "-v", "error", "-i"])
-        .arg(input)
+        .arg(crate::video::file_url(input))
         .args(["-map", "0:a:0", "-vn", "-ac", "1", "-ar", "16000"])
         .args(["-f", "s16le", "-acodec", "pcm_s16le", "-"])
         .stdout(Stdio::piped())
@@ -320,6 +334,11 @@ pub fn read_audio(tools: &Ffmpeg, input: &Path) -> Result<Vec<f32>, SpeechError>
         return Err(SpeechError::Ffmpeg {
             input: input.to_path_buf(),
             stderr: tail[tail.len().saturating_sub(5)..].join("\n"),
+        });
+    }
+    if pcm.len() < 2 {
+        return Err(SpeechError::EmptyAudio {
+            input: input.to_path_buf(),
         });
     }
     Ok(pcm

@@ -1,8 +1,16 @@
-//! Video input through the system ffmpeg/ffprobe: probing, frame extraction with exact
-//! timestamps, embedded subtitle streams to SRT, and importing a folder of images as frames.
-//! Parsing subtitles and everything after frames live elsewhere (`subtitles`, `keywords`).
+//! Video input through the system ffmpeg/ffprobe: frame extraction (upright, exact timestamps,
+//! also for variable frame rates), embedded subtitle streams to SRT, and importing a folder of
+//! images as frames. Probing and track choice are in `probe`; parsing subtitles in `subtitles`.
+
+mod probe;
+
+pub use probe::{
+    audio_streams, canonical_language, choose_subtitle_stream, describe_tracks, file_url,
+    language_matches, probe, AudioStream, SubtitleStream, TrackChoice, VideoInfo,
+};
 
 use std::collections::VecDeque;
+use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -44,6 +52,12 @@ pub enum VideoError {
         input: PathBuf,
         stream: u32,
         codec: String,
+    },
+    #[error("{input}: there is no {asked}; its subtitle tracks: {available}")]
+    NoSuchSubtitleTrack {
+        input: PathBuf,
+        asked: String,
+        available: String,
     },
     #[error("ffmpeg wrote no frames from {input}:\n{stderr_tail}")]
     NoFrames { input: PathBuf, stderr_tail: String },
@@ -107,44 +121,6 @@ fn is_executable(p: &Path) -> bool {
     }
 }
 
-/// A subtitle stream inside a video.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SubtitleStream {
-    /// ffprobe's absolute stream index (`-map 0:INDEX`).
-    pub index: u32,
-    pub codec: String,
-    pub language: Option<String>,
-}
-
-impl SubtitleStream {
-    /// Text codecs ffmpeg can turn into SRT (bitmap ones like dvd_subtitle or PGS cannot).
-    pub fn is_text(&self) -> bool {
-        matches!(
-            self.codec.as_str(),
-            "mov_text" | "subrip" | "srt" | "ass" | "ssa" | "webvtt" | "text"
-        )
-    }
-}
-
-/// What ffprobe says about a video.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct VideoInfo {
-    /// Container start time (seconds): time 0 for players and for extracted subtitles.
-    pub start_time: f64,
-    /// Start time of the video stream (seconds; often equal to `start_time`).
-    pub video_start_time: f64,
-    /// Duration in seconds (0 when unknown).
-    pub duration: f64,
-    pub width: u32,
-    pub height: u32,
-    /// Average frame rate (frames per second; 0 when unknown).
-    pub frame_rate: f64,
-    /// Frame count when the container says (else estimated from duration and rate).
-    pub frame_count: Option<u64>,
-    pub video_stream: u32,
-    pub subtitle_streams: Vec<SubtitleStream>,
-}
-
 /// One extracted frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameInfo {
@@ -175,6 +151,9 @@ pub enum FramesSource {
         video_start_time: f64,
         duration: f64,
         frame_rate: f64,
+        /// Clockwise degrees the stored picture was turned to make the frames upright.
+        #[serde(default)]
+        rotation_cw: u32,
     },
     Images {
         dir: PathBuf,
@@ -217,7 +196,7 @@ impl Tail {
 
 /// Start a tool with stderr piped; stdout piped only when the caller reads it (an unread
 /// pipe could fill up and stall the tool).
-fn spawn(tool: &Path, args: &[String], read_stdout: bool) -> Result<Child, VideoError> {
+fn spawn(tool: &Path, args: &[OsString], read_stdout: bool) -> Result<Child, VideoError> {
     Command::new(tool)
         .args(args)
         .stdin(Stdio::null())
@@ -232,122 +211,6 @@ fn spawn(tool: &Path, args: &[String], read_stdout: bool) -> Result<Child, Video
             tool: tool.to_path_buf(),
             source,
         })
-}
-
-fn parse_rate(s: &str) -> Option<f64> {
-    let (a, b) = s.split_once('/').unwrap_or((s, "1"));
-    let (a, b): (f64, f64) = (a.trim().parse().ok()?, b.trim().parse().ok()?);
-    (b != 0.0 && a.is_finite()).then(|| a / b)
-}
-
-/// Probe a video with ffprobe.
-pub fn probe(tools: &Ffmpeg, input: &Path) -> Result<VideoInfo, VideoError> {
-    let args: Vec<String> = [
-        "-v",
-        "error",
-        "-print_format",
-        "json",
-        "-show_format",
-        "-show_streams",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .chain([input.display().to_string()])
-    .collect();
-    let output = Command::new(&tools.ffprobe)
-        .args(&args)
-        .stdin(Stdio::null())
-        .output()
-        .map_err(|source| VideoError::Spawn {
-            tool: tools.ffprobe.clone(),
-            source,
-        })?;
-    if !output.status.success() {
-        return Err(VideoError::Failed {
-            tool: "ffprobe",
-            input: input.to_path_buf(),
-            status: output.status.to_string(),
-            stderr_tail: last_lines(&String::from_utf8_lossy(&output.stderr), Tail::KEEP),
-        });
-    }
-    let bad = |reason: String| VideoError::Probe {
-        input: input.to_path_buf(),
-        reason,
-    };
-    let json: serde_json::Value =
-        serde_json::from_slice(&output.stdout).map_err(|e| bad(format!("not JSON: {e}")))?;
-    let streams = json
-        .get("streams")
-        .and_then(|s| s.as_array())
-        .ok_or_else(|| bad("no streams list".into()))?;
-    let num = |v: Option<&serde_json::Value>| -> Option<f64> {
-        match v? {
-            serde_json::Value::String(s) => s.parse().ok(),
-            serde_json::Value::Number(n) => n.as_f64(),
-            _ => None,
-        }
-    };
-    let format = json.get("format");
-    let video = streams
-        .iter()
-        .find(|s| {
-            s.get("codec_type").and_then(|t| t.as_str()) == Some("video")
-                && s.get("disposition")
-                    .and_then(|d| d.get("attached_pic"))
-                    .and_then(|a| a.as_i64())
-                    != Some(1)
-        })
-        .ok_or_else(|| VideoError::NoVideoStream {
-            input: input.to_path_buf(),
-        })?;
-    let video_start_time = num(video.get("start_time")).unwrap_or(0.0);
-    let start_time = num(format.and_then(|f| f.get("start_time"))).unwrap_or(video_start_time);
-    let duration = num(video.get("duration"))
-        .or_else(|| num(format.and_then(|f| f.get("duration"))))
-        .unwrap_or(0.0);
-    let frame_rate = video
-        .get("avg_frame_rate")
-        .and_then(|r| r.as_str())
-        .and_then(parse_rate)
-        .filter(|r| *r > 0.0)
-        .or_else(|| {
-            video
-                .get("r_frame_rate")
-                .and_then(|r| r.as_str())
-                .and_then(parse_rate)
-        })
-        .unwrap_or(0.0);
-    let frame_count = num(video.get("nb_frames")).map(|n| n as u64).or_else(|| {
-        (duration > 0.0 && frame_rate > 0.0).then(|| (duration * frame_rate).round() as u64)
-    });
-    let subtitle_streams = streams
-        .iter()
-        .filter(|s| s.get("codec_type").and_then(|t| t.as_str()) == Some("subtitle"))
-        .map(|s| SubtitleStream {
-            index: s.get("index").and_then(|i| i.as_u64()).unwrap_or(0) as u32,
-            codec: s
-                .get("codec_name")
-                .and_then(|c| c.as_str())
-                .unwrap_or("unknown")
-                .to_string(),
-            language: s
-                .get("tags")
-                .and_then(|t| t.get("language"))
-                .and_then(|l| l.as_str())
-                .map(String::from),
-        })
-        .collect();
-    Ok(VideoInfo {
-        start_time,
-        video_start_time,
-        duration,
-        width: video.get("width").and_then(|w| w.as_u64()).unwrap_or(0) as u32,
-        height: video.get("height").and_then(|w| w.as_u64()).unwrap_or(0) as u32,
-        frame_rate,
-        frame_count,
-        video_stream: video.get("index").and_then(|i| i.as_u64()).unwrap_or(0) as u32,
-        subtitle_streams,
-    })
 }
 
 fn last_lines(text: &str, n: usize) -> String {
@@ -451,6 +314,7 @@ pub fn extract_frames(
                     video_start_time: info.video_start_time,
                     duration: info.duration,
                     frame_rate: info.frame_rate,
+                    rotation_cw: info.rotation_cw,
                 },
                 settings: settings.clone(),
                 frames,
@@ -490,7 +354,7 @@ fn extract_into(
     );
     // JPEG quality 1..100 -> ffmpeg's mjpeg qscale 31..2.
     let q = 2 + ((100 - settings.jpeg_quality.min(100) as u32) * 29) / 99;
-    let args: Vec<String> = vec![
+    let args: Vec<OsString> = vec![
         "-hide_banner".into(),
         "-nostdin".into(),
         "-nostats".into(),
@@ -498,19 +362,23 @@ fn extract_into(
         "info".into(),
         // Keep the file's own timestamps so a non-zero start_time is seen (and subtracted below).
         "-copyts".into(),
+        // Turn the picture as its display matrix says (phone videos: portrait), before the
+        // select/scale filters; ffmpeg's default, said explicitly since frames must be upright.
+        "-autorotate".into(),
+        "1".into(),
         "-i".into(),
-        video.display().to_string(),
+        file_url(video),
         "-map".into(),
-        format!("0:{}", info.video_stream),
+        format!("0:{}", info.video_stream).into(),
         "-vf".into(),
-        filter,
+        filter.into(),
         "-fps_mode".into(),
         "passthrough".into(),
         "-q:v".into(),
-        q.to_string(),
+        q.to_string().into(),
         "-f".into(),
         "image2".into(),
-        tmp.join("%06d.jpg").display().to_string(),
+        image2_pattern(tmp),
     ];
     let mut child = spawn(&tools.ffmpeg, &args, false)?;
     let stderr = child.stderr.take();
@@ -624,6 +492,26 @@ fn extract_into(
     Ok(frames)
 }
 
+/// The image2 output pattern `DIR/%06d.jpg` as a `file:` URL, with any `%` in DIR doubled so
+/// that ffmpeg does not read it as a number placeholder.
+fn image2_pattern(dir: &Path) -> OsString {
+    #[cfg(unix)]
+    let dir: OsString = {
+        use std::os::unix::ffi::{OsStrExt, OsStringExt};
+        let mut bytes = Vec::new();
+        for &b in dir.as_os_str().as_bytes() {
+            bytes.push(b);
+            if b == b'%' {
+                bytes.push(b'%');
+            }
+        }
+        OsString::from_vec(bytes)
+    };
+    #[cfg(not(unix))]
+    let dir: OsString = dir.to_string_lossy().replace('%', "%%").into();
+    file_url(&Path::new(&dir).join("%06d.jpg"))
+}
+
 /// "config in time_base: 1/16384, frame_rate: 2/1" (showinfo, once) -> (1, 16384).
 fn parse_config_time_base(line: &str) -> Option<(i64, i64)> {
     let rest = line.split("config in time_base:").nth(1)?;
@@ -665,15 +553,15 @@ pub fn extract_subtitle_stream(
             });
         }
     }
-    let args: Vec<String> = vec![
+    let args: Vec<OsString> = vec![
         "-hide_banner".into(),
         "-nostdin".into(),
         "-loglevel".into(),
         "error".into(),
         "-i".into(),
-        video.display().to_string(),
+        file_url(video),
         "-map".into(),
-        format!("0:{stream}"),
+        format!("0:{stream}").into(),
         "-c:s".into(),
         "srt".into(),
         "-f".into(),
