@@ -801,17 +801,16 @@ mod tests {
     }
 
     #[test]
-    fn rates_and_filters() {
-        assert_eq!(
-            parse_rate("30000/1001").map(|r| (r * 1000.0).round()),
-            Some(29970.0)
-        );
-        assert_eq!(parse_rate("0/0"), None);
+    fn filters_and_patterns() {
         let s = FrameSettings {
             every: Some(5),
             ..FrameSettings::default()
         };
         assert_eq!(select_expr(&s, 0.0), "not(mod(n,5))");
         assert!(scale_filter(1000).contains("min(1000,iw)"));
+        assert_eq!(
+            image2_pattern(Path::new("t 100%/x")),
+            OsString::from("file:t 100%%/x/%06d.jpg")
+        );
     }
 }

@@ -119,7 +119,7 @@ pub fn file_url(path: &Path) -> OsString {
     s
 }
 
-pub(super) fn parse_rate(s: &str) -> Option<f64> {
+fn parse_rate(s: &str) -> Option<f64> {
     let (a, b) = s.split_once('/').unwrap_or((s, "1"));
     let (a, b): (f64, f64) = (a.trim().parse().ok()?, b.trim().parse().ok()?);
     (b != 0.0 && a.is_finite()).then(|| a / b)
@@ -474,6 +474,15 @@ mod tests {
             audio_streams: vec![],
             subtitle_streams: subs,
         }
+    }
+
+    #[test]
+    fn rates() {
+        assert_eq!(
+            parse_rate("30000/1001").map(|r| (r * 1000.0).round()),
+            Some(29970.0)
+        );
+        assert_eq!(parse_rate("0/0"), None);
     }
 
     #[test]
