@@ -153,3 +153,49 @@ fn tune_on_the_scannet_cloud() {
         }
     }
 }
+
+#[test]
+fn the_scripted_annotator_labels_the_whole_synthetic_room() {
+    use tourlabel::annotate::annotator::{
+        run_annotator, AnnotatorInput, AnnotatorSettings, Toolset,
+    };
+    let (positions, colors, labels) = room();
+    let sp = compute(
+        &positions,
+        &colors,
+        &SuperpointSettings::default(),
+        &Progress::new(),
+    )
+    .expect("superpoints");
+    let planes = detect_planes(
+        &positions,
+        [0.0, 0.0, 1.0],
+        &PlaneSettings::default(),
+        &Progress::new(),
+    )
+    .expect("planes");
+    let input = AnnotatorInput {
+        positions: &positions,
+        ground_truth: &labels,
+        ignore: None,
+        prediction: None,
+        superpoints: Some(&sp),
+        planes: &planes,
+    };
+    let settings = AnnotatorSettings {
+        toolset: Toolset::All,
+        target_accuracy: 1.0,
+        ..AnnotatorSettings::default()
+    };
+    let steps = run_annotator(&input, &settings);
+    let last = steps.last().expect("some actions");
+    eprintln!(
+        "{} actions, {:.1} simulated minutes, accuracy {:.4}",
+        steps.len(),
+        last.seconds / 60.0,
+        last.accuracy
+    );
+    assert_eq!(last.accuracy, 1.0, "every point of the room ends right");
+    // every step fixed something
+    assert!(steps.iter().all(|s| s.gain > 0));
+}

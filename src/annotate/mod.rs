@@ -3,6 +3,7 @@
 //! No GUI here: the viewer calls these functions and draws the results.
 
 pub mod accept;
+pub mod annotator;
 pub mod grow;
 pub mod history;
 pub mod layers;

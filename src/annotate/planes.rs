@@ -238,7 +238,7 @@ pub fn detect_planes(
         progress.set_done(planes.len(), settings.max_planes);
     }
     reassign_to_nearest(positions, &mut planes, &bands);
-    planes.sort_by(|a, b| b.points.len().cmp(&a.points.len()));
+    planes.sort_by_key(|p| std::cmp::Reverse(p.points.len()));
     Ok(planes)
 }
 

@@ -398,6 +398,18 @@ impl ProjectedView {
         }
     }
 
+    /// Every projected point (visible or hidden behind others) with its screen position.
+    pub fn projected_points(&self) -> impl Iterator<Item = (u32, Vec2)> + '_ {
+        (0..self.index.len()).map(|s| (self.index[s], self.xy[s]))
+    }
+
+    /// Every visible point (passes the depth test) with its screen position.
+    pub fn visible_points(&self) -> impl Iterator<Item = (u32, Vec2)> + '_ {
+        (0..self.index.len())
+            .filter(|&s| self.front[s])
+            .map(|s| (self.index[s], self.xy[s]))
+    }
+
     /// The nearest (smallest depth) visible point within `radius` px of `at`, e.g. the seed of a
     /// region grow under the mouse.
     pub fn pick(&self, at: Vec2, radius: f32) -> Option<u32> {

@@ -6,6 +6,7 @@ pub mod eval;
 pub mod frames;
 pub mod info;
 pub mod keywords;
+pub mod label_time;
 pub mod new;
 pub mod posed;
 pub mod reconstruct;
@@ -42,6 +43,8 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
     Eval(eval::EvalArgs),
+    /// Time-to-label with a scripted annotator: brush only, shapes only, all tools from a prediction.
+    LabelTime(label_time::LabelTimeArgs),
     /// Superpoints (and planes) of a cloud for the segment tool, cached beside it.
     Superpoints(superpoints::SuperpointsArgs),
     /// Make a tour folder from a video or a folder of frames.
@@ -81,6 +84,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Superpoints(a) => superpoints::run(a),
+        Command::LabelTime(a) => label_time::run(a),
         Command::New(a) => new::run(a),
         Command::Posed(a) => posed::run(a),
         Command::Frames(a) => frames::run(a),

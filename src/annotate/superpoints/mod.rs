@@ -390,7 +390,7 @@ fn neighbours_and_normals(
                 let row = &mut nb_chunk[i * k..(i + 1) * k];
                 let mut filled = 0;
                 for nb in found.iter().filter(|nb| nb.item as usize != p).take(k) {
-                    row[filled] = nb.item as u32;
+                    row[filled] = nb.item;
                     if filled == 0 {
                         nearest_chunk[i] = nb.distance.sqrt();
                     }
@@ -773,14 +773,14 @@ struct SegmentFeature {
 impl SegmentFeature {
     fn add(&mut self, c: [u8; 3], n: [f32; 3]) {
         self.count += 1.0;
-        for k in 0..3 {
-            self.color[k] += c[k] as f64;
+        for (sum, v) in self.color.iter_mut().zip(c) {
+            *sum += v as f64;
         }
         if n != [0.0; 3] {
             let dot: f64 = (0..3).map(|k| self.normal[k] * n[k] as f64).sum();
             let sign = if dot < 0.0 { -1.0 } else { 1.0 };
-            for k in 0..3 {
-                self.normal[k] += sign * n[k] as f64;
+            for (sum, v) in self.normal.iter_mut().zip(n) {
+                *sum += sign * v as f64;
             }
             self.normals += 1.0;
         }
