@@ -344,8 +344,13 @@ impl Tour {
             path: path.clone(),
             source,
         })?;
-        let config: TourConfig = toml::from_str(&text).map_err(|e| TourError::Toml {
-            path: path.clone(),
+        Self::from_toml(dir, &text)
+    }
+
+    /// A tour of folder `dir` from the text of its tour.toml, settings checked (no file access).
+    pub fn from_toml(dir: &Path, text: &str) -> Result<Tour, TourError> {
+        let config: TourConfig = toml::from_str(text).map_err(|e| TourError::Toml {
+            path: dir.join(TOUR_TOML),
             source: Box::new(e),
         })?;
         let tour = Tour {
@@ -524,10 +529,7 @@ impl Tour {
             path: path.clone(),
             source,
         })?;
-        serde_json::from_str(&text).map_err(|e| TourError::Json {
-            path,
-            reason: e.to_string(),
-        })
+        parse_frames_json(&text, &path)
     }
 
     /// The cues written by the subtitles step.
@@ -548,10 +550,7 @@ impl Tour {
             path: path.clone(),
             source,
         })?;
-        serde_json::from_str(&text).map_err(|e| TourError::Json {
-            path,
-            reason: e.to_string(),
-        })
+        parse_keywords_json(&text, &path)
     }
 
     /// Frames step: extract (video) or import (folder) frames into frames/ and frames.json.
@@ -837,6 +836,22 @@ impl SubtitleSource {
             }
         }
     }
+}
+
+/// Parse the text of a frames.json (`path` only names it in messages).
+pub fn parse_frames_json(text: &str, path: &Path) -> Result<FramesIndex, TourError> {
+    serde_json::from_str(text).map_err(|e| TourError::Json {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
+}
+
+/// Parse the text of a keywords.json (`path` only names it in messages).
+pub fn parse_keywords_json(text: &str, path: &Path) -> Result<KeywordsFile, TourError> {
+    serde_json::from_str(text).map_err(|e| TourError::Json {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
 }
 
 /// A subtitle file beside `video` with the same stem: `house.srt`, `house.vtt`, or a

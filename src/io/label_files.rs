@@ -529,7 +529,11 @@ pub struct JournalContents {
 /// Read a journal: a bad header is an error; a truncated or corrupt tail ends the records with
 /// a warning.
 pub fn read_journal(path: &Path) -> Result<JournalContents, LabelFileError> {
-    let bytes = read_file(path)?;
+    parse_journal(&read_file(path)?, path)
+}
+
+/// [`read_journal`] on the bytes of a journal file (`path` only names it in messages).
+pub fn parse_journal(bytes: &[u8], path: &Path) -> Result<JournalContents, LabelFileError> {
     if bytes.len() < JOURNAL_HEADER_LEN || &bytes[..8] != JOURNAL_MAGIC {
         return Err(corrupt(
             path,
@@ -537,7 +541,7 @@ pub fn read_journal(path: &Path) -> Result<JournalContents, LabelFileError> {
         ));
     }
     let mut r = Reader {
-        bytes: &bytes,
+        bytes,
         pos: 8,
         path,
     };
@@ -626,11 +630,21 @@ pub struct RecoveryReport {
 /// for generation 0). Records of another generation, or with out-of-range indices, stop the
 /// replay with a warning; the labels passed in are consumed and returned updated.
 pub fn recover_onto(
-    mut labels: Vec<LabelId>,
+    labels: Vec<LabelId>,
     generation: u64,
     journal: &Path,
 ) -> Result<(Vec<LabelId>, RecoveryReport), LabelFileError> {
     let contents = read_journal(journal)?;
+    Ok(replay_journal(labels, generation, contents, journal))
+}
+
+/// [`recover_onto`] with the journal already read (`journal` only names it in warnings).
+pub fn replay_journal(
+    mut labels: Vec<LabelId>,
+    generation: u64,
+    contents: JournalContents,
+    journal: &Path,
+) -> (Vec<LabelId>, RecoveryReport) {
     let mut report = RecoveryReport {
         truncated_tail: contents.tail_warning.is_some(),
         ..Default::default()
@@ -678,7 +692,7 @@ pub fn recover_onto(
     if !warnings.is_empty() {
         report.warning = Some(warnings.join("; "));
     }
-    Ok((labels, report))
+    (labels, report)
 }
 
 /// Load the sidecar and replay its journal: `(labels, report)`, labels in sidecar point order.
@@ -959,7 +973,12 @@ pub fn write_kitti_labels(
 
 /// The raw u32 words of a SemanticKITTI `.label` file (any number of points).
 fn read_kitti_words(path: &Path) -> Result<Vec<u32>, LabelFileError> {
-    let bytes = read_file(path)?;
+    parse_kitti_words(&read_file(path)?, path)
+}
+
+/// The raw u32 words of the bytes of a SemanticKITTI `.label` file (`path` only names it in
+/// messages).
+pub fn parse_kitti_words(bytes: &[u8], path: &Path) -> Result<Vec<u32>, LabelFileError> {
     if bytes.len() % 4 != 0 {
         return Err(corrupt(
             path,
@@ -1016,9 +1035,13 @@ impl LabelFileKind {
 
 /// Read text labels: one non-negative integer per non-empty line (surrounding spaces allowed).
 pub fn read_text_labels(path: &Path) -> Result<Vec<LabelId>, LabelFileError> {
-    let bytes = read_file(path)?;
+    parse_text_labels(&read_file(path)?, path)
+}
+
+/// [`read_text_labels`] on the bytes of a file (`path` only names it in messages).
+pub fn parse_text_labels(bytes: &[u8], path: &Path) -> Result<Vec<LabelId>, LabelFileError> {
     let text =
-        std::str::from_utf8(&bytes).map_err(|e| corrupt(path, format!("not UTF-8 text: {e}")))?;
+        std::str::from_utf8(bytes).map_err(|e| corrupt(path, format!("not UTF-8 text: {e}")))?;
     let mut labels = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let t = line.trim();
@@ -1089,7 +1112,17 @@ pub fn read_csv_labels(
     expected: usize,
     point_ids: Option<&[Point3DId]>,
 ) -> Result<Vec<LabelId>, LabelFileError> {
-    let text = String::from_utf8(read_file(path)?).map_err(|_| corrupt(path, "not UTF-8 text"))?;
+    parse_csv_labels(&read_file(path)?, path, expected, point_ids)
+}
+
+/// [`read_csv_labels`] on the bytes of a file (`path` only names it in messages).
+pub fn parse_csv_labels(
+    bytes: &[u8],
+    path: &Path,
+    expected: usize,
+    point_ids: Option<&[Point3DId]>,
+) -> Result<Vec<LabelId>, LabelFileError> {
+    let text = std::str::from_utf8(bytes).map_err(|_| corrupt(path, "not UTF-8 text"))?;
     let index_of: Option<std::collections::HashMap<u64, usize>> =
         point_ids.map(|ids| ids.iter().enumerate().map(|(k, id)| (id.0, k)).collect());
     let mut labels = vec![0 as LabelId; expected];

@@ -239,6 +239,12 @@ pub fn read_ply(reader: impl Read, name: &Path) -> Result<PointCloud, PlyError> 
     read_ply_sized(reader, name, None)
 }
 
+/// Read a PLY point cloud from the bytes of a whole file (its size bounds what the header may
+/// claim, as for [`read_ply_path`]); `name` is the file name used in error messages.
+pub fn read_ply_bytes(data: &[u8], name: &Path) -> Result<PointCloud, PlyError> {
+    read_ply_sized(data, name, Some(data.len() as u64))
+}
+
 /// Read a PLY point cloud from a file.
 pub fn read_ply_path(path: &Path) -> Result<PointCloud, PlyError> {
     let io_err = |source| PlyError::Io {
@@ -279,7 +285,9 @@ fn read_ply_sized(
     let body_bytes = file_size.map(|s| s.saturating_sub(header.bytes as u64));
 
     match header.format {
-        PlyFormat::Ascii => read_ascii_body(&mut reader, name, &header, vertex_index, plan),
+        PlyFormat::Ascii => {
+            read_ascii_body(&mut reader, name, &header, vertex_index, plan, body_bytes)
+        }
         PlyFormat::BinaryLittleEndian => {
             read_binary_body::<false>(&mut reader, name, &header, vertex_index, plan, body_bytes)
         }
@@ -1063,6 +1071,7 @@ fn read_ascii_body(
     header: &Header,
     vertex_index: usize,
     plan: VertexPlan,
+    body_bytes: Option<u64>,
 ) -> Result<PointCloud, PlyError> {
     let path = || name.to_path_buf();
     let io_err = |source| PlyError::Io {
@@ -1100,7 +1109,8 @@ fn read_ascii_body(
         }
     }
     let vertex = &header.elements[vertex_index];
-    let reserve = usize::try_from(vertex.count.min(UNSIZED_RESERVE as u64)).unwrap_or(0);
+    // A vertex line holds at least one digit and a separator per property.
+    let reserve = reserve_for(vertex.count, body_bytes, 2 * vertex.properties.len());
     let mut cloud = PointCloud::with_capacity(reserve);
     let mut labels = plan.label.map(|_| Vec::with_capacity(reserve));
     let mut values = vec![0f64; vertex.properties.len()];

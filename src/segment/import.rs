@@ -105,15 +105,37 @@ impl MaskImporter {
         width: u32,
         height: u32,
     ) -> Result<Segmentation, SegmentError> {
+        let img = super::labelmap::decode_image(path)?;
+        self.mask_from_image(&img, path, width, height)
+    }
+
+    /// [`Self::read_mask`] on the bytes of a mask file (`path` only names it in messages).
+    pub fn read_mask_bytes(
+        &self,
+        bytes: &[u8],
+        path: &Path,
+        width: u32,
+        height: u32,
+    ) -> Result<Segmentation, SegmentError> {
+        let img = super::labelmap::decode_image_bytes(bytes, path)?;
+        self.mask_from_image(&img, path, width, height)
+    }
+
+    fn mask_from_image(
+        &self,
+        img: &DynamicImage,
+        path: &Path,
+        width: u32,
+        height: u32,
+    ) -> Result<Segmentation, SegmentError> {
         let bad = |reason: String| SegmentError::Mask {
             path: path.to_path_buf(),
             reason,
         };
-        let img = super::labelmap::decode_image(path)?;
         let (mw, mh) = (img.width(), img.height());
-        let mut source: Vec<u16> = Vec::with_capacity((mw * mh) as usize);
-        let mut finals: Vec<u8> = Vec::with_capacity((mw * mh) as usize);
-        let names: Vec<String> = match &img {
+        let mut source: Vec<u16> = Vec::with_capacity(mw as usize * mh as usize);
+        let mut finals: Vec<u8> = Vec::with_capacity(mw as usize * mh as usize);
+        let names: Vec<String> = match img {
             DynamicImage::ImageLuma8(_)
             | DynamicImage::ImageLuma16(_)
             | DynamicImage::ImageLumaA8(_)
@@ -187,8 +209,8 @@ impl MaskImporter {
             }
         };
         let (source, finals) = if (mw, mh) != (width, height) {
-            let mut s = Vec::with_capacity((width * height) as usize);
-            let mut f = Vec::with_capacity((width * height) as usize);
+            let mut s = Vec::with_capacity(width as usize * height as usize);
+            let mut f = Vec::with_capacity(width as usize * height as usize);
             for y in 0..height {
                 let sy = ((y as u64 * mh as u64) / height as u64) as usize;
                 for x in 0..width {

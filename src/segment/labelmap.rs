@@ -49,21 +49,57 @@ pub fn write_label_map(path: &Path, labels: &LabelImage) -> Result<(), SegmentEr
     write_atomic(path, &encode_png(&img, path)?)
 }
 
+/// Decoded bytes allowed per byte of an image file. Deflate packs at most 1032:1, and a 1-bit
+/// palette PNG expands 24x into RGB, so no real file comes near; a tiny file whose header claims
+/// huge dimensions is refused before anything is allocated.
+pub const MAX_DECODE_RATIO: u64 = 1 << 15;
+
 /// Decode an image by its content, not its extension (frames and masks may be misnamed).
 pub fn decode_image(path: &Path) -> Result<image::DynamicImage, SegmentError> {
-    let read = |source| SegmentError::Read {
+    let bytes = std::fs::read(path).map_err(|source| SegmentError::Read {
         path: path.to_path_buf(),
         source,
+    })?;
+    decode_image_bytes(&bytes, path)
+}
+
+/// [`decode_image`] on the bytes of a file (`path` only names it in messages). The decoder may
+/// allocate at most [`MAX_DECODE_RATIO`] times the file size (plus 1 MiB).
+pub fn decode_image_bytes(bytes: &[u8], path: &Path) -> Result<image::DynamicImage, SegmentError> {
+    let image_err = |e: image::ImageError| SegmentError::Image {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
     };
-    image::ImageReader::open(path)
-        .map_err(read)?
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(read)?
-        .decode()
-        .map_err(|e| SegmentError::Image {
+        .map_err(|source| SegmentError::Read {
             path: path.to_path_buf(),
-            reason: e.to_string(),
-        })
+            source,
+        })?;
+    let mut limits = image::Limits::default();
+    let bound = (bytes.len() as u64)
+        .saturating_mul(MAX_DECODE_RATIO)
+        .saturating_add(1 << 20);
+    let max_alloc = limits.max_alloc.map_or(bound, |m| m.min(bound));
+    limits.max_alloc = Some(max_alloc);
+    reader.limits(limits);
+    reader.decode().map_err(|e| match e {
+        image::ImageError::Limits(_) => {
+            let size = image::ImageReader::new(std::io::Cursor::new(bytes))
+                .with_guessed_format()
+                .ok()
+                .and_then(|r| r.into_dimensions().ok())
+                .map_or_else(String::new, |(w, h)| format!(" of {w} x {h} pixels"));
+            SegmentError::Image {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "the image{size} needs more than {max_alloc} bytes, more than a {}-byte file can hold",
+                    bytes.len()
+                ),
+            }
+        }
+        e => image_err(e),
+    })
 }
 
 /// Read a label map written by [`write_label_map`] (any 8-bit grey PNG; ids above the table's

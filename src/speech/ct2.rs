@@ -230,8 +230,10 @@ impl Ct2Model {
                 reason: format!("unknown dtype code {code}"),
             })?;
             let num_bytes = c.u32(&what("byte count"))? as usize;
-            let elements: usize = shape.iter().product();
-            if elements.checked_mul(dtype.size()) != Some(num_bytes) {
+            // Checked: a corrupt shape's product overflows (a panic in debug builds, a wrapped
+            // count that may match `num_bytes` in release).
+            let elements = shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
+            if elements.and_then(|e| e.checked_mul(dtype.size())) != Some(num_bytes) {
                 return Err(Ct2Error::Variable {
                     path: path.to_path_buf(),
                     name,

@@ -1,0 +1,78 @@
+//! Every input with which the fuzzers (tests/fuzz, scripts/fuzz) crashed a reader, replayed on
+//! stable: each must now read without panicking, as the error named. Also checks that the
+//! tool-made seeds in tests/fuzz/seeds still read, so the corpora start from valid files.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::path::Path;
+
+use tourlabel::labels::LabelTable;
+use tourlabel::segment::import::MaskImporter;
+use tourlabel::tour::{parse_frames_json, parse_keywords_json, Tour};
+
+fn seeds(target: &str) -> Vec<(String, Vec<u8>)> {
+    let dir = common::root().join("tests/fuzz/seeds").join(target);
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| {
+            let p = e.unwrap().path();
+            (p.display().to_string(), std::fs::read(&p).unwrap())
+        })
+        .collect();
+    out.sort();
+    assert!(!out.is_empty(), "no seeds in {}", dir.display());
+    out
+}
+
+#[test]
+fn committed_seeds_read() {
+    for (name, bytes) in seeds("tour_toml") {
+        let text = String::from_utf8(bytes).unwrap();
+        Tour::from_toml(Path::new("/t"), &text).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    for (name, bytes) in seeds("frames_json") {
+        let text = String::from_utf8(bytes).unwrap();
+        let f = parse_frames_json(&text, Path::new(&name)).unwrap();
+        assert!(!f.frames.is_empty(), "{name}");
+    }
+    for (name, bytes) in seeds("keywords_json") {
+        let text = String::from_utf8(bytes).unwrap();
+        let k = parse_keywords_json(&text, Path::new(&name)).unwrap();
+        assert!(!k.cues.is_empty(), "{name}");
+    }
+    for (name, bytes) in seeds("subtitles") {
+        let text = String::from_utf8(bytes).unwrap();
+        let cues = if name.ends_with(".vtt") {
+            tourlabel::subtitles::parse_vtt(&text, Path::new(&name))
+        } else {
+            tourlabel::subtitles::parse_srt(&text, Path::new(&name))
+        }
+        .unwrap();
+        assert_eq!(cues.len(), 2, "{name}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let importer = MaskImporter::open(dir.path(), &LabelTable::builtin()).unwrap();
+    for (name, bytes) in seeds("mask_png") {
+        let seg = importer
+            .read_mask_bytes(&bytes, Path::new(&name), 16, 12)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(seg.final_labels.labels.len(), 16 * 12);
+    }
+}
+
+/// ct2_model, found after 118 executions: a variable whose shape dimensions multiply past
+/// usize made `shape.iter().product()` overflow (a panic here; in release a wrapped element
+/// count that could pass the byte-count check). Now an error naming the variable.
+#[test]
+fn ct2_shape_product_overflow_is_an_error() {
+    let data =
+        std::fs::read(common::root().join("tests/data/fuzz/ct2_model-shape-overflow.bin")).unwrap();
+    let err = tourlabel::speech::ct2::Ct2Model::parse(&data, Path::new("model.bin"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("model.bin") && err.contains("do not hold shape"),
+        "{err}"
+    );
+}
