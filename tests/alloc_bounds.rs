@@ -19,9 +19,9 @@ use tourlabel::speech::ct2::Ct2Model;
 
 /// No read of a whole file (its size known) may hold more than this on the heap at once.
 const SIZED_LIMIT: usize = 1 << 20;
-/// A streamed PLY read (size unknown) reserves a fixed 2^20 vertices at most, growing beyond
+/// A streamed PLY read (size unknown) reserves a fixed 2^16 vertices at most, growing beyond
 /// only as vertices arrive.
-const PEAK_LIMIT: usize = 64 << 20;
+const PEAK_LIMIT: usize = 4 << 20;
 /// Allocations that would take the heap past this fail (abort): the memory limit.
 const HARD_LIMIT: usize = 256 << 20;
 

@@ -34,7 +34,7 @@ const MAX_HEADER_BYTES: usize = 1 << 20;
 const CHUNK_BYTES: usize = 1 << 20;
 
 /// Vertices reserved up front when the input size is unknown (the vectors grow beyond it).
-const UNSIZED_RESERVE: usize = 1 << 20;
+const UNSIZED_RESERVE: usize = 1 << 16;
 
 /// The three PLY body encodings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
