@@ -189,6 +189,11 @@ fn the_scripted_annotator_labels_the_whole_synthetic_room() {
     };
     let steps = run_annotator(&input, &settings);
     let last = steps.last().expect("some actions");
+    let mut mix = std::collections::BTreeMap::<&str, usize>::new();
+    for s in &steps {
+        *mix.entry(s.action).or_default() += 1;
+    }
+    eprintln!("{mix:?}");
     eprintln!(
         "{} actions, {:.1} simulated minutes, accuracy {:.4}",
         steps.len(),

@@ -359,14 +359,19 @@ fn view_candidates(
             .collect();
         let stride = hidden.len().div_ceil(16).max(1);
         for &(seed, at) in hidden.iter().step_by(stride) {
-            let radius = 0.15 * settings.brush_radius_px;
-            out.push(Candidate {
-                action: "brush stroke (through)",
-                view: v,
-                label: gt[seed as usize],
-                points: view.select(&Shape::Brush { centre: at, radius }, SelectMode::Through),
-                cost: settings.costs.brush + settings.costs.label_change,
-            });
+            // At the small brush size, and zoomed in on the point (one more camera move).
+            for (radius, zoom) in [
+                (0.15 * settings.brush_radius_px, 0.0),
+                (1.0, settings.costs.camera),
+            ] {
+                out.push(Candidate {
+                    action: "brush stroke (through)",
+                    view: v,
+                    label: gt[seed as usize],
+                    points: view.select(&Shape::Brush { centre: at, radius }, SelectMode::Through),
+                    cost: settings.costs.brush + settings.costs.label_change + zoom,
+                });
+            }
         }
     }
     if wrong.is_empty() {
