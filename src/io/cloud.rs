@@ -1,0 +1,307 @@
+//! One entry for every point-cloud file format (PLY, LAS/LAZ, PCD), chosen by extension: open,
+//! write a new file, or write labels into a file's own points; plus the f64 display origin
+//! that keeps survey coordinates precise in f32 and what a file's label ids mean.
+
+use std::path::{Path, PathBuf};
+
+use crate::io::asprs::{AsprsError, AsprsTable};
+use crate::io::las::{self, LasError};
+use crate::io::pcd::{self, PcdEncoding, PcdError};
+use crate::io::ply::{self, PlyError, PlyFormat};
+use crate::labels::{LabelId, LabelTable};
+use crate::progress::Progress;
+use crate::scene::PointCloud;
+
+/// Coordinates beyond this (metres from 0) are re-centred for display.
+const RECENTRE_BEYOND: f64 = 10_000.0;
+
+/// Errors of the format-independent entry points; the format's own error names file and cause.
+#[derive(Debug, thiserror::Error)]
+pub enum CloudError {
+    #[error(transparent)]
+    Ply(#[from] PlyError),
+    #[error(transparent)]
+    Las(#[from] LasError),
+    #[error(transparent)]
+    Pcd(#[from] PcdError),
+    #[error(transparent)]
+    Asprs(#[from] AsprsError),
+    #[error("{path}: not a point-cloud file tourlabel reads (.ply, .las, .laz, .pcd)")]
+    Unsupported { path: PathBuf },
+    #[error("{path}: {reason}")]
+    CannotHold { path: PathBuf, reason: String },
+}
+
+/// A point-cloud file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloudFormat {
+    Ply,
+    Las,
+    Laz,
+    Pcd,
+}
+
+impl CloudFormat {
+    /// The format of a path, by extension (case-insensitive).
+    pub fn of(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        Some(match ext.as_str() {
+            "ply" => CloudFormat::Ply,
+            "las" => CloudFormat::Las,
+            "laz" => CloudFormat::Laz,
+            "pcd" => CloudFormat::Pcd,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CloudFormat::Ply => "PLY",
+            CloudFormat::Las => "LAS",
+            CloudFormat::Laz => "LAZ",
+            CloudFormat::Pcd => "PCD",
+        }
+    }
+}
+
+/// A cloud file opened: positions relative to `origin` (f64, zero unless the file's
+/// coordinates are large), labels as the file stores them (see [`LabelMapping`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenedCloud {
+    pub cloud: PointCloud,
+    pub origin: [f64; 3],
+    pub format: CloudFormat,
+    /// A line about the file for `info` (version, point format, encoding).
+    pub detail: String,
+}
+
+/// The origin positions are stored relative to, per axis: 0 while the axis stays within
+/// 10 km of 0 (indoor scans keep their own frame), else the bounds' centre rounded to the
+/// metre, so that f32 offsets keep sub-millimetre steps over a few kilometres.
+pub fn display_origin(lo: [f64; 3], hi: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|k| {
+        if lo[k].abs().max(hi[k].abs()) <= RECENTRE_BEYOND || !(lo[k] + hi[k]).is_finite() {
+            0.0
+        } else {
+            ((lo[k] + hi[k]) / 2.0).round()
+        }
+    })
+}
+
+/// Open any supported cloud file.
+pub fn read_cloud_path(path: &Path, progress: &Progress) -> Result<OpenedCloud, CloudError> {
+    let format = CloudFormat::of(path).ok_or_else(|| CloudError::Unsupported {
+        path: path.to_path_buf(),
+    })?;
+    Ok(match format {
+        CloudFormat::Ply => OpenedCloud {
+            cloud: ply::read_ply_path(path)?,
+            origin: [0.0; 3],
+            format,
+            detail: format!("{:?}", ply::read_ply_format(path)?),
+        },
+        CloudFormat::Las | CloudFormat::Laz => {
+            let l = las::read_las_path(path, progress)?;
+            let s = &l.summary;
+            OpenedCloud {
+                detail: format!(
+                    "LAS {}.{}, point format {}{}{}, scale {:?}, offset {:?}",
+                    s.version.0,
+                    s.version.1,
+                    s.point_format,
+                    if s.compressed { " (LAZ)" } else { "" },
+                    if s.extra_bytes > 0 {
+                        format!(", {} extra bytes per point", s.extra_bytes)
+                    } else {
+                        String::new()
+                    },
+                    s.scale,
+                    s.offset
+                ),
+                cloud: l.cloud,
+                origin: l.origin,
+                format,
+            }
+        }
+        CloudFormat::Pcd => {
+            let p = pcd::read_pcd_path(path, progress)?;
+            OpenedCloud {
+                detail: format!("{:?}, fields {}", p.encoding, p.fields.join(" ")),
+                cloud: p.cloud,
+                origin: p.origin,
+                format,
+            }
+        }
+    })
+}
+
+/// What a file's label ids mean.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LabelMapping {
+    /// tourlabel's final label ids (the label table).
+    #[default]
+    Final,
+    /// NYU40 class ids (ScanNet), mapped with the label table's [nyu40] section.
+    Nyu40,
+    /// ASPRS LAS classes, mapped with the ASPRS table.
+    Asprs,
+}
+
+/// Turns a file's label ids into final label ids and back.
+#[derive(Debug, Clone)]
+pub struct LabelMapper {
+    pub mapping: LabelMapping,
+    pub labels: LabelTable,
+    pub asprs: Option<AsprsTable>,
+}
+
+impl LabelMapper {
+    /// A mapper with the built-in ASPRS table, or the one at `asprs_table`.
+    pub fn new(
+        mapping: LabelMapping,
+        labels: LabelTable,
+        asprs_table: Option<&Path>,
+    ) -> Result<Self, CloudError> {
+        let asprs = match (mapping, asprs_table) {
+            (_, Some(p)) => Some(AsprsTable::load(p, &labels)?),
+            (LabelMapping::Asprs, None) => Some(AsprsTable::builtin(&labels)?),
+            _ => None,
+        };
+        Ok(Self {
+            mapping,
+            labels,
+            asprs,
+        })
+    }
+
+    /// Final label ids of the ids read from `file`.
+    pub fn to_final(&self, ids: &[u32], file: &Path) -> Result<Vec<LabelId>, CloudError> {
+        Ok(match (self.mapping, &self.asprs) {
+            (LabelMapping::Final, _) => ids.to_vec(),
+            (LabelMapping::Nyu40, _) => ids.iter().map(|&i| self.labels.nyu40_to_final(i)).collect(),
+            (LabelMapping::Asprs, Some(t)) => t.to_final(ids, file)?,
+            (LabelMapping::Asprs, None) => ids.to_vec(),
+        })
+    }
+
+    /// The ids to write into `file` for final labels.
+    pub fn from_final(&self, labels: &[LabelId], file: &Path) -> Result<Vec<u32>, CloudError> {
+        Ok(match (self.mapping, &self.asprs) {
+            (LabelMapping::Final, _) => labels.to_vec(),
+            (LabelMapping::Nyu40, _) => {
+                return Err(CloudError::CannotHold {
+                    path: file.to_path_buf(),
+                    reason: "labels are written as final ids or ASPRS classes, not NYU40 ids \
+                             (use --label-mapping final or asprs)"
+                        .into(),
+                })
+            }
+            (LabelMapping::Asprs, Some(t)) => t.to_asprs(labels, &self.labels)?,
+            (LabelMapping::Asprs, None) => labels.to_vec(),
+        })
+    }
+}
+
+/// How a new file is encoded, where its format has a choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WriteOptions {
+    pub ply: PlyFormat,
+    pub pcd: PcdEncoding,
+    /// Allow writing positions relative to the origin into a format that holds only f32
+    /// positions (PLY), dropping the origin.
+    pub drop_origin: bool,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        Self {
+            ply: PlyFormat::BinaryLittleEndian,
+            pcd: PcdEncoding::Binary,
+            drop_origin: false,
+        }
+    }
+}
+
+/// Write `cloud` (positions relative to `origin`) as a new file of `path`'s format, with
+/// `labels` (already in the file's ids) where given. Formats that cannot hold the data say so.
+pub fn write_cloud_path(
+    path: &Path,
+    cloud: &PointCloud,
+    origin: [f64; 3],
+    labels: Option<&[u32]>,
+    options: WriteOptions,
+) -> Result<(), CloudError> {
+    let format = CloudFormat::of(path).ok_or_else(|| CloudError::Unsupported {
+        path: path.to_path_buf(),
+    })?;
+    match format {
+        CloudFormat::Ply => {
+            if origin != [0.0; 3] && !options.drop_origin {
+                return Err(CloudError::CannotHold {
+                    path: path.to_path_buf(),
+                    reason: format!(
+                        "PLY holds f32 positions, which lose millimetres at these coordinates \
+                         (origin {origin:?}); write LAS/LAZ or PCD, or allow positions relative \
+                         to the origin (--drop-origin)"
+                    ),
+                });
+            }
+            let mut c = cloud.clone();
+            c.labels = labels.map(<[u32]>::to_vec);
+            ply::write_ply_path_as(path, &c, options.ply)?;
+        }
+        CloudFormat::Las | CloudFormat::Laz => las::write_las_path(path, cloud, origin, labels)?,
+        CloudFormat::Pcd => pcd::write_pcd_path(path, cloud, origin, labels, options.pcd)?,
+    }
+    Ok(())
+}
+
+/// Write `labels` (in the file's ids) into `src`'s own points and save as `out` (may be `src`):
+/// LAS/LAZ classification and PCD `label` keep every other field; a PLY is rewritten with its
+/// positions, colours and the new label property.
+pub fn write_labels_into(
+    src: &Path,
+    out: &Path,
+    labels: &[u32],
+    progress: &Progress,
+) -> Result<usize, CloudError> {
+    let (sf, of) = (CloudFormat::of(src), CloudFormat::of(out));
+    let same = matches!(
+        (sf, of),
+        (Some(CloudFormat::Las | CloudFormat::Laz), Some(CloudFormat::Las | CloudFormat::Laz))
+    ) || (sf.is_some() && sf == of);
+    if !same {
+        return Err(CloudError::CannotHold {
+            path: out.to_path_buf(),
+            reason: format!(
+                "labels go into a file of the source's own format ({}); use `tourlabel convert` \
+                 to change formats",
+                sf.map_or("unknown", CloudFormat::name)
+            ),
+        });
+    }
+    Ok(match sf {
+        Some(CloudFormat::Las | CloudFormat::Laz) => {
+            las::write_classes_into(src, out, labels, progress)? as usize
+        }
+        Some(CloudFormat::Pcd) => pcd::write_labels_into(src, out, labels, progress)?,
+        Some(CloudFormat::Ply) => {
+            let format = ply::read_ply_format(src)?;
+            let mut cloud = ply::read_ply_path(src)?;
+            if labels.len() != cloud.len() {
+                return Err(CloudError::CannotHold {
+                    path: src.to_path_buf(),
+                    reason: format!("{} labels for {} points", labels.len(), cloud.len()),
+                });
+            }
+            cloud.labels = Some(labels.to_vec());
+            ply::write_ply_path_as(out, &cloud, format)?;
+            cloud.len()
+        }
+        None => {
+            return Err(CloudError::Unsupported {
+                path: src.to_path_buf(),
+            })
+        }
+    })
+}
