@@ -1,21 +1,42 @@
-//! `tourlabel convert IN OUT`: COLMAP bin <-> txt, COLMAP -> PLY, PLY ascii <-> binary.
+//! `tourlabel convert IN OUT`: COLMAP bin <-> txt, and any cloud (COLMAP model, PLY, LAS/LAZ,
+//! PCD) to any cloud format that can hold it, labels mapped between meanings on the way.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
+use crate::io::cloud::{
+    read_cloud_path, write_cloud_path, CloudFormat, LabelMapper, WriteOptions,
+};
 use crate::io::colmap::{self, ModelFormat};
-use crate::io::ply::{self, PlyFormat};
+use crate::io::pcd::PcdEncoding;
+use crate::io::ply::PlyFormat;
+use crate::labels::LabelTable;
+
+use super::eval::MappingArg;
 
 #[derive(Debug, clap::Args)]
 pub struct ConvertArgs {
-    /// A COLMAP model folder or a .ply file.
+    /// A COLMAP model folder or a .ply, .las, .laz or .pcd file.
     pub input: PathBuf,
-    /// A folder (COLMAP model) or a .ply file.
+    /// A folder (COLMAP model) or a .ply, .las, .laz or .pcd file.
     pub output: PathBuf,
-    /// Output format; by default a COLMAP model flips bin <-> txt and a .ply output is binary.
+    /// Output format; by default a COLMAP model flips bin <-> txt, a .ply output is binary and a
+    /// .pcd output binary.
     #[arg(long, value_enum)]
     pub to: Option<ConvertTo>,
+    /// What the input's label ids mean (LAS classification, PCD/PLY label).
+    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    pub in_mapping: MappingArg,
+    /// What the output's label ids should mean (final or asprs).
+    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    pub out_mapping: MappingArg,
+    /// ASPRS table for the asprs mappings (default: the built-in assets/asprs.toml).
+    #[arg(long)]
+    pub asprs_table: Option<PathBuf>,
+    /// Write a re-centred survey cloud into PLY (f32 positions) relative to its origin.
+    #[arg(long)]
+    pub drop_origin: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -25,31 +46,58 @@ pub enum ConvertTo {
     PlyBinary,
     PlyAscii,
     PlyBigEndian,
+    PcdAscii,
+    PcdBinary,
+    PcdCompressed,
+}
+
+fn write_options(args: &ConvertArgs) -> WriteOptions {
+    WriteOptions {
+        ply: match args.to {
+            Some(ConvertTo::PlyAscii) => PlyFormat::Ascii,
+            Some(ConvertTo::PlyBigEndian) => PlyFormat::BinaryBigEndian,
+            _ => PlyFormat::BinaryLittleEndian,
+        },
+        pcd: match args.to {
+            Some(ConvertTo::PcdAscii) => PcdEncoding::Ascii,
+            Some(ConvertTo::PcdCompressed) => PcdEncoding::BinaryCompressed,
+            _ => PcdEncoding::Binary,
+        },
+        drop_origin: args.drop_origin,
+    }
+}
+
+/// The output as a cloud file: by extension, or a `--to` that names a cloud format.
+fn cloud_output(args: &ConvertArgs) -> anyhow::Result<Option<PathBuf>> {
+    let to_ext = match args.to {
+        Some(ConvertTo::PlyBinary | ConvertTo::PlyAscii | ConvertTo::PlyBigEndian) => Some("ply"),
+        Some(ConvertTo::PcdAscii | ConvertTo::PcdBinary | ConvertTo::PcdCompressed) => Some("pcd"),
+        _ => None,
+    };
+    match (CloudFormat::of(&args.output), to_ext) {
+        (Some(f), Some(ext)) if !f.name().eq_ignore_ascii_case(ext) => bail!(
+            "{}: --to {:?} writes .{ext}, not {}",
+            args.output.display(),
+            args.to,
+            f.name()
+        ),
+        (Some(_), _) => Ok(Some(args.output.clone())),
+        (None, Some(ext)) => Ok(Some(args.output.with_extension(ext))),
+        (None, None) => Ok(None),
+    }
 }
 
 pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
-    let out_is_ply = args
-        .output
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("ply"))
-        || matches!(
-            args.to,
-            Some(ConvertTo::PlyBinary | ConvertTo::PlyAscii | ConvertTo::PlyBigEndian)
-        );
-    let ply_format = match args.to {
-        Some(ConvertTo::PlyAscii) => PlyFormat::Ascii,
-        Some(ConvertTo::PlyBigEndian) => PlyFormat::BinaryBigEndian,
-        _ => PlyFormat::BinaryLittleEndian,
-    };
+    let cloud_out = cloud_output(args)?;
     if args.input.is_dir() {
         let input = colmap::find_model_dir(&args.input)?;
         let in_format = colmap::detect_format(&input)?;
         let rec = colmap::read_model(&input)
             .with_context(|| format!("reading COLMAP model {}", input.display()))?;
-        if out_is_ply {
+        if let Some(out) = cloud_out {
             let cloud = rec.to_point_cloud();
-            ply::write_ply_path_as(&args.output, &cloud, ply_format)?;
-            println!("wrote {} points to {}", cloud.len(), args.output.display());
+            write_cloud_path(&out, &cloud, [0.0; 3], None, write_options(args))?;
+            println!("wrote {} points to {}", cloud.len(), out.display());
             return Ok(());
         }
         let out_format = match args.to {
@@ -69,14 +117,36 @@ pub fn run(args: &ConvertArgs) -> anyhow::Result<()> {
         println!("wrote {:?} model to {}", out_format, args.output.display());
         return Ok(());
     }
-    if !out_is_ply {
+    let Some(out) = cloud_out else {
         bail!(
-            "{}: a PLY file converts only to another .ply (COLMAP models need tracks)",
+            "{}: a point cloud converts only to a .ply, .las, .laz or .pcd file (a COLMAP model \
+             needs cameras and tracks, which a cloud file does not hold)",
             args.input.display()
         );
-    }
-    let cloud = ply::read_ply_path(&args.input)?;
-    ply::write_ply_path_as(&args.output, &cloud, ply_format)?;
-    println!("wrote {} points to {}", cloud.len(), args.output.display());
+    };
+    let n = convert_cloud(args, &out)?;
+    println!("wrote {n} points to {}", out.display());
     Ok(())
+}
+
+fn convert_cloud(args: &ConvertArgs, out: &Path) -> anyhow::Result<usize> {
+    let opened = super::with_progress_bar(|p| read_cloud_path(&args.input, p))?;
+    let table = LabelTable::builtin();
+    let asprs = args.asprs_table.as_deref();
+    let labels = match &opened.cloud.labels {
+        Some(ids) if args.in_mapping != args.out_mapping => {
+            let finals = LabelMapper::new(args.in_mapping.into(), table.clone(), asprs)?
+                .to_final(ids, &args.input)?;
+            Some(LabelMapper::new(args.out_mapping.into(), table, asprs)?.from_final(&finals, out)?)
+        }
+        other => other.clone(),
+    };
+    write_cloud_path(
+        out,
+        &opened.cloud,
+        opened.origin,
+        labels.as_deref(),
+        write_options(args),
+    )?;
+    Ok(opened.cloud.len())
 }

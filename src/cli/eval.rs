@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Result};
 
 use crate::eval::plot::{report_chart, save_png};
-use crate::eval::tour::{evaluate_tour, load_labelled_cloud, TourEvalOptions};
+use crate::eval::tour::{evaluate_tour, load_labelled_cloud_with_origin, TourEvalOptions};
+use crate::io::cloud::{shift_origin, LabelMapper, LabelMapping};
 use crate::eval::{
     score_clouds, EvalMode, EvalReport, IouRules, LabelSource, Matching, PaperConfig, Proximity,
     ScoreOptions, Unpainted,
@@ -37,6 +38,18 @@ pub enum MappingArg {
     Final,
     /// Ground-truth labels are NYU40 ids (ScanNet); map them with the label table.
     Nyu40,
+    /// Labels are ASPRS classes (a LAS/LAZ classification); map them with the ASPRS table.
+    Asprs,
+}
+
+impl From<MappingArg> for LabelMapping {
+    fn from(m: MappingArg) -> Self {
+        match m {
+            MappingArg::Final => LabelMapping::Final,
+            MappingArg::Nyu40 => LabelMapping::Nyu40,
+            MappingArg::Asprs => LabelMapping::Asprs,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -93,6 +106,10 @@ pub struct EvalArgs {
     /// Label table (default: the tour's labels.toml, else the built-in table).
     #[arg(long)]
     pub labels: Option<PathBuf>,
+    /// ASPRS table for `--gt-mapping asprs` / `--pred-mapping asprs` (default: the built-in
+    /// assets/asprs.toml).
+    #[arg(long)]
+    pub asprs_table: Option<PathBuf>,
     /// Standard mode on two different point sets in one frame: give each ground-truth point the
     /// label of the nearest predicted point within this fraction of the ground truth's
     /// bounding-box diagonal (unmatched -> false negative; coverage is reported).
@@ -145,14 +162,21 @@ fn label_table(args: &EvalArgs, tour: Option<&Path>) -> Result<LabelTable> {
     Ok(LabelTable::builtin())
 }
 
-fn map_labels(cloud: &mut PointCloud, mapping: MappingArg, table: &LabelTable) {
-    if mapping == MappingArg::Nyu40 {
-        if let Some(labels) = &mut cloud.labels {
-            for l in labels.iter_mut() {
-                *l = table.nyu40_to_final(*l);
-            }
-        }
+fn map_labels(
+    cloud: &mut PointCloud,
+    mapping: MappingArg,
+    table: &LabelTable,
+    asprs_table: Option<&Path>,
+    path: &Path,
+) -> Result<()> {
+    if mapping == MappingArg::Final {
+        return Ok(());
     }
+    let mapper = LabelMapper::new(mapping.into(), table.clone(), asprs_table)?;
+    if let Some(labels) = &mut cloud.labels {
+        *labels = mapper.to_final(labels, path)?;
+    }
+    Ok(())
 }
 
 fn paper_config(args: &EvalArgs) -> PaperConfig {
@@ -198,10 +222,13 @@ fn emit(args: &EvalArgs, text: &str) -> Result<()> {
 
 fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
     let table = label_table(args, None)?;
-    let mut gt = load_labelled_cloud(gt_path)?;
-    map_labels(&mut gt, args.gt_mapping, &table);
-    let mut pred = load_labelled_cloud(&args.pred)?;
-    map_labels(&mut pred, args.pred_mapping, &table);
+    let (mut gt, gt_origin) = load_labelled_cloud_with_origin(gt_path)?;
+    let asprs = args.asprs_table.as_deref();
+    map_labels(&mut gt, args.gt_mapping, &table, asprs, gt_path)?;
+    let (mut pred, pred_origin) = load_labelled_cloud_with_origin(&args.pred)?;
+    map_labels(&mut pred, args.pred_mapping, &table, asprs, &args.pred)?;
+    // survey clouds are re-centred on their own origins: put the prediction in the GT's frame
+    shift_origin(&mut pred, pred_origin, gt_origin);
     if gt.labels.is_none() {
         bail!(
             "{}: the ground truth has no label property",

@@ -3,6 +3,7 @@
 
 pub mod convert;
 pub mod eval;
+pub mod export_labels;
 pub mod frames;
 pub mod info;
 pub mod keywords;
@@ -33,10 +34,13 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Counts, bounding box and label histogram of a COLMAP model folder or a PLY file.
+    /// Counts, bounding box and label histogram of a COLMAP model folder or a cloud file.
     Info(info::InfoArgs),
-    /// Convert COLMAP bin <-> txt, COLMAP -> PLY, PLY ascii <-> binary.
+    /// Convert COLMAP bin <-> txt, and any cloud (COLMAP, PLY, LAS/LAZ, PCD) to a cloud file.
     Convert(convert::ConvertArgs),
+    /// Write labels (a painting sidecar, label file or labelled cloud) into a cloud file's own
+    /// points: LAS/LAZ classification or PCD label, every other field kept.
+    ExportLabels(export_labels::ExportLabelsArgs),
     /// Write a synthetic furnished room: COLMAP model, ground-truth PLY and label maps.
     Synth(synth::SynthArgs),
     /// Score a labelled cloud against ground truth (standard or paper IoU), or a tour's Table 1.
@@ -63,7 +67,7 @@ pub enum Command {
     /// Render a cloud or COLMAP model offscreen to a PNG (no window or display needed).
     #[cfg(feature = "render")]
     Render(render::RenderArgs),
-    /// Open PLY files and COLMAP model folders in the viewer.
+    /// Open PLY, LAS/LAZ and PCD files and COLMAP model folders in the viewer.
     #[cfg(feature = "gui")]
     View(view::ViewArgs),
     /// Fetch run-time pieces into the per-user cache (ONNX Runtime, Whisper models).
@@ -75,6 +79,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
     match command {
         Command::Info(a) => info::run(a),
         Command::Convert(a) => convert::run(a),
+        Command::ExportLabels(a) => export_labels::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Eval(a) => eval::run(a),
         Command::New(a) => new::run(a),

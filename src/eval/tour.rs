@@ -81,21 +81,33 @@ fn is_sidecar(path: &Path) -> bool {
 /// A PLY, or a label file (KITTI, text, sidecar) as a cloud with labels and no positions. A PLY
 /// with a painting sidecar beside it takes its labels from the sidecar (where painting saves).
 pub fn load_labelled_cloud(path: &Path) -> Result<PointCloud, TourEvalError> {
+    Ok(load_labelled_cloud_with_origin(path)?.0)
+}
+
+/// [`load_labelled_cloud`] for any cloud format (PLY, LAS/LAZ, PCD), with the f64 origin its
+/// positions are relative to (zero but for survey coordinates; see `io::cloud`).
+pub fn load_labelled_cloud_with_origin(
+    path: &Path,
+) -> Result<(PointCloud, [f64; 3]), TourEvalError> {
     if is_sidecar(path) {
         let sidecar = read_sidecar(path).map_err(|e| input(path, e))?;
-        return Ok(PointCloud {
+        let cloud = PointCloud {
             labels: Some(sidecar.labels),
             ..PointCloud::default()
-        });
+        };
+        return Ok((cloud, [0.0; 3]));
     }
     if LabelFileKind::of(path).is_some() {
         let labels = read_label_file(path).map_err(|e| input(path, e))?;
-        return Ok(PointCloud {
+        let cloud = PointCloud {
             labels: Some(labels),
             ..PointCloud::default()
-        });
+        };
+        return Ok((cloud, [0.0; 3]));
     }
-    let mut cloud = crate::io::ply::read_ply_path(path).map_err(|e| input(path, e))?;
+    let opened = crate::io::cloud::read_cloud_path(path, &crate::progress::Progress::new())
+        .map_err(|e| input(path, e))?;
+    let (mut cloud, origin) = (opened.cloud, opened.origin);
     let sidecar = sidecar_path(path);
     if sidecar.is_file() {
         let saved = read_sidecar(&sidecar).map_err(|e| input(&sidecar, e))?;
@@ -112,7 +124,7 @@ pub fn load_labelled_cloud(path: &Path) -> Result<PointCloud, TourEvalError> {
         }
         cloud.labels = Some(saved.labels);
     }
-    Ok(cloud)
+    Ok((cloud, origin))
 }
 
 /// The tour's painted ground truth: labels/ground_truth.ply, or a label file there whose points

@@ -88,11 +88,28 @@ pub fn display_origin(lo: [f64; 3], hi: [f64; 3]) -> [f64; 3] {
     })
 }
 
+/// Re-express `cloud`'s positions (relative to `from`) relative to `to`.
+pub fn shift_origin(cloud: &mut PointCloud, from: [f64; 3], to: [f64; 3]) {
+    if from == to {
+        return;
+    }
+    let d = [0, 1, 2].map(|k| from[k] - to[k]);
+    for p in &mut cloud.positions {
+        for k in 0..3 {
+            p[k] = (f64::from(p[k]) + d[k]) as f32;
+        }
+    }
+}
+
 /// Open any supported cloud file.
 pub fn read_cloud_path(path: &Path, progress: &Progress) -> Result<OpenedCloud, CloudError> {
     let format = CloudFormat::of(path).ok_or_else(|| CloudError::Unsupported {
         path: path.to_path_buf(),
     })?;
+    progress.stage(format!(
+        "reading {}",
+        path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
+    ));
     Ok(match format {
         CloudFormat::Ply => OpenedCloud {
             cloud: ply::read_ply_path(path)?,

@@ -3,10 +3,11 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, Receiver, TryRecvError};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use egui_wgpu::wgpu;
 
+use crate::io::cloud::{read_cloud_path, LabelMapper};
 use crate::io::label_files::{read_sidecar, sidecar_path};
 use crate::labels::LabelId;
 use crate::progress::Progress;
@@ -22,7 +23,7 @@ use crate::ui::labelling::SaveTarget;
 pub enum LoadSource {
     /// The built-in synthetic room with ground truth and a corrupted prediction.
     Demo,
-    /// A PLY file or a COLMAP model folder.
+    /// A PLY, LAS/LAZ or PCD file, or a COLMAP model folder.
     Path(PathBuf),
 }
 
@@ -130,6 +131,31 @@ fn read_source(source: &LoadSource, progress: &Progress) -> Result<ReadResult, S
     }
 }
 
+/// Which layer a cloud file's own labels (PLY/PCD `label`, LAS classification) open as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FileLabelsAs {
+    /// The prediction layer (a method's result, or labels made elsewhere to correct).
+    #[default]
+    Prediction,
+    /// The ground truth (until a painting sidecar beside the file replaces it).
+    GroundTruth,
+}
+
+/// How files opened in this session read their labels: the layer and what the ids mean.
+#[derive(Debug, Clone)]
+pub struct FileLabels {
+    pub layer: FileLabelsAs,
+    pub mapper: LabelMapper,
+}
+
+static FILE_LABELS: OnceLock<FileLabels> = OnceLock::new();
+
+/// Set once, before the app opens files (`tourlabel view --labels-as/--label-mapping`);
+/// without it labels are final ids on the prediction layer.
+pub fn set_file_labels(labels: FileLabels) {
+    let _ = FILE_LABELS.set(labels);
+}
+
 fn read_path(path: &Path, progress: &Progress) -> Result<ReadResult, String> {
     if path.is_dir() {
         progress.stage(format!("reading COLMAP model {}", path.display()));
@@ -137,10 +163,26 @@ fn read_path(path: &Path, progress: &Progress) -> Result<ReadResult, String> {
         return Ok((rec.to_point_cloud(), None, Some(rec), UpAxis::NegY));
     }
     progress.stage(format!("reading {}", path.display()));
-    let cloud = crate::io::ply::read_ply_path(path).map_err(|e| e.to_string())?;
-    // A PLY's label property is the prediction layer (a method's result, or labels made
-    // elsewhere to correct); the ground truth comes from the sidecar.
-    Ok((cloud, None, None, UpAxis::NegY))
+    // PLY, LAS/LAZ or PCD by extension; survey coordinates come re-centred (see io::cloud).
+    let mut cloud = read_cloud_path(path, progress)
+        .map_err(|e| e.to_string())?
+        .cloud;
+    let mut ground_truth = None;
+    if let (Some(settings), Some(labels)) = (FILE_LABELS.get(), &cloud.labels) {
+        let mapped = settings
+            .mapper
+            .to_final(labels, path)
+            .map_err(|e| e.to_string())?;
+        match settings.layer {
+            FileLabelsAs::Prediction => cloud.labels = Some(mapped),
+            FileLabelsAs::GroundTruth => {
+                cloud.labels = None;
+                ground_truth = Some(mapped);
+            }
+        }
+    }
+    // The ground truth comes from the sidecar when there is one (where painting saves).
+    Ok((cloud, ground_truth, None, UpAxis::NegY))
 }
 
 /// The saved ground truth of a cloud file, if its sidecar exists: `(target, labels, note)`.
