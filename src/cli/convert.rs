@@ -5,9 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
-use crate::io::cloud::{
-    read_cloud_path, write_cloud_path, CloudFormat, LabelMapper, WriteOptions,
-};
+use crate::io::cloud::{read_cloud_path, write_cloud_path, CloudFormat, LabelMapper, WriteOptions};
 use crate::io::colmap::{self, ModelFormat};
 use crate::io::pcd::PcdEncoding;
 use crate::io::ply::PlyFormat;
@@ -137,7 +135,10 @@ fn convert_cloud(args: &ConvertArgs, out: &Path) -> anyhow::Result<usize> {
         Some(ids) if args.in_mapping != args.out_mapping => {
             let finals = LabelMapper::new(args.in_mapping.into(), table.clone(), asprs)?
                 .to_final(ids, &args.input)?;
-            Some(LabelMapper::new(args.out_mapping.into(), table, asprs)?.from_final(&finals, out)?)
+            Some(
+                LabelMapper::new(args.out_mapping.into(), table, asprs)?
+                    .from_final(&finals, out)?,
+            )
         }
         other => other.clone(),
     };

@@ -8,12 +8,12 @@ use anyhow::{bail, Result};
 
 use crate::eval::plot::{report_chart, save_png};
 use crate::eval::tour::{evaluate_tour, load_labelled_cloud_with_origin, TourEvalOptions};
-use crate::io::cloud::{shift_origin, LabelMapper, LabelMapping};
 use crate::eval::{
     score_clouds, EvalMode, EvalReport, IouRules, LabelSource, Matching, PaperConfig, Proximity,
     ScoreOptions, Unpainted,
 };
 use crate::io::atomic::write_bytes_atomic;
+use crate::io::cloud::{shift_origin, LabelMapper, LabelMapping};
 use crate::labels::LabelTable;
 use crate::scene::PointCloud;
 

@@ -60,7 +60,11 @@ pub struct AsprsTable {
 impl AsprsTable {
     /// The built-in table, checked against `labels`.
     pub fn builtin(labels: &LabelTable) -> Result<Self, AsprsError> {
-        Self::parse(BUILTIN_ASPRS_TOML, Path::new("<built-in asprs.toml>"), labels)
+        Self::parse(
+            BUILTIN_ASPRS_TOML,
+            Path::new("<built-in asprs.toml>"),
+            labels,
+        )
     }
 
     /// A user's table file.
@@ -82,8 +86,11 @@ impl AsprsTable {
             reason,
         };
         let id_of = |name: &str| {
+            // by name, the background label too (label_by_name leaves it out for predictions)
             labels
-                .label_by_name(name)
+                .labels()
+                .iter()
+                .find(|l| l.name.eq_ignore_ascii_case(name))
                 .map(|l| l.id)
                 .ok_or_else(|| invalid(format!("no label named {name:?} in the label table")))
         };
@@ -152,13 +159,12 @@ impl AsprsTable {
         labels
             .iter()
             .map(|&l| {
-                self.to_asprs
-                    .get(&l)
-                    .map(|&c| u32::from(c))
-                    .ok_or_else(|| AsprsError::UnknownLabel {
+                self.to_asprs.get(&l).map(|&c| u32::from(c)).ok_or_else(|| {
+                    AsprsError::UnknownLabel {
                         label: format!("{} ({l})", table.name(l)),
                         table: self.path.clone(),
-                    })
+                    }
+                })
             })
             .collect()
     }
@@ -176,7 +182,10 @@ mod tests {
         let codes = t.to_asprs(&ids, &labels).expect("every label mapped");
         assert_eq!(t.to_final(&codes, Path::new("x.las")).expect("back"), ids);
         // ground reads as background, and an unknown class is an error naming it
-        assert_eq!(t.to_final(&[2], Path::new("x.las")).expect("ground"), vec![12]);
+        assert_eq!(
+            t.to_final(&[2], Path::new("x.las")).expect("ground"),
+            vec![12]
+        );
         let e = t.to_final(&[2, 40, 41], Path::new("x.las")).unwrap_err();
         assert!(e.to_string().contains("x.las") && e.to_string().contains("40, 41"));
     }
@@ -184,8 +193,12 @@ mod tests {
     #[test]
     fn bad_names_and_duplicates_are_errors() {
         let labels = LabelTable::builtin();
-        let e = AsprsTable::parse("[final_to_asprs]\nsofa = 64\n", Path::new("a.toml"), &labels)
-            .unwrap_err();
+        let e = AsprsTable::parse(
+            "[final_to_asprs]\nsofa = 64\n",
+            Path::new("a.toml"),
+            &labels,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("sofa"), "{e}");
         let e = AsprsTable::parse(
             "[final_to_asprs]\nbed = 64\nchair = 64\n",

@@ -108,7 +108,10 @@ pub fn read_cloud_path(path: &Path, progress: &Progress) -> Result<OpenedCloud, 
     })?;
     progress.stage(format!(
         "reading {}",
-        path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
+        path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned()
+        )
     ));
     Ok(match format {
         CloudFormat::Ply => OpenedCloud {
@@ -195,7 +198,9 @@ impl LabelMapper {
     pub fn to_final(&self, ids: &[u32], file: &Path) -> Result<Vec<LabelId>, CloudError> {
         Ok(match (self.mapping, &self.asprs) {
             (LabelMapping::Final, _) => ids.to_vec(),
-            (LabelMapping::Nyu40, _) => ids.iter().map(|&i| self.labels.nyu40_to_final(i)).collect(),
+            (LabelMapping::Nyu40, _) => {
+                ids.iter().map(|&i| self.labels.nyu40_to_final(i)).collect()
+            }
             (LabelMapping::Asprs, Some(t)) => t.to_final(ids, file)?,
             (LabelMapping::Asprs, None) => ids.to_vec(),
         })
@@ -285,7 +290,10 @@ pub fn write_labels_into(
     let (sf, of) = (CloudFormat::of(src), CloudFormat::of(out));
     let same = matches!(
         (sf, of),
-        (Some(CloudFormat::Las | CloudFormat::Laz), Some(CloudFormat::Las | CloudFormat::Laz))
+        (
+            Some(CloudFormat::Las | CloudFormat::Laz),
+            Some(CloudFormat::Las | CloudFormat::Laz)
+        )
     ) || (sf.is_some() && sf == of);
     if !same {
         return Err(CloudError::CannotHold {

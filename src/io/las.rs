@@ -25,7 +25,10 @@ const WRITE_SCALE: f64 = 0.001;
 #[derive(Debug, thiserror::Error)]
 pub enum LasError {
     #[error("cannot open {path}: {source}")]
-    Open { path: PathBuf, source: std::io::Error },
+    Open {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: not a readable LAS/LAZ file: {source}")]
     Header { path: PathBuf, source: las::Error },
     #[error("{path}: cannot read points {first}..: {source}")]
@@ -34,6 +37,8 @@ pub enum LasError {
         first: u64,
         source: las::Error,
     },
+    #[error("{path}: corrupted point data: the decoder failed in points {first}..")]
+    Corrupt { path: PathBuf, first: u64 },
     #[error("{path}: truncated: the header says {expected} points but the file holds {found}")]
     Truncated {
         path: PathBuf,
@@ -50,9 +55,7 @@ pub enum LasError {
         labels: usize,
         points: u64,
     },
-    #[error(
-        "{path}: class {class} does not fit point format {format} (classes 0-{max}){hint}"
-    )]
+    #[error("{path}: class {class} does not fit point format {format} (classes 0-{max}){hint}")]
     ClassTooLarge {
         path: PathBuf,
         format: u8,
@@ -98,10 +101,17 @@ fn open(path: &Path) -> Result<Reader, LasError> {
         path: path.to_path_buf(),
         source,
     })?;
-    Reader::new(BufReader::new(file)).map_err(|source| LasError::Header {
+    let header_err = |source| LasError::Header {
         path: path.to_path_buf(),
         source,
-    })
+    };
+    match std::panic::catch_unwind(|| Reader::new(BufReader::new(file))) {
+        Ok(r) => r.map_err(header_err),
+        Err(_) => Err(LasError::Corrupt {
+            path: path.to_path_buf(),
+            first: 0,
+        }),
+    }
 }
 
 fn summary(reader: &Reader) -> LasSummary {
@@ -137,13 +147,23 @@ fn for_each_chunk(
             });
         }
         let want = CHUNK.min(expected - done);
-        let pd = reader
-            .read_points(want)
-            .map_err(|source| LasError::Points {
+        // The LAZ decoder can panic on corrupted data (arithmetic overflow, short buffers):
+        // that is a bad file, reported like any other.
+        let read =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| reader.read_points(want)));
+        let pd = match read {
+            Ok(r) => r.map_err(|source| LasError::Points {
                 path: path.to_path_buf(),
                 first: done,
                 source,
-            })?;
+            })?,
+            Err(_) => {
+                return Err(LasError::Corrupt {
+                    path: path.to_path_buf(),
+                    first: done,
+                })
+            }
+        };
         if pd.is_empty() {
             return Err(LasError::Truncated {
                 path: path.to_path_buf(),
@@ -331,9 +351,8 @@ pub fn write_classes_into(
     check_classes(out, &format, classes)?;
     let mut builder = Builder::from(header.clone());
     builder.point_format.is_compressed = is_laz(out);
-    if !is_laz(out) {
-        builder.vlrs.retain(|v| !las::laz::is_laszip_vlr(v));
-    }
+    // the writer adds its own laszip VLR when it compresses
+    builder.vlrs.retain(|v| !las::laz::is_laszip_vlr(v));
     let out_header = builder.into_header().map_err(|source| LasError::Write {
         path: out.to_path_buf(),
         source,

@@ -20,9 +20,15 @@ const STEP: usize = 1 << 16;
 #[derive(Debug, thiserror::Error)]
 pub enum PcdError {
     #[error("cannot open {path}: {source}")]
-    Open { path: PathBuf, source: std::io::Error },
+    Open {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: not a readable PCD file: {source}")]
-    Header { path: PathBuf, source: pcd_rs::Error },
+    Header {
+        path: PathBuf,
+        source: pcd_rs::Error,
+    },
     #[error("{path}: {reason}")]
     Invalid { path: PathBuf, reason: String },
     #[error("{path}: point {index}: {source}")]
@@ -38,7 +44,10 @@ pub enum PcdError {
         found: u64,
     },
     #[error("cannot write {path}: {source}")]
-    Write { path: PathBuf, source: pcd_rs::Error },
+    Write {
+        path: PathBuf,
+        source: pcd_rs::Error,
+    },
     #[error(transparent)]
     Atomic(#[from] AtomicWriteError),
     #[error("{path}: {labels} labels for {points} points")]
@@ -138,10 +147,10 @@ fn open_checked(path: &Path) -> Result<DynReader<BufReader<File>>, PcdError> {
         DataKind::BinaryCompressed => {
             let mut sizes = [0u8; 8];
             if meta.num_points > 0 || left > 0 {
-                file.read_exact(&mut sizes)
-                    .map_err(|_| truncated(0))?;
+                file.read_exact(&mut sizes).map_err(|_| truncated(0))?;
             }
-            let compressed = u64::from(u32::from_le_bytes([sizes[0], sizes[1], sizes[2], sizes[3]]));
+            let compressed =
+                u64::from(u32::from_le_bytes([sizes[0], sizes[1], sizes[2], sizes[3]]));
             let raw = u64::from(u32::from_le_bytes([sizes[4], sizes[5], sizes[6], sizes[7]]));
             if raw != need {
                 return Err(invalid(
@@ -215,7 +224,10 @@ pub fn read_pcd_path(path: &Path, progress: &Progress) -> Result<PcdCloud, PcdEr
     let fields: Vec<String> = meta.field_defs.iter().map(|f| f.name.clone()).collect();
     let find = |name: &str| fields.iter().position(|f| f == name);
     let (Some(ix), Some(iy), Some(iz)) = (find("x"), find("y"), find("z")) else {
-        return Err(invalid(path, format!("no x y z fields (fields: {})", fields.join(" "))));
+        return Err(invalid(
+            path,
+            format!("no x y z fields (fields: {})", fields.join(" ")),
+        ));
     };
     let irgb = find("rgb").or_else(|| find("rgba"));
     let ilabel = find("label");
@@ -437,7 +449,12 @@ pub fn write_labels_into(
     let mut schema = meta.field_defs.clone();
     let at = match schema.iter().position(|f| f.name == "label") {
         Some(i) if schema.fields[i].count == 1 => i,
-        Some(_) => return Err(invalid(src, "its label field has more than one value per point")),
+        Some(_) => {
+            return Err(invalid(
+                src,
+                "its label field has more than one value per point",
+            ))
+        }
         None => {
             schema.fields.push(field_def("label", ValueKind::U32));
             schema.fields.len() - 1
