@@ -196,9 +196,11 @@ fn scalar(f: &Field) -> Option<f64> {
     })
 }
 
-/// A packed colour: f32 bits (PCL), or an integer written as such (some tools), 0x00RRGGBB.
-fn packed_rgb(f: &Field) -> Option<[u8; 3]> {
+/// A packed colour: f32 bits (PCL), or an integer written as such (some tools), 0x00RRGGBB
+/// (`rgba`: always the bits, its alpha byte makes any float).
+fn packed_rgb(f: &Field, rgba: bool) -> Option<[u8; 3]> {
     let v = match f {
+        Field::F32(v) if rgba => v.first()?.to_bits(),
         Field::F32(v) => {
             let x = *v.first()?;
             let bits = x.to_bits();
@@ -230,6 +232,7 @@ pub fn read_pcd_path(path: &Path, progress: &Progress) -> Result<PcdCloud, PcdEr
         ));
     };
     let irgb = find("rgb").or_else(|| find("rgba"));
+    let rgba = find("rgb").is_none();
     let ilabel = find("label");
     let expected = meta.num_points as usize;
     let bytes = std::fs::metadata(path).map_or(0, |m| m.len() as usize);
@@ -271,7 +274,11 @@ pub fn read_pcd_path(path: &Path, progress: &Progress) -> Result<PcdCloud, PcdEr
         }
         xyz.push(p);
         if let Some(i) = irgb {
-            colors.push(r.get(i).and_then(packed_rgb).unwrap_or([200; 3]));
+            colors.push(
+                r.get(i)
+                    .and_then(|f| packed_rgb(f, rgba))
+                    .unwrap_or([200; 3]),
+            );
         }
         if let Some(i) = ilabel {
             let v = r.get(i).and_then(scalar).unwrap_or(0.0);

@@ -7,6 +7,7 @@
 use std::path::Path;
 use std::time::Instant;
 
+#[allow(dead_code)] // report_cpu is for the other benches
 #[path = "cpu_time.rs"]
 mod cpu_time;
 
@@ -29,12 +30,22 @@ fn las_crate(path: &Path) -> usize {
     // the las crate's own way: every point decoded into a `las::Point`
     let mut reader = las::Reader::from_path(path).expect("las reader");
     let data = reader.read_all().expect("read");
-    data.points().map(|p| p.expect("point").x as usize & 1).count()
+    let mut n = 0;
+    for p in data.points() {
+        std::hint::black_box(p.expect("point"));
+        n += 1;
+    }
+    n
 }
 
 fn pcd_crate(path: &Path) -> usize {
     let reader: pcd_rs::DynReader<_> = pcd_rs::DynReader::open(path).expect("pcd reader");
-    reader.map(|r| r.expect("record").0.len()).count()
+    let mut n = 0;
+    for r in reader {
+        std::hint::black_box(r.expect("record"));
+        n += 1;
+    }
+    n
 }
 
 fn main() {
@@ -52,9 +63,15 @@ fn main() {
             continue;
         };
         let path = Path::new(&path);
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         best(&format!("tourlabel read_cloud_path {name}"), reps, || {
-            read_cloud_path(path, &Progress::new()).expect("read").cloud.len()
+            read_cloud_path(path, &Progress::new())
+                .expect("read")
+                .cloud
+                .len()
         });
         best(&format!("{crate_name} crate reader {name}"), reps, || {
             if crate_name == "pcd-rs" {
