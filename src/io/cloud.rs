@@ -1,10 +1,11 @@
-//! One entry for every point-cloud file format (PLY, LAS/LAZ, PCD), chosen by extension: open,
+//! One entry for every point-cloud file format (PLY, LAS/LAZ, PCD, E57), chosen by extension: open,
 //! write a new file, or write labels into a file's own points; plus the f64 display origin
 //! that keeps survey coordinates precise in f32 and what a file's label ids mean.
 
 use std::path::{Path, PathBuf};
 
 use crate::io::asprs::{AsprsError, AsprsTable};
+use crate::io::e57::{read_e57_path, E57Error};
 use crate::io::las::{self, LasError};
 use crate::io::pcd::{self, PcdEncoding, PcdError};
 use crate::io::ply::{self, PlyError, PlyFormat};
@@ -25,8 +26,10 @@ pub enum CloudError {
     #[error(transparent)]
     Pcd(#[from] PcdError),
     #[error(transparent)]
+    E57(#[from] E57Error),
+    #[error(transparent)]
     Asprs(#[from] AsprsError),
-    #[error("{path}: not a point-cloud file tourlabel reads (.ply, .las, .laz, .pcd)")]
+    #[error("{path}: not a point-cloud file tourlabel reads (.ply, .las, .laz, .pcd, .e57)")]
     Unsupported { path: PathBuf },
     #[error("{path}: {reason}")]
     CannotHold { path: PathBuf, reason: String },
@@ -39,6 +42,7 @@ pub enum CloudFormat {
     Las,
     Laz,
     Pcd,
+    E57,
 }
 
 impl CloudFormat {
@@ -50,6 +54,7 @@ impl CloudFormat {
             "las" => CloudFormat::Las,
             "laz" => CloudFormat::Laz,
             "pcd" => CloudFormat::Pcd,
+            "e57" => CloudFormat::E57,
             _ => return None,
         })
     }
@@ -60,6 +65,7 @@ impl CloudFormat {
             CloudFormat::Las => "LAS",
             CloudFormat::Laz => "LAZ",
             CloudFormat::Pcd => "PCD",
+            CloudFormat::E57 => "E57",
         }
     }
 }
@@ -73,6 +79,8 @@ pub struct OpenedCloud {
     pub format: CloudFormat,
     /// A line about the file for `info` (version, point format, encoding).
     pub detail: String,
+    /// The scan each point came from, for files of several scans (E57).
+    pub scan_index: Option<Vec<u32>>,
 }
 
 /// The origin positions are stored relative to, per axis: 0 while the axis stays within
@@ -119,6 +127,7 @@ pub fn read_cloud_path(path: &Path, progress: &Progress) -> Result<OpenedCloud, 
             origin: [0.0; 3],
             format,
             detail: format!("{:?}", ply::read_ply_format(path)?),
+            scan_index: None,
         },
         CloudFormat::Las | CloudFormat::Laz => {
             let l = las::read_las_path(path, progress)?;
@@ -141,6 +150,7 @@ pub fn read_cloud_path(path: &Path, progress: &Progress) -> Result<OpenedCloud, 
                 cloud: l.cloud,
                 origin: l.origin,
                 format,
+                scan_index: None,
             }
         }
         CloudFormat::Pcd => {
@@ -150,6 +160,33 @@ pub fn read_cloud_path(path: &Path, progress: &Progress) -> Result<OpenedCloud, 
                 cloud: p.cloud,
                 origin: p.origin,
                 format,
+                scan_index: None,
+            }
+        }
+        CloudFormat::E57 => {
+            let e = read_e57_path(path, progress)?;
+            OpenedCloud {
+                detail: format!(
+                    "{} scans merged{}{} (no label field: labels export as LAS/LAZ or PLY)",
+                    e.scans,
+                    if e.intensity.is_some() {
+                        ", intensity"
+                    } else {
+                        ""
+                    },
+                    if e.skipped > 0 {
+                        format!(
+                            ", {} points without Cartesian coordinates left out",
+                            e.skipped
+                        )
+                    } else {
+                        String::new()
+                    }
+                ),
+                cloud: e.cloud,
+                origin: e.origin,
+                format,
+                scan_index: Some(e.scan_index),
             }
         }
     })
@@ -274,6 +311,13 @@ pub fn write_cloud_path(
         }
         CloudFormat::Las | CloudFormat::Laz => las::write_las_path(path, cloud, origin, labels)?,
         CloudFormat::Pcd => pcd::write_pcd_path(path, cloud, origin, labels, options.pcd)?,
+        CloudFormat::E57 => {
+            return Err(CloudError::CannotHold {
+                path: path.to_path_buf(),
+                reason: "tourlabel reads E57 but does not write it (E57 has no standard label                          field); write LAS/LAZ, PCD or PLY"
+                    .into(),
+            })
+        }
     }
     Ok(())
 }
@@ -288,6 +332,9 @@ pub fn write_labels_into(
     progress: &Progress,
 ) -> Result<usize, CloudError> {
     let (sf, of) = (CloudFormat::of(src), CloudFormat::of(out));
+    if sf == Some(CloudFormat::E57) {
+        return e57_labels_beside(src, out, labels, progress);
+    }
     let same = matches!(
         (sf, of),
         (
@@ -323,10 +370,52 @@ pub fn write_labels_into(
             ply::write_ply_path_as(out, &cloud, format)?;
             cloud.len()
         }
-        None => {
+        Some(CloudFormat::E57) | None => {
             return Err(CloudError::Unsupported {
                 path: src.to_path_buf(),
             })
         }
     })
+}
+
+/// E57 has no standard label field: the merged cloud goes out as a new LAS/LAZ (the scan index
+/// as `point_source_id`) or PLY with the labels.
+fn e57_labels_beside(
+    src: &Path,
+    out: &Path,
+    labels: &[u32],
+    progress: &Progress,
+) -> Result<usize, CloudError> {
+    let e = read_e57_path(src, progress)?;
+    if labels.len() != e.cloud.len() {
+        return Err(CloudError::CannotHold {
+            path: src.to_path_buf(),
+            reason: format!("{} labels for {} points", labels.len(), e.cloud.len()),
+        });
+    }
+    match CloudFormat::of(out) {
+        Some(CloudFormat::Las | CloudFormat::Laz) => {
+            let sources: Vec<u16> = e
+                .scan_index
+                .iter()
+                .map(|&s| u16::try_from(s).unwrap_or(u16::MAX))
+                .collect();
+            las::write_las_path_with_sources(out, &e.cloud, e.origin, Some(labels), Some(&sources))?
+        }
+        Some(CloudFormat::Ply) => write_cloud_path(
+            out,
+            &e.cloud,
+            e.origin,
+            Some(labels),
+            WriteOptions::default(),
+        )?,
+        _ => {
+            return Err(CloudError::CannotHold {
+                path: out.to_path_buf(),
+                reason: "E57 has no standard label field: export its labels as a .las, .laz or                          .ply beside it"
+                    .into(),
+            })
+        }
+    }
+    Ok(labels.len())
 }

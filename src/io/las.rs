@@ -385,6 +385,17 @@ pub fn write_las_path(
     origin: [f64; 3],
     classes: Option<&[u32]>,
 ) -> Result<(), LasError> {
+    write_las_path_with_sources(path, cloud, origin, classes, None)
+}
+
+/// [`write_las_path`] with a `point_source_id` per point (e.g. an E57 file's scan index).
+pub fn write_las_path_with_sources(
+    path: &Path,
+    cloud: &PointCloud,
+    origin: [f64; 3],
+    classes: Option<&[u32]>,
+    sources: Option<&[u16]>,
+) -> Result<(), LasError> {
     if let Some(c) = classes {
         if c.len() != cloud.len() {
             return Err(LasError::Count {
@@ -440,6 +451,7 @@ pub fn write_las_path(
             z: xyz[2],
             color: Some(las::Color::new(wide(c[0]), wide(c[1]), wide(c[2]))),
             gps_time: Some(0.0),
+            point_source_id: sources.and_then(|s| s.get(i).copied()).unwrap_or(0),
             ..Default::default()
         })
     };

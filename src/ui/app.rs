@@ -529,7 +529,7 @@ impl TourlabelApp {
                     .pick_folder()
                     .map(|f| vec![f]),
                 DialogPurpose::Open => d
-                    .add_filter("point clouds", &["ply", "las", "laz", "pcd"])
+                    .add_filter("point clouds", &["ply", "las", "laz", "pcd", "e57"])
                     .set_title("Open point clouds")
                     .pick_files(),
                 DialogPurpose::ImportGroundTruth | DialogPurpose::ImportPrediction => d
