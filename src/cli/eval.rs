@@ -34,9 +34,9 @@ pub enum FormatArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MappingArg {
-    /// Ground-truth labels are already final label ids.
+    /// Label ids are already final label ids.
     Final,
-    /// Ground-truth labels are NYU40 ids (ScanNet); map them with the label table.
+    /// Label ids are NYU40 ids (ScanNet); map them with the label table.
     Nyu40,
     /// Labels are ASPRS classes (a LAS/LAZ classification); map them with the ASPRS table.
     Asprs,
