@@ -701,31 +701,6 @@ impl TourlabelApp {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn split_covers_the_view_without_overlap() {
-        let full = Rect::from_min_size(Pos2::new(10.0, 20.0), egui::vec2(800.0, 600.0));
-        for n in [1, 2, 4] {
-            let rects = split_rect(full, n);
-            assert_eq!(rects.len(), n);
-            let area: f32 = rects.iter().map(|r| r.area()).sum();
-            assert!(
-                area <= full.area() && area > full.area() * 0.98,
-                "{n}: {area}"
-            );
-            for (a, r) in rects.iter().enumerate() {
-                assert!(full.contains_rect(*r));
-                for s in rects.iter().skip(a + 1) {
-                    assert!(r.intersect(*s).area() <= 0.0);
-                }
-            }
-        }
-    }
-}
-
 /// The points the segment tool paints for `points` (picked under the cursor): their whole
 /// superpoints at the current level, with `grow_similar` also the segments that a colour region
 /// grow from the first point covers at least half of; hidden labels are left out.
@@ -788,4 +763,29 @@ fn segment_points(
         .flat_map(|&s| members.points(s).iter().copied())
         .filter(|&i| mask.as_ref().is_none_or(|m| m[i as usize]))
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_covers_the_view_without_overlap() {
+        let full = Rect::from_min_size(Pos2::new(10.0, 20.0), egui::vec2(800.0, 600.0));
+        for n in [1, 2, 4] {
+            let rects = split_rect(full, n);
+            assert_eq!(rects.len(), n);
+            let area: f32 = rects.iter().map(|r| r.area()).sum();
+            assert!(
+                area <= full.area() && area > full.area() * 0.98,
+                "{n}: {area}"
+            );
+            for (a, r) in rects.iter().enumerate() {
+                assert!(full.contains_rect(*r));
+                for s in rects.iter().skip(a + 1) {
+                    assert!(r.intersect(*s).area() <= 0.0);
+                }
+            }
+        }
+    }
 }
