@@ -261,7 +261,7 @@ fn sample_surfaces(prims: &[Primitive], density: f64, rng: &mut ChaCha8Rng) -> V
 
 /// About `n` points sampled uniformly on the visible faces of the room's boxes (each box's faces
 /// that do not lie inside another box), coloured by the box with a little noise, with their
-/// ground-truth labels: a large labelled cloud for benchmarks (superpoints, time-to-label) without
+/// ground-truth labels (floor and walls as background): a large labelled cloud for benchmarks (superpoints, time-to-label) without
 /// cameras. Deterministic for a given `n` and `seed`.
 pub fn surface_cloud(n: usize, seed: u64) -> (crate::scene::PointCloud, Vec<LabelId>) {
     let prims = room();
@@ -303,7 +303,12 @@ pub fn surface_cloud(n: usize, seed: u64) -> (crate::scene::PointCloud, Vec<Labe
             let c = p.color.map(|v| (v as i32 + noise).clamp(0, 255) as u8);
             cloud.positions.push(x.as_vec3().to_array());
             cloud.colors.push(c);
-            labels.push(p.label);
+            // Floor and walls are known non-objects: background, as a person labels them.
+            labels.push(if p.label == UNLABELED {
+                crate::labels::BACKGROUND
+            } else {
+                p.label
+            });
         }
     }
     (cloud, labels)

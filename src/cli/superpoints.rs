@@ -59,10 +59,14 @@ pub fn run(args: &SuperpointsArgs) -> anyhow::Result<()> {
             (sp, cache::CacheUse::Computed) => (sp, "computed and cached"),
         }
     };
+    let cache_note = if args.no_cache {
+        String::new()
+    } else {
+        format!(" ({})", cache::cache_path(&args.cloud).display())
+    };
     println!(
-        "superpoints {how} in {:.2} s ({})",
-        t.elapsed().as_secs_f64(),
-        cache::cache_path(&args.cloud).display()
+        "superpoints {how} in {:.2} s{cache_note}",
+        t.elapsed().as_secs_f64()
     );
     for level in 0..sp.levels() {
         let count = sp.segment_count(level);
