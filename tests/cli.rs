@@ -106,3 +106,61 @@ fn bad_input_gives_one_clear_line_not_a_panic() {
     let (ok, _, stderr) = tourlabel(&["info", &empty_model.to_string_lossy()]);
     assert!(!ok && stderr.contains("model"), "{stderr}");
 }
+
+#[test]
+fn superpoints_and_label_time_run_on_a_synthetic_surface_cloud() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("room");
+    let (ok, _, err) = tourlabel(&[
+        "synth",
+        "--surface-points",
+        "4000",
+        "--out",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    let cloud = out.join("surface.ply");
+    let cloud = cloud.to_str().expect("utf-8 path");
+    let (ok, stdout, err) = tourlabel(&["superpoints", cloud, "--planes"]);
+    assert!(ok, "{err}");
+    assert!(
+        stdout.contains("level 0:") && stdout.contains("plane 1:"),
+        "{stdout}"
+    );
+    assert!(
+        out.join("surface.ply.superpoints").is_file(),
+        "cached beside the cloud"
+    );
+    let (ok, stdout, _) = tourlabel(&["superpoints", cloud]);
+    assert!(ok && stdout.contains("reused the cache"), "{stdout}");
+    let result = dir.path().join("lt");
+    let (ok, stdout, err) = tourlabel(&[
+        "label-time",
+        cloud,
+        "--toolsets",
+        "shapes,all",
+        "--out",
+        result.to_str().expect("utf-8 path"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        stdout.contains("| all tools, from the prediction |"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(result.join("label_time.csv")).expect("csv");
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("toolset,action,seconds,accuracy"));
+    for line in lines {
+        // quoted names (they hold commas), then two numbers
+        let fields: Vec<&str> = line.rsplitn(3, ',').collect();
+        assert_eq!(fields.len(), 3, "{line}");
+        assert!(
+            fields[0].parse::<f64>().is_ok() && fields[1].parse::<f64>().is_ok(),
+            "{line}"
+        );
+        assert!(
+            fields[2].starts_with('"') && fields[2].ends_with('"'),
+            "{line}"
+        );
+    }
+}

@@ -135,9 +135,10 @@ pub fn run(args: &LabelTimeArgs) -> anyhow::Result<()> {
         let mut csv = String::from("toolset,action,seconds,accuracy\n");
         for (toolset, steps) in &runs {
             for s in steps {
+                // Toolset names hold commas: quoted fields.
                 let _ = writeln!(
                     csv,
-                    "{},{},{:.2},{:.5}",
+                    "\"{}\",\"{}\",{:.2},{:.5}",
                     toolset.name(),
                     s.action,
                     s.seconds,
