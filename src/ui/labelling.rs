@@ -25,6 +25,11 @@ pub enum LabellingError {
     Eval(#[from] crate::eval::EvalError),
     #[error("this layer has no file to save its labels beside; use Labels > Export")]
     NoSidecar,
+    #[error(
+        "{edits} unsaved edits from an earlier session wait in {}: recover or discard them before saving",
+        journal.display()
+    )]
+    RecoveryPending { journal: PathBuf, edits: usize },
 }
 
 /// Edits found in the journal of an earlier session that ended without saving.
@@ -489,6 +494,14 @@ impl LayerLabels {
 
     /// Save the ground truth to the sidecar (atomically) and restart the journal on it.
     pub fn save(&mut self, table: &LabelTable) -> Result<PathBuf, LabellingError> {
+        // Saving now would start a new save generation, and the journal's edits (of the older
+        // one) would never be offered again: the offer must be answered first.
+        if let Some(offer) = &self.recovery {
+            return Err(LabellingError::RecoveryPending {
+                journal: offer.journal.clone(),
+                edits: offer.edits,
+            });
+        }
         let path = self.save.sidecar.clone().ok_or(LabellingError::NoSidecar)?;
         self.ensure_journal();
         let generation = save_labels(
@@ -722,6 +735,14 @@ mod tests {
         let offer = again.recovery.clone().expect("recovery offered");
         assert_eq!(offer.edits, 1);
         assert!(again.edits_blocked());
+        // Ctrl+S before answering the offer would orphan the journal's edits: refused.
+        let err = again.save(&t).unwrap_err();
+        assert!(
+            matches!(err, LabellingError::RecoveryPending { edits: 1, .. }),
+            "{err}"
+        );
+        assert!(!sidecar.exists(), "nothing was saved");
+        assert!(again.recovery.is_some(), "the offer still stands");
         again.accept_recovery(&t).unwrap();
         assert_eq!(again.layers.ground_truth()[1..3], [3, 3]);
         assert!(sidecar.exists(), "recovered labels are saved at once");
