@@ -204,3 +204,34 @@ fn the_scripted_annotator_labels_the_whole_synthetic_room() {
     // every step fixed something
     assert!(steps.iter().all(|s| s.gain > 0));
 }
+
+#[test]
+fn a_ten_million_point_computation_stops_when_cancelled() {
+    // 10M points on the room's surfaces; cancelled shortly after it starts, the computation
+    // returns Cancelled (no result, no panic) instead of running to the end.
+    let (cloud, _) = tourlabel::synthetic::surface_cloud(10_000_000, 3);
+    let progress = Progress::new();
+    let watcher = progress.clone();
+    let canceller = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        watcher.cancel();
+    });
+    let started = std::time::Instant::now();
+    let result = compute(
+        &cloud.positions,
+        &cloud.colors,
+        &SuperpointSettings::default(),
+        &progress,
+    );
+    canceller.join().expect("canceller");
+    assert!(
+        matches!(
+            result,
+            Err(tourlabel::annotate::superpoints::SuperpointError::Cancelled(_))
+        ),
+        "cancelled, not finished"
+    );
+    let err = result.err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("cancelled"), "{err}");
+    eprintln!("cancelled after {:.1} s", started.elapsed().as_secs_f64());
+}

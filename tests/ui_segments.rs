@@ -160,6 +160,24 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     );
     harness.state_mut().tools.label = tourlabel::labels::BACKGROUND;
     harness.run_steps(2);
+    // hovering a row previews that plane in the view
+    let row = format!("{} horizontal", k + 1);
+    let row_node = harness.get_by_label_contains(&row);
+    row_node.hover();
+    harness.run_steps(2);
+    let preview = harness.state().layers[0]
+        .segments
+        .preview_points(None)
+        .expect("the hovered plane is previewed");
+    assert_eq!(
+        preview, planes[k].points,
+        "the preview is the hovered plane's points"
+    );
+    let before = harness.state().layers[0]
+        .labels
+        .layers
+        .ground_truth()
+        .to_vec();
     if let Ok(img) = harness.render() {
         let _ = img.save(std::env::temp_dir().join("tourlabel-ui-planes.png"));
     }
@@ -183,6 +201,68 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     );
     let entries = harness.state().layers[0].labels.history.entries();
     assert!(entries.last().is_some_and(|e| e.name.starts_with("plane")));
+    // one click is one undo step
+    harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    harness.run_steps(2);
+    assert_eq!(
+        harness.state().layers[0].labels.layers.ground_truth(),
+        &before[..]
+    );
+}
+
+#[test]
+fn accept_prediction_for_the_active_label_from_the_labels_menu() {
+    let mut harness = demo();
+    let chair = 4;
+    harness.state_mut().tools.label = chair;
+    harness.run_steps(1);
+    let prediction = harness.state().layers[0]
+        .labels
+        .layers
+        .prediction()
+        .expect("the demo has a prediction")
+        .to_vec();
+    let before = harness.state().layers[0]
+        .labels
+        .layers
+        .ground_truth()
+        .to_vec();
+    // "Labels" is the menu and the right panel's heading: open whichever is the menu.
+    let candidates = harness.query_all_by_label("Labels").count();
+    for k in 0..candidates {
+        if let Some(node) = harness.query_all_by_label("Labels").nth(k) {
+            node.click();
+        }
+        harness.run_steps(2);
+        if harness.query_by_label("Accept prediction").is_some() {
+            break;
+        }
+    }
+    harness.get_by_label("Accept prediction").hover();
+    harness.run_steps(2);
+    harness.get_by_label("for the active label").click();
+    harness.run_steps(2);
+    let after = harness.state().layers[0]
+        .labels
+        .layers
+        .ground_truth()
+        .to_vec();
+    for i in 0..after.len() {
+        if prediction[i] == chair {
+            assert_eq!(after[i], chair, "point {i} predicted chair is chair now");
+        } else {
+            assert_eq!(
+                after[i], before[i],
+                "point {i} not predicted chair is untouched"
+            );
+        }
+    }
+    assert_ne!(after, before, "something changed");
+    let entries = harness.state().layers[0].labels.history.entries();
+    assert_eq!(
+        entries.last().map(|e| e.name.as_str()),
+        Some("accept prediction (class)")
+    );
 }
 
 #[test]
