@@ -324,4 +324,14 @@ fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
         .find(|l| l.source == LoadSource::Path(tour_dir.join("colmap/original")))
         .expect("the original model");
     assert_eq!(original.cloud.len(), scene.reconstruction.points3d.len());
+
+    // the same through the pipeline window's own Tour > Open tour folder... (on the demo)
+    let mut harness = demo();
+    harness.state_mut().pipeline.open_tour(&tour_dir);
+    step_until(
+        &mut harness,
+        "the tour's clouds load beside the demo",
+        |app| !app.is_loading() && app.layers.len() >= 3,
+    );
+    assert_eq!(harness.state().layers.len(), 3);
 }

@@ -304,21 +304,9 @@ impl TourlabelApp {
         // pipeline panels: a tour folder opens in the pipeline panel
         if let LoadSource::Path(p) = &source {
             if super::pipeline::is_tour_dir(p) {
+                // The panel opens the tour and asks for its clouds as layers (OpenLayer events,
+                // handled like a method's result), however the tour was opened.
                 self.pipeline.open_tour(p);
-                // Its clouds open as layers: the reconstruction to paint, each method's result.
-                let clouds = super::pipeline::tour_layer_paths(p);
-                if clouds.is_empty() {
-                    self.messages.push(format!(
-                        "{}: no reconstruction or result yet; run the pipeline (Tour window) to make them",
-                        p.display()
-                    ));
-                }
-                for cloud in clouds {
-                    let source = LoadSource::Path(cloud);
-                    if !self.layers.iter().any(|l| l.source == source) {
-                        self.open(source, ctx);
-                    }
-                }
                 return;
             }
         }

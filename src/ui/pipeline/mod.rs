@@ -232,6 +232,17 @@ impl PipelinePanel {
                 self.images.clear();
                 self.data = Some(data);
                 self.open = true;
+                // Its clouds open as layers in the viewer: the reconstruction to paint and every
+                // method's result (the app replaces a layer of the same path).
+                let clouds = tour_layer_paths(dir);
+                if clouds.is_empty() {
+                    self.messages.push(format!(
+                        "{}: no reconstruction or result yet; run the steps below to make them",
+                        dir.display()
+                    ));
+                }
+                self.events
+                    .extend(clouds.into_iter().map(PipelineEvent::OpenLayer));
             }
             Err(e) => self.messages.push(e.to_string()),
         }
