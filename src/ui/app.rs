@@ -75,6 +75,42 @@ pub struct Layer {
 }
 
 impl Layer {
+    /// The cloud's file, when it came from one (the superpoint cache goes beside it).
+    pub fn cloud_file(&self) -> Option<PathBuf> {
+        match &self.source {
+            LoadSource::Path(p) if p.is_file() => Some(p.clone()),
+            _ => None,
+        }
+    }
+
+    /// Region grow from `seed` (the neighbour grid is built on first use and kept); a cloud
+    /// without colours grows by distance only.
+    pub(crate) fn grow_region(
+        &mut self,
+        seed: u32,
+        params: &crate::annotate::GrowParams,
+        mask: Option<&[bool]>,
+    ) -> Result<Vec<u32>, String> {
+        if self.grower.is_none() {
+            let g = RegionGrower::new(&self.cloud.positions)
+                .map_err(|e| format!("region grow: {e}"))?;
+            self.grower = Some(Arc::new(g));
+        }
+        let Some(grower) = &self.grower else {
+            return Ok(Vec::new());
+        };
+        let gray;
+        let colors: &[[u8; 3]] = if self.cloud.colors.len() == self.cloud.len() {
+            &self.cloud.colors
+        } else {
+            gray = vec![[128, 128, 128]; self.cloud.len()];
+            &gray
+        };
+        grower
+            .grow(&self.cloud.positions, colors, seed, params, mask)
+            .map_err(|e| format!("region grow: {e}"))
+    }
+
     pub fn has_prediction(&self) -> bool {
         self.labels.layers.prediction().is_some()
     }

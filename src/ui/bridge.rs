@@ -85,16 +85,9 @@ impl ViewerGpu {
         first: usize,
         packed: &[u32],
     ) {
-        if let Some(gpu) = render_state
-            .renderer
-            .read()
-            .callback_resources
-            .get::<ViewerGpu>()
-        {
-            if let Some(cloud) = gpu.clouds.get(&id) {
-                cloud.write_labels(&render_state.queue, first, packed);
-            }
-        }
+        Self::with_cloud(render_state, id, |cloud, queue| {
+            cloud.write_labels(queue, first, packed)
+        });
     }
 
     /// Rewrite the packed colours of points `first..` of a layer (superpoint colours on / off).
@@ -104,6 +97,17 @@ impl ViewerGpu {
         first: usize,
         packed: &[u32],
     ) {
+        Self::with_cloud(render_state, id, |cloud, queue| {
+            cloud.write_colors(queue, first, packed)
+        });
+    }
+
+    /// Run `f` on a layer's uploaded cloud, if the viewer has it.
+    fn with_cloud(
+        render_state: &egui_wgpu::RenderState,
+        id: LayerId,
+        f: impl FnOnce(&CloudGpu, &wgpu::Queue),
+    ) {
         if let Some(gpu) = render_state
             .renderer
             .read()
@@ -111,7 +115,7 @@ impl ViewerGpu {
             .get::<ViewerGpu>()
         {
             if let Some(cloud) = gpu.clouds.get(&id) {
-                cloud.write_colors(&render_state.queue, first, packed);
+                f(cloud, &render_state.queue);
             }
         }
     }

@@ -217,11 +217,7 @@ impl super::TourlabelApp {
     /// Start the selected layer's superpoints if they are neither computed nor running.
     pub(crate) fn ensure_superpoints(&mut self) {
         if let Some(l) = self.selected_layer_mut() {
-            let file = match &l.source {
-                super::loader::LoadSource::Path(p) if p.is_file() => Some(p.clone()),
-                _ => None,
-            };
-            let cloud = l.cloud.clone();
+            let (cloud, file) = (l.cloud.clone(), l.cloud_file());
             l.segments.ensure(&cloud, file);
         }
     }

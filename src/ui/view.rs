@@ -475,33 +475,14 @@ impl TourlabelApp {
                     continue;
                 }
                 PaintCommand::GrowFrom { seed } => {
-                    if layer.grower.is_none() {
-                        match crate::annotate::RegionGrower::new(&layer.cloud.positions) {
-                            Ok(g) => layer.grower = Some(std::sync::Arc::new(g)),
-                            Err(e) => {
-                                problems.push(format!("region grow: {e}"));
-                                continue;
-                            }
-                        }
-                    }
-                    let Some(grower) = &layer.grower else {
-                        continue;
-                    };
                     let mask = layer.labels.point_mask();
-                    let colors = if layer.cloud.colors.len() == layer.cloud.len() {
-                        layer.cloud.colors.clone()
-                    } else {
-                        vec![[128, 128, 128]; layer.cloud.len()]
-                    };
-                    match grower.grow(
-                        &layer.cloud.positions,
-                        &colors,
+                    match layer.grow_region(
                         seed,
                         &settings.grow_params(scene_radius),
                         mask.as_deref(),
                     ) {
                         Ok(region) => layer.labels.grow_preview = Some(region),
-                        Err(e) => problems.push(format!("region grow: {e}")),
+                        Err(e) => problems.push(e),
                     }
                     continue;
                 }
@@ -713,11 +694,7 @@ fn segment_points(
 ) -> Result<Vec<u32>, String> {
     let (Some(sp), Some(members)) = (layer.segments.superpoints.clone(), layer.segments.members())
     else {
-        let file = match &layer.source {
-            super::loader::LoadSource::Path(p) if p.is_file() => Some(p.clone()),
-            _ => None,
-        };
-        let cloud = layer.cloud.clone();
+        let (cloud, file) = (layer.cloud.clone(), layer.cloud_file());
         layer.segments.ensure(&cloud, file);
         return Err(format!(
             "{}: the superpoints are still being computed; the segment tool paints once they are ready",
@@ -730,30 +707,10 @@ fn segment_points(
         .filter_map(|&p| sp.segment_of(level, p as usize))
         .collect();
     if let (true, Some(&seed)) = (grow_similar, points.first()) {
-        if layer.grower.is_none() {
-            let g = crate::annotate::RegionGrower::new(&layer.cloud.positions)
-                .map_err(|e| format!("region grow: {e}"))?;
-            layer.grower = Some(std::sync::Arc::new(g));
-        }
-        if let Some(grower) = &layer.grower {
-            let colors = if layer.cloud.colors.len() == layer.cloud.len() {
-                layer.cloud.colors.clone()
-            } else {
-                vec![[128, 128, 128]; layer.cloud.len()]
-            };
-            let region = grower
-                .grow(
-                    &layer.cloud.positions,
-                    &colors,
-                    seed,
-                    &settings.grow_params(scene_radius),
-                    None,
-                )
-                .map_err(|e| format!("region grow: {e}"))?;
-            segments.extend(crate::annotate::superpoints::segments_covered(
-                &sp, level, &members, &region, 0.5,
-            ));
-        }
+        let region = layer.grow_region(seed, &settings.grow_params(scene_radius), None)?;
+        segments.extend(crate::annotate::superpoints::segments_covered(
+            &sp, level, &members, &region, 0.5,
+        ));
     }
     segments.sort_unstable();
     segments.dedup();
