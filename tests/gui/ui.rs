@@ -5,7 +5,7 @@
 //! and autosaved edits of a PLY are offered for recovery in a new session.
 #![cfg(feature = "gui")]
 
-mod common;
+use crate::common;
 
 use std::time::{Duration, Instant};
 

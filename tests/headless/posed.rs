@@ -1,7 +1,7 @@
 //! Tours from known poses on real data: the 150 posed RGB-D ScanNet frames in ../shared with the
 //! scene's ground-truth cloud, turned into a COLMAP model by the depth test, and its narration.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::sync::OnceLock;

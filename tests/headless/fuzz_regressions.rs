@@ -3,7 +3,7 @@
 //! tool-made seeds in tests/fuzz/seeds still read, so the corpora start from valid files.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

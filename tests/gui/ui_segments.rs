@@ -4,7 +4,7 @@
 //! detected plane is labelled with one click.
 #![cfg(feature = "gui")]
 
-mod common;
+use crate::common;
 
 use std::time::{Duration, Instant};
 

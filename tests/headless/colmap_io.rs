@@ -3,7 +3,7 @@
 //! export and model_analyzer, and clear errors (never panics) on truncated or corrupt files.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -1,6 +1,6 @@
 //! The command line end to end: synth -> info -> convert round trips, and clear errors.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

@@ -5,7 +5,7 @@
 #![cfg(feature = "embed")]
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::process::Command;

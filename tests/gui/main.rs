@@ -1,0 +1,11 @@
+//! The rendering (offscreen wgpu on lavapipe) and egui_kittest UI tests, one module a file, in one
+//! test binary (one link of egui + wgpu instead of five). One area: `cargo test --test gui ui::`.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod render;
+mod render_limits;
+mod ui;
+mod ui_pipeline;
+mod ui_segments;
