@@ -1,6 +1,5 @@
 //! The command line end to end: synth -> info -> convert round trips, and clear errors.
 
-
 use std::process::Command;
 
 fn tourlabel(args: &[&str]) -> (bool, String, String) {
