@@ -1,6 +1,7 @@
 //! Subtitle files: SRT and WebVTT parsing into timed cues (tolerant of real-world quirks, with
 //! line-numbered errors otherwise), SRT writing, and the frame <-> cue map. Extracting embedded
-//! streams from a video is `video`'s job; finding nouns in the text is `keywords`'.
+//! streams from a video is `video`'s job; finding nouns in the text is `keywords`'. The
+//! subtitle section of tour.toml (`SubtitleSettings`) is typed here.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -9,6 +10,46 @@ use serde::{Deserialize, Serialize};
 
 /// Default half-width of the window around a frame's timestamp in which cues count (seconds).
 pub const DEFAULT_CUE_WINDOW_S: f64 = 2.0;
+
+/// Which subtitle source wins when several exist.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SubtitlePreference {
+    /// Explicit file, then a sidecar beside the video, then an embedded stream, then a transcript.
+    #[default]
+    Authored,
+    /// A transcript (speech to text) first, then the authored sources.
+    Transcribed,
+}
+
+/// Subtitle and cue settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SubtitleSettings {
+    /// A frame gets the cues active within +/- this many seconds of its timestamp.
+    pub cue_window_s: f64,
+    pub prefer: SubtitlePreference,
+    /// The embedded subtitle track to read (1-based among the video's subtitle streams);
+    /// unset: see `language`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub track: Option<u32>,
+    /// The subtitle language to read (`en`, `fra`, `French`, ...): a sidecar tagged with it
+    /// (`house.fr.srt`) or the embedded track in it. Neither set: an untagged sidecar, else the
+    /// first English track, else the track marked default, else the first text track.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub language: Option<String>,
+}
+
+impl Default for SubtitleSettings {
+    fn default() -> Self {
+        SubtitleSettings {
+            cue_window_s: DEFAULT_CUE_WINDOW_S,
+            prefer: SubtitlePreference::Authored,
+            track: None,
+            language: None,
+        }
+    }
+}
 
 /// Errors while reading or parsing a subtitle file.
 #[derive(Debug, thiserror::Error)]

@@ -1,6 +1,7 @@
 //! Video input through the system ffmpeg/ffprobe: frame extraction (upright, exact timestamps,
 //! also for variable frame rates), embedded subtitle streams to SRT, and importing a folder of
-//! images as frames. Probing and track choice are in `probe`; parsing subtitles in `subtitles`.
+//! images as frames, with the frames section of tour.toml (`FrameSettings`). Probing and track
+//! choice are in `probe`; parsing subtitles in `subtitles`.
 
 mod probe;
 
@@ -22,7 +23,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::io::atomic::{write_bytes_atomic, AtomicWriteError};
 use crate::progress::{Cancelled, Progress};
-use crate::tour::FrameSettings;
 
 /// Errors of ffmpeg calls and frame import.
 #[derive(Debug, thiserror::Error)]
@@ -118,6 +118,33 @@ fn is_executable(p: &Path) -> bool {
     #[cfg(not(unix))]
     {
         p.is_file()
+    }
+}
+
+/// How frames are taken from the input.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FrameSettings {
+    /// Video: frames per second to extract. Frames folder: the rate the images were taken at
+    /// (timestamp = position / fps).
+    pub fps: f64,
+    /// When set, take every k-th frame instead (of the video's frames, or of the folder's images).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub every: Option<u32>,
+    /// Longer image side after scaling, in pixels (never upscaled).
+    pub max_side: u32,
+    /// JPEG quality of the written frames (1..=100).
+    pub jpeg_quality: u8,
+}
+
+impl Default for FrameSettings {
+    fn default() -> Self {
+        FrameSettings {
+            fps: 1.0,
+            every: None,
+            max_side: 1000,
+            jpeg_quality: 92,
+        }
     }
 }
 
