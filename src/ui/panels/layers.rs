@@ -1,0 +1,102 @@
+//! The layers panel: every open cloud and its label layers, which is shown and edited.
+
+use egui::{Color32, RichText};
+
+use crate::ui::app::{thousands, TourlabelApp};
+
+impl TourlabelApp {
+    pub(crate) fn layers_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Layers");
+        let mut remove = None;
+        for layer in &mut self.layers {
+            ui.group(|ui| {
+                ui.horizontal(|ui| {
+                    ui.checkbox(&mut layer.visible, "").on_hover_text("visible");
+                    if ui
+                        .selectable_label(
+                            self.selected == Some(layer.id),
+                            RichText::new(&layer.name).strong(),
+                        )
+                        .clicked()
+                    {
+                        self.selected = Some(layer.id);
+                    }
+                    if ui
+                        .small_button("close")
+                        .on_hover_text("close layer")
+                        .clicked()
+                    {
+                        remove = Some(layer.id);
+                    }
+                });
+                ui.label(format!("{} points", thousands(layer.cloud.len())));
+                if let Some(rec) = &layer.reconstruction {
+                    ui.label(format!(
+                        "{} images, {} cameras",
+                        rec.images.len(),
+                        rec.cameras.len()
+                    ));
+                }
+                let modes = layer.color_modes();
+                egui::ComboBox::new(("colour", layer.id.0), "colours")
+                    .selected_text(layer.color_mode.name())
+                    .show_ui(ui, |ui| {
+                        for m in modes {
+                            ui.selectable_value(&mut layer.color_mode, m, m.name());
+                        }
+                    });
+                let l = &layer.labels;
+                let status = match (&l.save.sidecar, l.unsaved_ops) {
+                    (None, 0) => "labels: not saved to a file (demo)".to_string(),
+                    (None, n) => format!("{n} edits; export to keep them (demo)"),
+                    (Some(_), 0) => "labels saved".to_string(),
+                    (Some(_), n) => format!("{n} unsaved edits (autosaved to the journal)"),
+                };
+                ui.label(RichText::new(status).small());
+                if let Some(p) = &l.problem {
+                    ui.colored_label(Color32::from_rgb(230, 90, 80), p);
+                }
+            });
+        }
+        if let Some(id) = remove {
+            self.remove_layer(id);
+        }
+        if self.layers.is_empty() && self.jobs.is_empty() {
+            ui.label(
+                "No clouds loaded. File > Open, or drop PLY files or COLMAP model folders here.",
+            );
+        }
+        let mut cancel = Vec::new();
+        for (i, job) in self.jobs.iter().enumerate() {
+            ui.separator();
+            ui.label(format!("Loading {}", job.source.name()));
+            ui.label(RichText::new(job.progress.stage_text()).small());
+            ui.horizontal(|ui| {
+                ui.add(
+                    egui::ProgressBar::new(job.progress.fraction() as f32)
+                        .desired_width(150.0)
+                        .show_percentage(),
+                );
+                if ui.button("Cancel").clicked() {
+                    cancel.push(i);
+                }
+            });
+        }
+        for i in cancel {
+            self.jobs[i].progress.cancel();
+        }
+        if !self.messages.is_empty() {
+            ui.separator();
+            for m in self.messages.iter().rev().take(6) {
+                ui.label(
+                    RichText::new(m)
+                        .small()
+                        .color(Color32::from_rgb(230, 170, 90)),
+                );
+            }
+            if ui.small_button("dismiss").clicked() {
+                self.messages.clear();
+            }
+        }
+    }
+}
