@@ -14,7 +14,7 @@ use super::labelling::{LabellingError, LayerLabels};
 use super::loader::{JobPoll, LoadJob, LoadSource, Loaded};
 use super::paint::{PaintTools, ToolSettings};
 use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
-use super::view::Viewports;
+use super::viewports::Viewports;
 use crate::annotate::RegionGrower;
 use crate::io::label_files::{
     import_labels, table_rows, write_csv_labels, write_kitti_labels, write_label_counts,

@@ -11,6 +11,7 @@ pub mod panels;
 pub mod pipeline;
 pub mod superpoints;
 pub mod view;
+pub mod viewports;
 
 use std::path::PathBuf;
 

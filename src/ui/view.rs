@@ -8,6 +8,7 @@ use glam::{Vec2 as GVec2, Vec3, Vec4};
 use super::app::{HoverInfo, TourlabelApp};
 use super::bridge::{LayerId, ViewCallback, ViewId};
 use super::paint::{PaintCommand, PaintTarget, Tool, ToolAction};
+use super::viewports::{split_rect, Pane};
 use crate::annotate::PaintOptions;
 use crate::labels::UNLABELED;
 use crate::render::picking::pick_point;
@@ -17,69 +18,6 @@ use crate::render::{CameraView, ColorMode, DrawSettings, NavigationMode, OrbitCa
 const MOTION_SECONDS: f64 = 0.25;
 /// Most selected / previewed points drawn as overlay dots (a stride subsample beyond).
 const MAX_OVERLAY_POINTS: usize = 20_000;
-
-/// What one viewport shows.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Pane {
-    /// One layer, or every visible layer (`None`).
-    pub layer: Option<LayerId>,
-    /// Colour mode for this pane, or each layer's own (`None`).
-    pub color_mode: Option<ColorMode>,
-}
-
-/// The viewports of the central view.
-#[derive(Debug, Clone)]
-pub struct Viewports {
-    /// 1, 2 or 4.
-    pub count: usize,
-    /// All viewports use the main camera.
-    pub linked: bool,
-    /// Cameras of viewports 1.. when unlinked (index = viewport).
-    pub cameras: Vec<OrbitCamera>,
-    pub panes: Vec<Pane>,
-}
-
-impl Default for Viewports {
-    fn default() -> Self {
-        Viewports {
-            count: 1,
-            linked: true,
-            cameras: vec![OrbitCamera::default(); 4],
-            panes: vec![Pane::default(); 4],
-        }
-    }
-}
-
-/// Split `full` into `count` viewports (1: whole, 2: left | right, 4: 2 x 2).
-pub fn split_rect(full: Rect, count: usize) -> Vec<Rect> {
-    let gap = 2.0;
-    match count {
-        2 => {
-            let w = (full.width() - gap) / 2.0;
-            vec![
-                Rect::from_min_size(full.min, egui::vec2(w, full.height())),
-                Rect::from_min_size(
-                    full.min + egui::vec2(w + gap, 0.0),
-                    egui::vec2(w, full.height()),
-                ),
-            ]
-        }
-        4 => {
-            let w = (full.width() - gap) / 2.0;
-            let h = (full.height() - gap) / 2.0;
-            (0..4)
-                .map(|k| {
-                    let (c, r) = ((k % 2) as f32, (k / 2) as f32);
-                    Rect::from_min_size(
-                        full.min + egui::vec2(c * (w + gap), r * (h + gap)),
-                        egui::vec2(w, h),
-                    )
-                })
-                .collect()
-        }
-        _ => vec![full],
-    }
-}
 
 impl TourlabelApp {
     /// Show `count` viewports; side-by-side panes start on the selected layer's ground truth,
@@ -720,29 +658,4 @@ fn segment_points(
         .flat_map(|&s| members.points(s).iter().copied())
         .filter(|&i| mask.as_ref().is_none_or(|m| m[i as usize]))
         .collect())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn split_covers_the_view_without_overlap() {
-        let full = Rect::from_min_size(Pos2::new(10.0, 20.0), egui::vec2(800.0, 600.0));
-        for n in [1, 2, 4] {
-            let rects = split_rect(full, n);
-            assert_eq!(rects.len(), n);
-            let area: f32 = rects.iter().map(|r| r.area()).sum();
-            assert!(
-                area <= full.area() && area > full.area() * 0.98,
-                "{n}: {area}"
-            );
-            for (a, r) in rects.iter().enumerate() {
-                assert!(full.contains_rect(*r));
-                for s in rects.iter().skip(a + 1) {
-                    assert!(r.intersect(*s).area() <= 0.0);
-                }
-            }
-        }
-    }
 }
