@@ -93,7 +93,7 @@ fn sigkill_loses_at_most_the_last_second() {
     let mut child = Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "journal_child",
+            "journal::journal_child",
             "--ignored",
             "--nocapture",
             "--test-threads=1",

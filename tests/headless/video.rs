@@ -365,7 +365,7 @@ fn missing_ffmpeg_gives_the_install_hint() {
     let out = std::process::Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "frames_step_without_ffmpeg_child",
+            "video::frames_step_without_ffmpeg_child",
             "--include-ignored",
             "--nocapture",
         ])
