@@ -23,12 +23,14 @@ pub struct ConvertArgs {
     /// .pcd output binary.
     #[arg(long, value_enum)]
     pub to: Option<ConvertTo>,
-    /// What the input's label ids mean (LAS classification, PCD/PLY label).
-    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    /// What the input's label ids mean (LAS classification, PCD/PLY label); auto tells from the
+    /// ids and the file, or asks (an error) when unsure.
+    #[arg(long, value_enum, default_value_t = MappingArg::Auto)]
     pub in_mapping: MappingArg,
-    /// What the output's label ids should mean (final or asprs).
-    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
-    pub out_mapping: MappingArg,
+    /// What the output's label ids should mean (final or asprs). Without it the ids are copied
+    /// as they are (checked against --in-mapping when that is given).
+    #[arg(long, value_enum)]
+    pub out_mapping: Option<MappingArg>,
     /// ASPRS table for the asprs mappings (default: the built-in assets/asprs.toml).
     #[arg(long)]
     pub asprs_table: Option<PathBuf>,
@@ -132,15 +134,27 @@ fn convert_cloud(args: &ConvertArgs, out: &Path) -> anyhow::Result<usize> {
     let table = LabelTable::builtin();
     let asprs = args.asprs_table.as_deref();
     let labels = match &opened.cloud.labels {
-        Some(ids) if args.in_mapping != args.out_mapping => {
-            let finals = LabelMapper::new(args.in_mapping.into(), table.clone(), asprs)?
-                .to_final(ids, &args.input)?;
-            Some(
-                LabelMapper::new(args.out_mapping.into(), table, asprs)?
-                    .from_final(&finals, out)?,
-            )
+        // Ids copied as they are: checked against the input's meaning when one was given.
+        Some(ids) if args.out_mapping.is_none() => {
+            if args.in_mapping != MappingArg::Auto {
+                let m = args.in_mapping.for_output();
+                LabelMapper::new(m, table, asprs)?
+                    .for_file(&args.input)?
+                    .to_final(ids, &args.input)?;
+            }
+            Some(ids.clone())
         }
-        other => other.clone(),
+        Some(ids) => {
+            let m = args
+                .in_mapping
+                .resolve(&args.input, ids, &table, "--in-mapping")?;
+            let finals = LabelMapper::new(m, table.clone(), asprs)?
+                .for_file(&args.input)?
+                .to_final(ids, &args.input)?;
+            let out_mapping = args.out_mapping.unwrap_or(MappingArg::Final).for_output();
+            Some(LabelMapper::new(out_mapping, table, asprs)?.from_final(&finals, out)?)
+        }
+        None => None,
     };
     write_cloud_path(
         out,

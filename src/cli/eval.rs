@@ -14,6 +14,7 @@ use crate::eval::{
 };
 use crate::io::atomic::write_bytes_atomic;
 use crate::io::cloud::{shift_origin, LabelMapper, LabelMapping};
+use crate::io::label_meaning::{guess_meaning, MeaningGuess};
 use crate::labels::LabelTable;
 use crate::scene::PointCloud;
 
@@ -34,20 +35,65 @@ pub enum FormatArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MappingArg {
+    /// Tell from the ids and the file: final ids when every id is one and nothing says
+    /// otherwise, the names of a classes.txt beside the file; else an error asking to choose.
+    Auto,
     /// Label ids are already final label ids.
     Final,
     /// Label ids are NYU40 ids (ScanNet); map them with the label table.
     Nyu40,
+    /// The ScanNet benchmark's 20 classes numbered 0-19 (20, 255 and -1: not annotated).
+    #[value(name = "scannet20")]
+    ScanNet20,
     /// Labels are ASPRS classes (a LAS/LAZ classification); map them with the ASPRS table.
     Asprs,
+    /// The class names of a classes.txt (or FILE_STEM.classes.txt) beside the file.
+    Names,
 }
 
-impl From<MappingArg> for LabelMapping {
-    fn from(m: MappingArg) -> Self {
+impl MappingArg {
+    /// The command-line name of a mapping.
+    pub fn name_of(m: LabelMapping) -> &'static str {
         match m {
-            MappingArg::Final => LabelMapping::Final,
+            LabelMapping::Final => "final",
+            LabelMapping::Nyu40 => "nyu40",
+            LabelMapping::ScanNet20 => "scannet20",
+            LabelMapping::Asprs => "asprs",
+            LabelMapping::Names => "names",
+        }
+    }
+
+    /// What `path`'s label ids mean: the mapping given, or for `auto` the one the ids and the
+    /// file leave no doubt about; otherwise an error saying why and naming `flag`.
+    pub fn resolve(
+        self,
+        path: &Path,
+        ids: &[u32],
+        table: &LabelTable,
+        flag: &str,
+    ) -> Result<LabelMapping> {
+        Ok(match self {
+            MappingArg::Auto => match guess_meaning(path, ids, table) {
+                MeaningGuess::Sure(m) => m,
+                MeaningGuess::Ask { suggested, reason } => bail!(
+                    "{}: cannot tell what its label ids mean ({reason}); pass {flag} {} \
+                     (likeliest) or another of final, nyu40, scannet20, asprs, names",
+                    path.display(),
+                    Self::name_of(suggested)
+                ),
+            },
+            other => other.for_output(),
+        })
+    }
+
+    /// The mapping of ids to write (`auto` writes final ids).
+    pub fn for_output(self) -> LabelMapping {
+        match self {
+            MappingArg::Auto | MappingArg::Final => LabelMapping::Final,
             MappingArg::Nyu40 => LabelMapping::Nyu40,
+            MappingArg::ScanNet20 => LabelMapping::ScanNet20,
             MappingArg::Asprs => LabelMapping::Asprs,
+            MappingArg::Names => LabelMapping::Names,
         }
     }
 }
@@ -90,11 +136,12 @@ pub struct EvalArgs {
     /// Output format (written to stdout, or to --out).
     #[arg(long, value_enum, default_value_t = FormatArg::Md)]
     pub format: FormatArg,
-    /// What the ground truth's label ids mean.
-    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    /// What the ground truth's label ids mean (auto: final ids when nothing leaves doubt, else
+    /// an error asking to choose).
+    #[arg(long, value_enum, default_value_t = MappingArg::Auto)]
     pub gt_mapping: MappingArg,
     /// What the prediction's label ids mean (same choices).
-    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    #[arg(long, value_enum, default_value_t = MappingArg::Auto)]
     pub pred_mapping: MappingArg,
     /// Write the confusion-matrix heatmap and per-class bar chart to this PNG (a tour always
     /// writes results/<method>/eval.png and eval.json).
@@ -168,12 +215,11 @@ fn map_labels(
     table: &LabelTable,
     asprs_table: Option<&Path>,
     path: &Path,
+    flag: &str,
 ) -> Result<()> {
-    if mapping == MappingArg::Final {
-        return Ok(());
-    }
-    let mapper = LabelMapper::new(mapping.into(), table.clone(), asprs_table)?;
     if let Some(labels) = &mut cloud.labels {
+        let mapping = mapping.resolve(path, labels, table, flag)?;
+        let mapper = LabelMapper::new(mapping, table.clone(), asprs_table)?.for_file(path)?;
         *labels = mapper.to_final(labels, path)?;
     }
     Ok(())
@@ -224,9 +270,23 @@ fn run_pair(args: &EvalArgs, gt_path: &Path) -> Result<()> {
     let table = label_table(args, None)?;
     let (mut gt, gt_origin) = load_labelled_cloud_with_origin(gt_path)?;
     let asprs = args.asprs_table.as_deref();
-    map_labels(&mut gt, args.gt_mapping, &table, asprs, gt_path)?;
+    map_labels(
+        &mut gt,
+        args.gt_mapping,
+        &table,
+        asprs,
+        gt_path,
+        "--gt-mapping",
+    )?;
     let (mut pred, pred_origin) = load_labelled_cloud_with_origin(&args.pred)?;
-    map_labels(&mut pred, args.pred_mapping, &table, asprs, &args.pred)?;
+    map_labels(
+        &mut pred,
+        args.pred_mapping,
+        &table,
+        asprs,
+        &args.pred,
+        "--pred-mapping",
+    )?;
     // survey clouds are re-centred on their own origins: put the prediction in the GT's frame
     shift_origin(&mut pred, pred_origin, gt_origin);
     if gt.labels.is_none() {

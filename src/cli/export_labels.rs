@@ -47,7 +47,7 @@ pub fn run(args: &ExportLabelsArgs) -> anyhow::Result<()> {
         bail!("{}: holds no labels", source.display());
     };
     let mapper = LabelMapper::new(
-        args.label_mapping.into(),
+        args.label_mapping.for_output(),
         LabelTable::builtin(),
         args.asprs_table.as_deref(),
     )?;

@@ -63,6 +63,9 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
         println!("{} {}", opened.format.name(), args.path.display());
         println!("  format:       {}", opened.detail);
         println!("  points:       {}", opened.cloud.len());
+        if let Some(files) = crate::io::scannet::scannet_files(&args.path) {
+            print_scannet(&files, opened.cloud.len());
+        }
         origin = opened.origin;
         if origin != [0.0; 3] {
             println!(
@@ -78,6 +81,45 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
     };
     print_cloud_summary(&cloud, origin, &table, args.labels, asprs.as_ref());
     Ok(())
+}
+
+/// The ScanNet files found beside a `*_vh_clean_2.ply` and what they hold.
+fn print_scannet(files: &crate::io::scannet::ScanNetFiles, vertices: usize) {
+    use crate::io::scannet::{read_scannet_labels, read_scannet_segments};
+    println!("  ScanNet scene {}:", files.scene);
+    let name = |p: &Path| {
+        p.file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into())
+    };
+    match &files.labels {
+        Some(p) => match read_scannet_labels(p, vertices) {
+            Ok(_) => println!(
+                "    labels:       {} (NYU40 ids; opens as ground truth)",
+                name(p)
+            ),
+            Err(e) => println!("    labels:       {e}"),
+        },
+        None => println!("    labels:       none beside it"),
+    }
+    match &files.segs {
+        Some(p) => match read_scannet_segments(p, files.aggregation.as_deref(), vertices) {
+            Ok(s) => {
+                let instances = s
+                    .instance_of_segment
+                    .as_ref()
+                    .map_or_else(String::new, |_| {
+                        format!(", {} annotated instances", s.instance_labels.len())
+                    });
+                println!(
+                    "    segments:     {} ({} segments{instances}; the superpoints)",
+                    name(p),
+                    s.segments()
+                );
+            }
+            Err(e) => println!("    segments:     {e}"),
+        },
+        None => println!("    segments:     no segs.json beside it"),
+    }
 }
 
 fn starts_with_ply(path: &Path) -> bool {

@@ -23,7 +23,7 @@ pub struct LabelTimeArgs {
     pub ground_truth: PathBuf,
     /// How to read its labels: final ids, or NYU40 ids (ScanNet; unannotated points are not
     /// scored, wall / floor / ceiling ... are background).
-    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
+    #[arg(long, value_enum, default_value_t = MappingArg::Auto)]
     pub gt_mapping: MappingArg,
     /// A method's prediction on the same points (a PLY with a label property, same order), for
     /// accept-prediction. Without it the "all tools" run starts with no prediction to accept.
@@ -49,9 +49,12 @@ pub fn run(args: &LabelTimeArgs) -> anyhow::Result<()> {
             args.ground_truth.display()
         )
     })?;
-    if args.gt_mapping == MappingArg::Nyu40 {
-        gt.iter_mut().for_each(|l| *l = table.nyu40_to_final(*l));
-    }
+    let mapping = args
+        .gt_mapping
+        .resolve(&args.ground_truth, &gt, &table, "--gt-mapping")?;
+    gt = crate::io::cloud::LabelMapper::new(mapping, table.clone(), None)?
+        .for_file(&args.ground_truth)?
+        .to_final(&gt, &args.ground_truth)?;
     let prediction = match &args.prediction {
         Some(p) => {
             let pred = crate::io::ply::read_ply_path(p)?;

@@ -57,9 +57,10 @@ pub fn run(args: &SuperpointsArgs) -> anyhow::Result<()> {
         match cache::load_or_compute(&args.cloud, &cloud.positions, colors, &settings, &progress)? {
             (sp, cache::CacheUse::Reused) => (sp, "reused the cache"),
             (sp, cache::CacheUse::Computed) => (sp, "computed and cached"),
+            (sp, cache::CacheUse::ScanNet) => (sp, "read from ScanNet's segs.json"),
         }
     };
-    let cache_note = if args.no_cache {
+    let cache_note = if args.no_cache || how.contains("ScanNet") {
         String::new()
     } else {
         format!(" ({})", cache::cache_path(&args.cloud).display())

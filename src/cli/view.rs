@@ -10,12 +10,15 @@ pub struct ViewArgs {
     /// PLY, LAS/LAZ or PCD files, COLMAP model folders and tour folders (none: the demo scene).
     pub paths: Vec<PathBuf>,
     /// Which layer a file's own labels (PLY/PCD `label`, LAS classification) open as; a
-    /// painting sidecar beside the file is the ground truth when it exists.
-    #[arg(long, value_enum, default_value_t = LabelsAs::Prediction)]
-    pub labels_as: LabelsAs,
-    /// What the files' label ids mean: final ids, NYU40 ids or ASPRS classes.
-    #[arg(long, value_enum, default_value_t = MappingArg::Final)]
-    pub label_mapping: MappingArg,
+    /// painting sidecar beside the file is the ground truth when it exists. Without it: the
+    /// answer remembered for the file, else the prediction.
+    #[arg(long, value_enum)]
+    pub labels_as: Option<LabelsAs>,
+    /// What the files' label ids mean (final, nyu40, scannet20, asprs, names). Without it (or
+    /// with auto) the app uses the answer remembered for each file, the ids when they leave no
+    /// doubt, and asks otherwise.
+    #[arg(long, value_enum)]
+    pub label_mapping: Option<MappingArg>,
     /// ASPRS table for `--label-mapping asprs` (default: the built-in assets/asprs.toml).
     #[arg(long)]
     pub asprs_table: Option<PathBuf>,
@@ -28,19 +31,17 @@ pub enum LabelsAs {
 }
 
 pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
-    use crate::io::cloud::LabelMapper;
     use crate::ui::loader::{set_file_labels, FileLabels, FileLabelsAs};
-    let mapper = LabelMapper::new(
-        args.label_mapping.into(),
-        crate::labels::LabelTable::builtin(),
-        args.asprs_table.as_deref(),
-    )?;
     set_file_labels(FileLabels {
-        layer: match args.labels_as {
+        layer: args.labels_as.map(|l| match l {
             LabelsAs::Prediction => FileLabelsAs::Prediction,
             LabelsAs::GroundTruth => FileLabelsAs::GroundTruth,
-        },
-        mapper,
+        }),
+        mapping: args
+            .label_mapping
+            .filter(|m| *m != MappingArg::Auto)
+            .map(MappingArg::for_output),
+        asprs_table: args.asprs_table.clone(),
     });
     crate::ui::run_app(args.paths.clone())
 }

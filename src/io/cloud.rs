@@ -4,14 +4,15 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::io::asprs::{AsprsError, AsprsTable};
+use crate::io::asprs::AsprsError;
 use crate::io::e57::{read_e57_path, E57Error};
 use crate::io::las::{self, LasError};
 use crate::io::pcd::{self, PcdEncoding, PcdError};
 use crate::io::ply::{self, PlyError, PlyFormat};
-use crate::labels::{LabelId, LabelTable};
 use crate::progress::Progress;
 use crate::scene::PointCloud;
+
+pub use crate::io::label_meaning::{LabelMapper, LabelMapping, LabelMeaningError};
 
 /// Coordinates beyond this (metres from 0) are re-centred for display.
 const RECENTRE_BEYOND: f64 = 10_000.0;
@@ -29,6 +30,8 @@ pub enum CloudError {
     E57(#[from] E57Error),
     #[error(transparent)]
     Asprs(#[from] AsprsError),
+    #[error(transparent)]
+    Meaning(#[from] LabelMeaningError),
     #[error("{path}: not a point-cloud file tourlabel reads (.ply, .las, .laz, .pcd, .e57)")]
     Unsupported { path: PathBuf },
     #[error("{path}: {reason}")]
@@ -190,75 +193,6 @@ pub fn read_cloud_path(path: &Path, progress: &Progress) -> Result<OpenedCloud, 
             }
         }
     })
-}
-
-/// What a file's label ids mean.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum LabelMapping {
-    /// tourlabel's final label ids (the label table).
-    #[default]
-    Final,
-    /// NYU40 class ids (ScanNet), mapped with the label table's [nyu40] section.
-    Nyu40,
-    /// ASPRS LAS classes, mapped with the ASPRS table.
-    Asprs,
-}
-
-/// Turns a file's label ids into final label ids and back.
-#[derive(Debug, Clone)]
-pub struct LabelMapper {
-    pub mapping: LabelMapping,
-    pub labels: LabelTable,
-    pub asprs: Option<AsprsTable>,
-}
-
-impl LabelMapper {
-    /// A mapper with the built-in ASPRS table, or the one at `asprs_table`.
-    pub fn new(
-        mapping: LabelMapping,
-        labels: LabelTable,
-        asprs_table: Option<&Path>,
-    ) -> Result<Self, CloudError> {
-        let asprs = match (mapping, asprs_table) {
-            (_, Some(p)) => Some(AsprsTable::load(p, &labels)?),
-            (LabelMapping::Asprs, None) => Some(AsprsTable::builtin(&labels)?),
-            _ => None,
-        };
-        Ok(Self {
-            mapping,
-            labels,
-            asprs,
-        })
-    }
-
-    /// Final label ids of the ids read from `file`.
-    pub fn to_final(&self, ids: &[u32], file: &Path) -> Result<Vec<LabelId>, CloudError> {
-        Ok(match (self.mapping, &self.asprs) {
-            (LabelMapping::Final, _) => ids.to_vec(),
-            (LabelMapping::Nyu40, _) => {
-                ids.iter().map(|&i| self.labels.nyu40_to_final(i)).collect()
-            }
-            (LabelMapping::Asprs, Some(t)) => t.to_final(ids, file)?,
-            (LabelMapping::Asprs, None) => ids.to_vec(),
-        })
-    }
-
-    /// The ids to write into `file` for final labels.
-    pub fn from_final(&self, labels: &[LabelId], file: &Path) -> Result<Vec<u32>, CloudError> {
-        Ok(match (self.mapping, &self.asprs) {
-            (LabelMapping::Final, _) => labels.to_vec(),
-            (LabelMapping::Nyu40, _) => {
-                return Err(CloudError::CannotHold {
-                    path: file.to_path_buf(),
-                    reason: "labels are written as final ids or ASPRS classes, not NYU40 ids \
-                             (use --label-mapping final or asprs)"
-                        .into(),
-                })
-            }
-            (LabelMapping::Asprs, Some(t)) => t.to_asprs(labels, &self.labels)?,
-            (LabelMapping::Asprs, None) => labels.to_vec(),
-        })
-    }
 }
 
 /// How a new file is encoded, where its format has a choice.

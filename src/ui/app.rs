@@ -11,7 +11,7 @@ use glam::Vec2 as GVec2;
 
 use super::bridge::{LayerId, ViewerGpu};
 use super::labelling::{LabellingError, LayerLabels};
-use super::loader::{JobPoll, LoadJob, LoadSource, Loaded};
+use super::loader::{choice_key, FileLabelChoice, GpuTarget, JobPoll, LoadJob, LoadSource, Loaded};
 use super::paint::{PaintTools, ToolSettings};
 use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
 use super::viewports::Viewports;
@@ -40,6 +40,9 @@ pub struct ViewerSettings {
     /// Points drawn per layer while the camera moves.
     pub motion_points: usize,
     pub tools: ToolSettings,
+    /// What each file's own label ids mean and which layer they open as, as the user answered
+    /// when the file left doubt (key: the canonical path).
+    pub label_meanings: std::collections::BTreeMap<String, FileLabelChoice>,
 }
 
 impl Default for ViewerSettings {
@@ -51,6 +54,7 @@ impl Default for ViewerSettings {
             navigation: NavigationMode::Orbit,
             motion_points: 150_000,
             tools: ToolSettings::default(),
+            label_meanings: Default::default(),
         }
     }
 }
@@ -178,6 +182,8 @@ pub enum DialogPurpose {
     ExportCsv,
     ExportTable,
     ExportCounts,
+    /// The ground truth written into the layer's own cloud file (LAS/LAZ, PCD, PLY).
+    ExportIntoCloud,
     /// A tour folder to score (Table 1).
     Table1Tour,
 }
@@ -222,6 +228,8 @@ pub struct TourlabelApp {
     dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
     pub(crate) last_hover_query: Option<(GVec2, glam::Mat4)>,
     pub pipeline: PipelinePanel, // pipeline panels
+    /// Files whose label ids need the user's word before they open, first shown first.
+    pub label_questions: Vec<super::label_meaning::PendingQuestion>,
 }
 
 /// The key that picks the background label for painting (digits pick the object labels).
@@ -301,6 +309,7 @@ impl TourlabelApp {
             dialog: None,
             last_hover_query: None,
             pipeline: PipelinePanel::default(), // pipeline panels
+            label_questions: Vec::new(),
         };
         let sources = if sources.is_empty() {
             vec![LoadSource::Demo]
@@ -351,15 +360,28 @@ impl TourlabelApp {
             self.settings.recent.insert(0, p.clone());
             self.settings.recent.truncate(MAX_RECENT);
         }
+        let remembered = match &source {
+            LoadSource::Path(p) => self
+                .settings
+                .label_meanings
+                .get(&choice_key(p).display().to_string())
+                .copied(),
+            LoadSource::Demo => None,
+        };
         let ctx = ctx.clone();
-        let job = LoadJob::start(
-            source,
-            self.renderer.clone(),
-            self.render_state.device.clone(),
-            self.render_state.queue.clone(),
-            move || ctx.request_repaint(),
-        );
+        let job = LoadJob::start(source, remembered, self.gpu_target(), move || {
+            ctx.request_repaint()
+        });
         self.jobs.push(job);
+    }
+
+    /// Where loads upload their draw data.
+    pub(crate) fn gpu_target(&self) -> GpuTarget {
+        GpuTarget {
+            renderer: self.renderer.clone(),
+            device: self.render_state.device.clone(),
+            queue: self.render_state.queue.clone(),
+        }
     }
 
     /// True while any load is running.
@@ -373,6 +395,9 @@ impl TourlabelApp {
             match job.poll() {
                 JobPoll::Running => still.push(job),
                 JobPoll::Done(loaded) => self.add_layer(*loaded),
+                JobPoll::Ask(question) => self
+                    .label_questions
+                    .push(super::label_meaning::PendingQuestion::new(*question)),
                 JobPoll::Failed(e) => {
                     if !job.progress.is_cancelled() {
                         self.messages.push(e);
@@ -613,6 +638,12 @@ impl TourlabelApp {
             .selected_layer()
             .map(|l| l.name.clone())
             .unwrap_or_else(|| "labels".into());
+        // Labels go back into a file of the layer's own format.
+        let source_ext = self
+            .selected_layer()
+            .and_then(|l| l.cloud_file())
+            .and_then(|p| p.extension().map(|e| e.to_string_lossy().to_lowercase()))
+            .unwrap_or_else(|| "ply".into());
         std::thread::spawn(move || {
             let d = rfd::FileDialog::new();
             let picked = match purpose {
@@ -629,7 +660,21 @@ impl TourlabelApp {
                     .set_title("Open point clouds")
                     .pick_files(),
                 DialogPurpose::ImportGroundTruth | DialogPurpose::ImportPrediction => d
-                    .add_filter("labels", &["label", "csv", "ply", "labels", "tourlabel"])
+                    .add_filter(
+                        "labels",
+                        &[
+                            "label",
+                            "csv",
+                            "txt",
+                            "ply",
+                            "labels",
+                            "tourlabel",
+                            "las",
+                            "laz",
+                            "pcd",
+                            "e57",
+                        ],
+                    )
                     .set_title("Import labels")
                     .pick_file()
                     .map(|f| vec![f]),
@@ -639,6 +684,9 @@ impl TourlabelApp {
                         DialogPurpose::ExportKitti => ("label", "SemanticKITTI labels"),
                         DialogPurpose::ExportCsv => ("csv", "CSV of point id, label"),
                         DialogPurpose::ExportTable => ("toml", "label table"),
+                        DialogPurpose::ExportIntoCloud => {
+                            (source_ext.as_str(), "the cloud file with these labels")
+                        }
                         _ => ("csv", "per-label counts"),
                     };
                     d.add_filter(what, &[ext])
@@ -683,24 +731,57 @@ impl TourlabelApp {
             return;
         }
         let table = self.table.clone();
+        if purpose == DialogPurpose::ExportIntoCloud {
+            let result = self.export_into_cloud(&path);
+            self.messages.push(result.unwrap_or_else(|e| e));
+            return;
+        }
+        // Labels of LAS/LAZ, PCD and E57 files are read with what their ids mean.
+        let from_cloud = matches!(
+            crate::io::cloud::CloudFormat::of(&path),
+            Some(
+                crate::io::cloud::CloudFormat::Las
+                    | crate::io::cloud::CloudFormat::Laz
+                    | crate::io::cloud::CloudFormat::Pcd
+                    | crate::io::cloud::CloudFormat::E57
+            )
+        );
+        let cloud_labels = if from_cloud {
+            match self.cloud_file_labels(&path) {
+                Ok(l) => Some(l),
+                Err(e) => {
+                    self.messages.push(e);
+                    return;
+                }
+            }
+        } else {
+            None
+        };
         let Some(layer) = self.selected_layer_mut() else {
             return;
         };
         let n = layer.cloud.len();
         let ids = layer.cloud.point_ids.clone();
+        let import = |path: &std::path::Path| match &cloud_labels {
+            Some(l) if l.len() == n => Ok(l.clone()),
+            Some(l) => Err(LabellingError::Import(format!(
+                "{}: {} labels for {n} points",
+                path.display(),
+                l.len()
+            ))),
+            None => import_labels(path, n, ids.as_deref()).map_err(LabellingError::from),
+        };
         let gt = layer.labels.layers.ground_truth().to_vec();
         let rows = table_rows(&table);
         let result: Result<String, LabellingError> = match purpose {
-            DialogPurpose::ImportGroundTruth => import_labels(&path, n, ids.as_deref())
-                .map_err(LabellingError::from)
+            DialogPurpose::ImportGroundTruth => import(&path)
                 .and_then(|labels| {
                     layer
                         .labels
                         .replace_ground_truth(&labels, "import ground truth", &table)
                 })
                 .map(|k| format!("imported {}: {k} labels changed", path.display())),
-            DialogPurpose::ImportPrediction => import_labels(&path, n, ids.as_deref())
-                .map_err(LabellingError::from)
+            DialogPurpose::ImportPrediction => import(&path)
                 .and_then(|labels| {
                     layer.prediction_counts = label_counts(Some(&labels), table.max_id());
                     layer.labels.set_prediction(labels, &table)
@@ -721,7 +802,9 @@ impl TourlabelApp {
             DialogPurpose::ExportCounts => write_label_counts(&path, &gt, &rows)
                 .map_err(Into::into)
                 .map(|_| format!("exported {}", path.display())),
-            DialogPurpose::Open | DialogPurpose::Table1Tour => Ok(String::new()),
+            DialogPurpose::Open | DialogPurpose::Table1Tour | DialogPurpose::ExportIntoCloud => {
+                Ok(String::new())
+            }
         };
         if purpose == DialogPurpose::ImportPrediction && result.is_ok() {
             layer.color_mode = ColorMode::Label;
@@ -859,6 +942,7 @@ impl TourlabelApp {
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.views(ui));
         self.recovery_window(&ctx);
+        self.label_question_window(&ctx);
         self.evaluation_window(&ctx);
         // pipeline panels: the tour pipeline window; its results open as layers
         for event in self.pipeline.show(&ctx) {

@@ -30,6 +30,9 @@ pub enum LabellingError {
         journal.display()
     )]
     RecoveryPending { journal: PathBuf, edits: usize },
+    /// Labels from another file that do not fit this layer.
+    #[error("{0}")]
+    Import(String),
 }
 
 /// Edits found in the journal of an earlier session that ended without saving.

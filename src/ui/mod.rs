@@ -4,6 +4,7 @@
 
 pub mod app;
 pub mod bridge;
+pub mod label_meaning;
 pub mod labelling;
 pub mod loader;
 pub mod paint;
@@ -15,7 +16,7 @@ pub mod viewports;
 
 use std::path::PathBuf;
 
-pub use app::{TourlabelApp, ViewerSettings};
+pub use app::{DialogPurpose, TourlabelApp, ViewerSettings};
 
 /// Open the viewer window on `paths` (PLY files, COLMAP model folders, tour folders; the demo
 /// room when empty). Blocks until the window closes.

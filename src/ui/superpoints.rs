@@ -143,6 +143,7 @@ impl LayerSegments {
                         match used {
                             cache::CacheUse::Reused => "from the cache beside the cloud",
                             cache::CacheUse::Computed => "computed",
+                            cache::CacheUse::ScanNet => "ScanNet's segments and instances",
                         }
                     ));
                     self.level = self.level.min(sp.levels().saturating_sub(1));

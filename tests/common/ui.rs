@@ -38,3 +38,36 @@ pub fn app_harness_on(
         ))
         .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app)
 }
+
+/// Step the harness until `done` holds (at most `limit`), then two more frames.
+pub fn step_until(
+    harness: &mut Harness<'static, TourlabelApp>,
+    what: &str,
+    limit: std::time::Duration,
+    done: impl Fn(&TourlabelApp) -> bool,
+) {
+    let start = std::time::Instant::now();
+    while !done(harness.state()) {
+        assert!(start.elapsed() < limit, "{what}: not done within {limit:?}");
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        harness.step();
+    }
+    harness.run_steps(2);
+}
+
+/// `app_harness_on` with given settings (remembered answers, recent files).
+pub fn app_harness_with(
+    settings: ViewerSettings,
+    sources: Vec<LoadSource>,
+    size: egui::Vec2,
+) -> Harness<'static, TourlabelApp> {
+    let render_state = render_state();
+    let ctx = egui::Context::default();
+    let app = TourlabelApp::new(render_state.clone(), settings, sources, &ctx);
+    Harness::builder()
+        .with_size(size)
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            render_state,
+        ))
+        .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app)
+}

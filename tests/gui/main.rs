@@ -7,5 +7,6 @@ mod common;
 mod render;
 mod render_limits;
 mod ui;
+mod ui_label_meaning;
 mod ui_pipeline;
 mod ui_segments;

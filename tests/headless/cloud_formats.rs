@@ -554,7 +554,21 @@ fn cli_info_convert_export_labels_and_eval_take_las_and_pcd() {
     checker(&[&"las-compare", &las, &out, &want]);
     let (ok, text) = tourlabel(&[&"export-labels", &las, &pcd, &"--labels", &labels_txt]);
     assert!(!ok && text.contains("own format"), "{text}");
-    // eval reads LAS on both sides
+    // eval reads LAS on both sides; a LAS classification may be ASPRS classes or final ids, so
+    // with classes past 1 it asks (an error naming the flag) instead of guessing
     let (ok, text) = tourlabel(&[&"eval", &out, &out]);
+    assert!(
+        !ok && text.contains("cannot tell") && text.contains("--gt-mapping asprs"),
+        "{text}"
+    );
+    let (ok, text) = tourlabel(&[
+        &"eval",
+        &out,
+        &out,
+        &"--gt-mapping",
+        &"final",
+        &"--pred-mapping",
+        &"final",
+    ]);
     assert!(ok && text.contains("100.0"), "{text}");
 }

@@ -174,6 +174,19 @@ pub fn load_or_compute(
     settings: &SuperpointSettings,
     progress: &crate::progress::Progress,
 ) -> Result<(Superpoints, CacheUse), super::SuperpointError> {
+    // ScanNet's own segments (segs.json beside a *_vh_clean_2.ply) are the superpoints there.
+    if let Some(files) = crate::io::scannet::scannet_files(cloud) {
+        if let Some(segs) = &files.segs {
+            let s = crate::io::scannet::read_scannet_segments(
+                segs,
+                files.aggregation.as_deref(),
+                positions.len(),
+            )?;
+            if let Some(sp) = Superpoints::from_scannet(&s) {
+                return Ok((sp, CacheUse::ScanNet));
+            }
+        }
+    }
     let key = cache_key(positions, colors, settings);
     match load(cloud, &key) {
         Ok(Some(sp)) if sp.len() == positions.len() => return Ok((sp, CacheUse::Reused)),
@@ -192,6 +205,8 @@ pub fn load_or_compute(
 pub enum CacheUse {
     Reused,
     Computed,
+    /// ScanNet's segs.json (and aggregation.json instances) beside the mesh.
+    ScanNet,
 }
 
 #[cfg(test)]

@@ -31,6 +31,8 @@ pub enum SuperpointError {
     TooManyPoints(usize),
     #[error("superpoint computation {0}")]
     Cancelled(#[from] Cancelled),
+    #[error(transparent)]
+    ScanNet(#[from] crate::io::scannet::ScanNetError),
 }
 
 /// How the graph is built and merged. Weights are dimensionless: the normal term is
@@ -154,6 +156,26 @@ impl Superpoints {
             }
         }
         Some(Superpoints { finest, maps })
+    }
+
+    /// ScanNet's own over-segmentation: level 0 its segments, level 1 (with an aggregation) its
+    /// annotated instances, each segment in no instance one of its own.
+    pub fn from_scannet(s: &crate::io::scannet::ScanNetSegments) -> Option<Self> {
+        let count = s.segments();
+        let mut maps = vec![(0..u32::try_from(count).ok()?).collect::<Vec<u32>>()];
+        if let Some(instances) = &s.instance_of_segment {
+            // ids in order of first appearance, so a level's ids are 0..count
+            let mut compact = std::collections::HashMap::new();
+            let map = instances
+                .iter()
+                .map(|&i| {
+                    let next = compact.len() as u32;
+                    *compact.entry(i).or_insert(next)
+                })
+                .collect();
+            maps.push(map);
+        }
+        Self::from_parts(s.segment_of_vertex.clone(), maps)
     }
 
     pub(crate) fn parts(&self) -> (&[u32], &[Vec<u32>]) {

@@ -66,6 +66,10 @@ impl TourlabelApp {
                         (DialogPurpose::ExportCsv, "CSV (point id, label)"),
                         (DialogPurpose::ExportTable, "label table (TOML)"),
                         (DialogPurpose::ExportCounts, "per-label counts (CSV)"),
+                        (
+                            DialogPurpose::ExportIntoCloud,
+                            "into the cloud file (LAS/LAZ, PCD, PLY)",
+                        ),
                     ];
                     for (purpose, text) in items {
                         if ui.add_enabled(has_layer, egui::Button::new(text)).clicked() {
