@@ -119,24 +119,15 @@ impl LoadJob {
         gpu: GpuTarget,
         repaint: impl Fn() + Send + 'static,
     ) -> LoadJob {
-        let progress = Progress::new();
-        let (tx, rx) = channel();
-        let (p, s) = (progress.clone(), source.clone());
-        std::thread::spawn(move || {
-            let result = read_source(&s, remembered, &p).and_then(|read| match read {
+        let s = source.clone();
+        Self::spawn(source, repaint, move |p| {
+            read_source(&s, remembered, p).and_then(|read| match read {
                 Decided::Read(read) => {
-                    finish(&s, *read, &gpu, &p).map(|l| LoadOutcome::Loaded(Box::new(l)))
+                    finish(&s, *read, &gpu, p).map(|l| LoadOutcome::Loaded(Box::new(l)))
                 }
                 Decided::Ask(q) => Ok(LoadOutcome::Ask(q)),
-            });
-            let _ = tx.send(result);
-            repaint();
-        });
-        LoadJob {
-            source,
-            progress,
-            rx,
-        }
+            })
+        })
     }
 
     /// Go on with a file whose labels were asked about: `choice` is the answer (`None`: open
@@ -147,18 +138,28 @@ impl LoadJob {
         gpu: GpuTarget,
         repaint: impl Fn() + Send + 'static,
     ) -> LoadJob {
-        let progress = Progress::new();
-        let (tx, rx) = channel();
         let source = question.source.clone();
-        let p = progress.clone();
-        std::thread::spawn(move || {
+        Self::spawn(source, repaint, move |p| {
             let LabelQuestion {
                 source, path, read, ..
             } = question;
-            let result = apply_choice(read, choice, &path)
-                .and_then(|read| finish(&source, read, &gpu, &p))
-                .map(|l| LoadOutcome::Loaded(Box::new(l)));
-            let _ = tx.send(result);
+            apply_choice(read, choice, &path)
+                .and_then(|read| finish(&source, read, &gpu, p))
+                .map(|l| LoadOutcome::Loaded(Box::new(l)))
+        })
+    }
+
+    /// Run `work` on a new thread with a fresh progress; its result comes back through `poll`.
+    fn spawn(
+        source: LoadSource,
+        repaint: impl Fn() + Send + 'static,
+        work: impl FnOnce(&Progress) -> Result<LoadOutcome, String> + Send + 'static,
+    ) -> LoadJob {
+        let progress = Progress::new();
+        let (tx, rx) = channel();
+        let p = progress.clone();
+        std::thread::spawn(move || {
+            let _ = tx.send(work(&p));
             repaint();
         });
         LoadJob {
