@@ -41,7 +41,10 @@ pub enum LabelMeaningError {
     },
     #[error("{path}: cannot read the class names: {reason}")]
     Names { path: PathBuf, reason: String },
-    #[error("{path}: --label-mapping names needs a classes.txt beside the file ({expected})")]
+    #[error(
+        "{path}: --label-mapping names needs a classes.txt beside the file ({expected}) or, in a \
+         LAS file, a Classification Lookup VLR"
+    )]
     NoNames { path: PathBuf, expected: PathBuf },
     #[error("{path}: {reason}")]
     CannotWrite { path: PathBuf, reason: String },
@@ -62,7 +65,7 @@ pub enum LabelMapping {
     ScanNet20,
     /// ASPRS LAS classes, mapped with the ASPRS table.
     Asprs,
-    /// The file's own class names, from a `classes.txt` beside it.
+    /// The file's own class names: a `classes.txt` beside it, or a LAS Classification Lookup VLR.
     Names,
 }
 
@@ -82,7 +85,7 @@ impl LabelMapping {
             LabelMapping::Nyu40 => "NYU40 class ids (ScanNet, 0-40)",
             LabelMapping::ScanNet20 => "ScanNet20 benchmark classes (0-19)",
             LabelMapping::Asprs => "ASPRS LAS classes",
-            LabelMapping::Names => "the class names in classes.txt",
+            LabelMapping::Names => "the file's own class names (classes.txt, LAS lookup)",
         }
     }
 }
@@ -96,6 +99,22 @@ pub struct NameTable {
     pub classes: BTreeMap<u32, (String, LabelId)>,
     /// Names that mean no label of the table (read as unlabeled).
     pub unmapped: Vec<String>,
+}
+
+/// Whether a file names its own classes: a classes.txt beside it (see [`names_path`]) or, for
+/// LAS/LAZ, a Classification Lookup VLR.
+pub fn has_names(cloud: &Path) -> bool {
+    names_path(cloud).is_some() || las_names(cloud).is_some()
+}
+
+/// The class names of a LAS/LAZ file's Classification Lookup VLR.
+fn las_names(cloud: &Path) -> Option<BTreeMap<u32, String>> {
+    match CloudFormat::of(cloud) {
+        Some(CloudFormat::Las | CloudFormat::Laz) => {
+            crate::io::las::read_las_class_names(cloud).ok().flatten()
+        }
+        _ => None,
+    }
 }
 
 /// Where a cloud's class names are looked for: `<file stem>.classes.txt`, then `classes.txt` in
@@ -162,6 +181,24 @@ impl NameTable {
             reason: e.to_string(),
         })?;
         Self::parse(&text, path, table)
+    }
+
+    /// A table from `(id, name)` pairs (a LAS Classification Lookup VLR), named after `path`.
+    pub fn from_names(path: &Path, names: &BTreeMap<u32, String>, table: &LabelTable) -> Self {
+        let mut classes = BTreeMap::new();
+        let mut unmapped = Vec::new();
+        for (&id, name) in names {
+            let label = label_of_name(name, table);
+            if label.is_none() {
+                unmapped.push(name.clone());
+            }
+            classes.insert(id, (name.clone(), label.unwrap_or(UNLABELED)));
+        }
+        Self {
+            path: path.to_path_buf(),
+            classes,
+            unmapped,
+        }
     }
 
     pub fn parse(text: &str, path: &Path, table: &LabelTable) -> Result<Self, LabelMeaningError> {
@@ -265,11 +302,16 @@ impl LabelMapper {
     pub fn for_file(&self, file: &Path) -> Result<Self, LabelMeaningError> {
         let mut m = self.clone();
         if m.mapping == LabelMapping::Names {
-            let path = names_path(file).ok_or_else(|| LabelMeaningError::NoNames {
-                path: file.to_path_buf(),
-                expected: file.with_extension("classes.txt"),
-            })?;
-            m.names = Some(NameTable::load(&path, &m.labels)?);
+            m.names = Some(match (names_path(file), las_names(file)) {
+                (Some(path), _) => NameTable::load(&path, &m.labels)?,
+                (None, Some(names)) => NameTable::from_names(file, &names, &m.labels),
+                (None, None) => {
+                    return Err(LabelMeaningError::NoNames {
+                        path: file.to_path_buf(),
+                        expected: file.with_extension("classes.txt"),
+                    })
+                }
+            });
         }
         Ok(m)
     }
@@ -418,7 +460,7 @@ fn ply_header(path: &Path) -> String {
 
 /// Tell what `file`'s label ids mean, or why the user must be asked.
 pub fn guess_meaning(file: &Path, ids: &[u32], table: &LabelTable) -> MeaningGuess {
-    if names_path(file).is_some() {
+    if has_names(file) {
         return MeaningGuess::Sure(LabelMapping::Names);
     }
     let format = CloudFormat::of(file);

@@ -242,6 +242,31 @@ pub fn read_las_path(path: &Path, progress: &Progress) -> Result<LasCloud, LasEr
     })
 }
 
+/// The class names of a LAS/LAZ file's Classification Lookup VLR (user `LASF_Spec`, record 0:
+/// 16-byte entries of a class number and a 15-byte NUL-padded description), if it has one.
+pub fn read_las_class_names(
+    path: &Path,
+) -> Result<Option<std::collections::BTreeMap<u32, String>>, LasError> {
+    let reader = open(path)?;
+    let Some(vlr) = reader
+        .header()
+        .all_vlrs()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 0)
+    else {
+        return Ok(None);
+    };
+    let names = vlr
+        .data
+        .chunks_exact(16)
+        .filter_map(|e| {
+            let text = String::from_utf8_lossy(&e[1..]);
+            let name = text.trim_end_matches('\0').trim();
+            (!name.is_empty()).then(|| (u32::from(e[0]), name.to_string()))
+        })
+        .collect::<std::collections::BTreeMap<_, _>>();
+    Ok((!names.is_empty()).then_some(names))
+}
+
 /// The header of a LAS/LAZ file, without reading its points.
 pub fn read_las_summary(path: &Path) -> Result<LasSummary, LasError> {
     Ok(summary(&open(path)?))

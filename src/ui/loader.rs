@@ -9,7 +9,7 @@ use egui_wgpu::wgpu;
 
 use crate::io::cloud::{read_cloud_path, LabelMapper, LabelMapping};
 use crate::io::label_files::{read_sidecar, sidecar_path};
-use crate::io::label_meaning::{guess_meaning, names_path, MeaningGuess};
+use crate::io::label_meaning::{guess_meaning, has_names, MeaningGuess};
 use crate::labels::{LabelId, LabelTable};
 use crate::progress::Progress;
 use crate::render::draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
@@ -358,7 +358,7 @@ fn read_path(
                     reason,
                     max_id: distinct.last().copied().unwrap_or(0),
                     distinct_ids: distinct.len(),
-                    has_names: names_path(path).is_some(),
+                    has_names: has_names(path),
                     read,
                 })));
             }

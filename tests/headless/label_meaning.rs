@@ -133,3 +133,64 @@ fn convert_keeps_ids_as_they_are_unless_asked_and_checks_what_it_is_told() {
     let want: Vec<u32> = [0, 4, 35, 1].iter().map(|&i| t.nyu40_to_final(i)).collect();
     assert_eq!(back.labels.as_deref(), Some(&want[..]));
 }
+
+/// A LAS 1.4 file (format 6) with a Classification Lookup VLR naming its classes, written with
+/// the `las` crate.
+fn las_with_lookup(path: &Path, classes: &[u8], names: &[(u8, &str)]) {
+    let mut data = Vec::new();
+    for (id, name) in names {
+        let mut entry = [0u8; 16];
+        entry[0] = *id;
+        entry[1..1 + name.len()].copy_from_slice(name.as_bytes());
+        data.extend_from_slice(&entry);
+    }
+    let mut b = las::Builder::from((1, 4));
+    b.point_format = las::point::Format::new(6).unwrap();
+    b.vlrs.push(las::Vlr {
+        user_id: "LASF_Spec".into(),
+        record_id: 0,
+        description: "Classification".into(),
+        data,
+    });
+    let mut w = las::Writer::from_path(path, b.into_header().unwrap()).unwrap();
+    for (i, &c) in classes.iter().enumerate() {
+        w.write_point(las::Point {
+            x: i as f64,
+            y: 0.0,
+            z: 0.0,
+            classification: las::point::Classification::new(c).unwrap(),
+            gps_time: Some(0.0),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
+}
+
+#[test]
+fn a_las_classification_lookup_names_its_classes() {
+    let dir = tempfile::tempdir().unwrap();
+    let las = dir.path().join("named.las");
+    las_with_lookup(
+        &las,
+        &[0, 2, 64, 65, 65],
+        &[
+            (0, "Not classified"),
+            (2, "Ground"),
+            (64, "Sofa"),
+            (65, "Bed"),
+        ],
+    );
+    let t = LabelTable::builtin();
+    let id = |n: &str| t.label_by_name(n).unwrap().id;
+    let other = tempfile::tempdir().unwrap();
+    let gt = other.path().join("gt.labels.txt");
+    let want = [0, 12, id("chair"), id("bed"), id("bed")];
+    let text: String = want.iter().map(|l| format!("{l}\n")).collect();
+    std::fs::write(&gt, text).unwrap();
+    // auto: the lookup names the ids (no question), mapped by name
+    let (ok, text) = tourlabel(&[&"eval", &las, &gt, &"--format", &"json"]);
+    assert!(ok, "{text}");
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(json["accuracy"].as_f64(), Some(1.0), "{text}");
+}
