@@ -137,7 +137,7 @@ fn convert_cloud(args: &ConvertArgs, out: &Path) -> anyhow::Result<usize> {
         // Ids copied as they are: checked against the input's meaning when one was given.
         Some(ids) if args.out_mapping.is_none() => {
             if args.in_mapping != MappingArg::Auto {
-                let m = args.in_mapping.for_output();
+                let m = args.in_mapping.named_or_final();
                 LabelMapper::new(m, table, asprs)?
                     .for_file(&args.input)?
                     .to_final(ids, &args.input)?;
@@ -151,7 +151,10 @@ fn convert_cloud(args: &ConvertArgs, out: &Path) -> anyhow::Result<usize> {
             let finals = LabelMapper::new(m, table.clone(), asprs)?
                 .for_file(&args.input)?
                 .to_final(ids, &args.input)?;
-            let out_mapping = args.out_mapping.unwrap_or(MappingArg::Final).for_output();
+            let out_mapping = args
+                .out_mapping
+                .unwrap_or(MappingArg::Final)
+                .named_or_final();
             Some(LabelMapper::new(out_mapping, table, asprs)?.from_final(&finals, out)?)
         }
         None => None,

@@ -47,7 +47,8 @@ pub enum MappingArg {
     ScanNet20,
     /// Labels are ASPRS classes (a LAS/LAZ classification); map them with the ASPRS table.
     Asprs,
-    /// The class names of a classes.txt (or FILE_STEM.classes.txt) beside the file.
+    /// The file's own class names: a classes.txt (or FILE_STEM.classes.txt) beside it, or a
+    /// LAS Classification Lookup VLR.
     Names,
 }
 
@@ -82,12 +83,12 @@ impl MappingArg {
                     Self::name_of(suggested)
                 ),
             },
-            other => other.for_output(),
+            other => other.named_or_final(),
         })
     }
 
-    /// The mapping of ids to write (`auto` writes final ids).
-    pub fn for_output(self) -> LabelMapping {
+    /// The mapping named (`auto`: final ids), for ids to write or a mapping given outright.
+    pub fn named_or_final(self) -> LabelMapping {
         match self {
             MappingArg::Auto | MappingArg::Final => LabelMapping::Final,
             MappingArg::Nyu40 => LabelMapping::Nyu40,

@@ -47,7 +47,7 @@ pub fn run(args: &ExportLabelsArgs) -> anyhow::Result<()> {
         bail!("{}: holds no labels", source.display());
     };
     let mapper = LabelMapper::new(
-        args.label_mapping.for_output(),
+        args.label_mapping.named_or_final(),
         LabelTable::builtin(),
         args.asprs_table.as_deref(),
     )?;

@@ -40,7 +40,7 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
         mapping: args
             .label_mapping
             .filter(|m| *m != MappingArg::Auto)
-            .map(MappingArg::for_output),
+            .map(MappingArg::named_or_final),
         asprs_table: args.asprs_table.clone(),
     });
     crate::ui::run_app(args.paths.clone())
