@@ -736,16 +736,8 @@ impl TourlabelApp {
             self.messages.push(result.unwrap_or_else(|e| e));
             return;
         }
-        // Labels of LAS/LAZ, PCD and E57 files are read with what their ids mean.
-        let from_cloud = matches!(
-            crate::io::cloud::CloudFormat::of(&path),
-            Some(
-                crate::io::cloud::CloudFormat::Las
-                    | crate::io::cloud::CloudFormat::Laz
-                    | crate::io::cloud::CloudFormat::Pcd
-                    | crate::io::cloud::CloudFormat::E57
-            )
-        );
+        // Labels of cloud files (PLY, LAS/LAZ, PCD, E57) are read with what their ids mean.
+        let from_cloud = crate::io::cloud::CloudFormat::of(&path).is_some();
         let cloud_labels = if from_cloud {
             match self.cloud_file_labels(&path) {
                 Ok(l) => Some(l),
