@@ -39,7 +39,7 @@ pub fn app_harness_on(
         .build_ui_state(|ui, app: &mut TourlabelApp| app.show(ui), app)
 }
 
-/// Step the harness until `done` holds (at most `limit`), then two more frames.
+/// Step the harness until `done` holds (at most `limit`), then three more frames.
 pub fn step_until(
     harness: &mut Harness<'static, TourlabelApp>,
     what: &str,
@@ -52,7 +52,7 @@ pub fn step_until(
         std::thread::sleep(std::time::Duration::from_millis(30));
         harness.step();
     }
-    harness.run_steps(2);
+    harness.run_steps(3);
 }
 
 /// `app_harness_on` with given settings (remembered answers, recent files).

@@ -7,9 +7,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common;
+use crate::common::ui::step_until;
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -26,21 +27,6 @@ fn harness(sources: Vec<LoadSource>) -> Harness<'static, TourlabelApp> {
 }
 
 /// Step the UI until `done` holds (fails after `limit`).
-fn step_until(
-    h: &mut Harness<'static, TourlabelApp>,
-    what: &str,
-    limit: Duration,
-    done: impl Fn(&TourlabelApp) -> bool,
-) {
-    let start = Instant::now();
-    while !done(h.state()) {
-        assert!(start.elapsed() < limit, "{what}: not done within {limit:?}");
-        std::thread::sleep(Duration::from_millis(30));
-        h.step();
-    }
-    h.run_steps(3);
-}
-
 fn no_errors(h: &Harness<'static, TourlabelApp>) {
     assert!(
         h.state()

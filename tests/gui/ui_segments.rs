@@ -6,7 +6,7 @@
 
 use crate::common;
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -18,16 +18,7 @@ fn step_until(
     what: &str,
     done: impl Fn(&TourlabelApp) -> bool,
 ) {
-    let start = Instant::now();
-    while !done(harness.state()) {
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "{what} within 120 s"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-        harness.step();
-    }
-    harness.run_steps(2);
+    common::ui::step_until(harness, what, Duration::from_secs(120), done);
 }
 
 fn demo() -> Harness<'static, TourlabelApp> {
