@@ -231,8 +231,7 @@ impl NameTable {
                 "some lines are `ID NAME` and others only `NAME`; use one form".into(),
             ));
         }
-        let mut classes = BTreeMap::new();
-        let mut unmapped = Vec::new();
+        let mut names = BTreeMap::new();
         for (i, (line, l)) in rows.iter().enumerate() {
             let (id, name) = if with_ids > 0 {
                 numbered(l).unwrap_or((0, l))
@@ -243,22 +242,11 @@ impl NameTable {
             if name.is_empty() {
                 return Err(bad(*line, format!("class {id} has no name")));
             }
-            let label = label_of_name(name, table);
-            if label.is_none() {
-                unmapped.push(name.to_string());
-            }
-            if classes
-                .insert(id, (name.to_string(), label.unwrap_or(UNLABELED)))
-                .is_some()
-            {
+            if names.insert(id, name.to_string()).is_some() {
                 return Err(bad(*line, format!("class id {id} appears twice")));
             }
         }
-        Ok(Self {
-            path: path.to_path_buf(),
-            classes,
-            unmapped,
-        })
+        Ok(Self::from_names(path, &names, table))
     }
 }
 
@@ -378,9 +366,12 @@ impl LabelMapper {
                 None => Ok(AsprsTable::builtin(&self.labels)?.to_final(ids, file)?),
             },
             LabelMapping::Names => {
-                let mapper = match &self.names {
-                    Some(_) => self.clone(),
-                    None => self.for_file(file)?,
+                let loaded;
+                let mapper = if self.names.is_some() {
+                    self
+                } else {
+                    loaded = self.for_file(file)?;
+                    &loaded
                 };
                 let names = mapper
                     .names

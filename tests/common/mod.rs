@@ -37,6 +37,20 @@ pub fn python() -> PathBuf {
     p
 }
 
+/// Run the tourlabel binary; (success, stdout + stderr).
+pub fn run_tourlabel(args: &[&dyn AsRef<std::ffi::OsStr>]) -> (bool, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .args(args.iter().map(|a| a.as_ref()))
+        .output()
+        .expect("tourlabel runs");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out.status.success(), text)
+}
+
 /// A scratch folder under target/ that survives the test (for fixtures shared between tests).
 pub fn fixture_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);

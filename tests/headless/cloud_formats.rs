@@ -497,20 +497,7 @@ fn cancelled_reads_stop_with_an_error() {
     assert!(e.contains("cancelled"), "{e}");
 }
 
-fn tourlabel(args: &[&dyn AsRef<std::ffi::OsStr>]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
-        .args(args.iter().map(|a| a.as_ref()))
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        format!(
-            "{}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        ),
-    )
-}
+use common::run_tourlabel as tourlabel;
 
 #[test]
 fn cli_info_convert_export_labels_and_eval_take_las_and_pcd() {

@@ -7,24 +7,12 @@
 use crate::common;
 
 use std::path::Path;
-use std::process::Command;
 
 use tourlabel::io::ply::write_ply_path;
 use tourlabel::labels::LabelTable;
 use tourlabel::scene::PointCloud;
 
-fn tourlabel(args: &[&dyn AsRef<std::ffi::OsStr>]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
-        .args(args.iter().map(|a| a.as_ref()))
-        .output()
-        .expect("tourlabel runs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (out.status.success(), text)
-}
+use common::run_tourlabel as tourlabel;
 
 fn cloud_with(path: &Path, labels: &[u32]) {
     let mut cloud = PointCloud::with_capacity(labels.len());

@@ -10,7 +10,6 @@ use crate::common;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
-use std::process::Command;
 
 use common::ply::{build, ElementSpec, Val};
 use tourlabel::annotate::superpoints::cache::{load_or_compute, CacheUse};
@@ -157,18 +156,7 @@ fn fixture() -> Fixture {
     }
 }
 
-fn tourlabel(args: &[&dyn AsRef<std::ffi::OsStr>]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
-        .args(args.iter().map(|a| a.as_ref()))
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (out.status.success(), text)
-}
+use common::run_tourlabel as tourlabel;
 
 #[test]
 fn a_scannet_scene_opens_with_its_labels_segments_and_instances() {
