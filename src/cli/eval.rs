@@ -210,7 +210,7 @@ fn label_table(args: &EvalArgs, tour: Option<&Path>) -> Result<LabelTable> {
     Ok(LabelTable::builtin())
 }
 
-fn map_labels(
+pub(super) fn map_labels(
     cloud: &mut PointCloud,
     mapping: MappingArg,
     table: &LabelTable,

@@ -5,6 +5,7 @@ pub mod convert;
 pub mod eval;
 pub mod export_labels;
 pub mod frames;
+pub mod ground_truth;
 pub mod info;
 pub mod keywords;
 pub mod label_time;
@@ -55,6 +56,9 @@ pub enum Command {
     New(new::NewArgs),
     /// A COLMAP model (and an oracle narration) from posed RGB-D frames and a ground-truth cloud.
     Posed(posed::PosedArgs),
+    /// Ground truth on the tour's own points: align its COLMAP cameras to true poses (Sim(3)),
+    /// then each point takes its nearest ground-truth point's label (labels/ground_truth.ply).
+    GroundTruth(ground_truth::GroundTruthArgs),
     /// Extract the tour's frames (ffmpeg) with their timestamps.
     Frames(frames::FramesArgs),
     /// Read the tour's subtitles: a sidecar .srt/.vtt, an embedded stream, or a transcript.
@@ -92,6 +96,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::LabelTime(a) => label_time::run(a),
         Command::New(a) => new::run(a),
         Command::Posed(a) => posed::run(a),
+        Command::GroundTruth(a) => ground_truth::run(a),
         Command::Frames(a) => frames::run(a),
         Command::Subtitles(a) => subtitles::run(a),
         #[cfg(feature = "speech")]

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 
 use crate::methods::steps::{reconstruct_step, tour_colmap_settings, ReconstructInput};
-use crate::reconstruct::{ColmapSettings, MatcherChoice};
+use crate::reconstruct::{BackendChoice, ColmapSettings, MapperChoice, MatcherChoice};
 use crate::tour::{StepOutcome, Tour};
 
 /// COLMAP options shared by `reconstruct` and `run` (each overrides tour.toml's `[colmap]`).
@@ -30,6 +30,37 @@ pub struct ColmapArgs {
     /// COLMAP camera model (default SIMPLE_RADIAL).
     #[arg(long)]
     pub camera_model: Option<String>,
+    /// Sequential matching also pairs frames 2, 4, 8, ... apart (COLMAP's quadratic overlap).
+    #[arg(long)]
+    pub quadratic_overlap: bool,
+    /// auto (pycolmap when `tourlabel setup pycolmap` has run, else the colmap binary),
+    /// binary or pycolmap.
+    #[arg(long, value_parser = parse_backend)]
+    pub backend: Option<BackendChoice>,
+    /// incremental (COLMAP's mapper) or global (GLOMAP's method: pycolmap, COLMAP 3.14+'s
+    /// global_mapper, or glomap on PATH).
+    #[arg(long, value_parser = parse_mapper)]
+    pub mapper: Option<MapperChoice>,
+    /// The Python whose pycolmap the pycolmap backend uses (default: the setup venv's).
+    #[arg(long)]
+    pub pycolmap_python: Option<PathBuf>,
+}
+
+fn parse_backend(text: &str) -> Result<BackendChoice, String> {
+    match text {
+        "auto" => Ok(BackendChoice::Auto),
+        "binary" => Ok(BackendChoice::Binary),
+        "pycolmap" => Ok(BackendChoice::Pycolmap),
+        other => Err(format!("{other:?}: expected auto, binary or pycolmap")),
+    }
+}
+
+fn parse_mapper(text: &str) -> Result<MapperChoice, String> {
+    match text {
+        "incremental" => Ok(MapperChoice::Incremental),
+        "global" => Ok(MapperChoice::Global),
+        other => Err(format!("{other:?}: expected incremental or global")),
+    }
 }
 
 fn parse_matcher(text: &str) -> Result<MatcherChoice, String> {
@@ -64,6 +95,18 @@ impl ColmapArgs {
         if let Some(c) = &self.camera_model {
             base.camera_model = c.clone();
         }
+        if self.quadratic_overlap {
+            base.quadratic_overlap = true;
+        }
+        if let Some(b) = self.backend {
+            base.backend = b;
+        }
+        if let Some(m) = self.mapper {
+            base.mapper = m;
+        }
+        if let Some(p) = &self.pycolmap_python {
+            base.pycolmap_python = Some(p.clone());
+        }
         base
     }
 }
@@ -90,12 +133,14 @@ pub fn run(args: &ReconstructArgs) -> Result<()> {
         StepOutcome::Skipped => "up to date (inputs unchanged):",
     };
     println!(
-        "{verb} {}/{} images, {} points ({} model(s), {:?} matching) -> {}",
+        "{verb} {}/{} images, {} points ({} model(s), {:?} matching, {:?} mapper, {}) -> {}",
         done.registered_images,
         done.input_images,
         done.points,
         done.models,
         done.matcher,
+        done.mapper,
+        done.backend,
         done.model_dir.display()
     );
     for t in &done.timings {

@@ -5,6 +5,7 @@
 pub mod align;
 pub mod color;
 pub mod confusion;
+pub mod ground_truth;
 pub mod iou;
 pub mod paper;
 pub mod plot;

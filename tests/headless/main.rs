@@ -23,6 +23,7 @@ mod methods;
 mod ply_io;
 mod posed;
 mod reconstruct;
+mod reconstruct_backends;
 mod scannet_files;
 mod scannet_real;
 mod segment;

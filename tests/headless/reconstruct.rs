@@ -11,7 +11,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use tourlabel::progress::Progress;
-use tourlabel::reconstruct::{reconstruct, ColmapSettings, MatcherChoice, ReconstructError};
+use tourlabel::reconstruct::{
+    reconstruct, BackendChoice, ColmapSettings, MatcherChoice, ReconstructError,
+};
 
 fn three_images(dir: &Path) {
     std::fs::create_dir_all(dir).unwrap();
@@ -28,7 +30,7 @@ fn fake_colmap(dir: &Path, body: &str) -> PathBuf {
     use std::os::unix::fs::PermissionsExt;
     let path = dir.join("colmap");
     let script = format!(
-        "#!/bin/bash\nsub=$1; shift\nout=\"\"\nwhile [ $# -gt 0 ]; do if [ \"$1\" = --output_path ]; then out=$2; fi; shift; done\n{body}\n"
+        "#!/bin/bash\nsub=$1; shift\nif [ \"$sub\" = help ] || [ \"$1\" = -h ]; then echo 'COLMAP 3.8 -- fake'; exit 0; fi\nout=\"\"\nwhile [ $# -gt 0 ]; do if [ \"$1\" = --output_path ]; then out=$2; fi; shift; done\n{body}\n"
     );
     std::fs::write(&path, script).unwrap();
     std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
@@ -38,6 +40,8 @@ fn fake_colmap(dir: &Path, body: &str) -> PathBuf {
 fn settings_for(colmap: PathBuf) -> ColmapSettings {
     ColmapSettings {
         colmap,
+        // not Auto: a pycolmap venv on this machine must not replace the fake
+        backend: BackendChoice::Binary,
         ..ColmapSettings::default()
     }
 }
@@ -345,6 +349,97 @@ fn largest_model_is_chosen_and_the_output_appears_whole() {
     assert!(hidden.is_empty(), "{hidden:?}");
 }
 
+/// A sequential run whose largest model holds too few images (a walk split in two) is matched
+/// exhaustively and mapped again; the better result is kept and both attempts are reported.
+#[test]
+fn a_split_walk_is_matched_exhaustively_and_mapped_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let templates = tmp.path().join("templates");
+    tiny_model(&templates.join("split/0"), 2, 50);
+    tiny_model(&templates.join("split/1"), 1, 40);
+    tiny_model(&templates.join("whole/0"), 3, 70);
+    let marker = tmp.path().join("exhaustive-ran");
+    let body = format!(
+        "echo \"$sub\" >> {calls}\n\
+         if [ \"$sub\" = exhaustive_matcher ]; then touch {marker}; fi\n\
+         if [ \"$sub\" = mapper ]; then if [ -e {marker} ]; then cp -r {t}/whole/* \"$out/\"; else cp -r {t}/split/* \"$out/\"; fi; fi\n\
+         exit 0",
+        calls = tmp.path().join("calls").display(),
+        marker = marker.display(),
+        t = templates.display()
+    );
+    let colmap = fake_colmap(tmp.path(), &body);
+    let out = tmp.path().join("out");
+    let settings = ColmapSettings {
+        matcher: MatcherChoice::Sequential,
+        ..settings_for(colmap.clone())
+    };
+    let result = reconstruct(
+        &tmp.path().join("images"),
+        &out,
+        &settings,
+        &Progress::new(),
+    )
+    .unwrap();
+    let calls = std::fs::read_to_string(tmp.path().join("calls")).unwrap();
+    assert_eq!(
+        calls,
+        "feature_extractor\nsequential_matcher\nmapper\nexhaustive_matcher\nmapper\n"
+    );
+    assert_eq!(
+        (result.registered_images, result.points, result.models),
+        (3, 70, 1)
+    );
+    let attempts: Vec<_> = result
+        .attempts
+        .iter()
+        .map(|a| (a.matcher, a.registered_images, a.models))
+        .collect();
+    assert_eq!(
+        attempts,
+        [
+            (MatcherChoice::Sequential, 2, 2),
+            (MatcherChoice::Exhaustive, 3, 1)
+        ]
+    );
+    let stages: Vec<&str> = result.timings.iter().map(|t| t.stage.as_str()).collect();
+    assert_eq!(
+        stages,
+        [
+            "feature extraction",
+            "matching",
+            "mapping",
+            "matching (exhaustive retry)",
+            "mapping (retry)"
+        ]
+    );
+    assert!(!out.join("sparse-retry").exists() && out.join("sparse/0").is_dir());
+    assert!(
+        !out.join("sparse/1").exists(),
+        "the split models were replaced"
+    );
+
+    // Retries off: the split result stands.
+    let tmp2 = tempfile::tempdir().unwrap();
+    three_images(&tmp2.path().join("images"));
+    std::fs::remove_file(tmp.path().join("calls")).unwrap();
+    std::fs::remove_file(&marker).unwrap();
+    let settings = ColmapSettings {
+        retry_below_share: 0.0,
+        ..settings
+    };
+    let result = reconstruct(
+        &tmp2.path().join("images"),
+        &tmp2.path().join("out"),
+        &settings,
+        &Progress::new(),
+    )
+    .unwrap();
+    assert_eq!((result.registered_images, result.models), (2, 2));
+    assert_eq!(result.attempts.len(), 1);
+}
+
 /// Real COLMAP 3.8: 8 of the kitchen photos (every third) at 800 px do not give the mapper an
 /// initial pair. The error must say so and what to try.
 #[test]
@@ -368,6 +463,7 @@ fn real_colmap_gives_up_on_eight_kitchen_frames_with_advice() {
     let settings = ColmapSettings {
         max_image_size: 800,
         matcher: MatcherChoice::Exhaustive,
+        backend: BackendChoice::Binary,
         ..ColmapSettings::default()
     };
     let start = Instant::now();
@@ -408,6 +504,7 @@ fn real_colmap_reconstructs_the_fox_frames() {
     let out = tmp.path().join("original");
     let settings = ColmapSettings {
         max_image_size: 800,
+        backend: BackendChoice::Binary,
         ..ColmapSettings::default()
     };
     let progress = Progress::new();

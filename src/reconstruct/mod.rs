@@ -1,20 +1,25 @@
-//! Running the real `colmap` binary (feature extraction, matching, mapping) on a folder of
-//! frames: checks before it starts, its log streamed into a [`Progress`], cancel that kills the
-//! whole process group, and errors a user can act on. Not reading models (that is `io::colmap`).
+//! Running COLMAP (feature extraction, matching, mapping) on a folder of frames, through the
+//! `colmap` binary or pycolmap: checks before it starts, its log streamed into a [`Progress`],
+//! cancel that kills the whole process group, and errors a user can act on. Not reading models
+//! (that is `io::colmap`).
 //!
 //! All work happens in a hidden temporary folder beside the output; only a complete run is
 //! renamed to the output folder, which then holds `database.db`, `colmap.log`, `sparse/N/` and
 //! `reconstruct.json` (the chosen model and counts). A cancelled or failed run leaves no output
 //! folder (a failed run leaves its log as `<output>.failed.log`).
 
-use std::io::{BufRead, BufReader, Read};
+pub mod binary;
+mod process;
+pub mod pycolmap;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use crate::progress::Progress;
 use crate::scene::CameraModel;
+pub use binary::ColmapBinary;
+use process::{describe_status, parse_bracket_count, parse_registering, StageRunner};
+pub use pycolmap::Pycolmap;
 
 /// How many log lines an error quotes.
 pub const LOG_TAIL_LINES: usize = 20;
@@ -29,6 +34,30 @@ pub enum MatcherChoice {
     Sequential,
     /// Every pair (small sets; quadratic).
     Exhaustive,
+}
+
+/// Which COLMAP runs the stages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendChoice {
+    /// pycolmap when `tourlabel setup pycolmap` has made its venv (it matched the real walk
+    /// about 3x faster per pair on these CPUs), else the `colmap` binary.
+    Auto,
+    /// The `colmap` program (any version; its options are read from its help).
+    Binary,
+    /// pycolmap in the venv of `tourlabel setup pycolmap` (or `pycolmap_python`).
+    Pycolmap,
+}
+
+/// Which mapper turns the matches into a model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MapperChoice {
+    /// COLMAP's incremental mapper (image by image).
+    Incremental,
+    /// Global SfM (GLOMAP's method): pycolmap's `global_mapping`, COLMAP's `global_mapper`
+    /// (3.14+) or `glomap mapper` on PATH.
+    Global,
 }
 
 /// Settings of a COLMAP run.
@@ -47,6 +76,18 @@ pub struct ColmapSettings {
     pub sequential_overlap: u32,
     /// `Auto` matches exhaustively when there are fewer images than this.
     pub exhaustive_below: usize,
+    /// `--SequentialMatching.quadratic_overlap`: also match neighbours 2, 4, 8, ... frames away.
+    pub quadratic_overlap: bool,
+    pub backend: BackendChoice,
+    pub mapper: MapperChoice,
+    /// The Python whose pycolmap the pycolmap backend uses (default: the venv of
+    /// `tourlabel setup pycolmap`).
+    pub pycolmap_python: Option<PathBuf>,
+    /// A sequential run whose largest model holds less than this share of the images is matched
+    /// exhaustively (only the pairs not matched yet) and mapped again (0 = never).
+    pub retry_below_share: f64,
+    /// ... when there are fewer images than this (exhaustive matching is quadratic).
+    pub retry_max_images: usize,
 }
 
 impl Default for ColmapSettings {
@@ -59,11 +100,25 @@ impl Default for ColmapSettings {
             matcher: MatcherChoice::Auto,
             sequential_overlap: 10,
             exhaustive_below: 30,
+            quadratic_overlap: false,
+            backend: BackendChoice::Auto,
+            mapper: MapperChoice::Incremental,
+            pycolmap_python: None,
+            retry_below_share: 0.9,
+            retry_max_images: 400,
         }
     }
 }
 
 impl ColmapSettings {
+    /// Whether a first mapping that registered `registered` of `n` images after `matcher` is
+    /// retried with exhaustive matching.
+    pub fn should_retry(&self, n: usize, matcher: MatcherChoice, registered: u64) -> bool {
+        matcher == MatcherChoice::Sequential
+            && n < self.retry_max_images
+            && (registered as f64) < self.retry_below_share * n as f64
+    }
+
     /// The matcher actually used for `n_images`.
     pub fn effective_matcher(&self, n_images: usize) -> MatcherChoice {
         match self.matcher {
@@ -115,6 +170,17 @@ pub enum ReconstructError {
         reason: String,
         log_tail: String,
     },
+    #[error(
+        "{colmap} has no global mapper (COLMAP 3.14+ has `global_mapper`; GLOMAP's `glomap` on \
+         PATH works too): use the pycolmap backend (`tourlabel setup pycolmap`, then \
+         `--backend pycolmap`) or `--mapper incremental`"
+    )]
+    NoGlobalMapper { colmap: String },
+    #[error(
+        "pycolmap is not set up ({reason}): run `tourlabel setup pycolmap` (a venv in the user \
+         cache, needs python3-venv and PyPI once), or use `--backend binary`"
+    )]
+    PycolmapMissing { reason: String },
     #[error("COLMAP wrote a model in {path} that cannot be read: {reason}")]
     BadModel { path: PathBuf, reason: String },
     #[error("{path}: {source}")]
@@ -153,8 +219,110 @@ pub struct ReconstructOutput {
     /// Number of models COLMAP wrote (more than one when it split the scene).
     pub models: usize,
     pub matcher: MatcherChoice,
+    /// Each mapping: the first, and the exhaustive retry when the first left the walk split.
+    #[serde(default)]
+    pub attempts: Vec<MappingAttempt>,
+    /// What ran: "colmap 3.8 (/usr/bin/colmap)" or "pycolmap 4.2.1 (...)".
+    #[serde(default)]
+    pub backend: String,
+    #[serde(default = "incremental")]
+    pub mapper: MapperChoice,
     pub timings: Vec<StageTiming>,
     pub settings: ColmapSettings,
+}
+
+/// One mapping of a run: after which matching, and what its largest model held.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MappingAttempt {
+    pub matcher: MatcherChoice,
+    /// Images in the largest model (0: no model).
+    pub registered_images: u64,
+    pub models: usize,
+}
+
+/// What one mapper run left.
+struct MapResult {
+    models: Vec<PathBuf>,
+    gave_up: bool,
+    status: std::process::ExitStatus,
+    tail: String,
+}
+
+/// Run the mapper into `sparse`; its models (none when it gave up).
+fn map_stage(
+    runner: &mut StageRunner<'_>,
+    mapper_name: &'static str,
+    args: &[String],
+    sparse: &Path,
+    n: usize,
+) -> Result<MapResult, ReconstructError> {
+    runner.progress.stage(mapper_name);
+    runner.tail.clear();
+    let mut gave_up = false;
+    let status = runner.run("mapping", args, |line, p| {
+        if line.contains("No good initial image pair found") {
+            gave_up = true;
+        }
+        if let Some(k) = parse_registering(line) {
+            p.stage(format!("{mapper_name}: registered {k} images"));
+            p.set_done(k, n);
+        }
+    })?;
+    Ok(MapResult {
+        models: list_models(sparse)?,
+        gave_up,
+        status,
+        tail: runner.tail_text(),
+    })
+}
+
+/// The largest model: most registered images, then most points (`None` for no models).
+fn largest_model(models: &[PathBuf]) -> Result<Option<(PathBuf, u64, u64)>, ReconstructError> {
+    let mut best: Option<(PathBuf, u64, u64)> = None;
+    for m in models {
+        let (imgs, pts) = model_counts(m)?;
+        if best
+            .as_ref()
+            .is_none_or(|(_, bi, bp)| (imgs, pts) > (*bi, *bp))
+        {
+            best = Some((m.clone(), imgs, pts));
+        }
+    }
+    Ok(best)
+}
+
+fn incremental() -> MapperChoice {
+    MapperChoice::Incremental
+}
+
+/// A backend ready to run: what `BackendChoice` resolved to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Backend {
+    Binary(ColmapBinary),
+    Pycolmap(Pycolmap),
+}
+
+impl Backend {
+    /// Resolve `settings.backend`: `Auto` takes pycolmap when it imports, else the binary.
+    pub fn resolve(settings: &ColmapSettings) -> Result<Backend, ReconstructError> {
+        match settings.backend {
+            BackendChoice::Binary => Ok(Backend::Binary(ColmapBinary::detect(&settings.colmap)?)),
+            BackendChoice::Pycolmap => Ok(Backend::Pycolmap(Pycolmap::find(
+                settings.pycolmap_python.as_deref(),
+            )?)),
+            BackendChoice::Auto => match Pycolmap::find(settings.pycolmap_python.as_deref()) {
+                Ok(p) => Ok(Backend::Pycolmap(p)),
+                Err(_) => Ok(Backend::Binary(ColmapBinary::detect(&settings.colmap)?)),
+            },
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            Backend::Binary(b) => b.describe(),
+            Backend::Pycolmap(p) => p.describe(),
+        }
+    }
 }
 
 /// The images COLMAP will see in `dir` (non-hidden regular files), each checked to be a readable
@@ -241,7 +409,15 @@ pub fn reconstruct(
             let _ = std::fs::remove_file(&failed_log);
         }
         Err(e) => {
-            if !matches!(e, ReconstructError::Cancelled) {
+            // A run refused before COLMAP started has no log worth keeping.
+            let refused = matches!(
+                e,
+                ReconstructError::Cancelled
+                    | ReconstructError::ColmapMissing { .. }
+                    | ReconstructError::NoGlobalMapper { .. }
+                    | ReconstructError::PycolmapMissing { .. }
+            );
+            if !refused {
                 let _ = std::fs::copy(work.join("colmap.log"), &failed_log);
             }
             let _ = std::fs::remove_dir_all(&work);
@@ -261,35 +437,47 @@ fn run_in(
     let log_path = work.join("colmap.log");
     let mut log = std::fs::File::create(&log_path).map_err(io_err(&log_path))?;
     let db = work.join("database.db");
-    let gpu = if settings.use_gpu { "1" } else { "0" };
+    let sparse = work.join("sparse");
+    let matcher = settings.effective_matcher(n);
+    progress.stage("finding COLMAP");
+    let backend = Backend::resolve(settings)?;
+    {
+        use std::io::Write;
+        let _ = writeln!(log, "backend: {}", backend.describe());
+    }
+    // Each stage: (program, arguments); the global mapper of a binary without one fails here,
+    // before any work.
+    let (program, extract, matching, (map_program, mapping)) = match &backend {
+        Backend::Binary(b) => (
+            b.program(),
+            b.extract_args(&db, images_dir, settings),
+            b.match_args(&db, matcher, settings),
+            b.map_command(&db, images_dir, &sparse, settings.mapper)?,
+        ),
+        Backend::Pycolmap(p) => {
+            let script = work.join(pycolmap::DRIVER_NAME);
+            std::fs::write(&script, pycolmap::DRIVER_SCRIPT).map_err(io_err(&script))?;
+            let program = p.program(&script);
+            (
+                program.clone(),
+                p.extract_args(&db, images_dir, settings),
+                p.match_args(&db, matcher, settings),
+                (
+                    program,
+                    p.map_args(&db, images_dir, &sparse, settings.mapper, n),
+                ),
+            )
+        }
+    };
     let mut timings = Vec::new();
     let mut runner = StageRunner {
-        settings,
+        program,
         progress,
         log: &mut log,
         tail: Vec::new(),
     };
 
     // 1. features
-    let mut extract = vec![
-        "feature_extractor".into(),
-        "--database_path".into(),
-        db.display().to_string(),
-        "--image_path".into(),
-        images_dir.display().to_string(),
-        "--ImageReader.single_camera".into(),
-        "1".into(),
-        "--ImageReader.camera_model".into(),
-        settings.camera_model.clone(),
-        "--SiftExtraction.use_gpu".into(),
-        gpu.into(),
-        "--SiftExtraction.max_image_size".into(),
-        settings.max_image_size.to_string(),
-    ];
-    if !settings.use_gpu {
-        extract.push("--SiftExtraction.num_threads".into());
-        extract.push("-1".into());
-    }
     progress.stage(format!("feature extraction 0/{n}"));
     let t = Instant::now();
     let status = runner.run("feature extraction", &extract, |line, p| {
@@ -305,28 +493,15 @@ fn run_in(
     });
 
     // 2. matching
-    let matcher = settings.effective_matcher(n);
-    let mut matching = match matcher {
-        MatcherChoice::Sequential | MatcherChoice::Auto => vec![
-            "sequential_matcher".to_string(),
-            "--SequentialMatching.overlap".into(),
-            settings.sequential_overlap.to_string(),
-        ],
-        MatcherChoice::Exhaustive => vec!["exhaustive_matcher".to_string()],
-    };
-    matching.extend([
-        "--database_path".into(),
-        db.display().to_string(),
-        "--SiftMatching.use_gpu".into(),
-        gpu.into(),
-    ]);
     progress.stage("matching");
     let t = Instant::now();
     let status = runner.run("matching", &matching, |line, p| {
         if let Some((i, total)) = parse_bracket_count(line, "Matching image [") {
             p.stage(format!("matching {i}/{total}"));
             p.set_done(i, total);
-        } else if let Some((i, total)) = parse_bracket_count(line, "Matching block [") {
+        } else if let Some((i, total)) = parse_bracket_count(line, "Matching block [")
+            .or_else(|| parse_bracket_count(line, "Processing block ["))
+        {
             p.stage(format!("matching block {i}/{total}"));
             p.set_done(i, total);
         }
@@ -337,41 +512,92 @@ fn run_in(
         seconds: t.elapsed().as_secs_f64(),
     });
 
-    // 3. mapping
-    let sparse = work.join("sparse");
-    let mapping = vec![
-        "mapper".to_string(),
-        "--database_path".into(),
-        db.display().to_string(),
-        "--image_path".into(),
-        images_dir.display().to_string(),
-        "--output_path".into(),
-        sparse.display().to_string(),
-    ];
-    progress.stage("mapping");
+    // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
+    let match_program = runner.program.clone();
+    runner.program = map_program.clone();
+    let mapper_name = match settings.mapper {
+        MapperChoice::Incremental => "mapping",
+        MapperChoice::Global => "global mapping",
+    };
     let t = Instant::now();
-    let mut gave_up = false;
-    let status = runner.run("mapping", &mapping, |line, p| {
-        if line.contains("No good initial image pair found") {
-            gave_up = true;
+    let first = map_stage(&mut runner, mapper_name, &mapping, &sparse, n)?;
+    timings.push(StageTiming {
+        stage: mapper_name.into(),
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    let first_best = largest_model(&first.models)?;
+    let mut attempts = vec![MappingAttempt {
+        matcher,
+        registered_images: first_best.as_ref().map_or(0, |b| b.1),
+        models: first.models.len(),
+    }];
+    let mut outcome = (first, first_best);
+    if settings.should_retry(n, matcher, attempts[0].registered_images) {
+        progress.stage("matching (exhaustive retry)");
+        runner.program = match_program;
+        let t = Instant::now();
+        let retry_matching = match &backend {
+            Backend::Binary(b) => b.match_args(&db, MatcherChoice::Exhaustive, settings),
+            Backend::Pycolmap(p) => p.match_args(&db, MatcherChoice::Exhaustive, settings),
+        };
+        let status = runner.run("matching", &retry_matching, |line, p| {
+            if let Some((i, total)) = parse_bracket_count(line, "Matching block [")
+                .or_else(|| parse_bracket_count(line, "Processing block ["))
+            {
+                p.stage(format!("matching (exhaustive retry) block {i}/{total}"));
+                p.set_done(i, total);
+            }
+        })?;
+        runner.check_status("matching", status)?;
+        timings.push(StageTiming {
+            stage: "matching (exhaustive retry)".into(),
+            seconds: t.elapsed().as_secs_f64(),
+        });
+        let retry_sparse = work.join("sparse-retry");
+        std::fs::create_dir_all(&retry_sparse).map_err(io_err(&retry_sparse))?;
+        let retry_mapping = match &backend {
+            Backend::Binary(b) => {
+                b.map_command(&db, images_dir, &retry_sparse, settings.mapper)?
+                    .1
+            }
+            Backend::Pycolmap(p) => p.map_args(&db, images_dir, &retry_sparse, settings.mapper, n),
+        };
+        runner.program = map_program;
+        let t = Instant::now();
+        let second = map_stage(&mut runner, mapper_name, &retry_mapping, &retry_sparse, n)?;
+        timings.push(StageTiming {
+            stage: format!("{mapper_name} (retry)"),
+            seconds: t.elapsed().as_secs_f64(),
+        });
+        let second_best = largest_model(&second.models)?;
+        attempts.push(MappingAttempt {
+            matcher: MatcherChoice::Exhaustive,
+            registered_images: second_best.as_ref().map_or(0, |b| b.1),
+            models: second.models.len(),
+        });
+        let better = |x: &Option<(PathBuf, u64, u64)>| x.as_ref().map(|b| (b.1, b.2));
+        if better(&second_best) > better(&outcome.1) {
+            std::fs::remove_dir_all(&sparse).map_err(io_err(&sparse))?;
+            std::fs::rename(&retry_sparse, &sparse).map_err(io_err(&sparse))?;
+            let models = list_models(&sparse)?;
+            let best = largest_model(&models)?;
+            outcome = (MapResult { models, ..second }, best);
+        } else {
+            std::fs::remove_dir_all(&retry_sparse).map_err(io_err(&retry_sparse))?;
         }
-        if let Some(k) = parse_registering(line) {
-            p.stage(format!("mapping: registered {k} images"));
-            p.set_done(k, n);
-        }
-    })?;
-    let tail = runner.tail_text();
-    let models = list_models(&sparse)?;
-    if models.is_empty() {
-        let reason = if gave_up {
+    }
+    let (result, best) = outcome;
+    let models = result.models;
+    let Some((best_dir, registered_images, points)) = best else {
+        let reason = if result.gave_up {
             "\"No good initial image pair found\": no two images share enough well-spread matches"
                 .to_string()
-        } else if status.success() {
+        } else if result.status.success() {
             "it finished without writing a model".to_string()
         } else {
             format!(
                 "it stopped with {} without writing a model",
-                describe_status(status)
+                describe_status(result.status)
             )
         };
         return Err(ReconstructError::MapperGaveUp {
@@ -379,32 +605,16 @@ fn run_in(
             images: n,
             max_image_size: settings.max_image_size,
             reason,
-            log_tail: tail,
-        });
-    }
-    runner.check_status("mapping", status)?;
-    timings.push(StageTiming {
-        stage: "mapping".into(),
-        seconds: t.elapsed().as_secs_f64(),
-    });
-
-    // 4. the largest model: most registered images, then most points
-    let mut best: Option<(PathBuf, u64, u64)> = None;
-    for m in &models {
-        let (imgs, pts) = model_counts(m)?;
-        if best
-            .as_ref()
-            .is_none_or(|(_, bi, bp)| (imgs, pts) > (*bi, *bp))
-        {
-            best = Some((m.clone(), imgs, pts));
-        }
-    }
-    let Some((best_dir, registered_images, points)) = best else {
-        return Err(ReconstructError::BadModel {
-            path: sparse,
-            reason: "no model".into(),
+            log_tail: result.tail,
         });
     };
+    if !result.status.success() {
+        return Err(ReconstructError::Failed {
+            stage: "mapping",
+            status: describe_status(result.status),
+            log_tail: result.tail,
+        });
+    }
     // The whole model must read back (the headers alone may look fine).
     crate::io::colmap::read_model(&best_dir).map_err(|e| ReconstructError::BadModel {
         path: best_dir.clone(),
@@ -424,6 +634,9 @@ fn run_in(
         points,
         models: models.len(),
         matcher,
+        attempts,
+        backend: backend.describe(),
+        mapper: settings.mapper,
         timings,
         settings: settings.clone(),
     };
@@ -453,198 +666,6 @@ pub fn read_output(dir: &Path) -> Result<ReconstructOutput, ReconstructError> {
         path,
         reason: e.to_string(),
     })
-}
-
-struct StageRunner<'a> {
-    settings: &'a ColmapSettings,
-    progress: &'a Progress,
-    log: &'a mut std::fs::File,
-    tail: Vec<String>,
-}
-
-impl StageRunner<'_> {
-    fn tail_text(&self) -> String {
-        self.tail.join("\n")
-    }
-
-    fn check_status(
-        &self,
-        stage: &'static str,
-        status: ExitStatus,
-    ) -> Result<(), ReconstructError> {
-        if status.success() {
-            Ok(())
-        } else {
-            Err(ReconstructError::Failed {
-                stage,
-                status: describe_status(status),
-                log_tail: self.tail_text(),
-            })
-        }
-    }
-
-    /// Run one COLMAP subcommand, feeding each log line to `on_line`; cancel kills its group.
-    fn run(
-        &mut self,
-        stage: &'static str,
-        args: &[String],
-        mut on_line: impl FnMut(&str, &Progress),
-    ) -> Result<ExitStatus, ReconstructError> {
-        use std::io::Write;
-        self.progress
-            .check()
-            .map_err(|_| ReconstructError::Cancelled)?;
-        let program = &self.settings.colmap;
-        let _ = writeln!(self.log, "$ {} {}", program.display(), args.join(" "));
-        let mut cmd = Command::new(program);
-        cmd.args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .env("QT_QPA_PLATFORM", "offscreen");
-        #[cfg(unix)]
-        {
-            use std::os::unix::process::CommandExt;
-            cmd.process_group(0);
-        }
-        let mut child = cmd.spawn().map_err(|source| match source.kind() {
-            std::io::ErrorKind::NotFound => ReconstructError::ColmapMissing {
-                program: program.clone(),
-            },
-            _ => ReconstructError::Spawn {
-                program: program.clone(),
-                source,
-            },
-        })?;
-        let (tx, rx) = mpsc::channel::<String>();
-        if let Some(out) = child.stdout.take() {
-            spawn_reader(out, tx.clone());
-        }
-        if let Some(err) = child.stderr.take() {
-            spawn_reader(err, tx.clone());
-        }
-        drop(tx);
-        let mut exited: Option<(ExitStatus, Instant)> = None;
-        loop {
-            match rx.recv_timeout(Duration::from_millis(50)) {
-                Ok(line) => {
-                    let _ = writeln!(self.log, "{line}");
-                    if !line.trim().is_empty() {
-                        self.tail.push(line.clone());
-                        if self.tail.len() > LOG_TAIL_LINES {
-                            self.tail.remove(0);
-                        }
-                    }
-                    on_line(&line, self.progress);
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
-                Err(mpsc::RecvTimeoutError::Timeout) => {}
-            }
-            if self.progress.is_cancelled() {
-                kill_group(&mut child);
-                let _ = writeln!(self.log, "cancelled during {stage}");
-                return Err(ReconstructError::Cancelled);
-            }
-            match exited {
-                None => {
-                    if let Ok(Some(status)) = child.try_wait() {
-                        exited = Some((status, Instant::now()));
-                    }
-                }
-                // A grandchild still holding the pipes must not keep us waiting.
-                Some((_, at)) if at.elapsed() > Duration::from_secs(2) => break,
-                Some(_) => {}
-            }
-        }
-        let status = match exited {
-            Some((s, _)) => s,
-            None => child.wait().map_err(|source| ReconstructError::Spawn {
-                program: program.clone(),
-                source,
-            })?,
-        };
-        let _ = writeln!(self.log, "[{stage}: {}]", describe_status(status));
-        Ok(status)
-    }
-}
-
-fn spawn_reader(stream: impl Read + Send + 'static, tx: mpsc::Sender<String>) {
-    std::thread::spawn(move || {
-        let mut reader = BufReader::new(stream);
-        let mut buf = Vec::new();
-        loop {
-            buf.clear();
-            match reader.read_until(b'\n', &mut buf) {
-                Ok(0) | Err(_) => break,
-                Ok(_) => {
-                    let line = String::from_utf8_lossy(&buf)
-                        .trim_end_matches(['\r', '\n'])
-                        .to_string();
-                    if tx.send(line).is_err() {
-                        break;
-                    }
-                }
-            }
-        }
-    });
-}
-
-/// SIGTERM to the child's whole process group, SIGKILL after 2 s if anything is left; reaps the child.
-fn kill_group(child: &mut Child) {
-    let pgid = child.id();
-    let signal = |sig: &str| {
-        let _ = Command::new("kill")
-            .args([sig, "--", &format!("-{pgid}")])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .status();
-    };
-    signal("-TERM");
-    let deadline = Instant::now() + Duration::from_secs(2);
-    let mut reaped = false;
-    while Instant::now() < deadline {
-        if let Ok(Some(_)) = child.try_wait() {
-            reaped = true;
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    // The group may still have members even when the leader is gone.
-    signal("-KILL");
-    if !reaped {
-        let _ = child.kill();
-        let _ = child.wait();
-    }
-}
-
-fn describe_status(status: ExitStatus) -> String {
-    if let Some(code) = status.code() {
-        return format!("exit code {code}");
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::process::ExitStatusExt;
-        if let Some(sig) = status.signal() {
-            return format!("killed by signal {sig}");
-        }
-    }
-    "abnormal exit".into()
-}
-
-/// "Processed file [3/8]" -> (3, 8); also "Matching block [1/4, 2/4]" -> (1, 4).
-fn parse_bracket_count(line: &str, prefix: &str) -> Option<(usize, usize)> {
-    let rest = line.trim_start().strip_prefix(prefix)?;
-    let inner = rest.split([']', ',']).next()?;
-    let (i, n) = inner.split_once('/')?;
-    Some((i.trim().parse().ok()?, n.trim().parse().ok()?))
-}
-
-/// "Registering image #4 (3)" -> 3 (images registered once this one is).
-fn parse_registering(line: &str) -> Option<usize> {
-    let rest = line.trim_start().strip_prefix("Registering image #")?;
-    let open = rest.find('(')?;
-    let close = rest[open..].find(')')? + open;
-    rest[open + 1..close].trim().parse().ok()
 }
 
 /// Model folders `sparse/N` (N numeric) that hold cameras, images and points, sorted by N.
@@ -742,6 +763,29 @@ mod tests {
         );
         assert_eq!(parse_registering("Registering image #4 (3)"), Some(3));
         assert_eq!(parse_registering("Registering image #4"), None);
+        // pycolmap / COLMAP 4 write glog headers and name the count.
+        assert_eq!(
+            parse_bracket_count(
+                "I20261222 05:14:50.552 1402 feature_extraction.cc:270] Processed file [7/150]",
+                "Processed file ["
+            ),
+            Some((7, 150))
+        );
+        assert_eq!(
+            parse_bracket_count(
+                "I1222 05:16:49 pairing.cc:214] Processing block [1/3, 2/3]",
+                "Processing block ["
+            ),
+            Some((1, 3))
+        );
+        assert_eq!(
+            parse_registering("I1222 incremental.cc:9] Registering image #12 (num_reg_frames=5)"),
+            Some(5)
+        );
+        assert_eq!(
+            parse_registering("tourlabel-progress mapping 9 150"),
+            Some(9)
+        );
     }
 
     #[test]

@@ -1,0 +1,155 @@
+//! The COLMAP backends against the real tools: Debian's colmap 3.8 detected with its option
+//! names, a global mapper it does not have refused before any work, and pycolmap (the venv of
+//! `tourlabel setup pycolmap`, which scripts/test makes) giving a model of the fox frames that
+//! reads back and lines up with the binary's.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use tourlabel::eval::align::{align_reconstructions, RansacConfig};
+use tourlabel::progress::Progress;
+use tourlabel::reconstruct::{
+    reconstruct, BackendChoice, ColmapBinary, ColmapSettings, MapperChoice, ReconstructError,
+};
+
+use crate::common;
+
+/// The pycolmap Python: `TOURLABEL_PYCOLMAP_PYTHON` (scripts/test sets it after
+/// `tourlabel setup pycolmap --venv .venv-pycolmap`), else the default venv. Missing is a
+/// failure, not a skip.
+fn pycolmap_python() -> PathBuf {
+    let python = match std::env::var_os("TOURLABEL_PYCOLMAP_PYTHON") {
+        Some(p) => PathBuf::from(p),
+        None => tourlabel::reconstruct::pycolmap::venv_python(
+            &tourlabel::reconstruct::pycolmap::default_venv().unwrap(),
+        ),
+    };
+    assert!(
+        python.exists(),
+        "{} is missing: run `tourlabel setup pycolmap` (scripts/test does, into .venv-pycolmap)",
+        python.display()
+    );
+    python
+}
+
+#[test]
+fn debian_colmap_is_detected_with_its_own_option_names() {
+    let colmap = ColmapBinary::detect(Path::new("colmap")).unwrap();
+    assert_eq!(colmap.version.as_deref(), Some("3.8"), "{colmap:?}");
+    for command in ["feature_extractor", "sequential_matcher", "mapper"] {
+        assert!(colmap.commands.contains(command), "{command}: {colmap:?}");
+    }
+    assert!(!colmap.commands.contains("global_mapper"));
+    assert!(colmap.options.contains("SiftExtraction.max_image_size"));
+    assert!(colmap
+        .options
+        .contains("SequentialMatching.quadratic_overlap"));
+    assert!(!colmap.options.contains("FeatureExtraction.max_image_size"));
+}
+
+#[test]
+fn a_global_mapper_colmap_lacks_is_refused_before_any_work() {
+    let fox = common::fox::fox_model();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let settings = ColmapSettings {
+        backend: BackendChoice::Binary,
+        mapper: MapperChoice::Global,
+        ..ColmapSettings::default()
+    };
+    let start = std::time::Instant::now();
+    let err = reconstruct(&fox.images_dir, &out, &settings, &Progress::new()).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        matches!(err, ReconstructError::NoGlobalMapper { .. }),
+        "{text}"
+    );
+    assert!(
+        text.contains("colmap 3.8") && text.contains("setup pycolmap"),
+        "{text}"
+    );
+    assert!(start.elapsed().as_secs() < 30, "it ran COLMAP first");
+    assert!(!out.exists());
+    let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn a_missing_pycolmap_says_how_to_set_it_up() {
+    let tmp = tempfile::tempdir().unwrap();
+    let settings = ColmapSettings {
+        backend: BackendChoice::Pycolmap,
+        pycolmap_python: Some(tmp.path().join("no-venv/bin/python3")),
+        ..ColmapSettings::default()
+    };
+    let fox = common::fox::fox_model();
+    let err = reconstruct(
+        &fox.images_dir,
+        &tmp.path().join("out"),
+        &settings,
+        &Progress::new(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, ReconstructError::PycolmapMissing { .. }),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("tourlabel setup pycolmap"),
+        "{err}"
+    );
+}
+
+/// pycolmap's incremental and global mappers on the 12 fox frames: every stage shows in the
+/// progress, the models read back, and their cameras line up with the binary's model (the
+/// fox fixture, made by colmap 3.8) under one similarity.
+#[test]
+fn pycolmap_models_of_the_fox_frames_line_up_with_the_binarys() {
+    let fox = common::fox::fox_model();
+    let reference = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
+    let python = pycolmap_python();
+    for mapper in [MapperChoice::Incremental, MapperChoice::Global] {
+        let tmp = tempfile::tempdir().unwrap();
+        let settings = ColmapSettings {
+            backend: BackendChoice::Pycolmap,
+            pycolmap_python: Some(python.clone()),
+            mapper,
+            max_image_size: 800,
+            ..ColmapSettings::default()
+        };
+        let progress = Progress::new();
+        let out = tmp.path().join("original");
+        let result = reconstruct(&fox.images_dir, &out, &settings, &progress).unwrap();
+        println!("pycolmap {mapper:?} on the fox frames: {result:?}");
+        assert!(
+            result.backend.starts_with("pycolmap 4.2.1"),
+            "{}",
+            result.backend
+        );
+        assert_eq!(result.mapper, mapper);
+        assert!(result.registered_images >= 10, "{result:?}");
+        assert!(result.points > 500, "{result:?}");
+        assert_eq!(result.timings.len(), 3);
+        assert!(out.join("tourlabel_colmap.py").is_file());
+        let model = tourlabel::io::colmap::read_model(&result.model_dir).unwrap();
+        assert_eq!(model.images.len() as u64, result.registered_images);
+        let aligned = align_reconstructions(&reference, &model, &RansacConfig::default()).unwrap();
+        let spread = {
+            let c: Vec<_> = reference.images.values().map(|im| im.centre()).collect();
+            let mean = c.iter().copied().sum::<glam::DVec3>() / c.len() as f64;
+            (c.iter().map(|p| (*p - mean).length_squared()).sum::<f64>() / c.len() as f64).sqrt()
+        };
+        println!(
+            "  aligned to colmap 3.8: {}/{} cameras inliers, rms {:.4} (camera spread {spread:.3})",
+            aligned.inliers, aligned.correspondences, aligned.rms
+        );
+        assert!(aligned.rms < 0.05 * spread, "{aligned:?}");
+        // Measured: incremental 12/12 cameras within 2% of the scene (rms 0.01), global 7/12.
+        let needed = match mapper {
+            MapperChoice::Incremental => aligned.correspondences - 1,
+            MapperChoice::Global => aligned.correspondences / 2,
+        };
+        assert!(aligned.inliers >= needed, "{aligned:?}");
+    }
+}
