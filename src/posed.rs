@@ -5,6 +5,7 @@
 mod narration;
 
 pub use narration::{narration_cues, narration_srt, NarrationOptions};
+pub(crate) use narration::{cues_from_counts, LabelCounts};
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,6 @@
 //! `tourlabel synth --out DIR`: a synthetic furnished room with exact ground truth, written as
-//! a COLMAP model (sparse/), a labelled PLY (ground_truth.ply) and per-image label maps.
+//! a COLMAP model (sparse/), a labelled PLY (ground_truth.ply) and per-image label maps; with
+//! `--video`, a rendered, narrated walk through it (frames, tour.mp4) with its ground truth.
 
 use std::path::PathBuf;
 
@@ -14,18 +15,71 @@ pub struct SynthArgs {
     pub out: PathBuf,
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
-    #[arg(long, default_value_t = 24)]
+    #[arg(long, default_value_t = 24, conflicts_with = "video")]
     pub images: usize,
-    /// Image width in pixels (height is 3/4 of it).
-    #[arg(long, default_value_t = 320)]
-    pub width: u32,
+    /// Image width in pixels (height is 3/4 of it): default 320, with --video 1000 (rounded
+    /// down to even sizes for H.264).
+    #[arg(long)]
+    pub width: Option<u32>,
     /// Instead of the COLMAP scene: about N points sampled on the room's surfaces with their
     /// labels, written to DIR/surface.ply (a large labelled cloud for benchmarks).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "video")]
     pub surface_points: Option<usize>,
+    /// Render a textured, narrated walk through the room: DIR/frames/, DIR/tour.mp4 (with the
+    /// narration as a subtitle track), DIR/narration.srt, exact DIR/label_maps/, the true
+    /// cameras in DIR/true_model/, DIR/ground_truth.ply and DIR/synth.json.
+    #[arg(long)]
+    pub video: bool,
+    /// With --video: frames of the walk (one loop round the room).
+    #[arg(long, default_value_t = 300, requires = "video")]
+    pub frames: usize,
+    /// With --video: frame rate of tour.mp4 and of the narration's timing.
+    #[arg(long, default_value_t = 1.0, requires = "video")]
+    pub fps: f64,
+}
+
+fn run_video(args: &SynthArgs) -> anyhow::Result<()> {
+    use crate::synthetic::video::{write_mp4, write_video_scene, VideoConfig};
+    let width = args.width.unwrap_or(1000) & !1;
+    let config = VideoConfig {
+        seed: args.seed,
+        frames: args.frames,
+        fps: args.fps,
+        width,
+        height: (width * 3 / 4) & !1,
+        ..VideoConfig::default()
+    };
+    let s = write_video_scene(&config, &args.out)?;
+    let mp4 = write_mp4(&args.out, config.fps);
+    println!(
+        "wrote {}: {} frames {}x{} rendered in {:.1} s ({:.2} s a frame), {} narration cues, \
+         ground truth {} points ({} in true_model, {:.1} s), tour.mp4 {}",
+        args.out.display(),
+        s.frames,
+        s.width,
+        s.height,
+        s.render_seconds,
+        s.render_seconds / s.frames as f64,
+        s.cues,
+        s.cloud_points,
+        s.model_points,
+        s.truth_seconds,
+        if mp4.is_ok() { "written" } else { "NOT written" }
+    );
+    mp4.with_context(|| {
+        format!(
+            "frames, label maps and ground truth are in {}, but tour.mp4 was not written",
+            args.out.display()
+        )
+    })?;
+    Ok(())
 }
 
 pub fn run(args: &SynthArgs) -> anyhow::Result<()> {
+    if args.video {
+        return run_video(args);
+    }
+    let width = args.width.unwrap_or(320);
     if let Some(n) = args.surface_points {
         let (mut cloud, labels) = crate::synthetic::surface_cloud(n, args.seed);
         cloud.labels = Some(labels);
@@ -39,8 +93,8 @@ pub fn run(args: &SynthArgs) -> anyhow::Result<()> {
     let config = SyntheticConfig {
         seed: args.seed,
         num_images: args.images,
-        width: args.width,
-        height: args.width * 3 / 4,
+        width,
+        height: width * 3 / 4,
         ..SyntheticConfig::default()
     };
     let scene = generate(&config);

@@ -36,7 +36,7 @@ impl Default for NarrationOptions {
 }
 
 /// Observed points per final label, per NYU40 class.
-type LabelCounts = BTreeMap<LabelId, BTreeMap<u32, usize>>;
+pub(crate) type LabelCounts = BTreeMap<LabelId, BTreeMap<u32, usize>>;
 
 /// A noun as a narrator says it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -155,7 +155,7 @@ fn join_list(items: &[String]) -> String {
 }
 
 /// The sentence for labels seen with these point counts (per label, per NYU40 class).
-fn sentence(counts: &LabelCounts) -> String {
+pub(crate) fn sentence(counts: &LabelCounts) -> String {
     let mut items: Vec<(LabelId, usize, Noun)> = counts
         .iter()
         .map(|(&label, classes)| {
@@ -247,6 +247,14 @@ pub fn narration_cues(
             (t, counts)
         })
         .collect();
+    cues_from_counts(&per_frame, fps, options.merge)
+}
+
+/// One cue per frame with counts (or per run of consecutive frames that see the same labels,
+/// with `merge`), spanning the frames' timestamps with half a frame (`0.5 / fps`) either side and
+/// naming the labels by [`sentence`]. `per_frame` holds each frame's timestamp and counts of the
+/// labels it names; frames without any get no cue.
+pub(crate) fn cues_from_counts(per_frame: &[(f64, LabelCounts)], fps: f64, merge: bool) -> Vec<Cue> {
     let half = 0.5 / fps;
     let mut cues: Vec<Cue> = Vec::new();
     let mut k = 0;
@@ -255,7 +263,7 @@ pub fn narration_cues(
         let labels: BTreeSet<LabelId> = counts.keys().copied().collect();
         let mut end = k + 1;
         let mut total = counts.clone();
-        while options.merge
+        while merge
             && end < per_frame.len()
             && per_frame[end].1.keys().copied().collect::<BTreeSet<_>>() == labels
         {

@@ -4,6 +4,12 @@
 //!
 //! World frame: metres, +Z up, floor at z = 0; the room spans x in [-3, 3], y in [-2.5, 2.5].
 //! Cameras use COLMAP conventions (x right, y down, z forward; pixel centres at +0.5).
+//! `tourlabel synth --video` renders a textured walk through the same room (`video`).
+
+pub mod shade;
+pub mod texture;
+pub mod video;
+pub mod walk;
 
 use glam::{DMat3, DQuat, DVec2, DVec3};
 use indexmap::IndexMap;

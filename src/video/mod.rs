@@ -240,7 +240,7 @@ fn spawn(tool: &Path, args: &[OsString], read_stdout: bool) -> Result<Child, Vid
         })
 }
 
-fn last_lines(text: &str, n: usize) -> String {
+pub(crate) fn last_lines(text: &str, n: usize) -> String {
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     lines[lines.len().saturating_sub(n)..].join("\n")
 }
@@ -522,6 +522,12 @@ fn extract_into(
 /// The image2 output pattern `DIR/%06d.jpg` as a `file:` URL, with any `%` in DIR doubled so
 /// that ffmpeg does not read it as a number placeholder.
 fn image2_pattern(dir: &Path) -> OsString {
+    image2_pattern_in(dir, "%06d.jpg")
+}
+
+/// An ffmpeg image2 pattern (`pattern`, e.g. "%06d.jpg") inside `dir` as a `file:` URL, with
+/// any '%' of the folder's name escaped.
+pub(crate) fn image2_pattern_in(dir: &Path, pattern: &str) -> OsString {
     #[cfg(unix)]
     let dir: OsString = {
         use std::os::unix::ffi::{OsStrExt, OsStringExt};
@@ -536,7 +542,7 @@ fn image2_pattern(dir: &Path) -> OsString {
     };
     #[cfg(not(unix))]
     let dir: OsString = dir.to_string_lossy().replace('%', "%%").into();
-    file_url(&Path::new(&dir).join("%06d.jpg"))
+    file_url(&Path::new(&dir).join(pattern))
 }
 
 /// "config in time_base: 1/16384, frame_rate: 2/1" (showinfo, once) -> (1, 16384).
