@@ -4,8 +4,8 @@
 
 mod narration;
 
-pub use narration::{narration_cues, narration_srt, NarrationOptions};
 pub(crate) use narration::{cues_from_counts, LabelCounts};
+pub use narration::{narration_cues, narration_srt, NarrationOptions};
 
 use std::path::{Path, PathBuf};
 

@@ -64,7 +64,11 @@ fn run_video(args: &SynthArgs) -> anyhow::Result<()> {
         s.cloud_points,
         s.model_points,
         s.truth_seconds,
-        if mp4.is_ok() { "written" } else { "NOT written" }
+        if mp4.is_ok() {
+            "written"
+        } else {
+            "NOT written"
+        }
     );
     mp4.with_context(|| {
         format!(

@@ -254,7 +254,11 @@ pub fn narration_cues(
 /// with `merge`), spanning the frames' timestamps with half a frame (`0.5 / fps`) either side and
 /// naming the labels by [`sentence`]. `per_frame` holds each frame's timestamp and counts of the
 /// labels it names; frames without any get no cue.
-pub(crate) fn cues_from_counts(per_frame: &[(f64, LabelCounts)], fps: f64, merge: bool) -> Vec<Cue> {
+pub(crate) fn cues_from_counts(
+    per_frame: &[(f64, LabelCounts)],
+    fps: f64,
+    merge: bool,
+) -> Vec<Cue> {
     let half = 0.5 / fps;
     let mut cues: Vec<Cue> = Vec::new();
     let mut k = 0;

@@ -207,7 +207,14 @@ impl VideoScene {
             .iter()
             .enumerate()
             .map(|(i, p)| {
-                std::array::from_fn(|f| surface_for(p, f / 2, f % 2, seed32 ^ (i as u32 * 7919 + f as u32 * 104_729)))
+                std::array::from_fn(|f| {
+                    surface_for(
+                        p,
+                        f / 2,
+                        f % 2,
+                        seed32 ^ (i as u32 * 7919 + f as u32 * 104_729),
+                    )
+                })
             })
             .collect();
         VideoScene {
@@ -323,8 +330,8 @@ impl VideoScene {
                     let cos = (dir[hit.axis].abs() / len).max(0.05);
                     let fw = hit.t * len / f / cos.sqrt();
                     let (c, shadowed) = self.shade(&hit, p, fw);
-                    let key = ((hit.prim * 6 + hit.axis * 2 + hit.side) * 2) as u16
-                        + u16::from(shadowed);
+                    let key =
+                        ((hit.prim * 6 + hit.axis * 2 + hit.side) * 2) as u16 + u16::from(shadowed);
                     (c, key, self.labels[hit.prim])
                 }
                 None => (Vec3A::ZERO, u16::MAX, UNLABELED as u8),
@@ -343,7 +350,12 @@ impl VideoScene {
             }
         }
         // Edges (face, box or shadow changes to a 4-neighbour): 4 more rays on a rotated grid.
-        const OFFSETS: [(f32, f32); 4] = [(0.125, 0.375), (-0.375, 0.125), (-0.125, -0.375), (0.375, -0.125)];
+        const OFFSETS: [(f32, f32); 4] = [
+            (0.125, 0.375),
+            (-0.375, 0.125),
+            (-0.125, -0.375),
+            (0.375, -0.125),
+        ];
         let mut out = image::RgbImage::new(view.width, view.height);
         for y in 0..h {
             for x in 0..w {
@@ -361,7 +373,11 @@ impl VideoScene {
                     c /= 5.0;
                 }
                 let c = (c.clamp(Vec3A::ZERO, Vec3A::ONE) * 255.0 + Vec3A::splat(0.5)).to_array();
-                out.put_pixel(x as u32, y as u32, image::Rgb([c[0] as u8, c[1] as u8, c[2] as u8]));
+                out.put_pixel(
+                    x as u32,
+                    y as u32,
+                    image::Rgb([c[0] as u8, c[1] as u8, c[2] as u8]),
+                );
             }
         }
         RenderedFrame { rgb: out, labels }
@@ -387,9 +403,18 @@ fn surface_for(p: &Primitive, axis: usize, side: usize, seed: u32) -> Surface {
     };
     let (pattern, base) = match p.name {
         "floor" => (wood(0.14, 1.1, true), [170, 120, 75]),
-        "wall west" => (wallpaper([150, 60, 60], [60, 90, 120], 0.26, false), [225, 215, 190]),
-        "wall north" => (wallpaper([70, 110, 80], [200, 150, 60], 0.3, true), [215, 220, 205]),
-        "wall south" => (wallpaper([40, 60, 120], [170, 90, 120], 0.22, false), [220, 212, 220]),
+        "wall west" => (
+            wallpaper([150, 60, 60], [60, 90, 120], 0.26, false),
+            [225, 215, 190],
+        ),
+        "wall north" => (
+            wallpaper([70, 110, 80], [200, 150, 60], 0.3, true),
+            [215, 220, 205],
+        ),
+        "wall south" => (
+            wallpaper([40, 60, 120], [170, 90, 120], 0.22, false),
+            [220, 212, 220],
+        ),
         "wall east" => (
             Pattern::Tiles {
                 size: 0.15,
@@ -446,7 +471,7 @@ fn surface_for(p: &Primitive, axis: usize, side: usize, seed: u32) -> Surface {
         "shelf" => (wood(0.4, 0.0, false), [110, 80, 55]),
         "lamp" if axis == 2 => (
             Pattern::Fabric {
-                accent: rgb([235, 220, 185]),
+                accent: rgb([190, 165, 120]),
                 stripe: 0.0,
                 plaid: false,
             },
@@ -454,11 +479,11 @@ fn surface_for(p: &Primitive, axis: usize, side: usize, seed: u32) -> Surface {
         ),
         "lamp" => (Pattern::Lamp { shade_from: 1.2 }, [70, 70, 75]),
         "screen" if face == (1, 1) => (Pattern::Screen, [20, 20, 24]),
-        "screen" => (Pattern::Plastic, [30, 30, 35]),
+        "screen" => (Pattern::Plastic, [40, 40, 48]),
         "painting" if face == (0, 1) => (Pattern::Painting, [170, 130, 60]),
         "painting" => (wood(0.05, 0.0, true), [170, 130, 60]),
         "clock" if face == (1, 0) => (Pattern::ClockFace, [60, 40, 30]),
-        "clock" => (Pattern::Plastic, [60, 40, 30]),
+        "clock" => (wood(0.04, 0.0, true), [90, 60, 40]),
         _ => (Pattern::Plaster, p.color),
     };
     Surface {
@@ -466,5 +491,169 @@ fn surface_for(p: &Primitive, axis: usize, side: usize, seed: u32) -> Surface {
         base: rgb(base),
         seed,
         rect,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::walk::walk_poses;
+
+    fn walk_views(n: usize, width: u32, height: u32) -> Vec<View> {
+        walk_poses(n)
+            .into_iter()
+            .map(|(rotation, translation)| View {
+                rotation,
+                translation,
+                width,
+                height,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn label_maps_are_the_exact_pixel_centre_labels() {
+        // The label map of the renderer is what `generate` computes: the f64 ray through each
+        // pixel centre, against the same boxes, mapped to final labels.
+        let scene = VideoScene::new(7);
+        let prims = video_room();
+        for view in walk_views(10, 200, 150) {
+            let frame = scene.render(&view);
+            let f = view.focal();
+            let (w, h) = (view.width as f64, view.height as f64);
+            let to_world = view.rotation.inverse();
+            let mut wrong = 0;
+            for y in 0..view.height {
+                for x in 0..view.width {
+                    let ray = DVec3::new(
+                        (x as f64 + 0.5 - w / 2.0) / f,
+                        (y as f64 + 0.5 - h / 2.0) / f,
+                        1.0,
+                    );
+                    let want = super::super::cast(&prims, view.centre(), to_world * ray)
+                        .map_or(0, |(_, i)| truth_label(&prims[i]) as u8);
+                    wrong += usize::from(frame.labels.get(x, y) != Some(want));
+                }
+            }
+            assert_eq!(wrong, 0, "pixels whose label differs from the exact one");
+        }
+    }
+
+    #[test]
+    fn every_face_has_its_own_texture_that_varies_inside_it() {
+        let scene = VideoScene::new(7);
+        // Per visible face: 16 x 16 albedo samples over the face at a fine footprint.
+        let mut faces = Vec::new();
+        for (i, p) in scene.primitives().iter().enumerate() {
+            for axis in 0..3 {
+                for side in 0..2 {
+                    let s = scene.surface(i, axis, side);
+                    let [u0, v0, u1, v1] = s.rect;
+                    let samples: Vec<Vec3A> = (0..256)
+                        .map(|k| {
+                            let uv = Vec2::new(
+                                u0 + (u1 - u0) * ((k % 16) as f32 + 0.5) / 16.0,
+                                v0 + (v1 - v0) * ((k / 16) as f32 + 0.5) / 16.0,
+                            );
+                            texture::albedo(s, uv, 0.002)
+                        })
+                        .collect();
+                    faces.push((p.name, axis, side, samples));
+                }
+            }
+        }
+        let front = |name: &str| match name {
+            "wall west" | "painting" => (0, 1),
+            "wall east" | "shelf" => (0, 0),
+            "wall north" | "cabinet" | "clock" => (1, 0),
+            "wall south" | "screen" => (1, 1),
+            "ceiling" => (2, 0),
+            _ => (2, 1),
+        };
+        for (name, axis, side, samples) in &faces {
+            // Walls, floor and ceiling are seen from the room's side only.
+            let shell = name.starts_with("wall") || *name == "floor" || *name == "ceiling";
+            if shell && (*axis, *side) != front(name) {
+                continue;
+            }
+            let mean = samples.iter().copied().sum::<Vec3A>() / samples.len() as f32;
+            let spread =
+                samples.iter().map(|c| (*c - mean).length()).sum::<f32>() / samples.len() as f32;
+            assert!(
+                spread > 0.02,
+                "{name} face {axis}/{side} is nearly flat: {spread}"
+            );
+        }
+        // The faces the walk sees most (each box's faces towards the room), pairwise different.
+        let fronts: Vec<_> = faces.iter().filter(|f| (f.1, f.2) == front(f.0)).collect();
+        assert_eq!(fronts.len(), scene.primitives().len());
+        for (i, a) in fronts.iter().enumerate() {
+            for b in &fronts[i + 1..] {
+                let d =
+                    a.3.iter()
+                        .zip(&b.3)
+                        .map(|(x, y)| (*x - *y).length())
+                        .sum::<f32>()
+                        / 256.0;
+                assert!(d > 0.05, "{} and {} look alike ({d})", a.0, b.0);
+            }
+        }
+    }
+
+    /// Mean |dx| + |dy| of the grey image in each cell of a 4 x 4 grid, with the share of
+    /// object (not background) pixels in the cell.
+    fn contrast_grid(grey: &[f32], labels: &LabelImage) -> Vec<(f32, f32)> {
+        let (w, h) = (labels.width as usize, labels.height as usize);
+        let mut out = Vec::new();
+        for gy in 0..4 {
+            for gx in 0..4 {
+                let (mut g, mut objects, mut n) = (0.0, 0usize, 0usize);
+                for y in gy * h / 4..((gy + 1) * h / 4).min(h - 1) {
+                    for x in gx * w / 4..((gx + 1) * w / 4).min(w - 1) {
+                        let i = y * w + x;
+                        g += (grey[i + 1] - grey[i]).abs() + (grey[i + w] - grey[i]).abs();
+                        objects += usize::from(labels.labels[i] != BACKGROUND as u8);
+                        n += 1;
+                    }
+                }
+                out.push((g / n as f32, objects as f32 / n as f32));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn frames_have_local_contrast_for_feature_matching() {
+        // A proxy for SIFT: every cell of a 4 x 4 grid that shows an object has a mean
+        // gradient of at least 3 grey levels a pixel (untextured boxes give well under 1
+        // inside a face; the control below, flat colours with the same edges, stays under).
+        let scene = VideoScene::new(7);
+        for view in walk_views(8, 320, 240) {
+            let frame = scene.render(&view);
+            let grey: Vec<f32> = frame
+                .rgb
+                .pixels()
+                .map(|p| 0.3 * p[0] as f32 + 0.59 * p[1] as f32 + 0.11 * p[2] as f32)
+                .collect();
+            let flat: Vec<f32> = frame
+                .labels
+                .labels
+                .iter()
+                .map(|&l| l as f32 * 15.0)
+                .collect();
+            let control = contrast_grid(&flat, &frame.labels);
+            for (cell, ((g, objects), (c, _))) in contrast_grid(&grey, &frame.labels)
+                .into_iter()
+                .zip(control)
+                .enumerate()
+            {
+                if objects > 0.25 {
+                    assert!(g >= 3.0, "cell {cell}: mean gradient {g:.2}");
+                    assert!(c < g, "cell {cell}: flat control {c:.2} >= {g:.2}");
+                }
+                // Walls, floor and ceiling are textured too.
+                assert!(g >= 1.5, "cell {cell}: mean gradient {g:.2}");
+            }
+        }
     }
 }

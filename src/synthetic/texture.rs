@@ -134,7 +134,11 @@ fn fbm(p: Vec2, freq: f32, octaves: u32, fw: f32, seed: u32) -> f32 {
         if w == 0.0 {
             break;
         }
-        let n = value_noise(p.x * f + 17.3 * k as f32, p.y * f - 9.1 * k as f32, seed + k);
+        let n = value_noise(
+            p.x * f + 17.3 * k as f32,
+            p.y * f - 9.1 * k as f32,
+            seed + k,
+        );
         sum += amp * w * (n - 0.5) * 2.0;
         amp *= 0.55;
         f *= 2.03;
@@ -224,7 +228,12 @@ pub fn albedo(s: &Surface, uv: Vec2, fw: f32) -> Vec3A {
                 s.base * (1.0 + 0.6 * streak + 0.3 * fbm(uv, 3.0, 3, fw, s.seed + 9))
             }
         }
-        Pattern::Plastic => s.base * (1.0 + 0.5 * fbm(uv, 6.0, 6, fw, s.seed)),
+        Pattern::Plastic => {
+            s.base * (1.0 + 0.9 * fbm(uv, 6.0, 7, fw, s.seed))
+                + Vec3A::splat(
+                    0.04 * value_noise(uv.x * 40.0, uv.y * 40.0, s.seed + 1) * keep(0.025, fw),
+                )
+        }
     };
     c.clamp(Vec3A::ZERO, Vec3A::ONE)
 }
@@ -245,11 +254,7 @@ fn wood(
         let offset = h01(pi as i32, 7, seed) * length;
         let ji = ((a + offset) / length).floor();
         let ja = a + offset - ji * length;
-        (
-            hash(pi as i32, ji as i32, seed),
-            ja,
-            ja.min(length - ja),
-        )
+        (hash(pi as i32, ji as i32, seed), ja, ja.min(length - ja))
     } else {
         (hash(pi as i32, 0, seed), a, f32::INFINITY)
     };
@@ -528,7 +533,8 @@ fn cabinet(uv: Vec2, fw: f32, s: &Surface) -> Vec3A {
     let groove = |d: f32| cover(0.002 - d.abs(), fw);
     // Drawer on top, two doors below, each with an inset panel.
     let drawer_bottom = h - 0.25;
-    let mut g = groove(p.y - drawer_bottom) + groove(p.x - w * 0.5) * f32::from(p.y < drawer_bottom);
+    let mut g =
+        groove(p.y - drawer_bottom) + groove(p.x - w * 0.5) * f32::from(p.y < drawer_bottom);
     for (a, b, c, d) in [
         (0.0, w * 0.5, 0.0, drawer_bottom),
         (w * 0.5, w, 0.0, drawer_bottom),
@@ -569,7 +575,15 @@ fn screen(uv: Vec2, fw: f32, s: &Surface) -> Vec3A {
         .into_iter()
         .enumerate()
     {
-        let ridge = level + 0.25 * fbm(Vec2::new(uv.x, k as f32), 4.0, 5, 0.0, s.seed + 2 + k as u32);
+        let ridge = level
+            + 0.25
+                * fbm(
+                    Vec2::new(uv.x, k as f32),
+                    4.0,
+                    5,
+                    0.0,
+                    s.seed + 2 + k as u32,
+                );
         let shade = 1.0 + 0.5 * fbm(uv, 12.0, 5, fw, s.seed + 5 + k as u32);
         col = mix(col, rgb(colour) * shade, cover((ridge - p.y) * h, fw));
     }
@@ -581,7 +595,11 @@ fn screen(uv: Vec2, fw: f32, s: &Surface) -> Vec3A {
         let text_d = (0.03 - (p.y - 0.05).abs()) * h;
         let mut t = mix(col, bar, cover(ticker * h, fw));
         if word {
-            t = mix(t, rgb([240, 240, 240]), cover(text_d, fw) * cover(ticker * h, fw));
+            t = mix(
+                t,
+                rgb([240, 240, 240]),
+                cover(text_d, fw) * cover(ticker * h, fw),
+            );
         }
         col = t;
     }
@@ -592,8 +610,9 @@ fn painting(uv: Vec2, fw: f32, s: &Surface) -> Vec3A {
     let [u0, v0, u1, v1] = s.rect;
     let frame_d = (uv.x - u0).min(u1 - uv.x).min(uv.y - v0).min(v1 - uv.y);
     let gold = rgb([170, 130, 60]);
-    let frame =
-        gold * (0.7 + 0.6 * (frame_d / 0.05).clamp(0.0, 1.0)) * (1.0 + 0.4 * fbm(uv, 20.0, 3, fw, s.seed));
+    let frame = gold
+        * (0.7 + 0.6 * (frame_d / 0.05).clamp(0.0, 1.0))
+        * (1.0 + 0.4 * fbm(uv, 20.0, 3, fw, s.seed));
     let (w, h) = (u1 - u0, v1 - v0);
     let p = Vec2::new(uv.x - u0, uv.y - v0);
     let hs = |k: u32| h01(k as i32, 0, s.seed.wrapping_add(7));
@@ -637,8 +656,16 @@ fn clock(uv: Vec2, fw: f32, s: &Surface) -> Vec3A {
         width - (q - dir * along).length()
     };
     let pi = std::f32::consts::PI;
-    col = mix(col, rgb([15, 15, 15]), cover(hand(pi * 0.5 + pi / 3.0 * 1.1, 0.08, 0.005), fw));
-    col = mix(col, rgb([15, 15, 15]), cover(hand(pi * 0.5 - pi / 3.0, 0.125, 0.0035), fw));
+    col = mix(
+        col,
+        rgb([15, 15, 15]),
+        cover(hand(pi * 0.5 + pi / 3.0 * 1.1, 0.08, 0.005), fw),
+    );
+    col = mix(
+        col,
+        rgb([15, 15, 15]),
+        cover(hand(pi * 0.5 - pi / 3.0, 0.125, 0.0035), fw),
+    );
     col = mix(col, rgb([200, 30, 30]), cover(hand(-0.4, 0.13, 0.0012), fw));
     col = mix(col, rgb([40, 40, 40]), cover(0.007 - r, fw));
     let rim = (r - face_r).abs();

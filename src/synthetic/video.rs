@@ -106,7 +106,10 @@ impl VideoConfig {
             return bad(format!("{} frames: give 2 to 99999", self.frames));
         }
         if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= 1000.0) {
-            return bad(format!("{} fps: give a rate above 0 and at most 1000", self.fps));
+            return bad(format!(
+                "{} fps: give a rate above 0 and at most 1000",
+                self.fps
+            ));
         }
         if self.width < 16 || self.height < 16 || self.width > 8192 || self.height > 8192 {
             return bad(format!(
@@ -330,7 +333,15 @@ fn truth_cloud(scene: &VideoScene, cams: &[Cam], n: usize, seed: u64) -> Vec<Tru
         for axis in 0..3 {
             for side in 0..2 {
                 total += size[(axis + 1) % 3] * size[(axis + 2) % 3];
-                faces.push((total, Hit { t: 0.0, prim: k, axis, side }));
+                faces.push((
+                    total,
+                    Hit {
+                        t: 0.0,
+                        prim: k,
+                        axis,
+                        side,
+                    },
+                ));
             }
         }
     }
@@ -354,7 +365,11 @@ fn truth_cloud(scene: &VideoScene, cams: &[Cam], n: usize, seed: u64) -> Vec<Tru
                 for k in 0..3 {
                     x[k] = p.min[k] + rng.random::<f64>() * (p.max[k] - p.min[k]);
                 }
-                x[hit.axis] = if hit.side == 0 { p.min[hit.axis] } else { p.max[hit.axis] };
+                x[hit.axis] = if hit.side == 0 {
+                    p.min[hit.axis]
+                } else {
+                    p.max[hit.axis]
+                };
                 (x, hit)
             })
             .collect();
@@ -436,7 +451,9 @@ fn true_model(
                 .enumerate()
                 .filter_map(|(k, c)| {
                     let px = c.sees(t.p, &t.hit)?;
-                    let dir = c.rays.dir(px.x.floor() as f32 + 0.5, px.y.floor() as f32 + 0.5);
+                    let dir = c
+                        .rays
+                        .dir(px.x.floor() as f32 + 0.5, px.y.floor() as f32 + 0.5);
                     let h = c.caster.nearest(dir)?;
                     (scene.label(h.prim) == label).then_some((k, px))
                 })
@@ -512,16 +529,7 @@ pub fn write_mp4(out: &Path, fps: f64) -> Result<PathBuf, SynthVideoError> {
         args.extend(["-map".into(), "1:s".into()]);
     }
     for a in [
-        "-c:v",
-        "libx264",
-        "-preset",
-        "veryfast",
-        "-crf",
-        "18",
-        "-pix_fmt",
-        "yuv420p",
-        "-r",
-        &rate,
+        "-c:v", "libx264", "-preset", "veryfast", "-crf", "18", "-pix_fmt", "yuv420p", "-r", &rate,
     ] {
         args.push(a.into());
     }
