@@ -30,6 +30,7 @@ mod select;
 mod speech;
 mod subtitles;
 mod superpoints;
+mod synth_video;
 mod undo_redo;
 mod video;
 mod video_input;
