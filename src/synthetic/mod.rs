@@ -6,6 +6,7 @@
 //! Cameras use COLMAP conventions (x right, y down, z forward; pixel centres at +0.5).
 //! `tourlabel synth --video` renders a textured walk through the same room (`video`).
 
+mod decor;
 pub mod shade;
 pub mod texture;
 pub mod video;

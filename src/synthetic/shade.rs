@@ -1,7 +1,6 @@
-//! The CPU renderer of the synthetic room's video frames: one f32 ray per pixel centre against
-//! the room's boxes (plus a ceiling), procedural materials, Lambert light from three point lights
-//! with a shadow ray to the main one, and 4 extra rays only on pixels at a face or shadow edge.
-//! The pixel-centre ray also gives each frame's exact label map.
+//! The CPU renderer of the synthetic room's video frames: f32 rays against the room's boxes,
+//! procedural materials, Lambert light from three point lights (one casting shadows), extra rays
+//! only on edge pixels; the pixel-centre rays also give each frame's exact label map.
 
 use glam::{DQuat, DVec3, Mat3A, Vec2, Vec3A};
 
