@@ -4,6 +4,7 @@
 
 mod narration;
 
+pub(crate) use narration::{cues_from_counts, LabelCounts};
 pub use narration::{narration_cues, narration_srt, NarrationOptions};
 
 use std::path::{Path, PathBuf};
