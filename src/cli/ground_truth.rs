@@ -35,6 +35,9 @@ pub struct GroundTruthArgs {
     /// ground truth's units) get no ground truth.
     #[arg(long, default_value_t = 0.05)]
     pub max_distance: f64,
+    /// ICP rounds refining the camera alignment on the points (0: cameras only).
+    #[arg(long, default_value_t = 50)]
+    pub icp_rounds: usize,
 }
 
 pub fn run(args: &GroundTruthArgs) -> Result<()> {
@@ -80,6 +83,7 @@ pub fn run(args: &GroundTruthArgs) -> Result<()> {
             None => PosePairing::ByName,
         },
         max_distance: args.max_distance,
+        icp_rounds: args.icp_rounds,
         ..GroundTruthOptions::default()
     };
     let out = transfer_ground_truth(&model, frames.as_ref(), &truth, &gt, &options)?;
@@ -93,6 +97,13 @@ pub fn run(args: &GroundTruthArgs) -> Result<()> {
     println!(
         "aligned {} of {} tour images to their true poses ({} inliers, camera rms {:.4}, scale {:.4})",
         out.paired_images, out.tour_images, a.inliers, a.rms, a.sim3.scale
+    );
+    println!(
+        "ICP on the points: {} rounds, median distance to the ground truth {:.4} -> {:.4} (scale {:.4})",
+        out.icp_rounds,
+        out.median_distance_cameras,
+        out.median_distance_refined,
+        out.refined.scale
     );
     println!(
         "{} of {} tour points have a ground-truth point within {} (median {:.4}) -> {}",

@@ -132,19 +132,38 @@ pub fn run(args: &ReconstructArgs) -> Result<()> {
         StepOutcome::Ran => "reconstructed",
         StepOutcome::Skipped => "up to date (inputs unchanged):",
     };
+    // The attempt whose model was kept (the last one that grew the largest model).
+    let kept = done
+        .attempts
+        .iter()
+        .rev()
+        .find(|a| a.registered_images == done.registered_images && a.mapper == done.mapper);
     println!(
         "{verb} {}/{} images, {} points ({} model(s), {:?} matching, {:?} mapper, {}) -> {}",
         done.registered_images,
         done.input_images,
         done.points,
         done.models,
-        done.matcher,
+        kept.map_or(done.matcher, |a| a.matcher),
         done.mapper,
         done.backend,
         done.model_dir.display()
     );
+    if done.attempts.len() > 1 {
+        let tried: Vec<String> = done
+            .attempts
+            .iter()
+            .map(|a| {
+                format!(
+                    "{:?} matching + {:?} mapper: {} images",
+                    a.matcher, a.mapper, a.registered_images
+                )
+            })
+            .collect();
+        println!("  attempts: {}", tried.join("; "));
+    }
     for t in &done.timings {
-        println!("  {:<20} {:>8.1} s", t.stage, t.seconds);
+        println!("  {:<28} {:>8.1} s", t.stage, t.seconds);
     }
     Ok(())
 }

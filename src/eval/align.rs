@@ -396,6 +396,111 @@ pub fn align_reconstructions(
     ransac_sim3(&src, &dst, config)
 }
 
+/// Settings of [`refine_icp`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IcpConfig {
+    /// At most this many rounds (0: the initial similarity is kept).
+    pub rounds: usize,
+    /// Pairs nearer than this always take part, however tight the 80% quantile gets.
+    pub min_radius: f64,
+    /// Stop when no point moved more than this in a round (target units).
+    pub tolerance: f64,
+}
+
+/// What [`refine_icp`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IcpFit {
+    pub sim3: Sim3,
+    pub rounds: usize,
+    /// Median distance of the transformed points to their nearest target point, before and after.
+    pub median_before: f64,
+    pub median_after: f64,
+    /// Per point (input order): index of the nearest target point and the distance to it.
+    pub nearest: Vec<(usize, f64)>,
+}
+
+/// Refine `init` (points -> target frame) by trimmed point-to-point ICP: each round pairs every
+/// point with its nearest target point, refits the similarity (Umeyama) on the 80% nearest pairs
+/// (at least those within `min_radius`; the rest may be surfaces the target lacks, or outliers),
+/// and stops when the points stop moving. Corrects the few-centimetre misfits of a similarity
+/// fitted on SfM camera centres.
+pub fn refine_icp(
+    points: &[DVec3],
+    target: &[[f32; 3]],
+    init: Sim3,
+    config: &IcpConfig,
+) -> Result<IcpFit, EvalError> {
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    use rayon::prelude::*;
+    if target.is_empty() {
+        return Err(EvalError::Empty {
+            what: "ICP target cloud".into(),
+        });
+    }
+    let tree: ImmutableKdTree<f32, 3> =
+        ImmutableKdTree::new_from_slice(target).map_err(|e| EvalError::Invalid {
+            what: "ICP target cloud".into(),
+            reason: format!("cannot build a k-d tree: {e:?}"),
+        })?;
+    let nearest = |t: &Sim3| -> Vec<(usize, f64)> {
+        points
+            .par_iter()
+            .map(|p| {
+                let q = t.apply(*p).as_vec3().to_array();
+                let nn = tree
+                    .query(&q)
+                    .nearest_one::<SquaredEuclidean<f32>>()
+                    .execute();
+                (nn.item as usize, f64::from(nn.distance).sqrt())
+            })
+            .collect()
+    };
+    let quantile = |nn: &[(usize, f64)], q: f64| {
+        let mut d: Vec<f64> = nn.iter().map(|n| n.1).collect();
+        d.sort_by(f64::total_cmp);
+        d.get(((d.len() as f64 * q) as usize).min(d.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let mut sim3 = init;
+    let mut nn = nearest(&sim3);
+    let median_before = quantile(&nn, 0.5);
+    let mut rounds = 0;
+    while rounds < config.rounds {
+        let radius = quantile(&nn, 0.8).max(config.min_radius);
+        let (src, dst): (Vec<DVec3>, Vec<DVec3>) = nn
+            .iter()
+            .zip(points)
+            .filter(|((_, d), _)| *d <= radius)
+            .map(|((i, _), p)| (*p, DVec3::from_array(target[*i].map(f64::from))))
+            .unzip();
+        if src.len() < 30 {
+            break;
+        }
+        let Ok(next) = umeyama(&src, &dst) else {
+            break;
+        };
+        let moved = points
+            .iter()
+            .step_by((points.len() / 1000).max(1))
+            .map(|p| (next.apply(*p) - sim3.apply(*p)).length())
+            .fold(0.0, f64::max);
+        sim3 = next;
+        nn = nearest(&sim3);
+        rounds += 1;
+        if moved < config.tolerance {
+            break;
+        }
+    }
+    Ok(IcpFit {
+        sim3,
+        rounds,
+        median_before,
+        median_after: quantile(&nn, 0.5),
+        nearest: nn,
+    })
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {

@@ -1,14 +1,14 @@
 //! Ground truth for a tour reconstructed by COLMAP from frames whose true poses are known: the
 //! tour's cameras are aligned to the true ones by a similarity (RANSAC + Umeyama over camera
-//! centres), then every tour point takes the label of its nearest ground-truth point.
+//! centres), refined by point-to-point ICP of the tour's points on the ground-truth cloud (an SfM
+//! model's cameras fit true poses only to a few centimetres), then every tour point takes the
+//! label of its nearest ground-truth point.
 
 use std::collections::HashMap;
 
 use glam::DVec3;
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use rayon::prelude::*;
 
-use super::align::{frame_key, ransac_sim3, Alignment, RansacConfig};
+use super::align::{frame_key, ransac_sim3, refine_icp, Alignment, IcpConfig, RansacConfig, Sim3};
 use super::EvalError;
 use crate::labels::{LabelId, UNLABELED};
 use crate::scene::{PointCloud, Reconstruction};
@@ -32,6 +32,8 @@ pub struct GroundTruthOptions {
     /// after alignment) gets no ground truth (label 0, not annotated).
     pub max_distance: f64,
     pub ransac: RansacConfig,
+    /// ICP rounds refining the camera alignment on the points (0 = cameras only).
+    pub icp_rounds: usize,
 }
 
 impl Default for GroundTruthOptions {
@@ -40,6 +42,7 @@ impl Default for GroundTruthOptions {
             pairing: PosePairing::ByName,
             max_distance: 0.05,
             ransac: RansacConfig::default(),
+            icp_rounds: 50,
         }
     }
 }
@@ -57,6 +60,14 @@ pub struct GroundTruthTransfer {
     /// Tour images paired with a true image.
     pub paired_images: usize,
     pub tour_images: usize,
+    /// The similarity the labels were transferred with: the cameras' (`alignment.sim3`) refined
+    /// by ICP on the points.
+    pub refined: Sim3,
+    /// ICP rounds run, and the median nearest-ground-truth distance of all tour points before
+    /// and after them.
+    pub icp_rounds: usize,
+    pub median_distance_cameras: f64,
+    pub median_distance_refined: f64,
 }
 
 /// Camera-centre pairs (tour, true) under `pairing`.
@@ -145,29 +156,24 @@ pub fn transfer_ground_truth(
         });
     }
     let alignment = ransac_sim3(&src, &dst, &options.ransac)?;
-    let tree: ImmutableKdTree<f32, 3> =
-        ImmutableKdTree::new_from_slice(&gt.positions).map_err(|e| EvalError::Invalid {
-            what: "ground-truth cloud".into(),
-            reason: format!("cannot build a k-d tree: {e:?}"),
-        })?;
-    let max2 = options.max_distance * options.max_distance;
-    let found: Vec<(LabelId, Option<f64>)> = tour
-        .points3d
-        .values()
-        .collect::<Vec<_>>()
-        .par_iter()
-        .map(|p| {
-            let q = alignment.sim3.apply(p.xyz).as_vec3().to_array();
-            let nn = tree
-                .query(&q)
-                .nearest_one::<SquaredEuclidean<f32>>()
-                .execute();
-            if (nn.distance as f64) <= max2 {
-                let label = gt_labels
-                    .get(nn.item as usize)
-                    .copied()
-                    .unwrap_or(UNLABELED);
-                (label, Some((nn.distance as f64).sqrt()))
+    let points: Vec<DVec3> = tour.points3d.values().map(|p| p.xyz).collect();
+    let icp = refine_icp(
+        &points,
+        &gt.positions,
+        alignment.sim3,
+        &IcpConfig {
+            rounds: options.icp_rounds,
+            min_radius: 2.0 * options.max_distance,
+            tolerance: 1e-3 * options.max_distance,
+        },
+    )?;
+    let nn = &icp.nearest;
+    let found: Vec<(LabelId, Option<f64>)> = nn
+        .iter()
+        .map(|&(item, distance)| {
+            if distance <= options.max_distance {
+                let label = gt_labels.get(item).copied().unwrap_or(UNLABELED);
+                (label, Some(distance))
             } else {
                 (UNLABELED, None)
             }
@@ -185,6 +191,10 @@ pub fn transfer_ground_truth(
         alignment,
         paired_images: src.len(),
         tour_images: tour.images.len(),
+        refined: icp.sim3,
+        icp_rounds: icp.rounds,
+        median_distance_cameras: icp.median_before,
+        median_distance_refined: icp.median_after,
     })
 }
 
@@ -235,6 +245,63 @@ mod tests {
         assert_eq!(out.with_partner, gt.len());
         assert_eq!(out.labels, scene.point_labels);
         assert!(out.median_distance < 1e-5);
+    }
+
+    /// SfM cameras fit true poses only approximately: here the tour's camera centres sit 6%
+    /// farther from their mean than its points imply, so the camera fit alone misplaces the
+    /// points by up to ~15 cm, and ICP on the points puts them back.
+    #[test]
+    fn icp_on_the_points_corrects_an_alignment_the_cameras_got_wrong() {
+        let scene = generate(&SyntheticConfig::default());
+        let mut tour = scene.reconstruction.clone();
+        let n = tour.images.len() as f64;
+        let mean = tour.images.values().map(|im| im.centre()).sum::<DVec3>() / n;
+        for im in tour.images.values_mut() {
+            let centre = mean + 1.06 * (im.centre() - mean);
+            im.translation = -(im.rotation * centre);
+        }
+        let mut gt = scene.reconstruction.to_point_cloud();
+        gt.labels = Some(scene.point_labels.clone());
+        let run = |icp_rounds| {
+            let options = GroundTruthOptions {
+                icp_rounds,
+                max_distance: 0.02,
+                ..GroundTruthOptions::default()
+            };
+            transfer_ground_truth(&tour, None, &scene.reconstruction, &gt, &options).unwrap()
+        };
+        let cameras_only = run(0);
+        let refined = run(50);
+        let right = |out: &GroundTruthTransfer| {
+            out.labels
+                .iter()
+                .zip(&scene.point_labels)
+                .filter(|(a, b)| a == b)
+                .count() as f64
+                / gt.len() as f64
+        };
+        assert!(
+            cameras_only.median_distance_cameras > 0.03,
+            "{}",
+            cameras_only.median_distance_cameras
+        );
+        assert!(
+            cameras_only.with_partner * 2 < gt.len(),
+            "{}",
+            cameras_only.with_partner
+        );
+        assert!(refined.icp_rounds > 0);
+        assert!(
+            refined.median_distance_refined < 1e-3,
+            "{}",
+            refined.median_distance_refined
+        );
+        assert!(
+            (refined.refined.scale - 1.0).abs() < 1e-3,
+            "{:?}",
+            refined.refined
+        );
+        assert!(right(&refined) > 0.99, "{}", right(&refined));
     }
 
     #[test]

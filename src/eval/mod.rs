@@ -18,7 +18,10 @@ use std::path::PathBuf;
 
 use crate::labels::LabelId;
 
-pub use align::{align_reconstructions, ransac_sim3, umeyama, Alignment, RansacConfig, Sim3};
+pub use align::{
+    align_reconstructions, ransac_sim3, refine_icp, umeyama, Alignment, IcpConfig, IcpFit,
+    RansacConfig, Sim3,
+};
 pub use color::{classify_cosine, classify_exact, cosine_similarity};
 pub use confusion::{ConfusionMatrix, IncrementalConfusion, LabelChange};
 pub use iou::{standard_iou, standard_iou_rules, ClassScore, IouRules, Scores, Unpainted};

@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 use super::plot::{report_chart, save_png};
 use super::report::Table1Row;
 use super::{
-    align_reconstructions, score_clouds, EvalError, EvalMode, EvalReport, IouRules, LabelSource,
-    Matching, PaperConfig, Proximity, RansacConfig, ScoreOptions, Table1, TABLE1_METHODS,
+    align_reconstructions, refine_icp, score_clouds, EvalError, EvalMode, EvalReport, IcpConfig,
+    IouRules, LabelSource, Matching, PaperConfig, Proximity, RansacConfig, ScoreOptions, Table1,
+    TABLE1_METHODS,
 };
 use crate::io::atomic::write_bytes_atomic;
 use crate::io::label_files::{read_label_file, read_sidecar, sidecar_path, LabelFileKind};
@@ -242,12 +243,40 @@ pub fn evaluate_tour(
                                 source,
                             },
                         )?;
+                        // The cameras' fit, refined by ICP of the method's points on the
+                        // ground truth's (two SfM models agree only to a few centimetres).
+                        let diagonal = super::paper::bbox_diagonal(&gt.positions);
+                        let pred_points: Vec<glam::DVec3> = pred
+                            .positions
+                            .iter()
+                            .map(|p| glam::DVec3::from_array(p.map(f64::from)))
+                            .collect();
+                        let icp = refine_icp(
+                            &pred_points,
+                            &gt.positions,
+                            fit.sim3,
+                            &IcpConfig {
+                                rounds: 50,
+                                min_radius: 2.0 * options.transfer_fraction * diagonal,
+                                tolerance: 1e-5 * diagonal,
+                            },
+                        )
+                        .map_err(|source| TourEvalError::Scoring {
+                            method: format!("{method}: ICP of its points on the ground truth"),
+                            source,
+                        })?;
                         note = Some(format!(
-                            "aligned by Sim(3) on {}/{} camera inliers (rms {:.4}, scale {:.4})",
-                            fit.inliers, fit.correspondences, fit.rms, fit.sim3.scale
+                            "aligned by Sim(3) on {}/{} camera inliers (rms {:.4}, scale {:.4}), then ICP on the points ({} rounds, median distance {:.4} -> {:.4})",
+                            fit.inliers,
+                            fit.correspondences,
+                            fit.rms,
+                            fit.sim3.scale,
+                            icp.rounds,
+                            icp.median_before,
+                            icp.median_after
                         ));
                         Matching::Transfer {
-                            alignment: Some(fit.sim3),
+                            alignment: Some(icp.sim3),
                             threshold: Proximity::RelativeToDiagonal(options.transfer_fraction),
                         }
                     }

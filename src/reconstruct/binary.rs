@@ -189,6 +189,11 @@ impl ColmapBinary {
         args
     }
 
+    /// Whether it has a global mapper: COLMAP's `global_mapper` (3.14+) or a `glomap` found beside it.
+    pub fn has_global_mapper(&self) -> bool {
+        self.commands.contains("global_mapper") || self.glomap.is_some()
+    }
+
     /// The mapper's program and arguments: `mapper`, or for the global mapper COLMAP's own
     /// `global_mapper` (3.14+) or GLOMAP's `glomap mapper`.
     pub fn map_command(

@@ -31,6 +31,7 @@ mod select;
 mod speech;
 mod subtitles;
 mod superpoints;
+mod synth_tour;
 mod synth_video;
 mod undo_redo;
 mod video;

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use tourlabel::progress::Progress;
 use tourlabel::reconstruct::{
-    reconstruct, BackendChoice, ColmapSettings, MatcherChoice, ReconstructError,
+    reconstruct, BackendChoice, ColmapSettings, MapperChoice, MatcherChoice, ReconstructError,
 };
 
 fn three_images(dir: &Path) {
@@ -27,10 +27,15 @@ fn three_images(dir: &Path) {
 
 /// A bash script standing in for colmap.
 fn fake_colmap(dir: &Path, body: &str) -> PathBuf {
+    fake_colmap_with_help(dir, "COLMAP 3.8 -- fake", body)
+}
+
+/// A fake colmap whose `colmap help` prints `help` (the commands it lists, one per line).
+fn fake_colmap_with_help(dir: &Path, help: &str, body: &str) -> PathBuf {
     use std::os::unix::fs::PermissionsExt;
     let path = dir.join("colmap");
     let script = format!(
-        "#!/bin/bash\nsub=$1; shift\nif [ \"$sub\" = help ] || [ \"$1\" = -h ]; then echo 'COLMAP 3.8 -- fake'; exit 0; fi\nout=\"\"\nwhile [ $# -gt 0 ]; do if [ \"$1\" = --output_path ]; then out=$2; fi; shift; done\n{body}\n"
+        "#!/bin/bash\nsub=$1; shift\nif [ \"$sub\" = help ] || [ \"$1\" = -h ]; then printf '{help}\\n'; exit 0; fi\nout=\"\"\nwhile [ $# -gt 0 ]; do if [ \"$1\" = --output_path ]; then out=$2; fi; shift; done\n{body}\n"
     );
     std::fs::write(&path, script).unwrap();
     std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
@@ -351,6 +356,67 @@ fn largest_model_is_chosen_and_the_output_appears_whole() {
 
 /// A sequential run whose largest model holds too few images (a walk split in two) is matched
 /// exhaustively and mapped again; the better result is kept and both attempts are reported.
+#[test]
+fn a_walk_still_split_after_exhaustive_matching_is_mapped_globally_where_colmap_can() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let templates = tmp.path().join("templates");
+    tiny_model(&templates.join("split/0"), 2, 50);
+    tiny_model(&templates.join("split/1"), 1, 40);
+    tiny_model(&templates.join("whole/0"), 3, 30);
+    let body = format!(
+        "echo \"$sub\" >> {calls}\n\
+         if [ \"$sub\" = mapper ]; then cp -r {t}/split/* \"$out/\"; fi\n\
+         if [ \"$sub\" = global_mapper ]; then cp -r {t}/whole/* \"$out/\"; fi\n\
+         exit 0",
+        calls = tmp.path().join("calls").display(),
+        t = templates.display()
+    );
+    let help = "COLMAP 3.14 -- fake\\n  feature_extractor\\n  global_mapper\\n  mapper";
+    let colmap = fake_colmap_with_help(tmp.path(), help, &body);
+    let out = tmp.path().join("out");
+    let settings = ColmapSettings {
+        matcher: MatcherChoice::Sequential,
+        ..settings_for(colmap)
+    };
+    let result = reconstruct(
+        &tmp.path().join("images"),
+        &out,
+        &settings,
+        &Progress::new(),
+    )
+    .unwrap();
+    let calls = std::fs::read_to_string(tmp.path().join("calls")).unwrap();
+    assert_eq!(
+        calls,
+        "feature_extractor\nsequential_matcher\nmapper\nexhaustive_matcher\nmapper\nglobal_mapper\n"
+    );
+    // More images wins over more points.
+    assert_eq!(
+        (result.registered_images, result.points, result.models),
+        (3, 30, 1)
+    );
+    assert_eq!(result.mapper, MapperChoice::Global);
+    let attempts: Vec<_> = result
+        .attempts
+        .iter()
+        .map(|a| (a.matcher, a.mapper, a.registered_images))
+        .collect();
+    assert_eq!(
+        attempts,
+        [
+            (MatcherChoice::Sequential, MapperChoice::Incremental, 2),
+            (MatcherChoice::Exhaustive, MapperChoice::Incremental, 2),
+            (MatcherChoice::Exhaustive, MapperChoice::Global, 3),
+        ]
+    );
+    assert_eq!(
+        result.timings.last().map(|t| t.stage.as_str()),
+        Some("global mapping (retry)")
+    );
+    assert!(!out.join("sparse/1").exists() && !out.join("sparse-retry").exists());
+}
+
 #[test]
 fn a_split_walk_is_matched_exhaustively_and_mapped_again() {
     let tmp = tempfile::tempdir().unwrap();

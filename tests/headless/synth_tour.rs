@@ -1,0 +1,133 @@
+//! Issue 16's exactness check, end to end through the real tools: a 20-frame synthetic tour
+//! video (`synth --video`) goes through frames -> subtitles (its embedded track) -> keywords ->
+//! the oracle masks imported -> real COLMAP (binary) -> csail-bp -> ground truth moved onto the
+//! tour's points by Sim(3) to the true poses -> eval. Back-projection of exact masks must score
+//! >= 97% accuracy and >= 0.9 mIoU on the annotated points.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+
+use crate::common;
+
+fn tourlabel(args: &[&dyn AsRef<std::ffi::OsStr>]) -> String {
+    let (ok, text) = common::run_tourlabel(args);
+    assert!(
+        ok,
+        "tourlabel {:?} failed:\n{text}",
+        args.iter()
+            .map(|a| a.as_ref().to_string_lossy().into_owned())
+            .collect::<Vec<_>>()
+    );
+    text
+}
+
+/// The label maps renamed to the tour's frame names (frame k of the 1 fps video is
+/// `00000k.jpg`), as a user imports masks made elsewhere.
+fn oracle_masks(walk: &Path, into: &Path) -> usize {
+    std::fs::create_dir_all(into).unwrap();
+    let mut maps: Vec<_> = std::fs::read_dir(walk.join("label_maps"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    maps.sort();
+    for (k, map) in maps.iter().enumerate() {
+        std::fs::copy(map, into.join(format!("{:06}.png", k + 1))).unwrap();
+    }
+    maps.len()
+}
+
+#[test]
+fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_masks() {
+    let tmp = tempfile::tempdir().unwrap();
+    let walk = tmp.path().join("walk");
+    let tour = tmp.path().join("tour");
+    tourlabel(&[
+        &"synth",
+        &"--video",
+        &"--frames",
+        &"20",
+        &"--width",
+        &"480",
+        &"--out",
+        &walk,
+    ]);
+    tourlabel(&[&"new", &walk.join("tour.mp4"), &"--out", &tour]);
+    tourlabel(&[&"frames", &tour]);
+    let subs = tourlabel(&[&"subtitles", &tour]);
+    println!("{subs}");
+    assert!(
+        std::fs::read_to_string(tour.join("subtitles.srt"))
+            .unwrap()
+            .contains("bed"),
+        "the embedded narration was not read"
+    );
+    tourlabel(&[&"keywords", &tour]);
+    let masks = tmp.path().join("oracle");
+    assert_eq!(oracle_masks(&walk, &masks), 20);
+    tourlabel(&[
+        &"segment",
+        &tour,
+        &format!("--segmenter=import:{}", masks.display()),
+        &"--name",
+        &"csail",
+    ]);
+    let rec = tourlabel(&[&"reconstruct", &tour, &"--backend", &"binary"]);
+    println!("{rec}");
+    assert!(
+        rec.contains("20/20 images"),
+        "not every frame registered: {rec}"
+    );
+    tourlabel(&[&"run", &tour, &"--method", &"csail-bp"]);
+    let gt = tourlabel(&[
+        &"ground-truth",
+        &tour,
+        &"--cloud",
+        &walk.join("ground_truth.ply"),
+        &"--poses",
+        &walk.join("true_model"),
+        &"--poses-fps",
+        &"1",
+        &"--max-distance",
+        &"0.03",
+    ]);
+    println!("{gt}");
+    tourlabel(&[&"eval", &tour]);
+
+    // Accuracy over the annotated tour points (those with a ground-truth point within 3 cm).
+    let truth = tourlabel::io::ply::read_ply_path(&tour.join("labels/ground_truth.ply")).unwrap();
+    let pred =
+        tourlabel::io::ply::read_ply_path(&tour.join("results/csail-bp/csail-bp.ply")).unwrap();
+    let (t, p) = (truth.labels.unwrap(), pred.labels.unwrap());
+    assert_eq!(t.len(), p.len());
+    let annotated: Vec<usize> = (0..t.len()).filter(|&i| t[i] != 0).collect();
+    assert!(
+        annotated.len() * 10 >= t.len() * 9,
+        "only {} of {} points have ground truth",
+        annotated.len(),
+        t.len()
+    );
+    let right = annotated.iter().filter(|&&i| t[i] == p[i]).count();
+    let accuracy = right as f64 / annotated.len() as f64;
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tour.join("results/table1.json")).unwrap())
+            .unwrap();
+    let row = table["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["method"] == "csail-bp")
+        .unwrap_or_else(|| panic!("no csail-bp row: {table}"));
+    let miou = row["report"]["miou"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no mIoU: {row}"));
+    println!(
+        "csail-bp with oracle masks through COLMAP: accuracy {:.2}% over {} annotated of {} points, mIoU {:.3}",
+        accuracy * 100.0,
+        annotated.len(),
+        t.len(),
+        miou
+    );
+    assert!(accuracy >= 0.97, "accuracy {accuracy}");
+    assert!(miou >= 0.9, "mIoU {miou}");
+}
