@@ -446,15 +446,6 @@ fn plaster(uv: Vec2, fw: f32, seed: u32, base: Vec3A) -> Vec3A {
 mod tests {
     use super::*;
 
-    fn surface(pattern: Pattern) -> Surface {
-        Surface {
-            pattern,
-            base: rgb([160, 120, 80]),
-            seed: 5,
-            rect: [0.0, 0.0, 1.0, 1.0],
-        }
-    }
-
     #[test]
     fn noise_is_in_range_and_smooth() {
         let mut last = value_noise(0.0, 0.3, 1);
