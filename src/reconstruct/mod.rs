@@ -257,6 +257,33 @@ struct MapResult {
     tail: String,
 }
 
+/// Run one matching (`name` shows in the progress bar and the timings), with progress from
+/// COLMAP's "Matching image [i/n]" (sequential) or "Matching/Processing block [i/n]" lines.
+fn match_stage(
+    runner: &mut StageRunner<'_>,
+    name: &str,
+    args: &[String],
+) -> Result<StageTiming, ReconstructError> {
+    runner.progress.stage(name);
+    let t = Instant::now();
+    let status = runner.run("matching", args, |line, p| {
+        if let Some((i, total)) = parse_bracket_count(line, "Matching image [") {
+            p.stage(format!("{name} {i}/{total}"));
+            p.set_done(i, total);
+        } else if let Some((i, total)) = parse_bracket_count(line, "Matching block [")
+            .or_else(|| parse_bracket_count(line, "Processing block ["))
+        {
+            p.stage(format!("{name} block {i}/{total}"));
+            p.set_done(i, total);
+        }
+    })?;
+    runner.check_status("matching", status)?;
+    Ok(StageTiming {
+        stage: name.into(),
+        seconds: t.elapsed().as_secs_f64(),
+    })
+}
+
 /// Run the mapper into `sparse`; its models (none when it gave up).
 fn map_stage(
     runner: &mut StageRunner<'_>,
@@ -511,24 +538,7 @@ fn run_in(
     });
 
     // 2. matching
-    progress.stage("matching");
-    let t = Instant::now();
-    let status = runner.run("matching", &matching, |line, p| {
-        if let Some((i, total)) = parse_bracket_count(line, "Matching image [") {
-            p.stage(format!("matching {i}/{total}"));
-            p.set_done(i, total);
-        } else if let Some((i, total)) = parse_bracket_count(line, "Matching block [")
-            .or_else(|| parse_bracket_count(line, "Processing block ["))
-        {
-            p.stage(format!("matching block {i}/{total}"));
-            p.set_done(i, total);
-        }
-    })?;
-    runner.check_status("matching", status)?;
-    timings.push(StageTiming {
-        stage: "matching".into(),
-        seconds: t.elapsed().as_secs_f64(),
-    });
+    timings.push(match_stage(&mut runner, "matching", &matching)?);
 
     // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
     let match_program = runner.program.clone();
@@ -603,26 +613,16 @@ fn run_in(
     };
     let mut matched = matcher;
     if settings.should_retry(n, matcher, registered(&outcome)) {
-        progress.stage("matching (exhaustive retry)");
         runner.program = match_program;
-        let t = Instant::now();
         let retry_matching = match &backend {
             Backend::Binary(b) => b.match_args(&db, MatcherChoice::Exhaustive, settings),
             Backend::Pycolmap(p) => p.match_args(&db, MatcherChoice::Exhaustive, settings),
         };
-        let status = runner.run("matching", &retry_matching, |line, p| {
-            if let Some((i, total)) = parse_bracket_count(line, "Matching block [")
-                .or_else(|| parse_bracket_count(line, "Processing block ["))
-            {
-                p.stage(format!("matching (exhaustive retry) block {i}/{total}"));
-                p.set_done(i, total);
-            }
-        })?;
-        runner.check_status("matching", status)?;
-        timings.push(StageTiming {
-            stage: "matching (exhaustive retry)".into(),
-            seconds: t.elapsed().as_secs_f64(),
-        });
+        timings.push(match_stage(
+            &mut runner,
+            "matching (exhaustive retry)",
+            &retry_matching,
+        )?);
         matched = MatcherChoice::Exhaustive;
         map_again(
             &mut runner,

@@ -72,18 +72,8 @@ impl StageRunner<'_> {
                 .collect::<Vec<_>>()
                 .join(" ")
         );
-        let mut cmd = Command::new(program);
-        cmd.args(&self.program.leading_args)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .env("QT_QPA_PLATFORM", "offscreen");
-        #[cfg(unix)]
-        {
-            use std::os::unix::process::CommandExt;
-            cmd.process_group(0);
-        }
+        let mut cmd = piped_command(program);
+        cmd.args(&self.program.leading_args).args(args);
         let mut child = cmd.spawn().map_err(|source| match source.kind() {
             std::io::ErrorKind::NotFound => ReconstructError::ColmapMissing {
                 program: program.clone(),
@@ -235,12 +225,11 @@ pub(super) fn parse_registering(line: &str) -> Option<usize> {
     number.parse().ok()
 }
 
-/// Everything `program ARGS` prints (stdout and stderr lines, interleaved), for version and
-/// option probes; `None` when it cannot start. Waits at most `timeout`, then kills it.
-pub(super) fn probe_output(program: &Path, args: &[&str], timeout: Duration) -> Option<String> {
+/// `program` with stdout and stderr piped, no stdin, no display (COLMAP's Qt), in a process group
+/// of its own so cancelling can kill it with its children.
+fn piped_command(program: &Path) -> Command {
     let mut cmd = Command::new(program);
-    cmd.args(args)
-        .stdin(Stdio::null())
+    cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .env("QT_QPA_PLATFORM", "offscreen");
@@ -249,6 +238,14 @@ pub(super) fn probe_output(program: &Path, args: &[&str], timeout: Duration) -> 
         use std::os::unix::process::CommandExt;
         cmd.process_group(0);
     }
+    cmd
+}
+
+/// Everything `program ARGS` prints (stdout and stderr lines, interleaved), for version and
+/// option probes; `None` when it cannot start. Waits at most `timeout`, then kills it.
+pub(super) fn probe_output(program: &Path, args: &[&str], timeout: Duration) -> Option<String> {
+    let mut cmd = piped_command(program);
+    cmd.args(args);
     let mut child = cmd.spawn().ok()?;
     let (tx, rx) = mpsc::channel::<String>();
     if let Some(out) = child.stdout.take() {
