@@ -18,6 +18,8 @@ def extract(args):
 
     options = pycolmap.FeatureExtractionOptions()
     options.max_image_size = args.max_image_size
+    options.sift.max_num_features = args.max_num_features
+    options.sift.first_octave = args.first_octave
     options.num_threads = args.threads
     options.use_gpu = args.gpu
     reader = pycolmap.ImageReaderOptions()
@@ -89,6 +91,8 @@ def main():
     e.add_argument("--images", required=True)
     e.add_argument("--camera-model", required=True)
     e.add_argument("--max-image-size", type=int, required=True)
+    e.add_argument("--max-num-features", type=int, default=8192)
+    e.add_argument("--first-octave", type=int, default=-1)
     m = sub.add_parser("match")
     m.add_argument("--database", required=True)
     m.add_argument("--matcher", choices=["sequential", "exhaustive"], required=True)

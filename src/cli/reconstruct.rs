@@ -21,6 +21,13 @@ pub struct ColmapArgs {
     /// Longer image side for SIFT, in pixels (COLMAP's default 1600).
     #[arg(long)]
     pub max_image_size: Option<u32>,
+    /// SIFT features kept per image (default 8192); fewer match and map faster.
+    #[arg(long = "max-features")]
+    pub max_num_features: Option<u32>,
+    /// SIFT's first octave: -1 (default, COLMAP's) doubles each image first; 0 starts at the
+    /// image's size: about 3x faster, fewer small features, a less exact model.
+    #[arg(long, allow_hyphen_values = true)]
+    pub first_octave: Option<i32>,
     /// auto (exhaustive below 30 images, else sequential), sequential or exhaustive.
     #[arg(long, value_parser = parse_matcher)]
     pub matcher: Option<MatcherChoice>,
@@ -85,6 +92,12 @@ impl ColmapArgs {
         }
         if let Some(s) = self.max_image_size {
             base.max_image_size = s;
+        }
+        if let Some(n) = self.max_num_features {
+            base.max_num_features = n;
+        }
+        if let Some(o) = self.first_octave {
+            base.first_octave = o;
         }
         if let Some(m) = self.matcher {
             base.matcher = m;

@@ -149,6 +149,16 @@ impl ColmapBinary {
             ],
             s.max_image_size.to_string(),
         );
+        self.push(
+            &mut args,
+            &["SiftExtraction.max_num_features"],
+            s.max_num_features.to_string(),
+        );
+        self.push(
+            &mut args,
+            &["SiftExtraction.first_octave"],
+            s.first_octave.to_string(),
+        );
         if !s.use_gpu {
             self.push(
                 &mut args,
@@ -257,7 +267,7 @@ mod tests {
 
     const HELP_3_8: &str = "COLMAP 3.8 -- Structure-from-Motion and Multi-View Stereo\n              (Commit Unknown on Unknown without CUDA)\n\nUsage:\n  colmap [command] [options]\n\nAvailable commands:\n  help\n  gui\n  automatic_reconstructor\n  feature_extractor\n  mapper\n";
     const EXTRACT_3_8: &str = "Options can either be specified via command-line or by defining\n  -h [ --help ]\n  --database_path arg\n  --SiftExtraction.use_gpu arg (=1)\n  --SiftExtraction.max_image_size arg (=3200)\n  --SiftExtraction.num_threads arg (=-1)\n";
-    const EXTRACT_3_12: &str = "  --FeatureExtraction.use_gpu arg (=1)\n  --FeatureExtraction.max_image_size arg (=3200)\n  --FeatureExtraction.num_threads arg (=-1)\n  --SiftExtraction.peak_threshold arg\n";
+    const EXTRACT_3_12: &str = "  --FeatureExtraction.use_gpu arg (=1)\n  --FeatureExtraction.max_image_size arg (=3200)\n  --FeatureExtraction.num_threads arg (=-1)\n  --SiftExtraction.max_num_features arg (=8192)\n  --SiftExtraction.first_octave arg (=-1)\n  --SiftExtraction.peak_threshold arg\n";
 
     fn binary(help: &str, options: &str) -> ColmapBinary {
         ColmapBinary {
@@ -305,6 +315,36 @@ mod tests {
         // A help without options (a wrapper script): COLMAP 3.8's names.
         let unknown = binary("", "").extract_args(Path::new("db"), Path::new("im"), &s);
         assert!(unknown.contains(&"--SiftExtraction.use_gpu".to_string()));
+    }
+
+    #[test]
+    fn passes_the_feature_count_where_its_help_lists_it() {
+        let s = ColmapSettings {
+            max_num_features: 4096,
+            first_octave: 0,
+            ..ColmapSettings::default()
+        };
+        let new = binary("COLMAP 3.12.3 -- x\n", EXTRACT_3_12).extract_args(
+            Path::new("db"),
+            Path::new("im"),
+            &s,
+        );
+        let at = new
+            .iter()
+            .position(|a| a == "--SiftExtraction.max_num_features")
+            .unwrap();
+        assert_eq!(new[at + 1], "4096", "{new:?}");
+        let at = new
+            .iter()
+            .position(|a| a == "--SiftExtraction.first_octave")
+            .unwrap();
+        assert_eq!(new[at + 1], "0", "{new:?}");
+        // A help that lists options without it: not passed (COLMAP refuses unknown options).
+        let old = binary(HELP_3_8, EXTRACT_3_8).extract_args(Path::new("db"), Path::new("im"), &s);
+        assert!(
+            !old.iter().any(|a| a.contains("max_num_features")),
+            "{old:?}"
+        );
     }
 
     #[test]

@@ -60,6 +60,16 @@ pub enum MapperChoice {
     Global,
 }
 
+impl MapperChoice {
+    /// The progress and timing name of its mapping stage.
+    pub fn stage_name(self) -> &'static str {
+        match self {
+            MapperChoice::Global => "global mapping",
+            MapperChoice::Incremental => "mapping",
+        }
+    }
+}
+
 /// Settings of a COLMAP run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
@@ -71,6 +81,15 @@ pub struct ColmapSettings {
     pub use_gpu: bool,
     /// `--SiftExtraction.max_image_size`: the longer side images are scaled to for SIFT.
     pub max_image_size: u32,
+    /// `--SiftExtraction.max_num_features`: SIFT features kept per image (the largest scales
+    /// first). Matching and mapping time grow with it.
+    pub max_num_features: u32,
+    /// `--SiftExtraction.first_octave`: -1 (COLMAP's default, kept) doubles each image before
+    /// SIFT; 0 starts at the image's own size, about 3x faster. On the real ScanNet walk 0
+    /// registered the same 75 of 75 frames, 3.3x faster, but its model fitted the ground truth
+    /// a little worse, and the 30-frame synthetic walk's model was centimetres off instead of
+    /// millimetres (see the README), so 0 is an option, not the default.
+    pub first_octave: i32,
     pub matcher: MatcherChoice,
     /// `--SequentialMatching.overlap`.
     pub sequential_overlap: u32,
@@ -97,6 +116,8 @@ impl Default for ColmapSettings {
             camera_model: CameraModel::SimpleRadial.name().to_string(),
             use_gpu: false,
             max_image_size: 1600,
+            max_num_features: 8192,
+            first_octave: -1,
             matcher: MatcherChoice::Auto,
             sequential_overlap: 10,
             exhaustive_below: 30,
@@ -543,10 +564,7 @@ fn run_in(
     // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
     let match_program = runner.program.clone();
     runner.program = map_program.clone();
-    let mapper_name = match settings.mapper {
-        MapperChoice::Incremental => "mapping",
-        MapperChoice::Global => "global mapping",
-    };
+    let mapper_name = settings.mapper.stage_name();
     let t = Instant::now();
     let first = map_stage(&mut runner, mapper_name, &mapping, &sparse, n)?;
     timings.push(StageTiming {
@@ -582,10 +600,7 @@ fn run_in(
         };
         runner.program = program;
         let t = Instant::now();
-        let name = match attempt.1 {
-            MapperChoice::Incremental => "mapping",
-            MapperChoice::Global => "global mapping",
-        };
+        let name = attempt.1.stage_name();
         let again = map_stage(runner, name, &args, &retry_sparse, n)?;
         timings.push(StageTiming {
             stage,

@@ -109,6 +109,10 @@ impl Pycolmap {
             s.camera_model.clone(),
             "--max-image-size".into(),
             s.max_image_size.to_string(),
+            "--max-num-features".into(),
+            s.max_num_features.to_string(),
+            "--first-octave".into(),
+            s.first_octave.to_string(),
         ];
         if s.use_gpu {
             args.push("--gpu".into());
@@ -273,6 +277,32 @@ mod tests {
             }
         }
         assert!(REQUIREMENTS.contains(&format!("pycolmap=={PYCOLMAP_VERSION}")));
+    }
+
+    #[test]
+    fn extraction_gets_the_size_and_feature_count() {
+        let p = Pycolmap {
+            python: PathBuf::from("python3"),
+            version: PYCOLMAP_VERSION.into(),
+        };
+        let s = ColmapSettings {
+            max_image_size: 1000,
+            max_num_features: 4096,
+            first_octave: 0,
+            ..ColmapSettings::default()
+        };
+        let args = p.extract_args(Path::new("db"), Path::new("im"), &s);
+        let value = |flag: &str| {
+            let at = args.iter().position(|a| a == flag).unwrap();
+            args[at + 1].clone()
+        };
+        assert_eq!(value("--max-image-size"), "1000");
+        assert_eq!(value("--max-num-features"), "4096");
+        assert_eq!(value("--first-octave"), "0");
+        // The driver script reads the flag it is given.
+        assert!(DRIVER_SCRIPT.contains("\"--max-num-features\""));
+        assert!(DRIVER_SCRIPT.contains("sift.max_num_features = args.max_num_features"));
+        assert!(DRIVER_SCRIPT.contains("sift.first_octave = args.first_octave"));
     }
 
     #[test]

@@ -377,6 +377,7 @@ fn a_walk_still_split_after_exhaustive_matching_is_mapped_globally_where_colmap_
     let out = tmp.path().join("out");
     let settings = ColmapSettings {
         matcher: MatcherChoice::Sequential,
+        mapper: MapperChoice::Incremental,
         ..settings_for(colmap)
     };
     let result = reconstruct(

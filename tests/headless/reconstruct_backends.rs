@@ -42,6 +42,7 @@ fn debian_colmap_is_detected_with_its_own_option_names() {
     }
     assert!(!colmap.commands.contains("global_mapper"));
     assert!(colmap.options.contains("SiftExtraction.max_image_size"));
+    assert!(colmap.options.contains("SiftExtraction.max_num_features"));
     assert!(colmap
         .options
         .contains("SequentialMatching.quadratic_overlap"));
@@ -152,4 +153,49 @@ fn pycolmap_models_of_the_fox_frames_line_up_with_the_binarys() {
         };
         assert!(aligned.inliers >= needed, "{aligned:?}");
     }
+}
+
+/// `max_num_features` reaches both backends: with 1,024 features per image no image of the fox
+/// model holds more than 2,048 keypoints (COLMAP keeps that many SIFT points, each with up to
+/// two orientations; a model lists every keypoint of an image, matched or not), while the
+/// default (8,192) gives more than that.
+#[test]
+fn the_feature_count_limits_the_keypoints_of_both_backends() {
+    let fox = common::fox::fox_model();
+    let python = pycolmap_python();
+    for backend in [BackendChoice::Binary, BackendChoice::Pycolmap] {
+        let tmp = tempfile::tempdir().unwrap();
+        let settings = ColmapSettings {
+            backend,
+            pycolmap_python: Some(python.clone()),
+            mapper: MapperChoice::Incremental,
+            max_image_size: 800,
+            max_num_features: 1024,
+            ..ColmapSettings::default()
+        };
+        let out = tmp.path().join("original");
+        let result = reconstruct(&fox.images_dir, &out, &settings, &Progress::new()).unwrap();
+        let model = tourlabel::io::colmap::read_model(&result.model_dir).unwrap();
+        let most = model
+            .images
+            .values()
+            .map(|im| im.keypoints.len())
+            .max()
+            .unwrap();
+        println!("{backend:?} with 1024 features: {result:?}, at most {most} keypoints an image");
+        assert!(most <= 2 * 1024, "{backend:?}: {most} keypoints");
+        assert!(most > 500, "{backend:?}: {most} keypoints");
+        assert!(result.registered_images >= 8, "{result:?}");
+    }
+    let reference = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
+    let most = reference
+        .images
+        .values()
+        .map(|im| im.keypoints.len())
+        .max()
+        .unwrap();
+    assert!(
+        most > 2 * 1024,
+        "the fox fixture (default features): {most}"
+    );
 }
