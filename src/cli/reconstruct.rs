@@ -21,7 +21,7 @@ pub struct ColmapArgs {
     /// Longer image side for SIFT, in pixels (COLMAP's default 1600).
     #[arg(long)]
     pub max_image_size: Option<u32>,
-    /// SIFT features kept per image (default 8192); fewer match and map faster.
+    /// SIFT points kept per image (default 8192, COLMAP's).
     #[arg(long = "max-features")]
     pub max_num_features: Option<u32>,
     /// SIFT's first octave: -1 (default, COLMAP's) doubles each image first; 0 starts at the

@@ -232,13 +232,14 @@ pub fn evaluate_tour(
         let mut note = None;
         let matching = match own_model {
             Some(seg) => {
-                let pred_model = find_model(&tour.join("colmap").join(format!("overlay-{seg}")))?;
+                let overlay = own_overlay_folder(&results.join(method), seg);
+                let pred_model = find_model(&tour.join("colmap").join(&overlay))?;
                 match (&gt_model, pred_model) {
                     (Some(g), Some(p)) => {
                         let fit = align_reconstructions(g, &p, &RansacConfig::default()).map_err(
                             |source| TourEvalError::Scoring {
                                 method: format!(
-                                    "{method}: aligning colmap/overlay-{seg} to colmap/original"
+                                    "{method}: aligning colmap/{overlay} to colmap/original"
                                 ),
                                 source,
                             },
@@ -285,7 +286,7 @@ pub fn evaluate_tour(
                         rows.push(row(
                             None,
                             Some(format!(
-                                "its own reconstruction cannot be aligned: colmap/original or colmap/overlay-{seg} has no model"
+                                "its own reconstruction cannot be aligned: colmap/original or colmap/{overlay} has no model"
                             )),
                             None,
                         ));
@@ -365,4 +366,46 @@ pub fn evaluate_tour(
         write_bytes_atomic(&p, text.as_bytes()).map_err(|e| input(&p, e))?;
     }
     Ok(table1)
+}
+
+/// The folder (under TOUR/colmap) of a -colmap result's own reconstruction: the `overlay-*`
+/// folder its summary.json's `model_dir` names (a run with `--csail-segmenter NAME`
+/// reconstructs overlay-NAME), else `overlay-{seg}` (the method's own segmenter).
+fn own_overlay_folder(result_dir: &Path, seg: &str) -> String {
+    std::fs::read_to_string(result_dir.join("summary.json"))
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .and_then(|summary| {
+            let dir = summary.get("model_dir")?.as_str()?.to_string();
+            Path::new(&dir).components().rev().find_map(|c| {
+                let name = c.as_os_str().to_str()?;
+                name.starts_with("overlay-").then(|| name.to_string())
+            })
+        })
+        .unwrap_or_else(|| format!("overlay-{seg}"))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_colmap_result_is_aligned_by_the_overlay_folder_its_summary_names() {
+        let tmp = tempfile::tempdir().unwrap();
+        let result = tmp.path().join("csail-colmap");
+        std::fs::create_dir_all(&result).unwrap();
+        // No summary: the method's own segmenter.
+        assert_eq!(own_overlay_folder(&result, "csail"), "overlay-csail");
+        // `run --csail-segmenter oracle` reconstructed overlay-oracle.
+        std::fs::write(
+            result.join("summary.json"),
+            r#"{"method": "csail-colmap", "model_dir": "T/colmap/overlay-oracle/sparse/1"}"#,
+        )
+        .unwrap();
+        assert_eq!(own_overlay_folder(&result, "csail"), "overlay-oracle");
+        // A summary that names no overlay folder (or is broken): the default again.
+        std::fs::write(result.join("summary.json"), "{not json").unwrap();
+        assert_eq!(own_overlay_folder(&result, "csail"), "overlay-csail");
+    }
 }

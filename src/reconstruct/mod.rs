@@ -81,8 +81,9 @@ pub struct ColmapSettings {
     pub use_gpu: bool,
     /// `--SiftExtraction.max_image_size`: the longer side images are scaled to for SIFT.
     pub max_image_size: u32,
-    /// `--SiftExtraction.max_num_features`: SIFT features kept per image (the largest scales
-    /// first). Matching and mapping time grow with it.
+    /// `--SiftExtraction.max_num_features`: SIFT points kept per image (the largest scales
+    /// first; each may carry two orientations). 4096 instead of 8192 saved 2% of the time on
+    /// the synthetic walk and nothing on the real one (see the README).
     pub max_num_features: u32,
     /// `--SiftExtraction.first_octave`: -1 (COLMAP's default, kept) doubles each image before
     /// SIFT; 0 starts at the image's own size, about 3x faster. On the real ScanNet walk 0
