@@ -175,27 +175,26 @@ fn the_feature_count_limits_the_keypoints_of_both_backends() {
         };
         let out = tmp.path().join("original");
         let result = reconstruct(&fox.images_dir, &out, &settings, &Progress::new()).unwrap();
-        let model = tourlabel::io::colmap::read_model(&result.model_dir).unwrap();
-        let most = model
-            .images
-            .values()
-            .map(|im| im.keypoints.len())
-            .max()
-            .unwrap();
+        let most = most_keypoints(&result.model_dir);
         println!("{backend:?} with 1024 features: {result:?}, at most {most} keypoints an image");
         assert!(most <= 2 * 1024, "{backend:?}: {most} keypoints");
         assert!(most > 500, "{backend:?}: {most} keypoints");
         assert!(result.registered_images >= 8, "{result:?}");
     }
-    let reference = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
-    let most = reference
-        .images
-        .values()
-        .map(|im| im.keypoints.len())
-        .max()
-        .unwrap();
+    let most = most_keypoints(&fox.sparse_dir);
     assert!(
         most > 2 * 1024,
         "the fox fixture (default features): {most}"
     );
+}
+
+/// The most keypoints any image of the model in `dir` lists.
+fn most_keypoints(dir: &Path) -> usize {
+    let model = tourlabel::io::colmap::read_model(dir).unwrap();
+    model
+        .images
+        .values()
+        .map(|im| im.keypoints.len())
+        .max()
+        .unwrap()
 }
