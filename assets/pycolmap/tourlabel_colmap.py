@@ -82,6 +82,21 @@ def map_images(args):
         )
 
 
+def triangulate(args):
+    import pycolmap
+
+    # The start model's image and camera ids are the database's (tourlabel wrote it so).
+    start = pycolmap.Reconstruction(args.input)
+    os.makedirs(args.output, exist_ok=True)
+    options = pycolmap.IncrementalPipelineOptions()
+    options.num_threads = args.threads
+    model = pycolmap.triangulate_points(
+        start, args.database, args.images, args.output, clear_points=True, options=options
+    )
+    model.write(args.output)
+    print(f"tourlabel-model 0 {model.num_reg_images()} {model.num_points3D()}", flush=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     sub = parser.add_subparsers(dest="stage", required=True)
@@ -104,7 +119,12 @@ def main():
     p.add_argument("--output", required=True)
     p.add_argument("--mapper", choices=["incremental", "global"], required=True)
     p.add_argument("--total", type=int, default=0)
-    for s in (e, m, p):
+    t = sub.add_parser("triangulate")
+    t.add_argument("--database", required=True)
+    t.add_argument("--images", required=True)
+    t.add_argument("--input", required=True)
+    t.add_argument("--output", required=True)
+    for s in (e, m, p, t):
         s.add_argument("--threads", type=int, default=-1)
         s.add_argument("--gpu", action="store_true")
     args = parser.parse_args()
@@ -113,7 +133,7 @@ def main():
 
         print(f"pycolmap {pycolmap.__version__}")
         return 0
-    {"extract": extract, "match": match, "map": map_images}[args.stage](args)
+    {"extract": extract, "match": match, "map": map_images, "triangulate": triangulate}[args.stage](args)
     return 0
 
 

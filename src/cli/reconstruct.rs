@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use anyhow::Result;
 
 use crate::methods::steps::{reconstruct_step, tour_colmap_settings, ReconstructInput};
-use crate::reconstruct::{BackendChoice, ColmapSettings, MapperChoice, MatcherChoice};
+use crate::reconstruct::{
+    BackendChoice, ColmapSettings, MapperChoice, MatcherChoice, OverlayPoses,
+};
 use crate::tour::{StepOutcome, Tour};
 
 /// COLMAP options shared by `reconstruct` and `run` (each overrides tour.toml's `[colmap]`).
@@ -51,6 +53,19 @@ pub struct ColmapArgs {
     /// The Python whose pycolmap the pycolmap backend uses (default: the setup venv's).
     #[arg(long)]
     pub pycolmap_python: Option<PathBuf>,
+    /// Camera poses of the overlay frames' reconstruction (the -colmap methods): own (their own
+    /// mapping, the paper's; default) or original (triangulated from the original frames'
+    /// model, which is made first if needed: no mapper, much faster).
+    #[arg(long, value_parser = parse_overlay_poses)]
+    pub overlay_poses: Option<OverlayPoses>,
+}
+
+fn parse_overlay_poses(text: &str) -> Result<OverlayPoses, String> {
+    match text {
+        "own" => Ok(OverlayPoses::Own),
+        "original" => Ok(OverlayPoses::Original),
+        other => Err(format!("{other:?}: expected own or original")),
+    }
 }
 
 fn parse_backend(text: &str) -> Result<BackendChoice, String> {
@@ -120,6 +135,9 @@ impl ColmapArgs {
         if let Some(p) = &self.pycolmap_python {
             base.pycolmap_python = Some(p.clone());
         }
+        if let Some(p) = self.overlay_poses {
+            base.overlay_poses = p;
+        }
         base
     }
 }
@@ -174,6 +192,12 @@ pub fn run(args: &ReconstructArgs) -> Result<()> {
             })
             .collect();
         println!("  attempts: {}", tried.join("; "));
+    }
+    if let Some(poses) = &done.known_poses {
+        println!(
+            "  camera poses from {} (triangulated, not mapped)",
+            poses.display()
+        );
     }
     for t in &done.timings {
         println!("  {:<28} {:>8.1} s", t.stage, t.seconds);

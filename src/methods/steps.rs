@@ -21,7 +21,8 @@ use crate::keywords::KeywordsFile;
 use crate::labels::LabelId;
 use crate::progress::Progress;
 use crate::reconstruct::{
-    check_images, read_output, reconstruct, ColmapSettings, ReconstructOutput, StageTiming,
+    check_images, read_output, reconstruct, reconstruct_from_poses, ColmapSettings, OverlayPoses,
+    ReconstructOutput, StageTiming,
 };
 use crate::scene::{ImageId, LabelImage, Reconstruction};
 use crate::tour::{InputHasher, StepOutcome, Tour};
@@ -97,11 +98,34 @@ pub fn reconstruct_step(
     let out = tour.colmap_dir(&input.variant());
     let images = check_images(&images_dir)?;
     let step = format!("reconstruct {}", input.variant());
+    // With `overlay_poses = original` the overlay frames take the original frames' poses, so
+    // that model comes first (from the cache when it is up to date).
+    let poses = match input {
+        ReconstructInput::Overlay(_) if settings.overlay_poses == OverlayPoses::Original => {
+            let (_, original) =
+                reconstruct_step(tour, &ReconstructInput::Original, settings, progress)?;
+            Some(original)
+        }
+        _ => None,
+    };
     let mut h = InputHasher::new(&step);
-    // The program path and GPU switch do not change the result enough to redo a run.
+    // The program path and GPU switch do not change the result enough to redo a run; the
+    // overlays' pose source changes only overlay runs.
     let mut hashed = settings.clone();
     hashed.colmap = PathBuf::new();
+    if poses.is_none() {
+        hashed.overlay_poses = OverlayPoses::Own;
+    }
     h.add_serialized("settings", &hashed);
+    if let Some(original) = &poses {
+        h.add_file("poses summary", &original.dir.join("reconstruct.json"))?;
+        for file in ["images.bin", "images.txt", "cameras.bin", "cameras.txt"] {
+            let path = original.model_dir.join(file);
+            if path.is_file() {
+                h.add_file(&format!("poses {file}"), &path)?;
+            }
+        }
+    }
     for image in &images {
         let name = image
             .file_name()
@@ -116,7 +140,12 @@ pub fn reconstruct_step(
         }
     }
     Tour::clear_record(&out)?;
-    let done = reconstruct(&images_dir, &out, settings, progress)?;
+    let done = match &poses {
+        Some(original) => {
+            reconstruct_from_poses(&images_dir, &original.model_dir, &out, settings, progress)?
+        }
+        None => reconstruct(&images_dir, &out, settings, progress)?,
+    };
     Tour::write_record(&out, &record)?;
     Ok((StepOutcome::Ran, done))
 }

@@ -204,6 +204,30 @@ impl ColmapBinary {
         self.commands.contains("global_mapper") || self.glomap.is_some()
     }
 
+    /// `point_triangulator`'s arguments: points from the poses of the model in `start` (whose
+    /// ids are the database's), written to `output`.
+    pub fn triangulate_args(
+        &self,
+        db: &Path,
+        images: &Path,
+        start: &Path,
+        output: &Path,
+    ) -> Vec<String> {
+        // The start model holds no points, so nothing needs `--clear_points` (not in every
+        // version).
+        vec![
+            "point_triangulator".to_string(),
+            "--database_path".into(),
+            db.display().to_string(),
+            "--image_path".into(),
+            images.display().to_string(),
+            "--input_path".into(),
+            start.display().to_string(),
+            "--output_path".into(),
+            output.display().to_string(),
+        ]
+    }
+
     /// The mapper's program and arguments: `mapper`, or for the global mapper COLMAP's own
     /// `global_mapper` (3.14+) or GLOMAP's `glomap mapper`.
     pub fn map_command(

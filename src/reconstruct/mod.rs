@@ -9,6 +9,7 @@
 //! folder (a failed run leaves its log as `<output>.failed.log`).
 
 pub mod binary;
+pub mod known_poses;
 mod process;
 pub mod pycolmap;
 
@@ -18,7 +19,9 @@ use std::time::Instant;
 use crate::progress::Progress;
 use crate::scene::CameraModel;
 pub use binary::ColmapBinary;
-use process::{describe_status, parse_bracket_count, parse_registering, StageRunner};
+use process::{
+    describe_status, parse_bracket_count, parse_registering, parse_triangulating, StageRunner,
+};
 pub use pycolmap::Pycolmap;
 
 /// How many log lines an error quotes.
@@ -70,6 +73,18 @@ impl MapperChoice {
     }
 }
 
+/// Where the overlay frames' reconstruction (the -colmap methods) takes its camera poses from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OverlayPoses {
+    /// Its own mapping, as the paper does (a separate SfM of the overlay frames).
+    #[default]
+    Own,
+    /// The original frames' model: the overlay frames' features are triangulated from those
+    /// poses (same views), with no mapper; much faster, and the two models share one frame.
+    Original,
+}
+
 /// Settings of a COLMAP run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
@@ -108,6 +123,8 @@ pub struct ColmapSettings {
     pub retry_below_share: f64,
     /// ... when there are fewer images than this (exhaustive matching is quadratic).
     pub retry_max_images: usize,
+    /// The overlay frames' camera poses: their own mapping or the original frames' model.
+    pub overlay_poses: OverlayPoses,
 }
 
 impl Default for ColmapSettings {
@@ -128,6 +145,7 @@ impl Default for ColmapSettings {
             pycolmap_python: None,
             retry_below_share: 0.9,
             retry_max_images: 400,
+            overlay_poses: OverlayPoses::Own,
         }
     }
 }
@@ -212,6 +230,10 @@ pub enum ReconstructError {
     PycolmapMissing { reason: String },
     #[error("COLMAP wrote a model in {path} that cannot be read: {reason}")]
     BadModel { path: PathBuf, reason: String },
+    #[error("cannot read COLMAP's database {path}: {reason}")]
+    Database { path: PathBuf, reason: String },
+    #[error("{poses}: its camera poses cannot be given to the images to triangulate: {reason}")]
+    PosesMismatch { poses: PathBuf, reason: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -254,8 +276,13 @@ pub struct ReconstructOutput {
     /// What ran: "colmap 3.8 (/usr/bin/colmap)" or "pycolmap 4.2.1 (...)".
     #[serde(default)]
     pub backend: String,
+    /// The mapper (not used when `known_poses` is set).
     #[serde(default = "incremental")]
     pub mapper: MapperChoice,
+    /// The model whose camera poses the points were triangulated from, instead of mapping
+    /// ([`reconstruct_from_poses`]).
+    #[serde(default)]
+    pub known_poses: Option<PathBuf>,
     pub timings: Vec<StageTiming>,
     pub settings: ColmapSettings,
 }
@@ -447,6 +474,29 @@ pub fn reconstruct(
     settings: &ColmapSettings,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
+    reconstruct_in(images_dir, out_dir, settings, None, progress)
+}
+
+/// [`reconstruct`] with the camera poses (and intrinsics) of the model in `poses_dir`, matched
+/// to the images by file stem: features and matching as usual, then COLMAP's point triangulator
+/// instead of a mapper. Images without a pose there stay unregistered.
+pub fn reconstruct_from_poses(
+    images_dir: &Path,
+    poses_dir: &Path,
+    out_dir: &Path,
+    settings: &ColmapSettings,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
+    reconstruct_in(images_dir, out_dir, settings, Some(poses_dir), progress)
+}
+
+fn reconstruct_in(
+    images_dir: &Path,
+    out_dir: &Path,
+    settings: &ColmapSettings,
+    known_poses: Option<&Path>,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
     progress.stage("checking images");
     let images = check_images(images_dir)?;
     let n = images.len();
@@ -470,7 +520,15 @@ pub fn reconstruct(
     ));
     std::fs::create_dir_all(work.join("sparse")).map_err(io_err(&work))?;
     let failed_log = parent.join(format!("{out_name}.failed.log"));
-    let result = run_in(&images_dir, n, &work, out_dir, settings, progress);
+    let result = run_in(
+        &images_dir,
+        n,
+        &work,
+        out_dir,
+        settings,
+        known_poses,
+        progress,
+    );
     match &result {
         Ok(_) => {
             let _ = std::fs::remove_file(&failed_log);
@@ -499,6 +557,7 @@ fn run_in(
     work: &Path,
     out_dir: &Path,
     settings: &ColmapSettings,
+    known_poses: Option<&Path>,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
     let log_path = work.join("colmap.log");
@@ -508,6 +567,10 @@ fn run_in(
     let matcher = settings.effective_matcher(n);
     progress.stage("finding COLMAP");
     let backend = Backend::resolve(settings)?;
+    let mapper_used = match known_poses {
+        Some(_) => MapperChoice::Incremental,
+        None => settings.mapper,
+    };
     {
         use std::io::Write;
         let _ = writeln!(log, "backend: {}", backend.describe());
@@ -519,7 +582,8 @@ fn run_in(
             b.program(),
             b.extract_args(&db, images_dir, settings),
             b.match_args(&db, matcher, settings),
-            b.map_command(&db, images_dir, &sparse, settings.mapper)?,
+            // With known poses no mapper runs (the triangulator is the same program).
+            b.map_command(&db, images_dir, &sparse, mapper_used)?,
         ),
         Backend::Pycolmap(p) => {
             let script = work.join(pycolmap::DRIVER_NAME);
@@ -561,6 +625,60 @@ fn run_in(
 
     // 2. matching
     timings.push(match_stage(&mut runner, "matching", &matching)?);
+
+    // 3. known poses: triangulation instead of mapping
+    if let Some(poses_dir) = known_poses {
+        let t = Instant::now();
+        let stage = "triangulation (known poses)";
+        progress.stage(stage);
+        let start = work.join("known-poses");
+        let posed = known_poses::write_posed_start(&db, poses_dir, &start)?;
+        let model = sparse.join("0");
+        std::fs::create_dir_all(&model).map_err(io_err(&model))?;
+        runner.program = map_program;
+        let args = match &backend {
+            Backend::Binary(b) => b.triangulate_args(&db, images_dir, &start, &model),
+            Backend::Pycolmap(p) => p.triangulate_args(&db, images_dir, &start, &model),
+        };
+        let status = runner.run("triangulation", &args, |line, p| {
+            if let Some(k) = parse_triangulating(line) {
+                p.stage(format!("{stage}: image {k}/{posed}"));
+                p.set_done(k, posed);
+            }
+        })?;
+        runner.check_status("triangulation", status)?;
+        timings.push(StageTiming {
+            stage: stage.into(),
+            seconds: t.elapsed().as_secs_f64(),
+        });
+        let (registered_images, points) = model_counts(&model)?;
+        if points == 0 {
+            return Err(ReconstructError::MapperGaveUp {
+                dir: images_dir.to_path_buf(),
+                images: n,
+                max_image_size: settings.max_image_size,
+                reason: format!(
+                    "the point triangulator found no point seen by two of the {posed} images \
+                     posed from {}",
+                    poses_dir.display()
+                ),
+                log_tail: runner.tail_text(),
+            });
+        }
+        let done = Finished {
+            model_dir: model,
+            registered_images,
+            points,
+            models: 1,
+            matcher,
+            attempts: Vec::new(),
+            mapper: settings.mapper,
+            known_poses: Some(std::path::absolute(poses_dir).map_err(io_err(poses_dir))?),
+            timings,
+        };
+        drop(runner);
+        return finish(work, out_dir, n, &backend, settings, done, log, progress);
+    }
 
     // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
     let match_program = runner.program.clone();
@@ -692,6 +810,48 @@ fn run_in(
             log_tail: result.tail,
         });
     }
+    let done = Finished {
+        model_dir: best_dir,
+        registered_images,
+        points,
+        models: models.len(),
+        matcher,
+        attempts,
+        mapper: kept_mapper,
+        known_poses: None,
+        timings,
+    };
+    drop(runner);
+    finish(work, out_dir, n, &backend, settings, done, log, progress)
+}
+
+/// What a run's mapping (or triangulation) left, before it is moved into place.
+struct Finished {
+    model_dir: PathBuf,
+    registered_images: u64,
+    points: u64,
+    models: usize,
+    matcher: MatcherChoice,
+    attempts: Vec<MappingAttempt>,
+    mapper: MapperChoice,
+    known_poses: Option<PathBuf>,
+    timings: Vec<StageTiming>,
+}
+
+/// Check the chosen model reads back, write reconstruct.json and move `work` to `out_dir`.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    work: &Path,
+    out_dir: &Path,
+    n: usize,
+    backend: &Backend,
+    settings: &ColmapSettings,
+    done: Finished,
+    log: std::fs::File,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
+    let best_dir = done.model_dir;
+    let (registered_images, points) = (done.registered_images, done.points);
     // The whole model must read back (the headers alone may look fine).
     crate::io::colmap::read_model(&best_dir).map_err(|e| ReconstructError::BadModel {
         path: best_dir.clone(),
@@ -709,12 +869,13 @@ fn run_in(
         input_images: n,
         registered_images,
         points,
-        models: models.len(),
-        matcher,
-        attempts,
+        models: done.models,
+        matcher: done.matcher,
+        attempts: done.attempts,
         backend: backend.describe(),
-        mapper: kept_mapper,
-        timings,
+        mapper: done.mapper,
+        known_poses: done.known_poses,
+        timings: done.timings,
         settings: settings.clone(),
     };
     let summary = work.join("reconstruct.json");
@@ -739,10 +900,18 @@ fn run_in(
 pub fn read_output(dir: &Path) -> Result<ReconstructOutput, ReconstructError> {
     let path = dir.join("reconstruct.json");
     let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
-    serde_json::from_str(&text).map_err(|e| ReconstructError::BadModel {
-        path,
-        reason: e.to_string(),
-    })
+    let mut output: ReconstructOutput =
+        serde_json::from_str(&text).map_err(|e| ReconstructError::BadModel {
+            path,
+            reason: e.to_string(),
+        })?;
+    // The paths were written as the run was given them (maybe relative to another folder):
+    // they are read back below `dir`, wherever it now is.
+    if let Ok(rel) = output.model_dir.strip_prefix(&output.dir) {
+        output.model_dir = dir.join(rel);
+    }
+    output.dir = dir.to_path_buf();
+    Ok(output)
 }
 
 /// Model folders `sparse/N` (N numeric) that hold cameras, images and points, sorted by N.

@@ -217,7 +217,17 @@ pub(super) fn parse_registering(line: &str) -> Option<usize> {
     {
         return rest.split_whitespace().next()?.parse().ok();
     }
-    let rest = &line[line.find("Registering image #")?..];
+    parse_image_count(line, "Registering image #")
+}
+
+/// "Triangulating image #66 (3)" -> 3 (the point triangulator's count of images done).
+pub(super) fn parse_triangulating(line: &str) -> Option<usize> {
+    parse_image_count(line, "Triangulating image #")
+}
+
+/// The count in parentheses after `prefix`: "(3)", "(num_reg_frames=3)".
+fn parse_image_count(line: &str, prefix: &str) -> Option<usize> {
+    let rest = &line[line.find(prefix)?..];
     let open = rest.find('(')?;
     let close = rest[open..].find(')')? + open;
     let inner = rest[open + 1..close].trim();

@@ -171,6 +171,32 @@ impl Pycolmap {
     }
 }
 
+impl Pycolmap {
+    /// The driver's `triangulate` arguments: points from the poses of the model in `start`
+    /// (whose ids are the database's), written to `output`.
+    pub fn triangulate_args(
+        &self,
+        db: &Path,
+        images: &Path,
+        start: &Path,
+        output: &Path,
+    ) -> Vec<String> {
+        [
+            "triangulate",
+            "--database",
+            &db.display().to_string(),
+            "--images",
+            &images.display().to_string(),
+            "--input",
+            &start.display().to_string(),
+            "--output",
+            &output.display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec()
+    }
+}
+
 /// Errors of `tourlabel setup pycolmap`.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {

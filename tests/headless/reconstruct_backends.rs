@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 use tourlabel::eval::align::{align_reconstructions, RansacConfig};
 use tourlabel::progress::Progress;
 use tourlabel::reconstruct::{
-    reconstruct, BackendChoice, ColmapBinary, ColmapSettings, MapperChoice, ReconstructError,
+    read_output, reconstruct, reconstruct_from_poses, BackendChoice, ColmapBinary, ColmapSettings,
+    MapperChoice, ReconstructError,
 };
 
 use crate::common;
@@ -186,6 +187,62 @@ fn the_feature_count_limits_the_keypoints_of_both_backends() {
         most > 2 * 1024,
         "the fox fixture (default features): {most}"
     );
+}
+
+/// Both backends triangulate the fox frames from the fox model's camera poses (COLMAP's point
+/// triangulator, no mapper): every image of that model registers with exactly its pose and
+/// intrinsics, points are found, and reconstruct.json names the poses' model.
+#[test]
+fn both_backends_triangulate_the_fox_frames_from_known_poses() {
+    let fox = common::fox::fox_model();
+    let reference = tourlabel::io::colmap::read_model(&fox.sparse_dir).unwrap();
+    let python = pycolmap_python();
+    for backend in [BackendChoice::Binary, BackendChoice::Pycolmap] {
+        let tmp = tempfile::tempdir().unwrap();
+        let settings = ColmapSettings {
+            backend,
+            pycolmap_python: Some(python.clone()),
+            max_image_size: 800,
+            ..ColmapSettings::default()
+        };
+        let out = tmp.path().join("posed");
+        let progress = Progress::new();
+        let result =
+            reconstruct_from_poses(&fox.images_dir, &fox.sparse_dir, &out, &settings, &progress)
+                .unwrap();
+        println!("{backend:?} from the fox model's poses: {result:?}");
+        assert_eq!(result.registered_images, reference.images.len() as u64);
+        assert!(result.points > 500, "{result:?}");
+        let stages: Vec<&str> = result.timings.iter().map(|t| t.stage.as_str()).collect();
+        assert_eq!(
+            stages,
+            [
+                "feature extraction",
+                "matching",
+                "triangulation (known poses)"
+            ]
+        );
+        let model = tourlabel::io::colmap::read_model(&result.model_dir).unwrap();
+        for image in model.images.values() {
+            let truth = reference
+                .images
+                .values()
+                .find(|r| r.name == image.name)
+                .unwrap();
+            let moved = (image.centre() - truth.centre()).length();
+            assert!(moved < 1e-9, "{}: moved {moved}", image.name);
+            assert!(image.rotation.angle_between(truth.rotation) < 1e-9);
+            assert_eq!(
+                model.cameras[&image.camera_id].params,
+                reference.cameras[&truth.camera_id].params
+            );
+        }
+        let again = read_output(&out).unwrap();
+        assert_eq!(
+            again.known_poses,
+            Some(std::path::absolute(&fox.sparse_dir).unwrap())
+        );
+    }
 }
 
 /// The most keypoints any image of the model in `dir` lists.
