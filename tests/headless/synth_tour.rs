@@ -73,6 +73,7 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
         &format!("--segmenter=import:{}", masks.display()),
         &"--name",
         &"csail",
+        &"--overlays",
     ]);
     let rec = tourlabel(&[&"reconstruct", &tour, &"--backend", &"binary"]);
     println!("{rec}");
@@ -82,7 +83,54 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
     );
     // Exact masks need no 3D smoothing (the default's smoothing is for noisy real masks; it
     // spreads object labels onto the walls round them).
-    tourlabel(&[&"run", &tour, &"--method", &"csail-bp", &"--smooth", &"0"]);
+    // Every step names the backend: a step run with another backend (`auto` is pycolmap where
+    // it is set up) would reconstruct again.
+    tourlabel(&[
+        &"run",
+        &tour,
+        &"--method",
+        &"csail-bp",
+        &"--smooth",
+        &"0",
+        &"--backend",
+        &"binary",
+    ]);
+    // csail-colmap with the overlay frames triangulated from the original frames' poses: the
+    // overlay model's cameras are exactly the original model's.
+    let colour = tourlabel(&[
+        &"run",
+        &tour,
+        &"--method",
+        &"csail-colmap",
+        &"--backend",
+        &"binary",
+        &"--overlay-poses",
+        &"original",
+    ]);
+    println!("{colour}");
+    let original = tourlabel::reconstruct::read_output(&tour.join("colmap/original")).unwrap();
+    let overlay = tourlabel::reconstruct::read_output(&tour.join("colmap/overlay-csail")).unwrap();
+    assert_eq!(
+        overlay.known_poses,
+        Some(std::path::absolute(&original.model_dir).unwrap())
+    );
+    assert_eq!(overlay.registered_images, 30, "{overlay:?}");
+    let stem = |name: &str| name.split('.').next().unwrap().to_string();
+    let original_model = tourlabel::io::colmap::read_model(&original.model_dir).unwrap();
+    let overlay_model = tourlabel::io::colmap::read_model(&overlay.model_dir).unwrap();
+    for image in overlay_model.images.values() {
+        let same = original_model
+            .images
+            .values()
+            .find(|o| stem(&o.name) == stem(&image.name))
+            .unwrap();
+        assert!(
+            (image.centre() - same.centre()).length() < 1e-9,
+            "{}",
+            image.name
+        );
+    }
+    assert!(overlay.points > 1000, "{overlay:?}");
     let gt = tourlabel(&[
         &"ground-truth",
         &tour,
@@ -94,7 +142,9 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
         &"1",
     ]);
     println!("{gt}");
-    tourlabel(&[&"eval", &tour]);
+    let scores = tourlabel(&[&"eval", &tour]);
+    println!("{scores}");
+    assert!(scores.contains("csail-colmap"), "{scores}");
 
     // Accuracy over the annotated tour points (those with a ground-truth point within 5 cm, the
     // default: the ground-truth cloud's points are ~2 cm apart).
