@@ -408,8 +408,8 @@ pub fn build_keywords_file(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::grammar::{tokenize, Token};
-    use crate::labels::LabelTable;
     use super::*;
+    use crate::labels::LabelTable;
 
     #[test]
     fn singulars() {

@@ -1,0 +1,524 @@
+//! One COLMAP run from images to a finished output folder: features, matching, then mapping
+//! (with the exhaustive and global retries of a split walk) or triangulation from known poses,
+//! in a hidden work folder moved into place only when the chosen model reads back.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use super::process::{
+    describe_status, parse_bracket_count, parse_registering, parse_triangulating, StageRunner,
+};
+use super::{
+    check_images, io_err, known_poses, list_models, model_counts, pycolmap, Backend,
+    ColmapSettings, MapperChoice, MappingAttempt, MatcherChoice, ReconstructError,
+    ReconstructOutput, StageTiming,
+};
+use crate::progress::Progress;
+
+/// What one mapper run left.
+struct MapResult {
+    models: Vec<PathBuf>,
+    gave_up: bool,
+    status: std::process::ExitStatus,
+    tail: String,
+}
+
+/// Run one matching (`name` shows in the progress bar and the timings), with progress from
+/// COLMAP's "Matching image [i/n]" (sequential) or "Matching/Processing block [i/n]" lines.
+fn match_stage(
+    runner: &mut StageRunner<'_>,
+    name: &str,
+    args: &[String],
+) -> Result<StageTiming, ReconstructError> {
+    runner.progress.stage(name);
+    let t = Instant::now();
+    let status = runner.run("matching", args, |line, p| {
+        if let Some((i, total)) = parse_bracket_count(line, "Matching image [") {
+            p.stage(format!("{name} {i}/{total}"));
+            p.set_done(i, total);
+        } else if let Some((i, total)) = parse_bracket_count(line, "Matching block [")
+            .or_else(|| parse_bracket_count(line, "Processing block ["))
+        {
+            p.stage(format!("{name} block {i}/{total}"));
+            p.set_done(i, total);
+        }
+    })?;
+    runner.check_status("matching", status)?;
+    Ok(StageTiming {
+        stage: name.into(),
+        seconds: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// Run the mapper into `sparse`; its models (none when it gave up).
+fn map_stage(
+    runner: &mut StageRunner<'_>,
+    mapper_name: &'static str,
+    args: &[String],
+    sparse: &Path,
+    n: usize,
+) -> Result<MapResult, ReconstructError> {
+    runner.progress.stage(mapper_name);
+    runner.tail.clear();
+    let mut gave_up = false;
+    let status = runner.run("mapping", args, |line, p| {
+        if line.contains("No good initial image pair found") {
+            gave_up = true;
+        }
+        if let Some(k) = parse_registering(line) {
+            p.stage(format!("{mapper_name}: registered {k} images"));
+            p.set_done(k, n);
+        }
+    })?;
+    Ok(MapResult {
+        models: list_models(sparse)?,
+        gave_up,
+        status,
+        tail: runner.tail_text(),
+    })
+}
+
+/// The largest model: most registered images, then most points (`None` for no models).
+fn largest_model(models: &[PathBuf]) -> Result<Option<(PathBuf, u64, u64)>, ReconstructError> {
+    let mut best: Option<(PathBuf, u64, u64)> = None;
+    for m in models {
+        let (imgs, pts) = model_counts(m)?;
+        if best
+            .as_ref()
+            .is_none_or(|(_, bi, bp)| (imgs, pts) > (*bi, *bp))
+        {
+            best = Some((m.clone(), imgs, pts));
+        }
+    }
+    Ok(best)
+}
+
+/// Run COLMAP on `images_dir` and put the result in `out_dir` (replaced only when the run
+/// succeeds). Blocks; cancel through `progress` (checked several times a second).
+pub fn reconstruct(
+    images_dir: &Path,
+    out_dir: &Path,
+    settings: &ColmapSettings,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
+    reconstruct_in(images_dir, out_dir, settings, None, progress)
+}
+
+/// [`reconstruct`] with the camera poses (and intrinsics) of the model in `poses_dir`, matched
+/// to the images by file stem: features and matching as usual, then COLMAP's point triangulator
+/// instead of a mapper. Images without a pose there stay unregistered.
+pub fn reconstruct_from_poses(
+    images_dir: &Path,
+    poses_dir: &Path,
+    out_dir: &Path,
+    settings: &ColmapSettings,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
+    reconstruct_in(images_dir, out_dir, settings, Some(poses_dir), progress)
+}
+
+fn reconstruct_in(
+    images_dir: &Path,
+    out_dir: &Path,
+    settings: &ColmapSettings,
+    known_poses: Option<&Path>,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
+    progress.stage("checking images");
+    let images = check_images(images_dir)?;
+    let n = images.len();
+    let images_dir = std::path::absolute(images_dir).map_err(io_err(images_dir))?;
+    let out_name = out_dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "colmap".into());
+    let parent = match out_dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(io_err(&parent))?;
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    let work = parent.join(format!(
+        ".{out_name}.partial-{}-{nanos}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(work.join("sparse")).map_err(io_err(&work))?;
+    let failed_log = parent.join(format!("{out_name}.failed.log"));
+    let result = run_in(
+        &images_dir,
+        n,
+        &work,
+        out_dir,
+        settings,
+        known_poses,
+        progress,
+    );
+    match &result {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&failed_log);
+        }
+        Err(e) => {
+            // A run refused before COLMAP started has no log worth keeping.
+            let refused = matches!(
+                e,
+                ReconstructError::Cancelled
+                    | ReconstructError::ColmapMissing { .. }
+                    | ReconstructError::NoGlobalMapper { .. }
+                    | ReconstructError::PycolmapMissing { .. }
+            );
+            if !refused {
+                let _ = std::fs::copy(work.join("colmap.log"), &failed_log);
+            }
+            let _ = std::fs::remove_dir_all(&work);
+        }
+    }
+    result
+}
+
+fn run_in(
+    images_dir: &Path,
+    n: usize,
+    work: &Path,
+    out_dir: &Path,
+    settings: &ColmapSettings,
+    known_poses: Option<&Path>,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
+    let log_path = work.join("colmap.log");
+    let mut log = std::fs::File::create(&log_path).map_err(io_err(&log_path))?;
+    let db = work.join("database.db");
+    let sparse = work.join("sparse");
+    let matcher = settings.effective_matcher(n);
+    progress.stage("finding COLMAP");
+    let backend = Backend::resolve(settings)?;
+    let mapper_used = match known_poses {
+        Some(_) => MapperChoice::Incremental,
+        None => settings.mapper,
+    };
+    {
+        use std::io::Write;
+        let _ = writeln!(log, "backend: {}", backend.describe());
+    }
+    // Each stage: (program, arguments); the global mapper of a binary without one fails here,
+    // before any work.
+    let (program, extract, matching, (map_program, mapping)) = match &backend {
+        Backend::Binary(b) => (
+            b.program(),
+            b.extract_args(&db, images_dir, settings),
+            b.match_args(&db, matcher, settings),
+            // With known poses no mapper runs (the triangulator is the same program).
+            b.map_command(&db, images_dir, &sparse, mapper_used)?,
+        ),
+        Backend::Pycolmap(p) => {
+            let script = work.join(pycolmap::DRIVER_NAME);
+            std::fs::write(&script, pycolmap::DRIVER_SCRIPT).map_err(io_err(&script))?;
+            let program = p.program(&script);
+            (
+                program.clone(),
+                p.extract_args(&db, images_dir, settings),
+                p.match_args(&db, matcher, settings),
+                (
+                    program,
+                    p.map_args(&db, images_dir, &sparse, settings.mapper, n),
+                ),
+            )
+        }
+    };
+    let mut timings = Vec::new();
+    let mut runner = StageRunner {
+        program,
+        progress,
+        log: &mut log,
+        tail: Vec::new(),
+    };
+
+    // 1. features
+    progress.stage(format!("feature extraction 0/{n}"));
+    let t = Instant::now();
+    let status = runner.run("feature extraction", &extract, |line, p| {
+        if let Some((i, total)) = parse_bracket_count(line, "Processed file [") {
+            p.stage(format!("feature extraction {i}/{total}"));
+            p.set_done(i, total);
+        }
+    })?;
+    runner.check_status("feature extraction", status)?;
+    timings.push(StageTiming {
+        stage: "feature extraction".into(),
+        seconds: t.elapsed().as_secs_f64(),
+    });
+
+    // 2. matching
+    timings.push(match_stage(&mut runner, "matching", &matching)?);
+
+    // 3. known poses: triangulation instead of mapping
+    if let Some(poses_dir) = known_poses {
+        let t = Instant::now();
+        let stage = "triangulation (known poses)";
+        progress.stage(stage);
+        let start = work.join("known-poses");
+        let posed = known_poses::write_posed_start(&db, poses_dir, &start)?;
+        let model = sparse.join("0");
+        std::fs::create_dir_all(&model).map_err(io_err(&model))?;
+        runner.program = map_program;
+        let args = match &backend {
+            Backend::Binary(b) => b.triangulate_args(&db, images_dir, &start, &model),
+            Backend::Pycolmap(p) => p.triangulate_args(&db, images_dir, &start, &model),
+        };
+        let status = runner.run("triangulation", &args, |line, p| {
+            if let Some(k) = parse_triangulating(line) {
+                p.stage(format!("{stage}: image {k}/{posed}"));
+                p.set_done(k, posed);
+            }
+        })?;
+        runner.check_status("triangulation", status)?;
+        timings.push(StageTiming {
+            stage: stage.into(),
+            seconds: t.elapsed().as_secs_f64(),
+        });
+        let (registered_images, points) = model_counts(&model)?;
+        if points == 0 {
+            return Err(ReconstructError::MapperGaveUp {
+                dir: images_dir.to_path_buf(),
+                images: n,
+                max_image_size: settings.max_image_size,
+                reason: format!(
+                    "the point triangulator found no point seen by two of the {posed} images \
+                     posed from {}",
+                    poses_dir.display()
+                ),
+                log_tail: runner.tail_text(),
+            });
+        }
+        let done = Finished {
+            model_dir: model,
+            registered_images,
+            points,
+            models: 1,
+            matcher,
+            attempts: Vec::new(),
+            mapper: settings.mapper,
+            known_poses: Some(std::path::absolute(poses_dir).map_err(io_err(poses_dir))?),
+            timings,
+        };
+        drop(runner);
+        return finish(work, out_dir, n, &backend, settings, done, log, progress);
+    }
+
+    // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
+    let match_program = runner.program.clone();
+    runner.program = map_program.clone();
+    let mapper_name = settings.mapper.stage_name();
+    let t = Instant::now();
+    let first = map_stage(&mut runner, mapper_name, &mapping, &sparse, n)?;
+    timings.push(StageTiming {
+        stage: mapper_name.into(),
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    let first_best = largest_model(&first.models)?;
+    let mut attempts = vec![MappingAttempt {
+        matcher,
+        mapper: settings.mapper,
+        registered_images: first_best.as_ref().map_or(0, |b| b.1),
+        models: first.models.len(),
+    }];
+    let mut kept_mapper = settings.mapper;
+    let mut outcome = (first, first_best);
+    let registered = |o: &(MapResult, Option<(PathBuf, u64, u64)>)| o.1.as_ref().map_or(0, |b| b.1);
+    // A second mapping into `sparse-retry`, kept in `sparse` when its largest model is larger.
+    let map_again = |runner: &mut StageRunner<'_>,
+                     outcome: &mut (MapResult, Option<(PathBuf, u64, u64)>),
+                     record: (&mut Vec<StageTiming>, &mut Vec<MappingAttempt>),
+                     attempt: (MatcherChoice, MapperChoice),
+                     stage: String|
+     -> Result<bool, ReconstructError> {
+        let (timings, attempts) = record;
+        let retry_sparse = work.join("sparse-retry");
+        std::fs::create_dir_all(&retry_sparse).map_err(io_err(&retry_sparse))?;
+        let (program, args) = match &backend {
+            Backend::Binary(b) => b.map_command(&db, images_dir, &retry_sparse, attempt.1)?,
+            Backend::Pycolmap(p) => (
+                map_program.clone(),
+                p.map_args(&db, images_dir, &retry_sparse, attempt.1, n),
+            ),
+        };
+        runner.program = program;
+        let t = Instant::now();
+        let name = attempt.1.stage_name();
+        let again = map_stage(runner, name, &args, &retry_sparse, n)?;
+        timings.push(StageTiming {
+            stage,
+            seconds: t.elapsed().as_secs_f64(),
+        });
+        let again_best = largest_model(&again.models)?;
+        attempts.push(MappingAttempt {
+            matcher: attempt.0,
+            mapper: attempt.1,
+            registered_images: again_best.as_ref().map_or(0, |b| b.1),
+            models: again.models.len(),
+        });
+        let size = |x: &Option<(PathBuf, u64, u64)>| x.as_ref().map(|b| (b.1, b.2));
+        if size(&again_best) > size(&outcome.1) {
+            std::fs::remove_dir_all(&sparse).map_err(io_err(&sparse))?;
+            std::fs::rename(&retry_sparse, &sparse).map_err(io_err(&sparse))?;
+            let models = list_models(&sparse)?;
+            let best = largest_model(&models)?;
+            *outcome = (MapResult { models, ..again }, best);
+            Ok(true)
+        } else {
+            std::fs::remove_dir_all(&retry_sparse).map_err(io_err(&retry_sparse))?;
+            Ok(false)
+        }
+    };
+    let mut matched = matcher;
+    if settings.should_retry(n, matcher, registered(&outcome)) {
+        runner.program = match_program;
+        let retry_matching = match &backend {
+            Backend::Binary(b) => b.match_args(&db, MatcherChoice::Exhaustive, settings),
+            Backend::Pycolmap(p) => p.match_args(&db, MatcherChoice::Exhaustive, settings),
+        };
+        timings.push(match_stage(
+            &mut runner,
+            "matching (exhaustive retry)",
+            &retry_matching,
+        )?);
+        matched = MatcherChoice::Exhaustive;
+        map_again(
+            &mut runner,
+            &mut outcome,
+            (&mut timings, &mut attempts),
+            (matched, settings.mapper),
+            format!("{mapper_name} (retry)"),
+        )?;
+    }
+    // Still split: the global mapper, where the backend has one, solves all cameras at once and
+    // rarely leaves a weakly linked stretch out (on 75 real frames: 75 of 75 where the
+    // incremental mapper kept 51 even after exhaustive matching).
+    if settings.should_try_global(n, settings.mapper, registered(&outcome))
+        && backend.has_global_mapper()
+        && map_again(
+            &mut runner,
+            &mut outcome,
+            (&mut timings, &mut attempts),
+            (matched, MapperChoice::Global),
+            "global mapping (retry)".into(),
+        )?
+    {
+        kept_mapper = MapperChoice::Global;
+    }
+    let (result, best) = outcome;
+    let models = result.models;
+    let Some((best_dir, registered_images, points)) = best else {
+        let reason = if result.gave_up {
+            "\"No good initial image pair found\": no two images share enough well-spread matches"
+                .to_string()
+        } else if result.status.success() {
+            "it finished without writing a model".to_string()
+        } else {
+            format!(
+                "it stopped with {} without writing a model",
+                describe_status(result.status)
+            )
+        };
+        return Err(ReconstructError::MapperGaveUp {
+            dir: images_dir.to_path_buf(),
+            images: n,
+            max_image_size: settings.max_image_size,
+            reason,
+            log_tail: result.tail,
+        });
+    };
+    if !result.status.success() {
+        return Err(ReconstructError::Failed {
+            stage: "mapping",
+            status: describe_status(result.status),
+            log_tail: result.tail,
+        });
+    }
+    let done = Finished {
+        model_dir: best_dir,
+        registered_images,
+        points,
+        models: models.len(),
+        matcher,
+        attempts,
+        mapper: kept_mapper,
+        known_poses: None,
+        timings,
+    };
+    drop(runner);
+    finish(work, out_dir, n, &backend, settings, done, log, progress)
+}
+
+/// What a run's mapping (or triangulation) left, before it is moved into place.
+struct Finished {
+    model_dir: PathBuf,
+    registered_images: u64,
+    points: u64,
+    models: usize,
+    matcher: MatcherChoice,
+    attempts: Vec<MappingAttempt>,
+    mapper: MapperChoice,
+    known_poses: Option<PathBuf>,
+    timings: Vec<StageTiming>,
+}
+
+/// Check the chosen model reads back, write reconstruct.json and move `work` to `out_dir`.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    work: &Path,
+    out_dir: &Path,
+    n: usize,
+    backend: &Backend,
+    settings: &ColmapSettings,
+    done: Finished,
+    log: std::fs::File,
+    progress: &Progress,
+) -> Result<ReconstructOutput, ReconstructError> {
+    let best_dir = done.model_dir;
+    let (registered_images, points) = (done.registered_images, done.points);
+    // The whole model must read back (the headers alone may look fine).
+    crate::io::colmap::read_model(&best_dir).map_err(|e| ReconstructError::BadModel {
+        path: best_dir.clone(),
+        reason: e.to_string(),
+    })?;
+    let rel = best_dir
+        .strip_prefix(work)
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|_| best_dir.clone());
+    progress.check().map_err(|_| ReconstructError::Cancelled)?;
+
+    let output = ReconstructOutput {
+        dir: out_dir.to_path_buf(),
+        model_dir: out_dir.join(rel),
+        input_images: n,
+        registered_images,
+        points,
+        models: done.models,
+        matcher: done.matcher,
+        attempts: done.attempts,
+        backend: backend.describe(),
+        mapper: done.mapper,
+        known_poses: done.known_poses,
+        timings: done.timings,
+        settings: settings.clone(),
+    };
+    let summary = work.join("reconstruct.json");
+    let text = serde_json::to_string_pretty(&output).map_err(|e| ReconstructError::Io {
+        path: summary.clone(),
+        source: std::io::Error::other(e),
+    })?;
+    std::fs::write(&summary, text).map_err(io_err(&summary))?;
+    drop(log);
+    if out_dir.exists() {
+        std::fs::remove_dir_all(out_dir).map_err(io_err(out_dir))?;
+    }
+    std::fs::rename(work, out_dir).map_err(io_err(out_dir))?;
+    progress.stage(format!(
+        "done: {registered_images}/{n} images, {points} points"
+    ));
+    progress.set_fraction(1.0);
+    Ok(output)
+}
