@@ -1,13 +1,21 @@
 //! The desktop app state: loaded layers with their editable labels, the painting tools, the
-//! viewports, settings that persist, background loads and file dialogs, and the commands the
-//! menus and shortcuts run (undo, redo, save, import, export). Panels and the 3D view draw it.
+//! viewports, settings that persist, background loads, and the commands the menus and shortcuts
+//! run (undo, redo, save, accept); file dialogs, Table 1 and the shortcuts live in submodules.
+//! Panels and the 3D view draw it.
 
 use std::path::PathBuf;
-use std::sync::mpsc::{channel, Receiver};
+use std::sync::mpsc::Receiver;
 use std::sync::Arc;
 
 use egui::Color32;
 use glam::Vec2 as GVec2;
+
+mod dialogs;
+mod shortcuts;
+mod table1;
+
+pub use dialogs::DialogPurpose;
+pub use table1::Table1View;
 
 use super::bridge::{LayerId, ViewerGpu};
 use super::labelling::{LabellingError, LayerLabels};
@@ -16,10 +24,6 @@ use super::paint::{PaintTools, ToolSettings};
 use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
 use super::viewports::Viewports;
 use crate::annotate::RegionGrower;
-use crate::io::label_files::{
-    import_labels, table_rows, write_csv_labels, write_kitti_labels, write_label_counts,
-    write_label_table, write_labelled_ply,
-};
 use crate::labels::{LabelId, LabelTable};
 use crate::render::picking::Pick;
 use crate::render::{Bounds, ColorMode, NavigationMode, OrbitCamera, PointCloudRenderer};
@@ -169,36 +173,6 @@ pub enum AcceptKind {
     Class,
     Selection,
     AgreesWithSegment,
-}
-
-/// What a file dialog that is open was opened for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DialogPurpose {
-    Open,
-    ImportGroundTruth,
-    ImportPrediction,
-    ExportPly,
-    ExportKitti,
-    ExportCsv,
-    ExportTable,
-    ExportCounts,
-    /// The ground truth written into the layer's own cloud file (LAS/LAZ, PCD, PLY).
-    ExportIntoCloud,
-    /// A tour folder to score (Table 1).
-    Table1Tour,
-}
-
-/// Table 1 of a tour in the evaluation window.
-pub enum Table1View {
-    Running {
-        tour: PathBuf,
-        rx: Receiver<Result<crate::eval::Table1, String>>,
-    },
-    Done {
-        tour: PathBuf,
-        table: crate::eval::Table1,
-    },
-    Failed(String),
 }
 
 /// The app state.
@@ -631,229 +605,6 @@ impl TourlabelApp {
         }
     }
 
-    /// Open a file dialog on a helper thread, so the UI keeps running.
-    pub(crate) fn open_dialog(&mut self, purpose: DialogPurpose, folder: bool) {
-        let (tx, rx) = channel();
-        let default_name = self
-            .selected_layer()
-            .map(|l| l.name.clone())
-            .unwrap_or_else(|| "labels".into());
-        // Labels go back into a file of the layer's own format.
-        let source_ext = self
-            .selected_layer()
-            .and_then(|l| l.cloud_file())
-            .and_then(|p| p.extension().map(|e| e.to_string_lossy().to_lowercase()))
-            .unwrap_or_else(|| "ply".into());
-        std::thread::spawn(move || {
-            let d = rfd::FileDialog::new();
-            let picked = match purpose {
-                DialogPurpose::Table1Tour => d
-                    .set_title("Score a tour (Table 1)")
-                    .pick_folder()
-                    .map(|f| vec![f]),
-                DialogPurpose::Open if folder => d
-                    .set_title("Open a COLMAP model folder")
-                    .pick_folder()
-                    .map(|f| vec![f]),
-                DialogPurpose::Open => d
-                    .add_filter("point clouds", &["ply", "las", "laz", "pcd", "e57"])
-                    .set_title("Open point clouds")
-                    .pick_files(),
-                DialogPurpose::ImportGroundTruth | DialogPurpose::ImportPrediction => d
-                    .add_filter(
-                        "labels",
-                        &[
-                            "label",
-                            "csv",
-                            "txt",
-                            "ply",
-                            "labels",
-                            "tourlabel",
-                            "las",
-                            "laz",
-                            "pcd",
-                            "e57",
-                        ],
-                    )
-                    .set_title("Import labels")
-                    .pick_file()
-                    .map(|f| vec![f]),
-                export => {
-                    let (ext, what) = match export {
-                        DialogPurpose::ExportPly => ("ply", "labelled PLY"),
-                        DialogPurpose::ExportKitti => ("label", "SemanticKITTI labels"),
-                        DialogPurpose::ExportCsv => ("csv", "CSV of point id, label"),
-                        DialogPurpose::ExportTable => ("toml", "label table"),
-                        DialogPurpose::ExportIntoCloud => {
-                            (source_ext.as_str(), "the cloud file with these labels")
-                        }
-                        _ => ("csv", "per-label counts"),
-                    };
-                    d.add_filter(what, &[ext])
-                        .set_title(format!("Export {what}"))
-                        .set_file_name(format!("{default_name}.{ext}"))
-                        .save_file()
-                        .map(|f| vec![f])
-                }
-            };
-            let _ = tx.send(picked.unwrap_or_default());
-        });
-        self.dialog = Some((purpose, rx));
-    }
-
-    pub(crate) fn dialog_open(&self) -> bool {
-        self.dialog.is_some()
-    }
-
-    /// Handle a finished file dialog.
-    pub(crate) fn poll_dialog(&mut self, ctx: &egui::Context) {
-        let Some((purpose, rx)) = &self.dialog else {
-            return;
-        };
-        let Ok(paths) = rx.try_recv() else {
-            return;
-        };
-        let purpose = *purpose;
-        self.dialog = None;
-        for p in paths {
-            self.file_chosen(purpose, p, ctx);
-        }
-    }
-
-    /// Run what a dialog was opened for on `path` (also used by tests, without a dialog).
-    pub fn file_chosen(&mut self, purpose: DialogPurpose, path: PathBuf, ctx: &egui::Context) {
-        if purpose == DialogPurpose::Open {
-            self.open(LoadSource::Path(path), ctx);
-            return;
-        }
-        if purpose == DialogPurpose::Table1Tour {
-            self.evaluate_tour(path, ctx);
-            return;
-        }
-        let table = self.table.clone();
-        if purpose == DialogPurpose::ExportIntoCloud {
-            let result = self.export_into_cloud(&path);
-            self.messages.push(result.unwrap_or_else(|e| e));
-            return;
-        }
-        // Labels of cloud files (PLY, LAS/LAZ, PCD, E57) are read with what their ids mean.
-        let from_cloud = crate::io::cloud::CloudFormat::of(&path).is_some();
-        let cloud_labels = if from_cloud {
-            match self.cloud_file_labels(&path) {
-                Ok(l) => Some(l),
-                Err(e) => {
-                    self.messages.push(e);
-                    return;
-                }
-            }
-        } else {
-            None
-        };
-        let Some(layer) = self.selected_layer_mut() else {
-            return;
-        };
-        let n = layer.cloud.len();
-        let ids = layer.cloud.point_ids.clone();
-        let import = |path: &std::path::Path| match &cloud_labels {
-            Some(l) if l.len() == n => Ok(l.clone()),
-            Some(l) => Err(LabellingError::Import(format!(
-                "{}: {} labels for {n} points",
-                path.display(),
-                l.len()
-            ))),
-            None => import_labels(path, n, ids.as_deref()).map_err(LabellingError::from),
-        };
-        let gt = layer.labels.layers.ground_truth().to_vec();
-        let rows = table_rows(&table);
-        let result: Result<String, LabellingError> = match purpose {
-            DialogPurpose::ImportGroundTruth => import(&path)
-                .and_then(|labels| {
-                    layer
-                        .labels
-                        .replace_ground_truth(&labels, "import ground truth", &table)
-                })
-                .map(|k| format!("imported {}: {k} labels changed", path.display())),
-            DialogPurpose::ImportPrediction => import(&path)
-                .and_then(|labels| {
-                    layer.prediction_counts = label_counts(Some(&labels), table.max_id());
-                    layer.labels.set_prediction(labels, &table)
-                })
-                .map(|_| format!("imported {} as the prediction", path.display())),
-            DialogPurpose::ExportPly => write_labelled_ply(&path, &layer.cloud, &gt)
-                .map_err(Into::into)
-                .map(|_| format!("exported {}", path.display())),
-            DialogPurpose::ExportKitti => write_kitti_labels(&path, &gt, None)
-                .map_err(Into::into)
-                .map(|_| format!("exported {}", path.display())),
-            DialogPurpose::ExportCsv => write_csv_labels(&path, &gt, ids.as_deref())
-                .map_err(Into::into)
-                .map(|_| format!("exported {}", path.display())),
-            DialogPurpose::ExportTable => write_label_table(&path, &rows)
-                .map_err(Into::into)
-                .map(|_| format!("exported {}", path.display())),
-            DialogPurpose::ExportCounts => write_label_counts(&path, &gt, &rows)
-                .map_err(Into::into)
-                .map(|_| format!("exported {}", path.display())),
-            DialogPurpose::Open | DialogPurpose::Table1Tour | DialogPurpose::ExportIntoCloud => {
-                Ok(String::new())
-            }
-        };
-        if purpose == DialogPurpose::ImportPrediction && result.is_ok() {
-            layer.color_mode = ColorMode::Label;
-        }
-        if let Some(text) = self.report("labels", result) {
-            self.messages.push(text);
-        }
-        self.tools.invalidate();
-    }
-
-    /// Score a tour's four methods (Table 1) on a background thread; the evaluation window
-    /// shows the table when it is done.
-    pub fn evaluate_tour(&mut self, tour: PathBuf, ctx: &egui::Context) {
-        let (tx, rx) = channel();
-        let dir = tour.clone();
-        let ctx = ctx.clone();
-        let options = crate::eval::tour::TourEvalOptions {
-            rules: self.iou_rules,
-            ..Default::default()
-        };
-        std::thread::spawn(move || {
-            let table = crate::tour::Tour::open(&dir)
-                .and_then(|t| t.label_table())
-                .map(|(t, _)| t)
-                .unwrap_or_else(|_| LabelTable::builtin());
-            let result =
-                crate::eval::tour::evaluate_tour(&dir, &options, &table).map_err(|e| e.to_string());
-            let _ = tx.send(result);
-            ctx.request_repaint();
-        });
-        self.table1 = Some(Table1View::Running { tour, rx });
-        self.show_evaluation = true;
-    }
-
-    /// True while a tour is being scored.
-    pub fn table1_running(&self) -> bool {
-        matches!(self.table1, Some(Table1View::Running { .. }))
-    }
-
-    pub(crate) fn poll_table1(&mut self) {
-        if let Some(Table1View::Running { tour, rx }) = &self.table1 {
-            match rx.try_recv() {
-                Ok(Ok(table)) => {
-                    self.table1 = Some(Table1View::Done {
-                        tour: tour.clone(),
-                        table,
-                    })
-                }
-                Ok(Err(e)) => self.table1 = Some(Table1View::Failed(e)),
-                Err(std::sync::mpsc::TryRecvError::Empty) => {}
-                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                    self.table1 = Some(Table1View::Failed("scoring stopped unexpectedly".into()))
-                }
-            }
-        }
-    }
-
     /// Upload the labels changed since the last frame to the GPU.
     pub(crate) fn upload_label_changes(&mut self) {
         for layer in &mut self.layers {
@@ -952,78 +703,6 @@ impl TourlabelApp {
         self.upload_label_changes();
         if self.is_loading() || self.dialog_open() || self.table1_running() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
-        }
-    }
-
-    /// Keyboard shortcuts that work anywhere (unless a text field has focus). Only a text field
-    /// blocks them: a click in the view or on a button gives that widget focus, and Ctrl+Z or a
-    /// number key must still work right after it.
-    fn shortcuts(&mut self, ctx: &egui::Context) {
-        if ctx.text_edit_focused() {
-            return;
-        }
-        use egui::{Key, KeyboardShortcut, Modifiers};
-        let redo_keys = [
-            KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z),
-            KeyboardShortcut::new(Modifiers::COMMAND, Key::Y),
-        ];
-        if redo_keys
-            .iter()
-            .any(|k| ctx.input_mut(|i| i.consume_shortcut(k)))
-        {
-            self.redo();
-        }
-        if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z)))
-        {
-            self.undo();
-        }
-        if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S)))
-        {
-            self.save_selected();
-        }
-        let (plain, keys) = ctx.input(|i| {
-            let plain = i.modifiers.is_none();
-            let digits = [
-                Key::Num1,
-                Key::Num2,
-                Key::Num3,
-                Key::Num4,
-                Key::Num5,
-                Key::Num6,
-                Key::Num7,
-                Key::Num8,
-                Key::Num9,
-                Key::Num0,
-            ];
-            let digit = digits.iter().position(|k| i.key_pressed(*k));
-            let tool = super::paint::Tool::ALL
-                .iter()
-                .copied()
-                .find(|t| i.key_pressed(t.key()));
-            let radius = (i.key_pressed(Key::OpenBracket) as i32)
-                - (i.key_pressed(Key::CloseBracket) as i32);
-            let background = i.key_pressed(BACKGROUND_KEY);
-            (plain, (digit, tool, radius, background))
-        });
-        if !plain {
-            return;
-        }
-        let (digit, tool, radius, background) = keys;
-        if let Some(d) = digit {
-            let objects: Vec<LabelId> = self.table.scored_labels().map(|l| l.id).collect();
-            if let Some(&id) = objects.get(d) {
-                self.tools.label = id;
-            }
-        }
-        if let Some(b) = self.table.background().filter(|_| background) {
-            self.tools.label = b;
-        }
-        if let Some(t) = tool {
-            self.set_tool(t);
-        }
-        if radius != 0 {
-            let r = &mut self.tools.settings.brush_radius;
-            *r = (*r * if radius < 0 { 1.0 / 1.2 } else { 1.2 }).clamp(2.0, 400.0);
         }
     }
 

@@ -1,0 +1,209 @@
+//! File dialogs of the app: opened on a helper thread so the UI keeps running, and what each
+//! chosen file is used for (open, import ground truth or a prediction, export, score a tour).
+
+use std::path::PathBuf;
+use std::sync::mpsc::channel;
+
+use super::{label_counts, TourlabelApp};
+use crate::io::label_files::{
+    import_labels, table_rows, write_csv_labels, write_kitti_labels, write_label_counts,
+    write_label_table, write_labelled_ply,
+};
+use crate::render::ColorMode;
+use crate::ui::labelling::LabellingError;
+use crate::ui::loader::LoadSource;
+
+/// What a file dialog that is open was opened for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DialogPurpose {
+    Open,
+    ImportGroundTruth,
+    ImportPrediction,
+    ExportPly,
+    ExportKitti,
+    ExportCsv,
+    ExportTable,
+    ExportCounts,
+    /// The ground truth written into the layer's own cloud file (LAS/LAZ, PCD, PLY).
+    ExportIntoCloud,
+    /// A tour folder to score (Table 1).
+    Table1Tour,
+}
+
+impl TourlabelApp {
+    /// Open a file dialog on a helper thread, so the UI keeps running.
+    pub(crate) fn open_dialog(&mut self, purpose: DialogPurpose, folder: bool) {
+        let (tx, rx) = channel();
+        let default_name = self
+            .selected_layer()
+            .map(|l| l.name.clone())
+            .unwrap_or_else(|| "labels".into());
+        // Labels go back into a file of the layer's own format.
+        let source_ext = self
+            .selected_layer()
+            .and_then(|l| l.cloud_file())
+            .and_then(|p| p.extension().map(|e| e.to_string_lossy().to_lowercase()))
+            .unwrap_or_else(|| "ply".into());
+        std::thread::spawn(move || {
+            let d = rfd::FileDialog::new();
+            let picked = match purpose {
+                DialogPurpose::Table1Tour => d
+                    .set_title("Score a tour (Table 1)")
+                    .pick_folder()
+                    .map(|f| vec![f]),
+                DialogPurpose::Open if folder => d
+                    .set_title("Open a COLMAP model folder")
+                    .pick_folder()
+                    .map(|f| vec![f]),
+                DialogPurpose::Open => d
+                    .add_filter("point clouds", &["ply", "las", "laz", "pcd", "e57"])
+                    .set_title("Open point clouds")
+                    .pick_files(),
+                DialogPurpose::ImportGroundTruth | DialogPurpose::ImportPrediction => d
+                    .add_filter(
+                        "labels",
+                        &[
+                            "label",
+                            "csv",
+                            "txt",
+                            "ply",
+                            "labels",
+                            "tourlabel",
+                            "las",
+                            "laz",
+                            "pcd",
+                            "e57",
+                        ],
+                    )
+                    .set_title("Import labels")
+                    .pick_file()
+                    .map(|f| vec![f]),
+                export => {
+                    let (ext, what) = match export {
+                        DialogPurpose::ExportPly => ("ply", "labelled PLY"),
+                        DialogPurpose::ExportKitti => ("label", "SemanticKITTI labels"),
+                        DialogPurpose::ExportCsv => ("csv", "CSV of point id, label"),
+                        DialogPurpose::ExportTable => ("toml", "label table"),
+                        DialogPurpose::ExportIntoCloud => {
+                            (source_ext.as_str(), "the cloud file with these labels")
+                        }
+                        _ => ("csv", "per-label counts"),
+                    };
+                    d.add_filter(what, &[ext])
+                        .set_title(format!("Export {what}"))
+                        .set_file_name(format!("{default_name}.{ext}"))
+                        .save_file()
+                        .map(|f| vec![f])
+                }
+            };
+            let _ = tx.send(picked.unwrap_or_default());
+        });
+        self.dialog = Some((purpose, rx));
+    }
+
+    pub(crate) fn dialog_open(&self) -> bool {
+        self.dialog.is_some()
+    }
+
+    /// Handle a finished file dialog.
+    pub(crate) fn poll_dialog(&mut self, ctx: &egui::Context) {
+        let Some((purpose, rx)) = &self.dialog else {
+            return;
+        };
+        let Ok(paths) = rx.try_recv() else {
+            return;
+        };
+        let purpose = *purpose;
+        self.dialog = None;
+        for p in paths {
+            self.file_chosen(purpose, p, ctx);
+        }
+    }
+
+    /// Run what a dialog was opened for on `path` (also used by tests, without a dialog).
+    pub fn file_chosen(&mut self, purpose: DialogPurpose, path: PathBuf, ctx: &egui::Context) {
+        if purpose == DialogPurpose::Open {
+            self.open(LoadSource::Path(path), ctx);
+            return;
+        }
+        if purpose == DialogPurpose::Table1Tour {
+            self.evaluate_tour(path, ctx);
+            return;
+        }
+        let table = self.table.clone();
+        if purpose == DialogPurpose::ExportIntoCloud {
+            let result = self.export_into_cloud(&path);
+            self.messages.push(result.unwrap_or_else(|e| e));
+            return;
+        }
+        // Labels of cloud files (PLY, LAS/LAZ, PCD, E57) are read with what their ids mean.
+        let from_cloud = crate::io::cloud::CloudFormat::of(&path).is_some();
+        let cloud_labels = if from_cloud {
+            match self.cloud_file_labels(&path) {
+                Ok(l) => Some(l),
+                Err(e) => {
+                    self.messages.push(e);
+                    return;
+                }
+            }
+        } else {
+            None
+        };
+        let Some(layer) = self.selected_layer_mut() else {
+            return;
+        };
+        let n = layer.cloud.len();
+        let ids = layer.cloud.point_ids.clone();
+        let import = |path: &std::path::Path| match &cloud_labels {
+            Some(l) if l.len() == n => Ok(l.clone()),
+            Some(l) => Err(LabellingError::Import(format!(
+                "{}: {} labels for {n} points",
+                path.display(),
+                l.len()
+            ))),
+            None => import_labels(path, n, ids.as_deref()).map_err(LabellingError::from),
+        };
+        let gt = layer.labels.layers.ground_truth().to_vec();
+        let rows = table_rows(&table);
+        let result: Result<String, LabellingError> = match purpose {
+            DialogPurpose::ImportGroundTruth => import(&path)
+                .and_then(|labels| {
+                    layer
+                        .labels
+                        .replace_ground_truth(&labels, "import ground truth", &table)
+                })
+                .map(|k| format!("imported {}: {k} labels changed", path.display())),
+            DialogPurpose::ImportPrediction => import(&path)
+                .and_then(|labels| {
+                    layer.prediction_counts = label_counts(Some(&labels), table.max_id());
+                    layer.labels.set_prediction(labels, &table)
+                })
+                .map(|_| format!("imported {} as the prediction", path.display())),
+            DialogPurpose::ExportPly => write_labelled_ply(&path, &layer.cloud, &gt)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportKitti => write_kitti_labels(&path, &gt, None)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportCsv => write_csv_labels(&path, &gt, ids.as_deref())
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportTable => write_label_table(&path, &rows)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::ExportCounts => write_label_counts(&path, &gt, &rows)
+                .map_err(Into::into)
+                .map(|_| format!("exported {}", path.display())),
+            DialogPurpose::Open | DialogPurpose::Table1Tour | DialogPurpose::ExportIntoCloud => {
+                Ok(String::new())
+            }
+        };
+        if purpose == DialogPurpose::ImportPrediction && result.is_ok() {
+            layer.color_mode = ColorMode::Label;
+        }
+        if let Some(text) = self.report("labels", result) {
+            self.messages.push(text);
+        }
+        self.tools.invalidate();
+    }
+}
