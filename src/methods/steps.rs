@@ -98,13 +98,19 @@ pub fn reconstruct_step(
     let out = tour.colmap_dir(&input.variant());
     let images = check_images(&images_dir)?;
     let step = format!("reconstruct {}", input.variant());
-    // With `overlay_poses = original` the overlay frames take the original frames' poses, so
-    // that model comes first (from the cache when it is up to date).
-    let poses = match input {
+    // With `overlay_poses = original` the overlay frames take the poses of the original frames'
+    // model: the one the tour was made with (`new --colmap`), else colmap/original, which comes
+    // first (from the cache when it is up to date).
+    let poses: Option<PathBuf> = match input {
         ReconstructInput::Overlay(_) if settings.overlay_poses == OverlayPoses::Original => {
-            let (_, original) =
-                reconstruct_step(tour, &ReconstructInput::Original, settings, progress)?;
-            Some(original)
+            Some(match &tour.config.inputs.colmap_model {
+                Some(model) => model.clone(),
+                None => {
+                    reconstruct_step(tour, &ReconstructInput::Original, settings, progress)?
+                        .1
+                        .model_dir
+                }
+            })
         }
         _ => None,
     };
@@ -117,10 +123,9 @@ pub fn reconstruct_step(
         hashed.overlay_poses = OverlayPoses::Own;
     }
     h.add_serialized("settings", &hashed);
-    if let Some(original) = &poses {
-        h.add_file("poses summary", &original.dir.join("reconstruct.json"))?;
+    if let Some(model_dir) = &poses {
         for file in ["images.bin", "images.txt", "cameras.bin", "cameras.txt"] {
-            let path = original.model_dir.join(file);
+            let path = model_dir.join(file);
             if path.is_file() {
                 h.add_file(&format!("poses {file}"), &path)?;
             }
@@ -141,8 +146,8 @@ pub fn reconstruct_step(
     }
     Tour::clear_record(&out)?;
     let done = match &poses {
-        Some(original) => {
-            reconstruct_from_poses(&images_dir, &original.model_dir, &out, settings, progress)?
+        Some(model_dir) => {
+            reconstruct_from_poses(&images_dir, model_dir, &out, settings, progress)?
         }
         None => reconstruct(&images_dir, &out, settings, progress)?,
     };

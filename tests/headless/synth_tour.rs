@@ -131,6 +131,22 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
         );
     }
     assert!(overlay.points > 1000, "{overlay:?}");
+    // Run again with nothing changed: both reconstructions come from the cache.
+    tourlabel(&[
+        &"run",
+        &tour,
+        &"--method",
+        &"csail-colmap",
+        &"--backend",
+        &"binary",
+        &"--overlay-poses",
+        &"original",
+    ]);
+    let summary = std::fs::read_to_string(tour.join("results/csail-colmap/summary.json")).unwrap();
+    assert!(
+        summary.contains("COLMAP (overlay frames, cached)"),
+        "{summary}"
+    );
     let gt = tourlabel(&[
         &"ground-truth",
         &tour,
