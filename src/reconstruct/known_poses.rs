@@ -152,18 +152,54 @@ pub fn posed_start(
         );
     }
     if start.images.is_empty() {
-        let example =
-            |names: &mut dyn Iterator<Item = &str>| names.next().unwrap_or("(none)").to_string();
-        return Err(mismatch(format!(
+        let names: Vec<&str> = images.iter().map(|im| im.name.as_str()).collect();
+        return Err(no_shared_names(poses, poses_dir, &names));
+    }
+    Ok(start)
+}
+
+/// The error for poses that share no file stem with the images named `names`.
+fn no_shared_names(poses: &Reconstruction, poses_dir: &Path, names: &[&str]) -> ReconstructError {
+    ReconstructError::PosesMismatch {
+        poses: poses_dir.to_path_buf(),
+        reason: format!(
             "none of its {} images shares a file name (without extension) with the {} images \
              to triangulate (e.g. {} there, {} here)",
             poses.images.len(),
-            images.len(),
-            example(&mut poses.images.values().map(|im| im.name.as_str())),
-            example(&mut images.iter().map(|im| im.name.as_str())),
-        )));
+            names.len(),
+            poses
+                .images
+                .values()
+                .next()
+                .map_or("(none)", |im| im.name.as_str()),
+            names.first().copied().unwrap_or("(none)"),
+        ),
     }
-    Ok(start)
+}
+
+/// Check before any COLMAP work that the model in `poses_dir` reads and poses at least one of
+/// `images` (matched by file stem).
+pub fn check_names(poses_dir: &Path, images: &[PathBuf]) -> Result<(), ReconstructError> {
+    let poses = read_poses(poses_dir)?;
+    let names: Vec<String> = images
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    let stems: std::collections::HashSet<&str> =
+        poses.images.values().map(|im| stem(&im.name)).collect();
+    if !names.iter().any(|n| stems.contains(stem(n))) {
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        return Err(no_shared_names(&poses, poses_dir, &names));
+    }
+    Ok(())
+}
+
+/// The model in `poses_dir`, or why it cannot be read.
+fn read_poses(poses_dir: &Path) -> Result<Reconstruction, ReconstructError> {
+    crate::io::colmap::read_model(poses_dir).map_err(|e| ReconstructError::PosesMismatch {
+        poses: poses_dir.to_path_buf(),
+        reason: format!("the model cannot be read: {e}"),
+    })
 }
 
 /// Write the start model for the database `db` and the poses' model in `poses_dir` as a text
@@ -173,11 +209,7 @@ pub fn write_posed_start(
     poses_dir: &Path,
     dir: &Path,
 ) -> Result<usize, ReconstructError> {
-    let poses =
-        crate::io::colmap::read_model(poses_dir).map_err(|e| ReconstructError::BadModel {
-            path: poses_dir.to_path_buf(),
-            reason: e.to_string(),
-        })?;
+    let poses = read_poses(poses_dir)?;
     let (images, cameras) = read_database(db)?;
     let start = posed_start(&poses, poses_dir, &images, &cameras)?;
     crate::io::colmap::write_model_txt(dir, &start).map_err(|e| ReconstructError::BadModel {
@@ -285,6 +317,27 @@ mod tests {
         .to_string();
         assert!(
             err.contains("none of its 2 images") && err.contains("frame-a.png"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn poses_that_fit_no_image_are_refused_before_colmap_runs() {
+        let tmp = tempfile::tempdir().unwrap();
+        crate::io::colmap::write_model_txt(tmp.path(), &poses()).unwrap();
+        let fits = [PathBuf::from("frames/000002.png")];
+        check_names(tmp.path(), &fits).unwrap();
+        let err = check_names(tmp.path(), &[PathBuf::from("frames/other.png")])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("other.png") && err.contains("000001.jpg"),
+            "{err}"
+        );
+        let missing = tmp.path().join("nothing");
+        let err = check_names(&missing, &fits).unwrap_err().to_string();
+        assert!(
+            err.contains("nothing") && err.contains("cannot be read"),
             "{err}"
         );
     }

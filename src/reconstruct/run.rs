@@ -127,6 +127,10 @@ fn reconstruct_in(
     progress.stage("checking images");
     let images = check_images(images_dir)?;
     let n = images.len();
+    // Poses that fit none of the images are refused before minutes of feature extraction.
+    if let Some(poses_dir) = known_poses {
+        known_poses::check_names(poses_dir, &images)?;
+    }
     let images_dir = std::path::absolute(images_dir).map_err(io_err(images_dir))?;
     let out_name = out_dir
         .file_name()
