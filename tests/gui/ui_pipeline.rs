@@ -322,6 +322,17 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
         [false, true, false, false],
         "csail-bp is the default"
     );
+    // The -colmap methods' pose source: tour.toml's until one is picked.
+    assert_eq!(h.state().pipeline.methods.overlay_poses, None);
+    h.get_by_label("original frames' poses").click();
+    h.run_steps(1);
+    assert_eq!(
+        h.state().pipeline.methods.overlay_poses,
+        Some(tourlabel::reconstruct::OverlayPoses::Original)
+    );
+    h.get_by_label("as tour.toml").click();
+    h.run_steps(1);
+    assert_eq!(h.state().pipeline.methods.overlay_poses, None);
     h.get_by_label("Run methods").click();
     h.run_steps(1);
     let ply = dir.join("results/csail-bp/csail-bp.ply");

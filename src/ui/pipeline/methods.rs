@@ -18,6 +18,7 @@ use crate::methods::steps::{
     run_method_with_provenance, tour_colmap_settings, BackprojectProvenance, FilterMode, RunOptions,
 };
 use crate::methods::{Approach, Method, MethodSummary, SegmenterRole};
+use crate::reconstruct::OverlayPoses;
 use crate::ui::loader::LoadSource;
 
 /// Half the side of the crop around an observation's pixel (image pixels).
@@ -64,6 +65,9 @@ pub struct MethodsTab {
     pub backproject: BackprojectSettings,
     /// Colour classifier of the "-colmap" methods (the paper's cosine by default, as the CLI).
     pub classifier: ColorClassifier,
+    /// Camera poses of the "-colmap" methods' overlay reconstruction; `None` = tour.toml's
+    /// `[settings.colmap] overlay_poses` (own by default).
+    pub overlay_poses: Option<OverlayPoses>,
     /// Folder names under masks/ and overlays/ of the two roles.
     pub csail_segmenter: String,
     pub ovseg_segmenter: String,
@@ -78,6 +82,7 @@ impl Default for MethodsTab {
             filter: FilterMode::Frame,
             backproject: BackprojectSettings::default(),
             classifier: ColorClassifier::Cosine,
+            overlay_poses: None,
             csail_segmenter: SegmenterRole::Csail.dir_name().into(),
             ovseg_segmenter: SegmenterRole::Ovseg.dir_name().into(),
             results: Vec::new(),
@@ -258,8 +263,12 @@ fn start_run(panel: &mut PipelinePanel, ctx: &egui::Context) {
         return;
     }
     let mut options = panel.methods.options();
+    let overlay_poses = panel.methods.overlay_poses;
     panel.start_job(ctx, "Methods", move |p, tx| {
         options.colmap = tour_colmap_settings(&tour)?;
+        if let Some(poses) = overlay_poses {
+            options.colmap.overlay_poses = poses;
+        }
         for method in methods {
             p.check()?;
             match run_method_with_provenance(&tour, method, &options, p) {
@@ -368,6 +377,23 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
         ui.label("colour classifier (-colmap):");
         ui.radio_value(&mut m.classifier, ColorClassifier::Cosine, "cosine (paper)");
         ui.radio_value(&mut m.classifier, ColorClassifier::lab(), "CIELAB");
+    });
+    ui.horizontal_wrapped(|ui| {
+        ui.label("overlay poses (-colmap):").on_hover_text(
+            "where the overlay frames' reconstruction takes its cameras from: its own mapping \
+             (the paper's), or the original frames' model (triangulation only: much faster)",
+        );
+        ui.radio_value(&mut m.overlay_poses, None, "as tour.toml");
+        ui.radio_value(
+            &mut m.overlay_poses,
+            Some(OverlayPoses::Own),
+            "own mapping (paper)",
+        );
+        ui.radio_value(
+            &mut m.overlay_poses,
+            Some(OverlayPoses::Original),
+            "original frames' poses",
+        );
     });
     ui.horizontal(|ui| {
         ui.label("masks: csail role");
