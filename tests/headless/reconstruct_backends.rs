@@ -147,10 +147,13 @@ fn pycolmap_models_of_the_fox_frames_line_up_with_the_binarys() {
             aligned.inliers, aligned.correspondences, aligned.rms
         );
         assert!(aligned.rms < 0.05 * spread, "{aligned:?}");
-        // Measured: incremental 12/12 cameras within 2% of the scene (rms 0.01), global 7/12.
+        // Measured (neither COLMAP's multi-threaded mappers nor the fixture, which colmap 3.8
+        // builds at test time, are deterministic): incremental 12/12 cameras within 2% of the
+        // scene (rms 0.01) in most runs, 7/12 in one CI run; global 5-7/12. So: half for the
+        // incremental mapper, a third (one more than a similarity needs) for the global one.
         let needed = match mapper {
-            MapperChoice::Incremental => aligned.correspondences - 1,
-            MapperChoice::Global => aligned.correspondences / 2,
+            MapperChoice::Incremental => aligned.correspondences / 2,
+            MapperChoice::Global => aligned.correspondences / 3,
         };
         assert!(aligned.inliers >= needed, "{aligned:?}");
     }
