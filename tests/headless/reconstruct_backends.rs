@@ -234,7 +234,10 @@ fn both_backends_triangulate_the_fox_frames_from_known_poses() {
                 .unwrap();
             let moved = (image.centre() - truth.centre()).length();
             assert!(moved < 1e-9, "{}: moved {moved}", image.name);
-            assert!(image.rotation.angle_between(truth.rotation) < 1e-9);
+            // Compared by the quaternions' dot product: an angle from acos of a dot within
+            // rounding of 1 is ~1e-8 even for equal rotations.
+            let same = 1.0 - image.rotation.dot(truth.rotation).abs();
+            assert!(same < 1e-12, "{}: rotation differs by {same}", image.name);
             assert_eq!(
                 model.cameras[&image.camera_id].params,
                 reference.cameras[&truth.camera_id].params
