@@ -92,12 +92,17 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
         &"csail-bp",
         &"--smooth",
         &"0",
+        // The whole-video filter: the per-frame one drops the votes of objects a cue leaves
+        // out (measured: the clock at 0.55, mIoU 0.899-0.919 from run to run of colmap 3.8),
+        // which is the narration, not the geometry this test checks.
+        &"--filter",
+        &"video",
         &"--backend",
         &"binary",
     ]);
     // csail-colmap with the overlay frames triangulated from the original frames' poses: the
     // overlay model's cameras are exactly the original model's.
-    let colour = tourlabel(&[
+    let colour_run: [&dyn AsRef<std::ffi::OsStr>; 8] = [
         &"run",
         &tour,
         &"--method",
@@ -106,7 +111,8 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
         &"binary",
         &"--overlay-poses",
         &"original",
-    ]);
+    ];
+    let colour = tourlabel(&colour_run);
     println!("{colour}");
     let original = tourlabel::reconstruct::read_output(&tour.join("colmap/original")).unwrap();
     let overlay = tourlabel::reconstruct::read_output(&tour.join("colmap/overlay-csail")).unwrap();
@@ -132,16 +138,7 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
     }
     assert!(overlay.points > 1000, "{overlay:?}");
     // Run again with nothing changed: both reconstructions come from the cache.
-    tourlabel(&[
-        &"run",
-        &tour,
-        &"--method",
-        &"csail-colmap",
-        &"--backend",
-        &"binary",
-        &"--overlay-poses",
-        &"original",
-    ]);
+    tourlabel(&colour_run);
     let summary = std::fs::read_to_string(tour.join("results/csail-colmap/summary.json")).unwrap();
     assert!(
         summary.contains("COLMAP (overlay frames, cached)"),
