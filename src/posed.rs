@@ -123,6 +123,18 @@ impl PosedFrames {
         let frames = std::mem::take(&mut self.frames);
         self.frames = frames.into_iter().step_by(k).collect();
     }
+
+    /// The same frames with poses in the scene's axis-aligned frame (`A * cam_to_world`, the
+    /// frame of ScanNet's vertex files), and no axis alignment left; unchanged without one.
+    pub fn aligned(&self) -> PosedFrames {
+        let mut out = self.clone();
+        if let Some(a) = out.axis_align.take() {
+            for f in &mut out.frames {
+                f.cam_to_world = a * f.cam_to_world;
+            }
+        }
+        out
+    }
 }
 
 /// Reads a posed folder: colour frames `NAME.jpg` (natural name order), each with its depth
@@ -288,6 +300,10 @@ fn check_rigid(m: &DMat4, path: &Path) -> Result<(), PosedError> {
 pub struct BuildOptions {
     pub depth_tolerance_m: f64,
     pub depth_tolerance_relative: f64,
+    /// At most this many observations per point (0 = all), spread evenly over the frames that
+    /// pass the depth test, in frame order: a dense cloud seen by every frame of a walk would
+    /// otherwise store a keypoint per point and frame.
+    pub max_track_length: usize,
 }
 
 impl Default for BuildOptions {
@@ -295,6 +311,7 @@ impl Default for BuildOptions {
         BuildOptions {
             depth_tolerance_m: 0.05,
             depth_tolerance_relative: 0.03,
+            max_track_length: 0,
         }
     }
 }
@@ -325,13 +342,14 @@ struct Observation {
 }
 
 /// A 16-bit depth map in millimetres.
-struct DepthMap {
-    width: u32,
-    height: u32,
-    mm: Vec<u16>,
+pub(crate) struct DepthMap {
+    pub width: u32,
+    pub height: u32,
+    pub mm: Vec<u16>,
 }
 
-fn read_depth(path: &Path) -> Result<DepthMap, PosedError> {
+/// Reads a depth map: a 16-bit grey PNG in millimetres (anything else is refused, naming it).
+pub(crate) fn read_depth(path: &Path) -> Result<DepthMap, PosedError> {
     let err = |reason: String| PosedError::Image {
         path: path.to_path_buf(),
         reason,
@@ -427,11 +445,32 @@ pub fn build_model(
         })
         .collect::<Result<_, PosedError>>()?;
 
+    // With a track cap, the i-th of a point's c observations is kept when floor(i * cap / c)
+    // steps up: exactly `cap` of them, evenly spread.
+    let cap = options.max_track_length;
+    let mut seen_by = vec![0u32; if cap > 0 { points.len() } else { 0 }];
+    if cap > 0 {
+        for (_, obs) in &per_frame {
+            for o in obs {
+                seen_by[o.point as usize] += 1;
+            }
+        }
+    }
+    let mut taken = vec![0u32; seen_by.len()];
+    let mut keep = |point: usize| -> bool {
+        let Some(&c) = seen_by.get(point) else {
+            return true;
+        };
+        let (c, i) = (c as usize, taken[point] as usize);
+        taken[point] += 1;
+        c <= cap || i == 0 || (i * cap) / c != ((i - 1) * cap) / c
+    };
     let mut tracks: Vec<Vec<TrackElement>> = vec![Vec::new(); points.len()];
     let mut residuals = Vec::new();
     let mut images = IndexMap::with_capacity(per_frame.len());
     let mut per_frame_counts = Vec::with_capacity(per_frame.len());
-    for (mut image, obs) in per_frame {
+    for (mut image, mut obs) in per_frame {
+        obs.retain(|o| keep(o.point as usize));
         image.keypoints.reserve_exact(obs.len());
         per_frame_counts.push(obs.len());
         for o in obs {
