@@ -2,6 +2,7 @@
 //! per subcommand. Every GUI action that computes something has a twin here.
 
 pub mod convert;
+pub mod dense;
 pub mod eval;
 pub mod export_labels;
 pub mod frames;
@@ -54,7 +55,8 @@ pub enum Command {
     Superpoints(superpoints::SuperpointsArgs),
     /// Make a tour folder from a video or a folder of frames.
     New(new::NewArgs),
-    /// A COLMAP model (and an oracle narration) from posed RGB-D frames and a ground-truth cloud.
+    /// A COLMAP model (and an oracle narration) from posed RGB-D frames: the points of a given
+    /// cloud, or without one the frames' depth fused into a dense cloud.
     Posed(posed::PosedArgs),
     /// Ground truth on the tour's own points: align its COLMAP cameras to true poses (Sim(3)),
     /// then each point takes its nearest ground-truth point's label (labels/ground_truth.ply).
@@ -72,6 +74,8 @@ pub enum Command {
     Segment(segment::SegmentArgs),
     /// Run COLMAP on the tour's original or overlay frames.
     Reconstruct(reconstruct::ReconstructArgs),
+    /// A dense cloud for the tour (depth fusion of posed RGB-D frames) in TOUR/dense/<source>/.
+    Dense(dense::DenseArgs),
     /// Run the paper's methods end to end, reusing what is cached.
     Run(run::RunArgs),
     /// Render a cloud or COLMAP model offscreen to a PNG (no window or display needed).
@@ -104,6 +108,7 @@ pub fn run(command: &Command) -> anyhow::Result<()> {
         Command::Keywords(a) => keywords::run(a),
         Command::Segment(a) => segment::run(a),
         Command::Reconstruct(a) => reconstruct::run(a),
+        Command::Dense(a) => dense::run(a),
         Command::Run(a) => run::run(a),
         #[cfg(feature = "render")]
         Command::Render(a) => render::run(a),

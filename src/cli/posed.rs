@@ -1,5 +1,6 @@
-//! `tourlabel posed POSED_DIR --cloud GT.ply --out MODEL_DIR [--srt FILE]`: a COLMAP model (and
-//! an oracle narration) from a folder of posed RGB-D frames; the images stay where they are.
+//! `tourlabel posed POSED_DIR [--cloud GT.ply] --out MODEL_DIR [--srt FILE]`: a COLMAP model (and
+//! an oracle narration) from a folder of posed RGB-D frames, its points a given cloud's or the
+//! frames' own depth fused (dense); the images stay where they are.
 
 use std::path::PathBuf;
 
@@ -14,9 +15,18 @@ pub struct PosedArgs {
     /// camera-to-world poses, intrinsic_color.txt and optionally axis_align_matrix.txt.
     pub input: PathBuf,
     /// The cloud whose points become the model's points3D, in its order (ground truth PLY;
-    /// its `label` values are NYU40 ids for the narration).
+    /// its `label` values are NYU40 ids for the narration). Without it, the frames' sensor
+    /// depth is fused into a dense cloud (see `tourlabel dense`), written as MODEL_DIR/dense.ply.
     #[arg(long)]
-    pub cloud: PathBuf,
+    pub cloud: Option<PathBuf>,
+    /// Without --cloud: a ground-truth cloud (NYU40 `label`, the scene's axis-aligned frame)
+    /// whose labels give the oracle narration (--srt), moved onto the fused points by nearest
+    /// neighbour within 5 cm.
+    #[arg(long, conflicts_with = "cloud")]
+    pub truth: Option<PathBuf>,
+    /// Without --cloud: the fusion's voxel edge in metres.
+    #[arg(long, default_value_t = crate::dense::RgbdFusionOptions::default().voxel_m)]
+    pub voxel: f64,
     /// Model folder to write (cameras.bin, images.bin, points3D.bin).
     #[arg(long)]
     pub out: PathBuf,
@@ -58,14 +68,26 @@ pub fn run(args: &PosedArgs) -> Result<()> {
     if frames.frames.is_empty() {
         bail!("{}: no frames left to use", args.input.display());
     }
-    let cloud = crate::io::ply::read_ply_path(&args.cloud)
-        .with_context(|| format!("reading the cloud {}", args.cloud.display()))?;
-    let options = BuildOptions {
-        depth_tolerance_m: args.depth_tolerance,
-        ..BuildOptions::default()
-    };
     let started = std::time::Instant::now();
-    let (model, stats) = posed::build_model(&frames, &cloud, &options)?;
+    let (model, stats, narration_labels) = match &args.cloud {
+        Some(path) => {
+            let cloud = crate::io::ply::read_ply_path(path)
+                .with_context(|| format!("reading the cloud {}", path.display()))?;
+            let options = BuildOptions {
+                depth_tolerance_m: args.depth_tolerance,
+                ..BuildOptions::default()
+            };
+            let (model, stats) = posed::build_model(&frames, &cloud, &options)?;
+            let labels = cloud.labels.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: the narration needs the cloud's NYU40 `label` values, and it has none",
+                    path.display()
+                )
+            });
+            (model, stats, labels)
+        }
+        None => fused_model(args, &frames)?,
+    };
     crate::io::colmap::write_model_bin(&args.out, &model)?;
     println!(
         "wrote {} ({:.1} s)",
@@ -93,12 +115,8 @@ pub fn run(args: &PosedArgs) -> Result<()> {
         stats.median_depth_residual_m
     );
     if let Some(srt) = &args.srt {
-        let Some(nyu40) = &cloud.labels else {
-            bail!(
-                "{}: the narration needs the cloud's NYU40 `label` values, and it has none",
-                args.cloud.display()
-            );
-        };
+        let nyu40 = narration_labels?;
+        let nyu40 = &nyu40;
         let narration = NarrationOptions {
             fps: args.fps,
             ..NarrationOptions::default()
@@ -123,4 +141,69 @@ pub fn run(args: &PosedArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Without --cloud: the depth fused into a dense cloud, the model's points3D with depth-tested
+/// tracks (in the poses' raw frame), dense.ply and dense.json beside the model; the narration's
+/// labels from --truth.
+fn fused_model(
+    args: &PosedArgs,
+    frames: &posed::PosedFrames,
+) -> Result<(
+    crate::scene::Reconstruction,
+    posed::BuildStats,
+    Result<Vec<u32>>,
+)> {
+    let mut settings = crate::dense::DenseSettings::default();
+    settings.rgbd.voxel_m = args.voxel;
+    settings.depth_tolerance_m = args.depth_tolerance;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let (cloud, model, stats, fusion) =
+        super::with_progress_bar(|p| crate::dense::dense_model_from_posed(frames, &settings, p))?;
+    let ply = args.out.join(crate::dense::DENSE_PLY);
+    crate::dense::write_dense_ply(&ply, &cloud)?;
+    println!(
+        "fused {} points from {} frames ({} depth samples in {} voxels of {} m, {:.1} s): {}",
+        fusion.points,
+        fusion.frames,
+        fusion.samples,
+        fusion.voxels,
+        settings.rgbd.voxel_m,
+        fusion.seconds,
+        ply.display()
+    );
+    let labels = match &args.truth {
+        None => Err(anyhow::anyhow!(
+            "--srt without --cloud needs --truth GT.ply (the ground truth's NYU40 labels)"
+        )),
+        Some(path) => truth_on_fused(path, frames, &cloud.to_point_cloud()),
+    };
+    Ok((model, stats, labels))
+}
+
+/// The ground truth's labels moved onto the fused points (nearest neighbour within 5 cm; farther
+/// points get 0, unannotated). The ground truth is in the scene's aligned frame, the fused points
+/// in the poses' raw frame.
+fn truth_on_fused(
+    path: &std::path::Path,
+    frames: &posed::PosedFrames,
+    fused: &crate::scene::PointCloud,
+) -> Result<Vec<u32>> {
+    let mut truth = crate::io::ply::read_ply_path(path)
+        .with_context(|| format!("reading the ground truth {}", path.display()))?;
+    if truth.labels.is_none() {
+        bail!("{}: the ground truth has no `label` values", path.display());
+    }
+    if let Some(a) = frames.axis_align {
+        let to_raw = a.inverse();
+        for p in &mut truth.positions {
+            let v =
+                to_raw.transform_point3(glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+            *p = v.as_vec3().to_array();
+        }
+    }
+    let moved =
+        crate::eval::transfer_labels(fused, &truth, crate::eval::Proximity::Absolute(0.05))?;
+    Ok(moved.labels)
 }

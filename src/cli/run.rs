@@ -78,8 +78,26 @@ pub struct RunArgs {
     /// default: `[settings.segment] clip_model` in tour.toml.
     #[arg(long)]
     pub clip_model: Option<PathBuf>,
+    /// The back-projection methods vote on the tour's dense points (the dense step runs first,
+    /// cached; posed RGB-D tours). Default: `[settings.dense] use_for_methods` in tour.toml.
+    #[arg(long, conflicts_with = "no_dense")]
+    pub dense: bool,
+    /// The back-projection methods vote on the sparse model's points.
+    #[arg(long)]
+    pub no_dense: bool,
     #[command(flatten)]
     pub colmap: super::reconstruct::ColmapArgs,
+}
+
+impl RunArgs {
+    /// `--dense` / `--no-dense`, or `None` for the tour's setting.
+    pub fn dense_choice(&self) -> Option<bool> {
+        match (self.dense, self.no_dense) {
+            (true, _) => Some(true),
+            (_, true) => Some(false),
+            _ => None,
+        }
+    }
 }
 
 /// Models named in tour.toml's `[settings.segment]` table (relative paths are relative to the tour).
@@ -298,6 +316,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         backproject: backproject_settings(&tour, args)?,
         classifier: args.classifier,
         colmap: args.colmap.apply(tour_colmap_settings(&tour)?),
+        dense: args.dense_choice(),
     };
     prepare_inputs(&tour, &methods, args, &options)?;
     let mut failed = Vec::new();

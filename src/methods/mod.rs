@@ -27,6 +27,8 @@ pub enum MethodError {
     )]
     UnknownMethod(String),
     #[error(transparent)]
+    Dense(#[from] crate::dense::DenseError),
+    #[error(transparent)]
     Backproject(#[from] crate::backproject::BackprojectError),
     #[error("cannot write {path}: {reason}")]
     Write { path: PathBuf, reason: String },

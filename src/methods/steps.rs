@@ -17,6 +17,7 @@ use crate::backproject::{
     ObservationRecord, ProbabilityMaps, SubtitleFilter, VoteMode,
 };
 use crate::classify::ColorClassifier;
+use crate::dense::{dense_step, DenseSettings, DenseSource, DENSE_MODEL_DIR};
 use crate::keywords::KeywordsFile;
 use crate::labels::LabelId;
 use crate::progress::Progress;
@@ -269,6 +270,10 @@ pub struct RunOptions {
     pub backproject: BackprojectSettings,
     pub classifier: ColorClassifier,
     pub colmap: ColmapSettings,
+    /// The back-projection methods vote on the tour's dense points (made by the dense step,
+    /// cached) instead of its sparse model: `Some(true)` / `Some(false)` (`run --dense` /
+    /// `--no-dense`), `None` for the tour's `[settings.dense] use_for_methods`.
+    pub dense: Option<bool>,
 }
 
 fn timed<T>(timings: &mut Vec<StageTiming>, stage: &str, f: impl FnOnce() -> T) -> T {
@@ -365,7 +370,26 @@ pub fn run_method_with_provenance(
                     segmenter: seg.into(),
                 });
             }
+            let dense = match options.dense {
+                Some(on) => on,
+                None => DenseSettings::of_tour(tour)?.use_for_methods,
+            };
             let model_dir = match &tour.config.inputs.colmap_model {
+                _ if dense => {
+                    let t = Instant::now();
+                    let source = DenseSource::of_tour(tour)?;
+                    let settings = DenseSettings::of_tour(tour)?;
+                    let (outcome, _) = dense_step(tour, &source, &settings, progress)?;
+                    let stage = match outcome {
+                        StepOutcome::Ran => "dense cloud",
+                        StepOutcome::Skipped => "dense cloud (cached)",
+                    };
+                    timings.push(StageTiming {
+                        stage: stage.into(),
+                        seconds: t.elapsed().as_secs_f64(),
+                    });
+                    source.dir(tour).join(DENSE_MODEL_DIR)
+                }
                 Some(model) => model.clone(),
                 None => {
                     let t = Instant::now();

@@ -10,6 +10,7 @@ mod backproject_colmap;
 mod cli;
 mod cloud_formats;
 mod colmap_io;
+mod dense;
 mod e57_io;
 mod embed;
 mod eval;

@@ -50,6 +50,7 @@ fn backprojection_in_a_tour_with_its_own_model() {
         backproject: tourlabel::backproject::BackprojectSettings::paper(),
         classifier: Default::default(),
         colmap: Default::default(),
+        dense: None,
     };
     let bp = Method::parse_list("csail-bp").unwrap()[0];
     let summary = run_method_in_tour(&tour, bp, &options, &Progress::new()).unwrap();

@@ -13,6 +13,7 @@ use egui::{Color32, RichText};
 use super::{chip, JobDone, PipelinePanel};
 use crate::backproject::{BackprojectSettings, ObservationRecord, VoteMode};
 use crate::classify::ColorClassifier;
+use crate::dense::{dense_step, DenseSettings, DenseSource, DENSE_PLY};
 use crate::labels::LabelId;
 use crate::methods::steps::{
     run_method_with_provenance, tour_colmap_settings, BackprojectProvenance, FilterMode, RunOptions,
@@ -68,6 +69,9 @@ pub struct MethodsTab {
     /// Camera poses of the "-colmap" methods' overlay reconstruction; `None` = tour.toml's
     /// `[settings.colmap] overlay_poses` (own by default).
     pub overlay_poses: Option<OverlayPoses>,
+    /// Points the back-projection methods vote on: `None` = tour.toml's `[settings.dense]
+    /// use_for_methods`, `Some(true)` the tour's dense cloud, `Some(false)` the sparse model.
+    pub dense: Option<bool>,
     /// Folder names under masks/ and overlays/ of the two roles.
     pub csail_segmenter: String,
     pub ovseg_segmenter: String,
@@ -83,6 +87,7 @@ impl Default for MethodsTab {
             backproject: BackprojectSettings::default(),
             classifier: ColorClassifier::Cosine,
             overlay_poses: None,
+            dense: None,
             csail_segmenter: SegmenterRole::Csail.dir_name().into(),
             ovseg_segmenter: SegmenterRole::Ovseg.dir_name().into(),
             results: Vec::new(),
@@ -243,6 +248,7 @@ impl MethodsTab {
             classifier: self.classifier,
             // replaced by the tour's [settings.colmap] settings on the worker thread
             colmap: Default::default(),
+            dense: self.dense,
         }
     }
 }
@@ -289,6 +295,34 @@ fn start_run(panel: &mut PipelinePanel, ctx: &egui::Context) {
                 }
             }
         }
+        Ok(())
+    });
+}
+
+/// The dense step as a background job; its cloud opens as a layer.
+fn start_dense(panel: &mut PipelinePanel, ctx: &egui::Context) {
+    let Some(data) = &panel.data else {
+        return;
+    };
+    let tour = data.tour.clone();
+    panel.start_job(ctx, "Dense cloud", move |p, tx| {
+        let settings = DenseSettings::of_tour(&tour)?;
+        let source = DenseSource::of_tour(&tour)?;
+        let (outcome, summary) = dense_step(&tour, &source, &settings, p)?;
+        let how = match outcome {
+            crate::tour::StepOutcome::Ran => "made",
+            crate::tour::StepOutcome::Skipped => "up to date",
+        };
+        let _ = tx.send(Ok(JobDone::Dense {
+            ply: source.dir(&tour).join(DENSE_PLY),
+            note: format!(
+                "dense {}: {how}, {} points from {} frames ({:.1} s)",
+                source.name(),
+                summary.points,
+                summary.frames,
+                summary.fusion_seconds + summary.tracks_seconds
+            ),
+        }));
         Ok(())
     });
 }
@@ -395,6 +429,27 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
             "original frames' poses",
         );
     });
+    let mut make_dense = false;
+    ui.horizontal_wrapped(|ui| {
+        ui.label("points (-bp):").on_hover_text(
+            "the points the back-projection methods vote on: the sparse model's, or the dense \
+             cloud (posed RGB-D tours: their sensor depth fused, made first when missing)",
+        );
+        ui.radio_value(&mut m.dense, None, "as tour.toml");
+        ui.radio_value(&mut m.dense, Some(false), "sparse model");
+        ui.radio_value(&mut m.dense, Some(true), "dense cloud");
+        if ui
+            .add_enabled(!busy, egui::Button::new("Make dense cloud"))
+            .on_hover_text("tourlabel dense: fuse the frames' depth into TOUR/dense/rgbd/")
+            .clicked()
+        {
+            make_dense = true;
+        }
+    });
+    if make_dense {
+        start_dense(panel, &ctx);
+    }
+    let m = &mut panel.methods;
     ui.horizontal(|ui| {
         ui.label("masks: csail role");
         ui.add(egui::TextEdit::singleline(&mut m.csail_segmenter).desired_width(110.0));

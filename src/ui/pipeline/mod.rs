@@ -89,6 +89,8 @@ pub enum JobDone {
     Segmented { folder: String, segmented: usize },
     /// A method finished.
     Method(Box<methods::MethodDone>),
+    /// The dense step made (or found up to date) this dense cloud.
+    Dense { ply: PathBuf, note: String },
 }
 
 /// Background work with progress and cancel; it may report several results before it ends.
@@ -183,6 +185,16 @@ pub fn tour_layer_paths(dir: &Path) -> Vec<PathBuf> {
     if original.is_dir() && crate::io::colmap::find_model_dir(&original).is_ok() {
         out.push(original);
     }
+    // Every dense cloud the dense step made (dense/<source>/dense.ply).
+    let mut dense: Vec<PathBuf> = std::fs::read_dir(dir.join("dense"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path().join(crate::dense::DENSE_PLY))
+        .filter(|p| p.is_file())
+        .collect();
+    dense.sort();
+    out.extend(dense);
     let plys_in = |folder: &Path| -> Vec<PathBuf> {
         let mut v: Vec<PathBuf> = std::fs::read_dir(folder)
             .into_iter()
@@ -409,6 +421,10 @@ impl PipelinePanel {
                 JobDone::Method(m) => {
                     self.events.push(PipelineEvent::OpenLayer(m.ply.clone()));
                     self.methods.finished(*m);
+                }
+                JobDone::Dense { ply, note } => {
+                    self.messages.push(note);
+                    self.events.push(PipelineEvent::OpenLayer(ply));
                 }
             }
         }
