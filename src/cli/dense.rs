@@ -21,7 +21,7 @@ pub struct DenseArgs {
     /// Depth samples beyond this many metres are dropped (default 4).
     #[arg(long)]
     pub max_depth: Option<f64>,
-    /// At most this many frames per point become its track (default 16; 0 = every frame).
+    /// At most this many frames per point become its track (default 8; 0 = every frame).
     #[arg(long)]
     pub max_track: Option<usize>,
 }

@@ -6,7 +6,7 @@ mod rgbd;
 mod score;
 mod step;
 
-pub use rgbd::{fuse_rgbd, RgbdFusionOptions, RgbdFusionStats};
+pub use rgbd::{free_space_counts, fuse_rgbd, FreeSpaceCount, RgbdFusionOptions, RgbdFusionStats};
 pub use score::{geometry_score, GeometryScore};
 pub use step::{
     dense_model_from_posed, dense_step, read_dense_summary, write_dense_folder, DenseSettings,

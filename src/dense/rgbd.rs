@@ -29,6 +29,11 @@ pub struct RgbdFusionOptions {
     /// A depth pixel whose four neighbours differ from it by more than this share of its depth
     /// lies on an occlusion edge (a mix of foreground and background) and is dropped.
     pub max_edge_jump: f64,
+    /// Free-space carving: a fused point is dropped when more than this many times as many
+    /// frames saw *past* it (their depth there is beyond it by more than the depth tolerance:
+    /// the point floats in space they looked through) as saw it on their depth; negative = off.
+    /// Removes the scattered voxels of depth noise and ghosts that no frame count filter can.
+    pub free_space_ratio: f64,
 }
 
 impl Default for RgbdFusionOptions {
@@ -38,6 +43,7 @@ impl Default for RgbdFusionOptions {
             min_frames: 2,
             max_depth_m: 4.0,
             max_edge_jump: 0.05,
+            free_space_ratio: 0.5,
         }
     }
 }
@@ -61,6 +67,12 @@ impl RgbdFusionOptions {
                 format!("{} is not a positive distance", self.max_depth_m),
             ));
         }
+        if self.free_space_ratio.is_nan() {
+            return Err(bad(
+                "free_space_ratio",
+                "is not a number (a ratio, or negative for off)".into(),
+            ));
+        }
         if !(self.max_edge_jump.is_finite() && self.max_edge_jump > 0.0) {
             return Err(bad(
                 "max_edge_jump",
@@ -79,8 +91,10 @@ pub struct RgbdFusionStats {
     pub samples: u64,
     /// Voxels that any sample reached.
     pub voxels: usize,
-    /// Voxels kept as points (seen by `min_frames` frames or more).
+    /// Voxels kept as points (seen by `min_frames` frames or more, not carved away).
     pub points: usize,
+    /// Voxels seen by enough frames that free-space carving removed.
+    pub carved: usize,
     pub seconds: f64,
 }
 
@@ -191,6 +205,19 @@ pub fn fuse_rgbd(
         .filter(|(_, s)| s.frames >= options.min_frames && s.samples > 0)
         .collect();
     kept.sort_unstable_by_key(|(key, _)| *key);
+    let mut carved = 0;
+    if options.free_space_ratio >= 0.0 {
+        progress.stage("free-space carving");
+        let centres: Vec<DVec3> = kept
+            .iter()
+            .map(|(_, s)| DVec3::from(s.position) / s.samples as f64)
+            .collect();
+        let keep = free_space_keep(frames, &centres, options, progress)?;
+        let before = kept.len();
+        let mut flags = keep.into_iter();
+        kept.retain(|_| flags.next().unwrap_or(true));
+        carved = before - kept.len();
+    }
     let mut cloud = DenseCloud::with_capacity(kept.len());
     for (_, s) in &kept {
         let n = s.samples as f64;
@@ -209,6 +236,7 @@ pub fn fuse_rgbd(
         samples,
         voxels,
         points: cloud.len(),
+        carved,
         seconds: started.elapsed().as_secs_f64(),
     };
     Ok((cloud, stats))
@@ -265,6 +293,120 @@ fn frame_voxels(
         }
     }
     Ok((map, samples))
+}
+
+/// The depth test's tolerance for carving, as the dense model's tracks use it:
+/// `max(5 cm, 3% of the depth)`.
+const CARVE_TOLERANCE_M: f64 = 0.05;
+const CARVE_TOLERANCE_RELATIVE: f64 = 0.03;
+
+/// For every point, whether it survives free-space carving: per frame, a point that projects
+/// onto a depth value within the tolerance is supported; one whose depth value lies beyond it
+/// by more than the tolerance was seen through. Frames are read in batches, and each thread
+/// sums into one pair of counters per point.
+fn free_space_keep(
+    frames: &PosedFrames,
+    points: &[DVec3],
+    options: &RgbdFusionOptions,
+    progress: &Progress,
+) -> Result<Vec<bool>, DenseError> {
+    let counts = free_space_counts(frames, points, progress)?;
+    Ok(counts
+        .iter()
+        .map(|c| c.through as f64 <= options.free_space_ratio * c.support as f64)
+        .collect())
+}
+
+/// How many frames saw a point on their depth (`support`) and how many saw past it (`through`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FreeSpaceCount {
+    pub support: u32,
+    pub through: u32,
+}
+
+/// [`FreeSpaceCount`] of every point (in the poses' frame) over every frame of `frames`.
+pub fn free_space_counts(
+    frames: &PosedFrames,
+    points: &[DVec3],
+    progress: &Progress,
+) -> Result<Vec<FreeSpaceCount>, DenseError> {
+    let n = points.len();
+    let mut support = vec![0u32; n];
+    let mut through = vec![0u32; n];
+    let total = frames.frames.len();
+    for (batch_index, batch) in frames.frames.chunks(FRAMES_PER_BATCH).enumerate() {
+        progress.check()?;
+        let depths = batch
+            .par_iter()
+            .map(|f| read_depth(&f.depth))
+            .collect::<Result<Vec<_>, _>>()?;
+        for (frame, depth) in batch.iter().zip(&depths) {
+            let counts = frame_free_space(frames, frame, depth, points);
+            counts
+                .into_iter()
+                .zip(support.iter_mut().zip(through.iter_mut()))
+                .for_each(|(c, (s, t))| {
+                    *s += (c == 1) as u32;
+                    *t += (c == 2) as u32;
+                });
+        }
+        progress.set_done(
+            (batch_index * FRAMES_PER_BATCH + batch.len()).min(total),
+            total,
+        );
+    }
+    Ok(support
+        .into_iter()
+        .zip(through)
+        .map(|(support, through)| FreeSpaceCount { support, through })
+        .collect())
+}
+
+/// One frame's verdict per point: 0 not seen (outside, behind, no depth or occluded), 1 on the
+/// frame's depth, 2 in front of it (seen through).
+fn frame_free_space(
+    frames: &PosedFrames,
+    frame: &PosedFrame,
+    depth: &DepthMap,
+    points: &[DVec3],
+) -> Vec<u8> {
+    let k = frames.intrinsics;
+    let r_cw = DMat3::from_mat4(frame.cam_to_world).transpose();
+    let centre = frame.cam_to_world.w_axis.truncate();
+    let (w, h) = (frames.width as f64, frames.height as f64);
+    let sx = depth.width as f64 / w;
+    let sy = depth.height as f64 / h;
+    points
+        .par_iter()
+        .with_min_len(4096)
+        .map(|&p| {
+            let q = r_cw * (p - centre);
+            if q.z <= 0.0 {
+                return 0;
+            }
+            // COLMAP pixel coordinates (edges at integers) of the colour frame.
+            let x = k.fx * q.x / q.z + k.cx + 0.5;
+            let y = k.fy * q.y / q.z + k.cy + 0.5;
+            if !(x >= 0.0 && x < w && y >= 0.0 && y < h) {
+                return 0;
+            }
+            let dx = ((x * sx) as u32).min(depth.width - 1);
+            let dy = ((y * sy) as u32).min(depth.height - 1);
+            let raw = depth.mm[dy as usize * depth.width as usize + dx as usize];
+            if raw == 0 {
+                return 0;
+            }
+            let d = raw as f64 / DEPTH_UNITS_PER_METRE;
+            let tolerance = CARVE_TOLERANCE_M.max(CARVE_TOLERANCE_RELATIVE * d);
+            if (q.z - d).abs() <= tolerance {
+                1
+            } else if d > q.z + tolerance {
+                2
+            } else {
+                0
+            }
+        })
+        .collect()
 }
 
 fn read_colour(frame: &PosedFrame, width: u32, height: u32) -> Result<image::RgbImage, DenseError> {
@@ -410,6 +552,45 @@ mod tests {
         );
         let max_x = |c: &DenseCloud| c.positions.iter().map(|p| p[0]).fold(f32::MIN, f32::max);
         assert!(max_x(&union) > max_x(&cloud) + 0.05);
+    }
+
+    #[test]
+    fn free_space_carving_drops_a_ghost_that_other_frames_see_through() {
+        let dir = wall_folder(&[IDENTITY, IDENTITY, IDENTITY], 2000);
+        // Frame 2 sees a ghost 1 m away in the middle of its view (one frame's noise).
+        let mut mm = vec![2000u16; 32 * 24];
+        for y in 8..16 {
+            for x in 12..20 {
+                mm[y * 32 + x] = 1000;
+            }
+        }
+        image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(32, 24, mm)
+            .expect("depth")
+            .save(dir.path().join("00002.png"))
+            .expect("png");
+        let frames = read_posed_folder(dir.path()).expect("folder");
+        let options = RgbdFusionOptions {
+            voxel_m: 0.05,
+            min_frames: 1,
+            free_space_ratio: -1.0,
+            ..RgbdFusionOptions::default()
+        };
+        let near = |c: &DenseCloud| c.positions.iter().filter(|p| p[2] < 1.5).count();
+        let (uncarved, _) = fuse_rgbd(&frames, &options, &Progress::new()).expect("fuse");
+        assert!(near(&uncarved) > 0, "the ghost is fused without carving");
+        let carving = RgbdFusionOptions {
+            free_space_ratio: 0.5,
+            ..options
+        };
+        let (carved, stats) = fuse_rgbd(&frames, &carving, &Progress::new()).expect("fuse");
+        assert_eq!(
+            near(&carved),
+            0,
+            "two frames saw through the ghost, one saw it"
+        );
+        assert_eq!(stats.carved, near(&uncarved));
+        // The wall, which frame 2 cannot see behind its ghost, stays.
+        assert!(carved.positions.iter().filter(|p| p[2] > 1.9).count() > 50);
     }
 
     #[test]

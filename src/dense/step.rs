@@ -39,7 +39,7 @@ impl Default for DenseSettings {
         DenseSettings {
             use_for_methods: false,
             rgbd: RgbdFusionOptions::default(),
-            max_track_length: 16,
+            max_track_length: 8,
             depth_tolerance_m: 0.05,
         }
     }
