@@ -140,7 +140,8 @@ pub fn reconstruct_step(
     }
     let record = h.finish(&step);
     if Tour::is_fresh(&out, &record) {
-        if let Ok(done) = read_output(&out) {
+        // A model made before the model checks existed is made (and checked) again.
+        if let Some(done) = read_output(&out).ok().filter(|d| d.checks.is_some()) {
             return Ok((StepOutcome::Skipped, done));
         }
     }
@@ -336,6 +337,28 @@ pub fn run_method_in_tour(
     progress: &Progress,
 ) -> Result<MethodSummary, MethodError> {
     run_method_with_provenance(tour, method, options, progress).map(|r| r.summary)
+}
+
+/// The reconstruct.json of the COLMAP run `method` uses in `tour`: colmap/original for the
+/// "-bp" methods (`None` when the tour was made with its own model), colmap/overlay-SEG for the
+/// "-colmap" ones; `None` before it has run.
+pub fn method_reconstruction(
+    tour: &Tour,
+    method: Method,
+    options: &RunOptions,
+) -> Option<ReconstructOutput> {
+    let input = match method.approach {
+        Approach::Backprojection if tour.config.inputs.colmap_model.is_some() => return None,
+        Approach::Backprojection => ReconstructInput::Original,
+        Approach::ColmapOnOverlays => ReconstructInput::Overlay(
+            options
+                .segmenters
+                .get(&method.segmenter)
+                .cloned()
+                .unwrap_or_else(|| method.segmenter.dir_name().to_string()),
+        ),
+    };
+    read_output(&tour.colmap_dir(&input.variant())).ok()
 }
 
 /// [`run_method_in_tour`], also keeping the back-projection's votes and inputs in memory.

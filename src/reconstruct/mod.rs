@@ -5,10 +5,12 @@
 //!
 //! All work happens in a hidden temporary folder beside the output; only a complete run is
 //! renamed to the output folder, which then holds `database.db`, `colmap.log`, `sparse/N/` and
-//! `reconstruct.json` (the chosen model and counts). A cancelled or failed run leaves no output
-//! folder (a failed run leaves its log as `<output>.failed.log`).
+//! `reconstruct.json` (the chosen model, counts and checks). A cancelled or failed run leaves no
+//! output folder (a failed run leaves its log as `<output>.failed.log`).
 
+mod attempts;
 pub mod binary;
+pub mod checks;
 pub mod known_poses;
 mod process;
 pub mod pycolmap;
@@ -18,6 +20,7 @@ use std::path::{Path, PathBuf};
 
 use crate::scene::CameraModel;
 pub use binary::ColmapBinary;
+pub use checks::{CheckKind, CheckResult, ModelChecks};
 pub use pycolmap::Pycolmap;
 pub use run::{reconstruct, reconstruct_from_poses};
 
@@ -148,19 +151,37 @@ impl Default for ColmapSettings {
 }
 
 impl ColmapSettings {
-    /// Whether a first mapping that registered `registered` of `n` images after `matcher` is
-    /// retried with exhaustive matching.
-    pub fn should_retry(&self, n: usize, matcher: MatcherChoice, registered: u64) -> bool {
+    /// Whether a first mapping after `matcher` whose kept model holds `registered` of `n`
+    /// images (and `passed` its checks or not) is retried with exhaustive matching. Retries off
+    /// (`retry_below_share` 0) means never.
+    pub fn should_retry(
+        &self,
+        n: usize,
+        matcher: MatcherChoice,
+        registered: u64,
+        passed: bool,
+    ) -> bool {
         matcher == MatcherChoice::Sequential
             && n < self.retry_max_images
-            && (registered as f64) < self.retry_below_share * n as f64
+            && self.wants_retry(n, registered, passed)
     }
 
     /// Whether a run still holding less than `retry_below_share` of its `n` images after
-    /// `mapper` (and any exhaustive retry) is mapped once more with the global mapper.
-    pub fn should_try_global(&self, n: usize, mapper: MapperChoice, registered: u64) -> bool {
-        mapper == MapperChoice::Incremental
-            && (registered as f64) < self.retry_below_share * n as f64
+    /// `mapper` (and any exhaustive retry), or whose model failed its checks, is mapped once
+    /// more with the global mapper.
+    pub fn should_try_global(
+        &self,
+        n: usize,
+        mapper: MapperChoice,
+        registered: u64,
+        passed: bool,
+    ) -> bool {
+        mapper == MapperChoice::Incremental && self.wants_retry(n, registered, passed)
+    }
+
+    fn wants_retry(&self, n: usize, registered: u64, passed: bool) -> bool {
+        self.retry_below_share > 0.0
+            && (!passed || (registered as f64) < self.retry_below_share * n as f64)
     }
 
     /// The matcher actually used for `n_images`.
@@ -225,6 +246,17 @@ pub enum ReconstructError {
          cache, needs python3-venv and PyPI once), or use `--backend binary`"
     )]
     PycolmapMissing { reason: String },
+    #[error(
+        "COLMAP made no usable model of the {images} frames in {dir}: every model failed the \
+         model checks, so none is used. Tried:\n{tried}\nWhat to try: {advice}"
+    )]
+    NoModelPassed {
+        dir: PathBuf,
+        images: usize,
+        /// One line per strategy: what it registered and which check failed with its figure.
+        tried: String,
+        advice: String,
+    },
     #[error("COLMAP wrote a model in {path} that cannot be read: {reason}")]
     BadModel { path: PathBuf, reason: String },
     #[error("cannot read COLMAP's database {path}: {reason}")]
@@ -280,6 +312,15 @@ pub struct ReconstructOutput {
     /// ([`reconstruct_from_poses`]).
     #[serde(default)]
     pub known_poses: Option<PathBuf>,
+    /// The strategy whose model was kept ("exhaustive matching + global mapper").
+    #[serde(default)]
+    pub strategy: String,
+    /// Its index in `attempts` (`None` with known poses).
+    #[serde(default)]
+    pub kept_attempt: Option<usize>,
+    /// The kept model's checks (`None` in a folder made before the checks existed).
+    #[serde(default)]
+    pub checks: Option<ModelChecks>,
     pub timings: Vec<StageTiming>,
     pub settings: ColmapSettings,
 }
@@ -290,9 +331,16 @@ pub struct MappingAttempt {
     pub matcher: MatcherChoice,
     #[serde(default = "incremental")]
     pub mapper: MapperChoice,
-    /// Images in the largest model (0: no model).
+    /// Images in the model it would keep: the largest that passed the checks, else the
+    /// largest (0: no model).
     pub registered_images: u64,
     pub models: usize,
+    /// Points of that model.
+    #[serde(default)]
+    pub points: u64,
+    /// That model's checks (`None`: no model).
+    #[serde(default)]
+    pub checks: Option<ModelChecks>,
 }
 
 fn incremental() -> MapperChoice {

@@ -5,13 +5,14 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use super::attempts::{self, Candidate};
+use super::checks::ModelChecks;
 use super::process::{
     describe_status, parse_bracket_count, parse_registering, parse_triangulating, StageRunner,
 };
 use super::{
-    check_images, io_err, known_poses, list_models, model_counts, pycolmap, Backend,
-    ColmapSettings, MapperChoice, MappingAttempt, MatcherChoice, ReconstructError,
-    ReconstructOutput, StageTiming,
+    check_images, io_err, known_poses, list_models, pycolmap, Backend, ColmapSettings,
+    MapperChoice, MappingAttempt, MatcherChoice, ReconstructError, ReconstructOutput, StageTiming,
 };
 use crate::progress::Progress;
 
@@ -78,21 +79,6 @@ fn map_stage(
     })
 }
 
-/// The largest model: most registered images, then most points (`None` for no models).
-fn largest_model(models: &[PathBuf]) -> Result<Option<(PathBuf, u64, u64)>, ReconstructError> {
-    let mut best: Option<(PathBuf, u64, u64)> = None;
-    for m in models {
-        let (imgs, pts) = model_counts(m)?;
-        if best
-            .as_ref()
-            .is_none_or(|(_, bi, bp)| (imgs, pts) > (*bi, *bp))
-        {
-            best = Some((m.clone(), imgs, pts));
-        }
-    }
-    Ok(best)
-}
-
 /// Run COLMAP on `images_dir` and put the result in `out_dir` (replaced only when the run
 /// succeeds). Blocks; cancel through `progress` (checked several times a second).
 pub fn reconstruct(
@@ -126,7 +112,11 @@ fn reconstruct_in(
 ) -> Result<ReconstructOutput, ReconstructError> {
     progress.stage("checking images");
     let images = check_images(images_dir)?;
-    let n = images.len();
+    let frames: Vec<String> = images
+        .iter()
+        .filter_map(|p| p.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .collect();
     // Poses that fit none of the images are refused before minutes of feature extraction.
     if let Some(poses_dir) = known_poses {
         known_poses::check_names(poses_dir, &images)?;
@@ -153,7 +143,7 @@ fn reconstruct_in(
     let failed_log = parent.join(format!("{out_name}.failed.log"));
     let result = run_in(
         &images_dir,
-        n,
+        &frames,
         &work,
         out_dir,
         settings,
@@ -184,13 +174,14 @@ fn reconstruct_in(
 
 fn run_in(
     images_dir: &Path,
-    n: usize,
+    frames: &[String],
     work: &Path,
     out_dir: &Path,
     settings: &ColmapSettings,
     known_poses: Option<&Path>,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
+    let n = frames.len();
     let log_path = work.join("colmap.log");
     let mut log = std::fs::File::create(&log_path).map_err(io_err(&log_path))?;
     let db = work.join("database.db");
@@ -282,8 +273,13 @@ fn run_in(
             stage: stage.into(),
             seconds: t.elapsed().as_secs_f64(),
         });
-        let (registered_images, points) = model_counts(&model)?;
-        if points == 0 {
+        let Some(best) = attempts::pick(std::slice::from_ref(&model), frames)? else {
+            return Err(ReconstructError::BadModel {
+                path: model,
+                reason: "the point triangulator wrote no model".into(),
+            });
+        };
+        if best.points == 0 {
             return Err(ReconstructError::MapperGaveUp {
                 dir: images_dir.to_path_buf(),
                 images: n,
@@ -296,15 +292,34 @@ fn run_in(
                 log_tail: runner.tail_text(),
             });
         }
+        if !best.checks.passed() {
+            return Err(ReconstructError::NoModelPassed {
+                dir: images_dir.to_path_buf(),
+                images: n,
+                tried: format!(
+                    "  - triangulation from the poses of {}: {}, {} points; {}",
+                    poses_dir.display(),
+                    best.checks.sentence(),
+                    best.points,
+                    best.checks.verdict()
+                ),
+                advice: "check the model the poses come from (`tourlabel info`), or \
+                         reconstruct the overlay frames on their own (`--overlay-poses own`)"
+                    .into(),
+            });
+        }
         let done = Finished {
             model_dir: model,
-            registered_images,
-            points,
+            registered_images: best.images,
+            points: best.points,
             models: 1,
             matcher,
             attempts: Vec::new(),
             mapper: settings.mapper,
             known_poses: Some(std::path::absolute(poses_dir).map_err(io_err(poses_dir))?),
+            strategy: "triangulation from known poses".into(),
+            kept_attempt: None,
+            checks: best.checks,
             timings,
         };
         drop(runner);
@@ -321,19 +336,24 @@ fn run_in(
         stage: mapper_name.into(),
         seconds: t.elapsed().as_secs_f64(),
     });
-    let first_best = largest_model(&first.models)?;
-    let mut attempts = vec![MappingAttempt {
+    let first_best = attempts::pick(&first.models, frames)?;
+    let mut attempts = vec![attempts::attempt(
         matcher,
-        mapper: settings.mapper,
-        registered_images: first_best.as_ref().map_or(0, |b| b.1),
-        models: first.models.len(),
-    }];
-    let mut kept_mapper = settings.mapper;
+        settings.mapper,
+        first.models.len(),
+        first_best.as_ref(),
+    )];
+    let mut kept_attempt = 0;
     let mut outcome = (first, first_best);
-    let registered = |o: &(MapResult, Option<(PathBuf, u64, u64)>)| o.1.as_ref().map_or(0, |b| b.1);
-    // A second mapping into `sparse-retry`, kept in `sparse` when its largest model is larger.
+    // (images of the offered model, whether it passed its checks)
+    let offered = |o: &(MapResult, Option<Candidate>)| {
+        o.1.as_ref()
+            .map_or((0, false), |b| (b.images, b.checks.passed()))
+    };
+    // A second mapping into `sparse-retry`, kept in `sparse` when its model is better: one that
+    // passes its checks over one that fails, then more images, then more points.
     let map_again = |runner: &mut StageRunner<'_>,
-                     outcome: &mut (MapResult, Option<(PathBuf, u64, u64)>),
+                     outcome: &mut (MapResult, Option<Candidate>),
                      record: (&mut Vec<StageTiming>, &mut Vec<MappingAttempt>),
                      attempt: (MatcherChoice, MapperChoice),
                      stage: String|
@@ -356,19 +376,22 @@ fn run_in(
             stage,
             seconds: t.elapsed().as_secs_f64(),
         });
-        let again_best = largest_model(&again.models)?;
-        attempts.push(MappingAttempt {
-            matcher: attempt.0,
-            mapper: attempt.1,
-            registered_images: again_best.as_ref().map_or(0, |b| b.1),
-            models: again.models.len(),
-        });
-        let size = |x: &Option<(PathBuf, u64, u64)>| x.as_ref().map(|b| (b.1, b.2));
-        if size(&again_best) > size(&outcome.1) {
+        let again_best = attempts::pick(&again.models, frames)?;
+        attempts.push(attempts::attempt(
+            attempt.0,
+            attempt.1,
+            again.models.len(),
+            again_best.as_ref(),
+        ));
+        let key = |x: &Option<Candidate>| x.as_ref().map(Candidate::key);
+        if key(&again_best) > key(&outcome.1) {
             std::fs::remove_dir_all(&sparse).map_err(io_err(&sparse))?;
             std::fs::rename(&retry_sparse, &sparse).map_err(io_err(&sparse))?;
             let models = list_models(&sparse)?;
-            let best = largest_model(&models)?;
+            let best = again_best.map(|b| Candidate {
+                dir: attempts::moved(&b.dir, &retry_sparse, &sparse),
+                ..b
+            });
             *outcome = (MapResult { models, ..again }, best);
             Ok(true)
         } else {
@@ -377,7 +400,9 @@ fn run_in(
         }
     };
     let mut matched = matcher;
-    if settings.should_retry(n, matcher, registered(&outcome)) {
+    let (registered, passed) = offered(&outcome);
+    let exhaustive_retry = settings.should_retry(n, matcher, registered, passed);
+    if exhaustive_retry {
         runner.program = match_program;
         let retry_matching = match &backend {
             Backend::Binary(b) => b.match_args(&db, MatcherChoice::Exhaustive, settings),
@@ -389,18 +414,21 @@ fn run_in(
             &retry_matching,
         )?);
         matched = MatcherChoice::Exhaustive;
-        map_again(
+        if map_again(
             &mut runner,
             &mut outcome,
             (&mut timings, &mut attempts),
             (matched, settings.mapper),
             format!("{mapper_name} (retry)"),
-        )?;
+        )? {
+            kept_attempt = attempts.len() - 1;
+        }
     }
-    // Still split: the global mapper, where the backend has one, solves all cameras at once and
-    // rarely leaves a weakly linked stretch out (on 75 real frames: 75 of 75 where the
-    // incremental mapper kept 51 even after exhaustive matching).
-    if settings.should_try_global(n, settings.mapper, registered(&outcome))
+    // Still split, or a model that failed its checks: the global mapper, where the backend has
+    // one, solves all cameras at once and rarely leaves a weakly linked stretch out (on 75 real
+    // frames: 75 of 75 where the incremental mapper kept 51 even after exhaustive matching).
+    let (registered, passed) = offered(&outcome);
+    if settings.should_try_global(n, settings.mapper, registered, passed)
         && backend.has_global_mapper()
         && map_again(
             &mut runner,
@@ -410,11 +438,11 @@ fn run_in(
             "global mapping (retry)".into(),
         )?
     {
-        kept_mapper = MapperChoice::Global;
+        kept_attempt = attempts.len() - 1;
     }
     let (result, best) = outcome;
     let models = result.models;
-    let Some((best_dir, registered_images, points)) = best else {
+    let Some(best) = best else {
         let reason = if result.gave_up {
             "\"No good initial image pair found\": no two images share enough well-spread matches"
                 .to_string()
@@ -441,14 +469,32 @@ fn run_in(
             log_tail: result.tail,
         });
     }
+    // No strategy gave a model that passes: none is used.
+    if !best.checks.passed() {
+        let exhaustive_tried = matcher == MatcherChoice::Exhaustive || exhaustive_retry;
+        return Err(ReconstructError::NoModelPassed {
+            dir: images_dir.to_path_buf(),
+            images: n,
+            tried: attempts::tried_text(&attempts, n),
+            advice: attempts::advice(
+                exhaustive_tried,
+                backend.has_global_mapper(),
+                settings.retry_below_share <= 0.0,
+            ),
+        });
+    }
+    let kept = attempts.get(kept_attempt);
     let done = Finished {
-        model_dir: best_dir,
-        registered_images,
-        points,
+        model_dir: best.dir,
+        registered_images: best.images,
+        points: best.points,
         models: models.len(),
         matcher,
+        strategy: kept.map(MappingAttempt::strategy).unwrap_or_default(),
+        mapper: kept.map_or(settings.mapper, |a| a.mapper),
+        kept_attempt: Some(kept_attempt),
+        checks: best.checks,
         attempts,
-        mapper: kept_mapper,
         known_poses: None,
         timings,
     };
@@ -466,6 +512,9 @@ struct Finished {
     attempts: Vec<MappingAttempt>,
     mapper: MapperChoice,
     known_poses: Option<PathBuf>,
+    strategy: String,
+    kept_attempt: Option<usize>,
+    checks: ModelChecks,
     timings: Vec<StageTiming>,
 }
 
@@ -481,13 +530,9 @@ fn finish(
     log: std::fs::File,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
+    // The model was read whole and checked when it was picked.
     let best_dir = done.model_dir;
     let (registered_images, points) = (done.registered_images, done.points);
-    // The whole model must read back (the headers alone may look fine).
-    crate::io::colmap::read_model(&best_dir).map_err(|e| ReconstructError::BadModel {
-        path: best_dir.clone(),
-        reason: e.to_string(),
-    })?;
     let rel = best_dir
         .strip_prefix(work)
         .map(Path::to_path_buf)
@@ -506,6 +551,9 @@ fn finish(
         backend: backend.describe(),
         mapper: done.mapper,
         known_poses: done.known_poses,
+        strategy: done.strategy,
+        kept_attempt: done.kept_attempt,
+        checks: Some(done.checks),
         timings: done.timings,
         settings: settings.clone(),
     };
@@ -521,7 +569,8 @@ fn finish(
     }
     std::fs::rename(work, out_dir).map_err(io_err(out_dir))?;
     progress.stage(format!(
-        "done: {registered_images}/{n} images, {points} points"
+        "done: {registered_images}/{n} images, {points} points ({})",
+        output.sentence()
     ));
     progress.set_fraction(1.0);
     Ok(output)

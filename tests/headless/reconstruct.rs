@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 
 use tourlabel::progress::Progress;
 use tourlabel::reconstruct::{
-    reconstruct, BackendChoice, ColmapSettings, MapperChoice, MatcherChoice, ReconstructError,
+    reconstruct, BackendChoice, CheckKind, ColmapSettings, MapperChoice, MatcherChoice,
+    ReconstructError,
 };
 
 fn three_images(dir: &Path) {
@@ -255,9 +256,19 @@ fn cancel_kills_the_hanging_process_group_promptly() {
     );
 }
 
-/// A valid tiny model: `images` images (no keypoints) and `points` points (empty tracks).
+/// A valid tiny model that passes the model checks: `images` images named like
+/// [`three_images`]' frames (`0000.png`, ...), 20 cm apart on a line, and `points` points on a
+/// grid in front of them, each seen 3 times (error 0.5 px).
 fn tiny_model(dir: &Path, images: u32, points: u64) {
-    use tourlabel::scene::{Camera, CameraId, Image, ImageId, Point3D, Point3DId, Reconstruction};
+    tiny_model_with_step(dir, images, points, 0.2);
+}
+
+/// [`tiny_model`] with the cameras `step` apart (0: all at one spot, which the checks reject).
+fn tiny_model_with_step(dir: &Path, images: u32, points: u64, step: f64) {
+    use tourlabel::scene::{
+        Camera, CameraId, Image, ImageId, Keypoint, Point3D, Point3DId, Reconstruction,
+        TrackElement,
+    };
     let mut rec = Reconstruction::default();
     rec.cameras.insert(
         CameraId(1),
@@ -269,23 +280,39 @@ fn tiny_model(dir: &Path, images: u32, points: u64) {
             Image {
                 id: ImageId(i),
                 rotation: glam::DQuat::IDENTITY,
-                translation: glam::DVec3::ZERO,
+                translation: glam::DVec3::new(-step * f64::from(i), 0.0, 0.0),
                 camera_id: CameraId(1),
-                name: format!("{i:04}.png"),
+                name: format!("{:04}.png", i - 1),
                 keypoints: Vec::new(),
             },
         );
     }
     for p in 1..=points {
         let id = Point3DId(p);
+        let mut track = Vec::new();
+        for j in 0..3 {
+            let image_id = ImageId(((p + j) % u64::from(images)) as u32 + 1);
+            let Some(image) = rec.images.get_mut(&image_id) else {
+                continue;
+            };
+            track.push(TrackElement {
+                image_id,
+                point2d_idx: image.keypoints.len() as u32,
+            });
+            image.keypoints.push(Keypoint {
+                xy: glam::DVec2::new(8.0, 6.0),
+                point3d_id: Some(id),
+            });
+        }
+        let g = |k: u64| (p / k % 5) as f64 * 0.5;
         rec.points3d.insert(
             id,
             Point3D {
                 id,
-                xyz: glam::DVec3::ZERO,
+                xyz: glam::DVec3::new(g(1) - 1.0, g(5), 2.0 + g(25)),
                 rgb: [0; 3],
-                error: 0.0,
-                track: Vec::new(),
+                error: 0.5,
+                track,
             },
         );
     }
@@ -507,6 +534,116 @@ fn a_split_walk_is_matched_exhaustively_and_mapped_again() {
     assert_eq!(result.attempts.len(), 1);
 }
 
+/// A model that fails its checks (cameras collapsed to one spot) is not kept even when it holds
+/// more frames: the global mapper's smaller model that passes wins, and reconstruct.json says
+/// which strategy won and records every check's figure.
+#[test]
+fn a_model_failing_its_checks_gives_way_to_one_that_passes() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let templates = tmp.path().join("templates");
+    tiny_model_with_step(&templates.join("collapsed/0"), 3, 60, 0.0);
+    tiny_model(&templates.join("good/0"), 2, 40);
+    let body = format!(
+        "if [ \"$sub\" = mapper ]; then cp -r {t}/collapsed/* \"$out/\"; fi\n\
+         if [ \"$sub\" = global_mapper ]; then cp -r {t}/good/* \"$out/\"; fi\n\
+         exit 0",
+        t = templates.display()
+    );
+    let help = "COLMAP 3.14 -- fake\\n  feature_extractor\\n  global_mapper\\n  mapper";
+    let colmap = fake_colmap_with_help(tmp.path(), help, &body);
+    let out = tmp.path().join("out");
+    // 3 images: auto matching is exhaustive, so the global mapper is the only retry.
+    let result = reconstruct(
+        &tmp.path().join("images"),
+        &out,
+        &settings_for(colmap),
+        &Progress::new(),
+    )
+    .unwrap();
+    assert_eq!((result.registered_images, result.points), (2, 40));
+    assert_eq!(result.mapper, MapperChoice::Global);
+    assert_eq!(result.kept_attempt, Some(1));
+    assert_eq!(result.strategy, "exhaustive matching + global mapper");
+    let first = result.attempts[0].checks.as_ref().unwrap();
+    let failed: Vec<CheckKind> = first.failures().map(|c| c.check).collect();
+    assert_eq!(failed, [CheckKind::Baseline], "{}", first.verdict());
+    assert_eq!(result.attempts[0].registered_images, 3);
+    let kept = result.checks.as_ref().unwrap();
+    assert!(kept.passed(), "{}", kept.verdict());
+    assert_eq!(result.sentence(), "2 of 3 frames registered in 1 model");
+    assert!(result.warning().unwrap().contains("67%"));
+    let json = std::fs::read_to_string(out.join("reconstruct.json")).unwrap();
+    for key in [
+        "\"strategy\"",
+        "\"kept_attempt\"",
+        "\"registered-share\"",
+        "\"baseline\"",
+        "\"figure\"",
+    ] {
+        assert!(json.contains(key), "{key} missing in reconstruct.json");
+    }
+    assert_eq!(tourlabel::reconstruct::read_output(&out).unwrap(), result);
+}
+
+/// When every strategy's model fails its checks, the run fails, naming each strategy, what it
+/// registered, the check that failed with its figure, and what to try; no output appears.
+#[test]
+fn every_strategy_failing_its_checks_fails_the_step_with_what_was_tried() {
+    let tmp = tempfile::tempdir().unwrap();
+    three_images(&tmp.path().join("images"));
+    let templates = tmp.path().join("templates");
+    tiny_model(&templates.join("one/0"), 1, 30);
+    tiny_model_with_step(&templates.join("collapsed/0"), 3, 30, 0.0);
+    let body = format!(
+        "echo \"$sub\" >> {calls}\n\
+         if [ \"$sub\" = mapper ]; then cp -r {t}/one/* \"$out/\"; fi\n\
+         if [ \"$sub\" = global_mapper ]; then cp -r {t}/collapsed/* \"$out/\"; fi\n\
+         exit 0",
+        calls = tmp.path().join("calls").display(),
+        t = templates.display()
+    );
+    let help = "COLMAP 3.14 -- fake\\n  feature_extractor\\n  global_mapper\\n  mapper";
+    let colmap = fake_colmap_with_help(tmp.path(), help, &body);
+    let out = tmp.path().join("out");
+    let settings = ColmapSettings {
+        matcher: MatcherChoice::Sequential,
+        ..settings_for(colmap)
+    };
+    let err = reconstruct(
+        &tmp.path().join("images"),
+        &out,
+        &settings,
+        &Progress::new(),
+    )
+    .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        matches!(err, ReconstructError::NoModelPassed { images: 3, .. }),
+        "{text}"
+    );
+    let calls = std::fs::read_to_string(tmp.path().join("calls")).unwrap();
+    assert_eq!(
+        calls,
+        "feature_extractor\nsequential_matcher\nmapper\nexhaustive_matcher\nmapper\nglobal_mapper\n"
+    );
+    for words in [
+        "sequential matching + incremental mapper: 1 of 3 frames registered in 1 model",
+        "exhaustive matching + incremental mapper: 1 of 3 frames",
+        "exhaustive matching + global mapper: 3 of 3 frames",
+        "registered share (1 of 3 frames (33%), at least 50% needed)",
+        "baseline vs scene (median step between neighbouring frames 0.000e0",
+        "higher frame rate",
+        "more features",
+    ] {
+        assert!(text.contains(words), "{words:?} missing in: {text}");
+    }
+    // This colmap has a global mapper, so pycolmap is not the advice.
+    assert!(!text.contains("setup pycolmap"), "{text}");
+    assert!(!out.exists());
+    assert!(tmp.path().join("out.failed.log").is_file());
+}
+
 /// Real COLMAP 3.8: 8 of the kitchen photos (every third) at 800 px do not give the mapper an
 /// initial pair. The error must say so and what to try.
 #[test]
@@ -605,6 +742,12 @@ fn real_colmap_reconstructs_the_fox_frames() {
         MatcherChoice::Exhaustive,
         "auto picks exhaustive below 30 images"
     );
+    // The good real fixture passes every model check; its figures show the margins.
+    let checks = result.checks.as_ref().unwrap();
+    for c in &checks.checks {
+        println!("  fox check {:?}: {:?} ({})", c.check, c.figure, c.detail);
+    }
+    assert!(checks.passed(), "{}", checks.verdict());
     assert!(
         result.registered_images >= 10 && result.points > 1000,
         "{result:?}"
