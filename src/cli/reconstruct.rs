@@ -160,38 +160,23 @@ pub fn run(args: &ReconstructArgs) -> Result<()> {
     let (outcome, done) =
         super::with_progress_bar(|p| reconstruct_step(&tour, &input, &settings, p))?;
     let verb = match outcome {
-        StepOutcome::Ran => "reconstructed",
+        StepOutcome::Ran => "reconstructed:",
         StepOutcome::Skipped => "up to date (inputs unchanged):",
     };
-    // The attempt whose model was kept (the last one that grew the largest model).
-    let kept = done
-        .attempts
-        .iter()
-        .rev()
-        .find(|a| a.registered_images == done.registered_images && a.mapper == done.mapper);
+    let strategy = if done.strategy.is_empty() {
+        format!("{:?} matching, {:?} mapper", done.matcher, done.mapper)
+    } else {
+        done.strategy.clone()
+    };
     println!(
-        "{verb} {}/{} images, {} points ({} model(s), {:?} matching, {:?} mapper, {}) -> {}",
-        done.registered_images,
-        done.input_images,
+        "{verb} {}, {} points ({strategy}, {}) -> {}",
+        done.sentence(),
         done.points,
-        done.models,
-        kept.map_or(done.matcher, |a| a.matcher),
-        done.mapper,
         done.backend,
         done.model_dir.display()
     );
-    if done.attempts.len() > 1 {
-        let tried: Vec<String> = done
-            .attempts
-            .iter()
-            .map(|a| {
-                format!(
-                    "{:?} matching + {:?} mapper: {} images",
-                    a.matcher, a.mapper, a.registered_images
-                )
-            })
-            .collect();
-        println!("  attempts: {}", tried.join("; "));
+    for line in done.summary_lines() {
+        println!("  {line}");
     }
     if let Some(poses) = &done.known_poses {
         println!(

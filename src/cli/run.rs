@@ -10,7 +10,8 @@ use anyhow::{bail, Context, Result};
 use crate::backproject::BackprojectSettings;
 use crate::classify::ColorClassifier;
 use crate::methods::steps::{
-    run_method_in_tour, tour_backproject_settings, tour_colmap_settings, FilterMode, RunOptions,
+    method_reconstruction, run_method_in_tour, tour_backproject_settings, tour_colmap_settings,
+    FilterMode, RunOptions,
 };
 use crate::methods::{Method, SegmenterRole};
 use crate::progress::Progress;
@@ -319,6 +320,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
                     total,
                     tour.results_dir().join(method.name()).display()
                 );
+                if let Some(done) = method_reconstruction(&tour, method, &options) {
+                    println!("    reconstruction: {}", done.sentence());
+                    if let Some(w) = done.warning() {
+                        println!("    {w}");
+                    }
+                }
                 for (name, n) in summary.label_counts.iter().filter(|(_, n)| **n > 0) {
                     println!("    {name:<10} {n}");
                 }
