@@ -231,7 +231,7 @@ mod tests {
         );
         let torn = walk(
             &(0..60).collect::<Vec<_>>(),
-            |i| DVec3::new(0.05 * i as f64, 1.0, if i >= 30 { 2.0 } else { 0.0 }),
+            |i| DVec3::new(0.05 * i as f64, 1.0, if i >= 30 { 4.0 } else { 0.0 }),
             300,
         );
         let candidate = |rec: &crate::scene::Reconstruction| Candidate {

@@ -15,19 +15,23 @@ pub const MIN_REGISTERED_SHARE: f64 = 0.5;
 /// Below this share the summary warns (the same 90% at which a split walk is retried).
 pub const WARN_REGISTERED_SHARE: f64 = 0.9;
 /// A step between neighbouring frames is a jump when it is longer than this many median steps
-/// (per frame of the gap) ... A hand-held walk moves at a roughly even pace; 5x the median
-/// step is a run, not a walk.
-pub const JUMP_STEP_FACTOR: f64 = 5.0;
-/// ... and longer than this share of the scene extent (so slow, jittery paths with a tiny
-/// median step do not count every ordinary step as a jump).
-pub const JUMP_EXTENT_SHARE: f64 = 0.25;
+/// (per frame of the gap) ... A real walk's pace is uneven: the true camera path of the ScanNet
+/// dev walk (150 frames) has steps up to 11.3x its median (1.38 m against 0.12 m), and COLMAP's
+/// model of its frames 0-19 a step of 8.7x its median, so 20x.
+pub const JUMP_STEP_FACTOR: f64 = 20.0;
+/// ... and longer than this share of the scene extent: half the scene between two frames of a
+/// walk that advances ~0.1 m a frame. That real 8.7x step was 46% of its model's extent, so
+/// this bound alone would be close; the two together are not. (At 5x and 25% that right
+/// 20-frame model was rejected.)
+pub const JUMP_EXTENT_SHARE: f64 = 0.5;
 /// Jumps allowed: none. Both conditions together mean the time-ordered path teleports across
-/// a quarter of the scene between two frames; a right model of a walk does not (a run of
+/// half the scene between two frames; a right model of a walk does not (a run of
 /// unregistered frames widens the allowance by its length), a torn one does (a misplaced
 /// stretch of the walk gives one jump, a misplaced frame two).
 pub const MAX_JUMPS: usize = 0;
 /// COLMAP's mapper drops observations beyond 4 px (`filter_max_reproj_error`) and sound
-/// models average 0.5-1.2 px (the fox fixture 0.91 px); a mean over 2 px means most
+/// models average 0.5-1.2 px (the fox model's points 0.45 px, ScanNet frames 0-19 1.03 px); a
+/// mean over 2 px means most
 /// observations sit near that cut-off.
 pub const MAX_MEAN_REPROJECTION_ERROR: f64 = 2.0;
 /// COLMAP keeps points seen at least twice; a mean near 2 means almost every point is seen

@@ -98,11 +98,10 @@ fn a_clean_walk_passes_every_check() {
 
 #[test]
 fn frames_in_natural_order_make_the_path() {
-    // "10.jpg" follows "9.jpg": in byte order it would sit between "1" and "2", and the
-    // steps 1 -> 10 (1.8 m) and 19 -> 2 (3.4 m) of this straight 20 cm-a-frame walk would be
-    // jumps.
+    // "10.jpg" follows "9.jpg": in byte order it would sit between "1" and "2", and the step
+    // 29 -> 3 (7.8 m, 26 steps) of this straight 30 cm-a-frame walk would be a jump.
     let frames: Vec<String> = (0..30).map(|i| format!("{i}.jpg")).collect();
-    let line = |i: usize| DVec3::new(-2.9 + 0.2 * i as f64, 1.2, 0.0);
+    let line = |i: usize| DVec3::new(-4.35 + 0.3 * i as f64, 1.2, 0.0);
     let mut rec = walk(&(0..30).collect::<Vec<_>>(), line, 400);
     for im in rec.images.values_mut() {
         let i: usize = im.name.trim_end_matches(".jpg").parse().unwrap();
@@ -115,13 +114,13 @@ fn frames_in_natural_order_make_the_path() {
 #[test]
 fn a_path_that_jumps_fails_continuity() {
     let all: Vec<usize> = (0..30).collect();
-    // Frames 15.. are moved 2 m away: one step of 2 m where the others are 7.5 cm.
+    // Frames 15.. are moved 4 m away: one step of 4 m where the others are 7.5 cm.
     let torn = walk(
         &all,
         |i| {
             arc(i)
                 + if i >= 15 {
-                    DVec3::new(0.0, 0.0, 2.0)
+                    DVec3::new(0.0, 0.0, 4.0)
                 } else {
                     DVec3::ZERO
                 }
