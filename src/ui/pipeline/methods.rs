@@ -15,7 +15,8 @@ use crate::backproject::{BackprojectSettings, ObservationRecord, VoteMode};
 use crate::classify::ColorClassifier;
 use crate::labels::LabelId;
 use crate::methods::steps::{
-    run_method_with_provenance, tour_colmap_settings, BackprojectProvenance, FilterMode, RunOptions,
+    method_reconstruction, run_method_with_provenance, tour_colmap_settings, BackprojectProvenance,
+    FilterMode, RunOptions,
 };
 use crate::methods::{Approach, Method, MethodSummary, SegmenterRole};
 use crate::reconstruct::OverlayPoses;
@@ -35,6 +36,9 @@ pub struct MethodDone {
     pub ply: PathBuf,
     pub summary: MethodSummary,
     pub provenance: Option<Arc<BackprojectProvenance>>,
+    /// "51 of 75 frames registered in 2 models" of the COLMAP run it used, and the warning
+    /// under 90% (`None` for a tour made with its own model).
+    pub reconstruction: Option<(String, Option<String>)>,
 }
 
 /// The vote provenance of the clicked point.
@@ -282,6 +286,8 @@ fn start_run(panel: &mut PipelinePanel, ctx: &egui::Context) {
                         ply,
                         summary: run.summary,
                         provenance: run.provenance.map(Arc::new),
+                        reconstruction: method_reconstruction(&tour, method, &options)
+                            .map(|done| (done.sentence(), done.warning())),
                     }))));
                 }
                 Err(e) => {
@@ -450,6 +456,12 @@ fn results(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                     reopen = Some(r.ply.clone());
                 }
             });
+            if let Some((sentence, warning)) = &r.reconstruction {
+                ui.label(RichText::new(format!("reconstruction: {sentence}")).small());
+                if let Some(w) = warning {
+                    ui.colored_label(ui.visuals().warn_fg_color, RichText::new(w).small());
+                }
+            }
             if r.provenance.is_some() {
                 ui.label(
                     RichText::new("click a point of this layer in the 3D view for its votes")
