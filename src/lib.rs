@@ -8,6 +8,7 @@ pub mod backproject;
 pub mod classify;
 pub mod cli;
 pub mod demo;
+pub mod dense;
 #[cfg(feature = "embed")]
 pub mod embed;
 pub mod eval;

@@ -1,0 +1,2 @@
+//! Dense reconstruction: clouds denser than the sparse COLMAP model (CPU multi-view stereo here).
+pub mod mvs;
