@@ -287,4 +287,61 @@ mod tests {
         // Clamped outside.
         assert_eq!(bilinear(&img, 2, 2, -4.0, 0.5), 0.0);
     }
+
+    /// A smooth pattern of normalised camera coordinates.
+    fn pattern(x: f64, y: f64) -> f64 {
+        0.5 + 0.4 * (6.0 * x).sin() * (5.0 * y).cos()
+    }
+
+    #[test]
+    fn a_simple_radial_frame_is_remapped_to_the_pinhole_view() {
+        use crate::scene::{CameraId, Image, ImageId};
+        let (w, h) = (160u32, 120u32);
+        let cid = CameraId(1);
+        let camera = Camera {
+            id: cid,
+            model: CameraModel::SimpleRadial,
+            width: w as u64,
+            height: h as u64,
+            params: vec![120.0, 80.0, 60.0, -0.25],
+        };
+        // The distorted frame: each pixel shows the pattern at its undistorted ray.
+        let mut frame = image::RgbImage::new(w, h);
+        for (x, y, px) in frame.enumerate_pixels_mut() {
+            let ray = camera.unproject(DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
+            let g = (pattern(ray.x, ray.y) * 255.0).round() as u8;
+            *px = image::Rgb([g, g, g]);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        frame.save(dir.path().join("d.png")).unwrap();
+        let mut model = Reconstruction::default();
+        model.cameras.insert(cid, camera);
+        let image = Image {
+            id: ImageId(1),
+            rotation: glam::DQuat::IDENTITY,
+            translation: glam::DVec3::ZERO,
+            camera_id: cid,
+            name: "d.png".into(),
+            keypoints: Vec::new(),
+        };
+        let img = load(&model, &image, dir.path(), 160, false).unwrap();
+        let (mut err, mut raw_err, mut n) = (0.0, 0.0, 0usize);
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) as usize;
+                if !img.valid[i] {
+                    continue;
+                }
+                let ray = img.ray(x as f32 + 0.5, y as f32 + 0.5);
+                let want = pattern(ray.x as f64, ray.y as f64) as f32;
+                err += (img.grey[i] - want).abs();
+                raw_err += (frame.get_pixel(x, y)[0] as f32 / 255.0 - want).abs();
+                n += 1;
+            }
+        }
+        let (err, raw_err) = (err / n as f32, raw_err / n as f32);
+        assert!(n > (w * h) as usize / 2, "{n} valid pixels");
+        assert!(err < 0.01, "mean error {err} after undistortion");
+        assert!(raw_err > 3.0 * err, "the distorted frame itself: {raw_err}");
+    }
 }
