@@ -1,6 +1,7 @@
 //! The real-data measurement (ignored; run in release): ScanNet scene0000_00 frames with their
 //! true poses, depth maps against the sensor depth and the fused cloud against the GT cloud.
-//! `cargo test --release --no-default-features --lib real_scannet_frames -- --ignored --nocapture`
+//! `CARGO_PROFILE_TEST_OPT_LEVEL=3 cargo test --no-default-features --lib dense::mvs::real -- --ignored
+//! --nocapture` (or `--release`, which rebuilds every dependency).
 
 #![allow(clippy::unwrap_used)]
 
