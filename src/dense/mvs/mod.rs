@@ -6,8 +6,10 @@
 //! maps are made, and each map holds f32 depth and a normal (16 B/pixel) plus, during PatchMatch
 //! of one image, its cost and state (about 24 B/pixel, one image at a time). A 300-frame tour at
 //! 1000 px (1000 x 750) is 300 * 0.75 MP * (4 + 16) B = 4.5 GB at the peak of `depth_maps`; at
-//! the default 640 px (640 x 480) it is 300 * 0.31 MP * 20 B = 1.8 GB. Fusion reloads colours one
-//! image at a time (3 B/pixel) and adds a consumed flag per pixel (1 B).
+//! the default 640 px (640 x 480) it is 300 * 0.31 MP * 20 B = 1.8 GB. Fusion reloads every image
+//! at once (grey, colour and a validity flag: 8 B/pixel) beside the maps and adds a consumed flag
+//! per pixel (1 B): 25 B/pixel, 5.6 GB at 1000 px and 2.3 GB at 640 px for 300 frames (computed
+//! from the layouts, not measured).
 
 mod fusion;
 mod patchmatch;
