@@ -2,6 +2,7 @@
 //! of `TOUR/dense/<source>/`: a coloured PLY with normals and a COLMAP model whose points3D are
 //! the dense points with the frames that see them as tracks, so back-projection needs no SIFT.
 
+pub mod mvs;
 mod rgbd;
 mod score;
 mod step;
