@@ -1,5 +1,6 @@
-//! `tourlabel dense TOUR`: the tour's dense cloud (depth fusion of its posed RGB-D frames) in
-//! TOUR/dense/<source>/, cached like the other steps.
+//! `tourlabel dense TOUR`: the tour's dense cloud in TOUR/dense/<source>/ (depth fusion of a
+//! posed RGB-D tour's frames, or multi-view stereo on a video tour's model), cached like the
+//! other steps.
 
 use std::path::PathBuf;
 
@@ -24,6 +25,10 @@ pub struct DenseArgs {
     /// At most this many frames per point become its track (default 8; 0 = every frame).
     #[arg(long)]
     pub max_track: Option<usize>,
+    /// Multi-view stereo (video and frames tours): long side of the depth maps in pixels
+    /// (default 640; about 20 CPU-seconds a frame at 640).
+    #[arg(long)]
+    pub stereo_size: Option<u32>,
 }
 
 impl DenseArgs {
@@ -42,6 +47,9 @@ impl DenseArgs {
         if let Some(v) = self.max_track {
             s.max_track_length = v;
         }
+        if let Some(v) = self.stereo_size {
+            s.stereo_max_image_size = v;
+        }
         s.rgbd.check()?;
         Ok(s)
     }
@@ -59,16 +67,23 @@ pub fn run(args: &DenseArgs) -> Result<()> {
         StepOutcome::Skipped => "up to date (cached)",
     };
     println!("dense {}: {how}", source.name());
-    println!(
-        "  points:       {} from {} frames ({} depth samples in {} voxels)",
-        summary.points, summary.frames, summary.samples, summary.voxels
-    );
+    if summary.voxels > 0 {
+        println!(
+            "  points:       {} from {} frames ({} depth samples in {} voxels)",
+            summary.points, summary.frames, summary.samples, summary.voxels
+        );
+    } else {
+        println!(
+            "  points:       {} from {} frames (multi-view stereo)",
+            summary.points, summary.frames
+        );
+    }
     println!(
         "  tracks:       {} of {} points seen by a frame, mean track {:.1} frames",
         summary.points_observed, summary.points, summary.mean_track_length
     );
     println!(
-        "  time:         {:.1} s fusion + {:.1} s tracks ({:.3} s a frame)",
+        "  time:         {:.1} s depth and fusion + {:.1} s tracks ({:.3} s a frame)",
         summary.fusion_seconds, summary.tracks_seconds, summary.seconds_per_frame
     );
     println!("  cloud:        {}", dir.join(DENSE_PLY).display());

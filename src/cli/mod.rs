@@ -74,7 +74,8 @@ pub enum Command {
     Segment(segment::SegmentArgs),
     /// Run COLMAP on the tour's original or overlay frames.
     Reconstruct(reconstruct::ReconstructArgs),
-    /// A dense cloud for the tour (depth fusion of posed RGB-D frames) in TOUR/dense/<source>/.
+    /// A dense cloud for the tour in TOUR/dense/<source>/: depth fusion of posed RGB-D frames, or
+    /// multi-view stereo on the tour's COLMAP model.
     Dense(dense::DenseArgs),
     /// Run the paper's methods end to end, reusing what is cached.
     Run(run::RunArgs),

@@ -1,4 +1,5 @@
-//! Dense clouds: depth fusion of posed RGB-D frames (`rgbd`) and, for the tour step, the files
+//! Dense clouds: depth fusion of posed RGB-D frames (`rgbd`), multi-view stereo (`mvs`,
+//! `stereo`) and, for the tour step, the files
 //! of `TOUR/dense/<source>/`: a coloured PLY with normals and a COLMAP model whose points3D are
 //! the dense points with the frames that see them as tracks, so back-projection needs no SIFT.
 
@@ -6,6 +7,7 @@ pub mod mvs;
 mod rgbd;
 mod score;
 mod step;
+mod stereo;
 
 pub use rgbd::{free_space_counts, fuse_rgbd, FreeSpaceCount, RgbdFusionOptions, RgbdFusionStats};
 pub use score::{geometry_score, GeometryScore};
@@ -13,6 +15,7 @@ pub use step::{
     dense_model_from_posed, dense_step, read_dense_summary, write_dense_folder, DenseSettings,
     DenseSource, DenseSummary, DENSE_MODEL_DIR, DENSE_PLY, DENSE_SUMMARY,
 };
+pub use stereo::{dense_model_from_stereo, model_from_views, StereoStats};
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -33,6 +36,8 @@ pub enum DenseError {
     Image { path: PathBuf, reason: String },
     #[error(transparent)]
     Posed(#[from] crate::posed::PosedError),
+    #[error(transparent)]
+    Stereo(#[from] mvs::MvsError),
     #[error("cannot write {path}: {source}")]
     Write {
         path: PathBuf,

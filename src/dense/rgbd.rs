@@ -285,8 +285,8 @@ fn frame_voxels(
             sum.normal[0] += n_world.x;
             sum.normal[1] += n_world.y;
             sum.normal[2] += n_world.z;
-            for k in 0..3 {
-                sum.rgb[k] += c[k] as u32;
+            for (acc, v) in sum.rgb.iter_mut().zip(c) {
+                *acc += v as u32;
             }
             sum.samples += 1;
             samples += 1;

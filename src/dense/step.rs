@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use super::mvs::MvsOptions;
+use super::stereo::{dense_model_from_stereo, image_dir_of};
 use super::{fuse_rgbd, write_dense_ply, DenseCloud, DenseError, RgbdFusionOptions};
 use crate::posed::{build_model, read_posed_folder, BuildOptions, BuildStats, PosedFrames};
 use crate::progress::Progress;
@@ -32,6 +34,8 @@ pub struct DenseSettings {
     /// The depth test that gives each dense point its track: `|z - depth| <= max(M, 3% of
     /// depth)`, metres.
     pub depth_tolerance_m: f64,
+    /// Multi-view stereo (video and frames tours): the long side of the depth maps in pixels.
+    pub stereo_max_image_size: u32,
 }
 
 impl Default for DenseSettings {
@@ -41,6 +45,7 @@ impl Default for DenseSettings {
             rgbd: RgbdFusionOptions::default(),
             max_track_length: 8,
             depth_tolerance_m: 0.05,
+            stereo_max_image_size: MvsOptions::default().max_image_size,
         }
     }
 }
@@ -68,6 +73,12 @@ impl DenseSettings {
 pub enum DenseSource {
     /// The sensor depth of the posed RGB-D folder the tour was made from.
     Rgbd(PathBuf),
+    /// Multi-view stereo on the tour's model of its original frames (`--colmap` or
+    /// colmap/original) and the folder with those frames.
+    Stereo {
+        model_dir: PathBuf,
+        image_dir: PathBuf,
+    },
 }
 
 impl DenseSource {
@@ -79,12 +90,43 @@ impl DenseSource {
                 return Ok(DenseSource::Rgbd(dir.clone()));
             }
         }
-        Err(DenseError::Unsupported {
-            tour: tour.dir().to_path_buf(),
-            reason: "dense clouds need a posed RGB-D folder (a tour made with `tourlabel new \
-                     POSED_DIR`, where POSED_DIR has NAME.jpg, NAME.png depth, NAME.txt poses and \
-                     intrinsic_color.txt); multi-view stereo for video tours is not built in yet"
-                .into(),
+        let given = tour.config.inputs.colmap_model.clone();
+        let model_dir = match &given {
+            Some(dir) => dir.clone(),
+            None => crate::io::colmap::find_model_dir(&tour.colmap_dir("original"))
+                .unwrap_or_else(|_| tour.colmap_dir("original")),
+        };
+        let model = match crate::io::colmap::read_model(&model_dir) {
+            Ok(model) => model,
+            Err(e) if given.is_none() => {
+                return Err(DenseError::Unsupported {
+                    tour: tour.dir().to_path_buf(),
+                    reason: format!(
+                        "multi-view stereo needs the tour's COLMAP model of its frames: run \
+                         `tourlabel reconstruct TOUR` first, or make the tour with --colmap ({e})"
+                    ),
+                })
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let mut candidates = vec![tour.frames_dir()];
+        candidates.extend(tour.config.inputs.frames_dir.clone());
+        let image_dir =
+            image_dir_of(&model, &candidates).ok_or_else(|| DenseError::Unsupported {
+                tour: tour.dir().to_path_buf(),
+                reason: format!(
+                "none of {} holds the images of the model {}: run `tourlabel frames TOUR` first",
+                candidates
+                    .iter()
+                    .map(|c| c.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                model_dir.display()
+            ),
+            })?;
+        Ok(DenseSource::Stereo {
+            model_dir,
+            image_dir,
         })
     }
 
@@ -92,6 +134,7 @@ impl DenseSource {
     pub fn name(&self) -> &'static str {
         match self {
             DenseSource::Rgbd(_) => "rgbd",
+            DenseSource::Stereo { .. } => "original",
         }
     }
 
@@ -184,17 +227,42 @@ pub fn dense_step(
     progress: &Progress,
 ) -> Result<(StepOutcome, DenseSummary), DenseError> {
     let out = source.dir(tour);
-    let DenseSource::Rgbd(posed_dir) = source;
-    let frames = read_posed_folder(posed_dir)?;
     let step = format!("dense {}", source.name());
     let mut h = InputHasher::new(&step);
     h.add_serialized("settings", settings);
-    for f in &frames.frames {
-        h.add_file(&format!("colour {}", f.name), &f.color)?;
-        h.add_file(&format!("depth {}", f.name), &f.depth)?;
-        h.add_file(&format!("pose {}", f.name), &f.pose_path)?;
-    }
-    h.add_file("intrinsics", &posed_dir.join(crate::posed::INTRINSICS_FILE))?;
+    let frames = match source {
+        DenseSource::Rgbd(posed_dir) => {
+            let frames = read_posed_folder(posed_dir)?;
+            for f in &frames.frames {
+                h.add_file(&format!("colour {}", f.name), &f.color)?;
+                h.add_file(&format!("depth {}", f.name), &f.depth)?;
+                h.add_file(&format!("pose {}", f.name), &f.pose_path)?;
+            }
+            h.add_file("intrinsics", &posed_dir.join(crate::posed::INTRINSICS_FILE))?;
+            Some(frames)
+        }
+        DenseSource::Stereo {
+            model_dir,
+            image_dir,
+        } => {
+            for file in ["cameras", "images", "points3D"] {
+                for ext in ["bin", "txt"] {
+                    let path = model_dir.join(format!("{file}.{ext}"));
+                    if path.is_file() {
+                        h.add_file(&format!("model {file}.{ext}"), &path)?;
+                    }
+                }
+            }
+            let model = crate::io::colmap::read_model(model_dir)?;
+            for image in model.images.values() {
+                let path = image_dir.join(&image.name);
+                if path.is_file() {
+                    h.add_file(&format!("image {}", image.name), &path)?;
+                }
+            }
+            None
+        }
+    };
     let record = h.finish(&step);
     if Tour::is_fresh(&out, &record) {
         if let Ok(summary) = read_dense_summary(&out) {
@@ -206,9 +274,101 @@ pub fn dense_step(
         source,
     })?;
     Tour::clear_record(&out)?;
-    let summary = write_dense_folder(&frames, settings, &out, progress)?;
+    let summary = match (source, frames) {
+        (_, Some(frames)) => write_dense_folder(&frames, settings, &out, progress)?,
+        (
+            DenseSource::Stereo {
+                model_dir,
+                image_dir,
+            },
+            None,
+        ) => write_stereo_folder(model_dir, image_dir, settings, &out, progress)?,
+        (DenseSource::Rgbd(dir), None) => return Err(DenseError::NoFrames { dir: dir.clone() }),
+    };
     Tour::write_record(&out, &record)?;
     Ok((StepOutcome::Ran, summary))
+}
+
+/// Multi-view stereo of `model_dir`'s images in `image_dir`; writes dense.ply, model/ and
+/// dense.json into `out`.
+pub fn write_stereo_folder(
+    model_dir: &Path,
+    image_dir: &Path,
+    settings: &DenseSettings,
+    out: &Path,
+    progress: &Progress,
+) -> Result<DenseSummary, DenseError> {
+    let started = Instant::now();
+    let model = crate::io::colmap::read_model(model_dir)?;
+    let options = MvsOptions {
+        max_image_size: settings.stereo_max_image_size,
+        ..MvsOptions::default()
+    };
+    let (cloud, dense, stats) = dense_model_from_stereo(
+        &model,
+        image_dir,
+        &options,
+        settings.max_track_length,
+        progress,
+    )?;
+    if cloud.is_empty() {
+        return Err(DenseError::Empty {
+            tour: out.to_path_buf(),
+            reason: format!(
+                "{} of {} frames got a depth map (mean coverage {:.1}%); the frames may lack \
+                 texture or overlap, or the model's cameras are off",
+                stats.frames_with_depth,
+                stats.frames,
+                100.0 * stats.mean_coverage
+            ),
+        });
+    }
+    let observed = dense
+        .points3d
+        .values()
+        .filter(|p| !p.track.is_empty())
+        .count();
+    let summary = DenseSummary {
+        source: "original".into(),
+        frames: stats.frames,
+        points: cloud.len(),
+        samples: 0,
+        voxels: 0,
+        points_observed: observed,
+        mean_track_length: stats.observations as f64 / observed.max(1) as f64,
+        settings: *settings,
+        fusion_seconds: stats.depth_seconds + stats.fusion_seconds,
+        tracks_seconds: 0.0,
+        seconds_per_frame: started.elapsed().as_secs_f64() / stats.frames.max(1) as f64,
+        ply: DENSE_PLY.into(),
+        model: DENSE_MODEL_DIR.into(),
+    };
+    write_outputs(out, &cloud, &dense, &summary, progress)?;
+    Ok(summary)
+}
+
+/// dense.ply, model/ and dense.json.
+fn write_outputs(
+    out: &Path,
+    cloud: &DenseCloud,
+    model: &Reconstruction,
+    summary: &DenseSummary,
+    progress: &Progress,
+) -> Result<(), DenseError> {
+    progress.stage("writing the dense cloud");
+    std::fs::create_dir_all(out.join(DENSE_MODEL_DIR)).map_err(|source| DenseError::Write {
+        path: out.join(DENSE_MODEL_DIR),
+        source,
+    })?;
+    write_dense_ply(&out.join(DENSE_PLY), cloud)?;
+    crate::io::colmap::write_model_bin(&out.join(DENSE_MODEL_DIR), model)?;
+    let path = out.join(DENSE_SUMMARY);
+    let text = serde_json::to_string_pretty(summary).map_err(|e| DenseError::Summary {
+        path: path.clone(),
+        reason: e.to_string(),
+    })?;
+    crate::io::atomic::write_bytes_atomic(&path, text.as_bytes())?;
+    Ok(())
 }
 
 /// Fuses `frames` and writes dense.ply, model/ and dense.json into `out` (created if needed).
@@ -221,13 +381,6 @@ pub fn write_dense_folder(
     let started = Instant::now();
     let (cloud, model, stats, fusion) = dense_model_from_posed(frames, settings, progress)?;
     let tracks_seconds = started.elapsed().as_secs_f64() - fusion.seconds;
-    progress.stage("writing the dense cloud");
-    std::fs::create_dir_all(out.join(DENSE_MODEL_DIR)).map_err(|source| DenseError::Write {
-        path: out.join(DENSE_MODEL_DIR),
-        source,
-    })?;
-    write_dense_ply(&out.join(DENSE_PLY), &cloud)?;
-    crate::io::colmap::write_model_bin(&out.join(DENSE_MODEL_DIR), &model)?;
     let summary = DenseSummary {
         source: "rgbd".into(),
         frames: fusion.frames,
@@ -243,11 +396,6 @@ pub fn write_dense_folder(
         ply: DENSE_PLY.into(),
         model: DENSE_MODEL_DIR.into(),
     };
-    let path = out.join(DENSE_SUMMARY);
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| DenseError::Summary {
-        path: path.clone(),
-        reason: e.to_string(),
-    })?;
-    crate::io::atomic::write_bytes_atomic(&path, text.as_bytes())?;
+    write_outputs(out, &cloud, &model, &summary, progress)?;
     Ok(summary)
 }

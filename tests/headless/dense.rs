@@ -200,6 +200,76 @@ fn posed_without_a_cloud_makes_a_dense_tour_that_dense_caches() {
     assert!(!ok && out.contains("voxel_m"), "{out}");
 }
 
+#[test]
+fn a_frames_tour_of_the_synthetic_walk_gets_a_stereo_dense_cloud_on_its_surfaces() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let walk = tmp.path().join("walk");
+    let (ok, out) = common::run_tourlabel(&[
+        &"synth",
+        &"--video",
+        &"--frames",
+        &"24",
+        &"--width",
+        &"160",
+        &"--out",
+        &walk,
+    ]);
+    assert!(ok, "{out}");
+    let tour = tmp.path().join("tour");
+    let (ok, out) = common::run_tourlabel(&[
+        &"new",
+        &walk.join("frames"),
+        &"--colmap",
+        &walk.join("true_model"),
+        &"--out",
+        &tour,
+    ]);
+    assert!(ok, "{out}");
+    let (ok, out) = common::run_tourlabel(&[&"dense", &tour, &"--stereo-size", &"160"]);
+    assert!(ok && out.contains("multi-view stereo"), "{out}");
+    let dir = tour.join("dense/original");
+    let dense = read_ply_path(&dir.join("dense.ply")).expect("dense.ply");
+    let model = tourlabel::io::colmap::read_model(&dir.join("model")).expect("model");
+    assert_eq!(model.points3d.len(), dense.len());
+    assert_eq!(model.images.len(), 24);
+    let tracked = model
+        .points3d
+        .values()
+        .filter(|p| p.track.len() >= 2)
+        .count();
+    assert!(
+        tracked as f64 > 0.95 * dense.len() as f64,
+        "{tracked} of {}",
+        dense.len()
+    );
+    // On the room's true surfaces (its ground-truth cloud samples them).
+    let truth = read_ply_path(&walk.join("ground_truth.ply")).expect("truth");
+    let s = geometry_score(&dense.positions, &truth.positions, 0.05);
+    eprintln!("{} points, {s:?}", dense.len());
+    assert!(
+        dense.len() > 3_000 && s.precision > 0.8,
+        "{} points, {s:?}",
+        dense.len()
+    );
+    let (ok, out) = common::run_tourlabel(&[&"dense", &tour, &"--stereo-size", &"160"]);
+    assert!(ok && out.contains("cached"), "{out}");
+}
+
+#[test]
+fn dense_on_a_tour_without_a_model_says_to_reconstruct_first() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let frames = tmp.path().join("frames");
+    std::fs::create_dir(&frames).expect("mkdir");
+    image::RgbImage::new(32, 24)
+        .save(frames.join("a.jpg"))
+        .expect("jpg");
+    let tour = tmp.path().join("tour");
+    let (ok, out) = common::run_tourlabel(&[&"new", &frames, &"--out", &tour]);
+    assert!(ok, "{out}");
+    let (ok, out) = common::run_tourlabel(&[&"dense", &tour]);
+    assert!(!ok && out.contains("tourlabel reconstruct"), "{out}");
+}
+
 fn link(from: &Path, to: &Path) {
     #[cfg(unix)]
     std::os::unix::fs::symlink(from, to).expect("symlink");
