@@ -333,6 +333,14 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
     h.get_by_label("as tour.toml").click();
     h.run_steps(1);
     assert_eq!(h.state().pipeline.methods.overlay_poses, None);
+    // The points the -bp methods vote on: tour.toml's choice until one is picked.
+    assert_eq!(h.state().pipeline.methods.dense, None);
+    h.get_by_label("dense cloud").click();
+    h.run_steps(1);
+    assert_eq!(h.state().pipeline.methods.dense, Some(true));
+    h.get_by_label("as tour.toml's [settings.dense]").click();
+    h.run_steps(1);
+    assert_eq!(h.state().pipeline.methods.dense, None);
     h.get_by_label("Run methods").click();
     h.run_steps(1);
     let ply = dir.join("results/csail-bp/csail-bp.ply");

@@ -441,7 +441,7 @@ pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
             "the points the back-projection methods vote on: the sparse model's, or the dense \
              cloud (posed RGB-D tours: their sensor depth fused, made first when missing)",
         );
-        ui.radio_value(&mut m.dense, None, "as tour.toml");
+        ui.radio_value(&mut m.dense, None, "as tour.toml's [settings.dense]");
         ui.radio_value(&mut m.dense, Some(false), "sparse model");
         ui.radio_value(&mut m.dense, Some(true), "dense cloud");
         if ui
