@@ -122,7 +122,19 @@ fn pycolmap_models_of_the_fox_frames_line_up_with_the_binarys() {
         };
         let progress = Progress::new();
         let out = tmp.path().join("original");
-        let result = reconstruct(&fox.images_dir, &out, &settings, &progress).unwrap();
+        let result = match reconstruct(&fox.images_dir, &out, &settings, &progress) {
+            Ok(result) => result,
+            // The global mapper's fox models are often partly wrong (5-7 of 12 cameras line up
+            // with the binary's, measured before the model checks existed); the checks may now
+            // reject such a model (one run here: a path jump), which must then be said.
+            Err(e @ ReconstructError::NoModelPassed { .. }) if mapper == MapperChoice::Global => {
+                let text = e.to_string();
+                println!("pycolmap global mapper on the fox frames, rejected: {text}");
+                assert!(text.contains("failed:"), "{text}");
+                continue;
+            }
+            Err(e) => panic!("pycolmap {mapper:?} on the fox frames: {e}"),
+        };
         println!("pycolmap {mapper:?} on the fox frames: {result:?}");
         assert!(
             result.backend.starts_with("pycolmap 4.2.1"),

@@ -78,7 +78,7 @@ fn a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_mask
     let rec = tourlabel(&[&"reconstruct", &tour, &"--backend", &"binary"]);
     println!("{rec}");
     assert!(
-        rec.contains("30/30 images"),
+        rec.contains("30 of 30 frames registered in 1 model"),
         "not every frame registered: {rec}"
     );
     // Exact masks need no 3D smoothing (the default's smoothing is for noisy real masks; it
