@@ -463,7 +463,7 @@ pub fn build_model(
         };
         let (c, i) = (c as usize, taken[point] as usize);
         taken[point] += 1;
-        c <= cap || i == 0 || (i * cap) / c != ((i - 1) * cap) / c
+        evenly_kept(i, c, cap)
     };
     let mut tracks: Vec<Vec<TrackElement>> = vec![Vec::new(); points.len()];
     let mut residuals = Vec::new();
@@ -529,6 +529,12 @@ pub fn build_model(
     ))
 }
 
+/// Whether the `i`-th of `count` observations is kept when at most `cap` may stay, spread
+/// evenly: when floor(i * cap / count) steps up (exactly `cap` of them; all when count <= cap).
+pub(crate) fn evenly_kept(i: usize, count: usize, cap: usize) -> bool {
+    count <= cap || i == 0 || (i * cap) / count != ((i - 1) * cap) / count
+}
+
 /// The point3D id of cloud point `index`.
 pub fn point_id(index: usize) -> Point3DId {
     Point3DId(index as u64 + 1)
@@ -543,6 +549,69 @@ fn median(values: &mut [f32]) -> f64 {
     *m as f64
 }
 
+/// One frame's depth map seen from its camera: where a world point lands in it (the shared
+/// lookup of the model's depth test and of the dense step's free-space carving).
+pub(crate) struct DepthView<'a> {
+    rows: [DVec3; 3],
+    translation: DVec3,
+    focal: DVec2,
+    principal: DVec2,
+    width: f64,
+    height: f64,
+    depth: &'a DepthMap,
+    sx: f64,
+    sy: f64,
+}
+
+impl<'a> DepthView<'a> {
+    pub(crate) fn new(image: &Image, camera: &Camera, depth: &'a DepthMap) -> Self {
+        let (width, height) = (camera.width as f64, camera.height as f64);
+        let r = DMat3::from_quat(image.rotation).transpose();
+        DepthView {
+            rows: [r.x_axis, r.y_axis, r.z_axis],
+            translation: image.translation,
+            focal: camera.focal(),
+            principal: camera.principal_point(),
+            width,
+            height,
+            depth,
+            // COLMAP pixel coordinates scale between resolutions as they are (edges at integers).
+            sx: depth.width as f64 / width,
+            sy: depth.height as f64 / height,
+        }
+    }
+
+    /// The point's camera depth and the depth map's value (metres, nearest sample) where it
+    /// projects, or `None` behind the camera, outside the image or without a depth value.
+    #[inline]
+    pub(crate) fn sample(&self, p: DVec3) -> Option<(f64, f64)> {
+        let [rx, ry, rz] = self.rows;
+        let t = self.translation;
+        let z = rz.dot(p) + t.z;
+        if z <= 0.0 {
+            return None;
+        }
+        let x = self.focal.x * (rx.dot(p) + t.x) / z + self.principal.x;
+        let y = self.focal.y * (ry.dot(p) + t.y) / z + self.principal.y;
+        if !(x >= 0.0 && x < self.width && y >= 0.0 && y < self.height) {
+            return None;
+        }
+        let d = self.depth;
+        let dx = ((x * self.sx) as u32).min(d.width - 1);
+        let dy = ((y * self.sy) as u32).min(d.height - 1);
+        let raw = d.mm[dy as usize * d.width as usize + dx as usize];
+        (raw != 0).then(|| (z, raw as f64 / DEPTH_UNITS_PER_METRE))
+    }
+}
+
+impl BuildOptions {
+    /// The depth test's tolerance at depth `d` metres.
+    pub(crate) fn tolerance(&self, d: f64) -> f64 {
+        self.depth_tolerance_m
+            .max(self.depth_tolerance_relative * d)
+    }
+}
+
 /// The depth test of one frame over every point.
 fn observe(
     image: &Image,
@@ -551,40 +620,17 @@ fn observe(
     points: &[DVec3],
     options: &BuildOptions,
 ) -> Vec<Observation> {
+    let view = DepthView::new(image, camera, depth);
     let (w, h) = (camera.width as f64, camera.height as f64);
-    // COLMAP pixel coordinates scale between resolutions as they are (pixel edges at integers).
-    let sx = depth.width as f64 / w;
-    let sy = depth.height as f64 / h;
-    let r = DMat3::from_quat(image.rotation).transpose();
-    let (rx, ry, rz) = (r.x_axis, r.y_axis, r.z_axis);
-    let t = image.translation;
-    let f = camera.focal();
-    let c = camera.principal_point();
     let mut out = Vec::new();
     for (i, &p) in points.iter().enumerate() {
         // The test runs on the matrix form of the pose; an accepted point's keypoint is then
         // computed with the image's own pose and camera, so it is exactly their reprojection.
-        let z = rz.dot(p) + t.z;
-        if z <= 0.0 {
+        let Some((z, d)) = view.sample(p) else {
             continue;
-        }
-        let x = f.x * (rx.dot(p) + t.x) / z + c.x;
-        let y = f.y * (ry.dot(p) + t.y) / z + c.y;
-        if !(x >= 0.0 && x < w && y >= 0.0 && y < h) {
-            continue;
-        }
-        let dx = ((x * sx) as u32).min(depth.width - 1);
-        let dy = ((y * sy) as u32).min(depth.height - 1);
-        let raw = depth.mm[dy as usize * depth.width as usize + dx as usize];
-        if raw == 0 {
-            continue;
-        }
-        let d = raw as f64 / DEPTH_UNITS_PER_METRE;
+        };
         let residual = (z - d).abs();
-        let tolerance = options
-            .depth_tolerance_m
-            .max(options.depth_tolerance_relative * d);
-        if residual > tolerance {
+        if residual > options.tolerance(d) {
             continue;
         }
         let Some(xy) = camera.project(image.world_to_camera(p)) else {

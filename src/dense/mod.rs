@@ -12,8 +12,9 @@ mod stereo;
 pub use rgbd::{free_space_counts, fuse_rgbd, FreeSpaceCount, RgbdFusionOptions, RgbdFusionStats};
 pub use score::{geometry_score, GeometryScore};
 pub use step::{
-    dense_model_from_posed, dense_step, read_dense_summary, write_dense_folder, DenseSettings,
-    DenseSource, DenseSummary, DENSE_MODEL_DIR, DENSE_PLY, DENSE_SUMMARY,
+    dense_model_from_posed, dense_step, parse_dense_summary, read_dense_summary,
+    write_dense_folder, DenseSettings, DenseSource, DenseSummary, DENSE_MODEL_DIR, DENSE_PLY,
+    DENSE_SUMMARY,
 };
 pub use stereo::{dense_model_from_stereo, model_from_views, StereoStats};
 

@@ -10,8 +10,12 @@ use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
 use super::{DenseCloud, DenseError};
-use crate::posed::{read_depth, DepthMap, PosedFrame, PosedFrames, DEPTH_UNITS_PER_METRE};
+use crate::posed::{
+    read_depth, world_to_camera, BuildOptions, DepthMap, DepthView, PosedFrame, PosedFrames,
+    DEPTH_UNITS_PER_METRE,
+};
 use crate::progress::Progress;
+use crate::scene::{CameraId, Image, ImageId};
 
 /// Settings of [`fuse_rgbd`] (`[settings.dense]` in tour.toml, flags of `tourlabel dense`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -295,11 +299,6 @@ fn frame_voxels(
     Ok((map, samples))
 }
 
-/// The depth test's tolerance for carving, as the dense model's tracks use it:
-/// `max(5 cm, 3% of the depth)`.
-const CARVE_TOLERANCE_M: f64 = 0.05;
-const CARVE_TOLERANCE_RELATIVE: f64 = 0.03;
-
 /// For every point, whether it survives free-space carving: per frame, a point that projects
 /// onto a depth value within the tolerance is supported; one whose depth value lies beyond it
 /// by more than the tolerance was seen through. Frames are read in batches, and each thread
@@ -363,48 +362,35 @@ pub fn free_space_counts(
 }
 
 /// One frame's verdict per point: 0 not seen (outside, behind, no depth or occluded), 1 on the
-/// frame's depth, 2 in front of it (seen through).
+/// frame's depth, 2 in front of it (seen through); the depth test and tolerance of the dense
+/// model's tracks (`posed::build_model` at its default tolerance).
 fn frame_free_space(
     frames: &PosedFrames,
     frame: &PosedFrame,
     depth: &DepthMap,
     points: &[DVec3],
 ) -> Vec<u8> {
-    let k = frames.intrinsics;
-    let r_cw = DMat3::from_mat4(frame.cam_to_world).transpose();
-    let centre = frame.cam_to_world.w_axis.truncate();
-    let (w, h) = (frames.width as f64, frames.height as f64);
-    let sx = depth.width as f64 / w;
-    let sy = depth.height as f64 / h;
+    let (rotation, translation) = world_to_camera(&frame.cam_to_world);
+    let image = Image {
+        id: ImageId(0),
+        rotation,
+        translation,
+        camera_id: CameraId(0),
+        name: String::new(),
+        keypoints: Vec::new(),
+    };
+    let camera = frames
+        .intrinsics
+        .colmap_camera(CameraId(0), frames.width, frames.height);
+    let view = DepthView::new(&image, &camera, depth);
+    let options = BuildOptions::default();
     points
         .par_iter()
         .with_min_len(4096)
-        .map(|&p| {
-            let q = r_cw * (p - centre);
-            if q.z <= 0.0 {
-                return 0;
-            }
-            // COLMAP pixel coordinates (edges at integers) of the colour frame.
-            let x = k.fx * q.x / q.z + k.cx + 0.5;
-            let y = k.fy * q.y / q.z + k.cy + 0.5;
-            if !(x >= 0.0 && x < w && y >= 0.0 && y < h) {
-                return 0;
-            }
-            let dx = ((x * sx) as u32).min(depth.width - 1);
-            let dy = ((y * sy) as u32).min(depth.height - 1);
-            let raw = depth.mm[dy as usize * depth.width as usize + dx as usize];
-            if raw == 0 {
-                return 0;
-            }
-            let d = raw as f64 / DEPTH_UNITS_PER_METRE;
-            let tolerance = CARVE_TOLERANCE_M.max(CARVE_TOLERANCE_RELATIVE * d);
-            if (q.z - d).abs() <= tolerance {
-                1
-            } else if d > q.z + tolerance {
-                2
-            } else {
-                0
-            }
+        .map(|&p| match view.sample(p) {
+            Some((z, d)) if (z - d).abs() <= options.tolerance(d) => 1,
+            Some((z, d)) if d > z + options.tolerance(d) => 2,
+            _ => 0,
         })
         .collect()
 }

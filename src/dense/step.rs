@@ -172,8 +172,13 @@ pub fn read_dense_summary(dir: &Path) -> Result<DenseSummary, DenseError> {
         path: path.clone(),
         reason: e.to_string(),
     })?;
-    serde_json::from_str(&text).map_err(|e| DenseError::Summary {
-        path,
+    parse_dense_summary(&text, &path)
+}
+
+/// Parses the text of a `dense.json` (`path` names it in errors).
+pub fn parse_dense_summary(text: &str, path: &Path) -> Result<DenseSummary, DenseError> {
+    serde_json::from_str(text).map_err(|e| DenseError::Summary {
+        path: path.to_path_buf(),
         reason: e.to_string(),
     })
 }
@@ -283,7 +288,9 @@ pub fn dense_step(
             },
             None,
         ) => write_stereo_folder(model_dir, image_dir, settings, &out, progress)?,
-        (DenseSource::Rgbd(dir), None) => return Err(DenseError::NoFrames { dir: dir.clone() }),
+        (DenseSource::Rgbd(dir), None) => {
+            write_dense_folder(&read_posed_folder(dir)?, settings, &out, progress)?
+        }
     };
     Tour::write_record(&out, &record)?;
     Ok((StepOutcome::Ran, summary))

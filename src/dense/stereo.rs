@@ -84,8 +84,7 @@ pub fn model_from_views(
         };
         let mut track = Vec::with_capacity(c.min(cap));
         for (k, image_id) in views.iter().enumerate() {
-            // Evenly spread: the k-th of c views is kept when floor(k * cap / c) steps up.
-            if c > cap && k > 0 && (k * cap) / c == ((k - 1) * cap) / c {
+            if !crate::posed::evenly_kept(k, c, cap) {
                 continue;
             }
             let Some(image) = images.get_mut(image_id) else {

@@ -193,3 +193,13 @@ fn colour_depth_maps_are_refused() {
         .to_string();
     assert!(e.contains("00001.png") && e.contains("16-bit"), "{e}");
 }
+
+#[test]
+fn evenly_kept_keeps_exactly_the_cap_spread_over_the_track() {
+    let kept: Vec<usize> = (0..10).filter(|&i| evenly_kept(i, 10, 4)).collect();
+    assert_eq!(kept, vec![0, 3, 5, 8]);
+    assert!(
+        (0..3).all(|i| evenly_kept(i, 3, 4)),
+        "a short track keeps everything"
+    );
+}

@@ -400,3 +400,36 @@ fn bench_dense_rgbd() {
         );
     }
 }
+
+/// Smoke fuzzing of the dense.json reader (the `dense_json` fuzz target's body): the committed
+/// seed parses, and 10,000 mutations of it and random texts fail with an error naming the
+/// file, never a panic.
+#[test]
+fn dense_json_parses_its_seed_and_refuses_mutations_without_panicking() {
+    use rand::{Rng, SeedableRng};
+    let seed_path = common::root().join("tests/fuzz/seeds/dense_json/summary.json");
+    let seed = std::fs::read(&seed_path).expect("seed");
+    let name = Path::new("dense.json");
+    let parsed = tourlabel::dense::parse_dense_summary(&String::from_utf8_lossy(&seed), name)
+        .expect("the seed is a valid summary");
+    assert_eq!(parsed.settings, DenseSettings::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(24);
+    for _ in 0..10_000 {
+        let mut bytes = seed.clone();
+        match rng.random_range(0..3) {
+            0 => bytes.truncate(rng.random_range(0..bytes.len())),
+            1 => {
+                for _ in 0..rng.random_range(1..8) {
+                    let i = rng.random_range(0..bytes.len());
+                    bytes[i] = rng.random();
+                }
+            }
+            _ => bytes = (0..rng.random_range(0..64)).map(|_| rng.random()).collect(),
+        }
+        if let Err(e) =
+            tourlabel::dense::parse_dense_summary(&String::from_utf8_lossy(&bytes), name)
+        {
+            assert!(e.to_string().contains("dense.json"), "{e}");
+        }
+    }
+}
