@@ -14,12 +14,18 @@ pub enum AcceptScope<'a> {
     Class(LabelId),
     /// These points (the selection), whatever they are predicted as.
     Selection(&'a [u32]),
-    /// Points whose prediction equals the most common prediction of their segment (`segments`:
-    /// every point's superpoint): isolated disagreeing votes are left for the person.
+    /// Points whose prediction is the clear majority of their segment (`segments`: every
+    /// point's superpoint): the label must be predicted for more than
+    /// [`SEGMENT_MAJORITY_SHARE`] of the segment's points, unlabelled points counted, so a wall
+    /// segment that is mostly unlabelled keeps its scattered wrong votes for the person.
     AgreesWithSegment(&'a [u32]),
     /// Every point with a prediction.
     All,
 }
+
+/// The share of a segment's points (unlabelled predictions counted) that one label must exceed
+/// for [`AcceptScope::AgreesWithSegment`] to accept it there.
+pub const SEGMENT_MAJORITY_SHARE: f64 = 0.5;
 
 /// The points `scope` accepts, ascending; points predicted unlabeled are never accepted.
 pub fn accepted_points(
@@ -63,30 +69,31 @@ pub fn accepted_points(
     })
 }
 
-/// The most common non-unlabeled prediction of each segment (ties to the smaller id;
-/// UNLABELED for a segment with no prediction).
+/// The clear majority prediction of each segment: the label predicted for more than
+/// [`SEGMENT_MAJORITY_SHARE`] of the segment's points, where points predicted unlabeled count
+/// as votes too (so a segment that is mostly unpredicted has no majority). UNLABELED where no
+/// label has that share.
 pub fn segment_majorities(prediction: &[LabelId], segments: &[u32]) -> Vec<LabelId> {
     let count = segments.iter().max().map_or(0, |&m| m as usize + 1);
     let labels = prediction.iter().max().map_or(1, |&m| m as usize + 1);
     let mut votes = vec![0u32; count * labels];
+    let mut sizes = vec![0u32; count];
     for (&s, &p) in segments.iter().zip(prediction) {
-        if p != UNLABELED {
-            votes[s as usize * labels + p as usize] += 1;
-        }
+        votes[s as usize * labels + p as usize] += 1;
+        sizes[s as usize] += 1;
     }
     votes
         .chunks(labels)
-        .map(|v| {
-            let (best, &n) = v
-                .iter()
+        .zip(&sizes)
+        .map(|(v, &size)| {
+            // Only one label can hold more than half, so the first such is the majority.
+            v.iter()
                 .enumerate()
-                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
-                .unwrap_or((0, &0));
-            if n == 0 {
-                UNLABELED
-            } else {
-                best as LabelId
-            }
+                .find(|&(label, &n)| {
+                    label as LabelId != UNLABELED
+                        && f64::from(n) > SEGMENT_MAJORITY_SHARE * f64::from(size)
+                })
+                .map_or(UNLABELED, |(label, _)| label as LabelId)
         })
         .collect()
 }
@@ -136,15 +143,35 @@ mod tests {
             accepted_points(&prediction, AcceptScope::Selection(&[6, 3, 0, 6])).unwrap(),
             [0, 6]
         );
-        // segment 0 = points 0..3 (majority 1: point 2 disagrees), segment 1 = 3..7 (majority 2)
+        // segment 0 = points 0..3 (2 of 3 are 1: point 2 disagrees); segment 1 = 3..7 (2 of 4
+        // are 2: half is not a clear majority, so nothing there is accepted)
         let segments = [0, 0, 0, 1, 1, 1, 1];
-        assert_eq!(segment_majorities(&prediction, &segments), [1, 2]);
+        assert_eq!(segment_majorities(&prediction, &segments), [1, 0]);
         assert_eq!(
             accepted_points(&prediction, AcceptScope::AgreesWithSegment(&segments)).unwrap(),
-            [0, 1, 4, 5]
+            [0, 1]
         );
         assert!(accepted_points(&prediction, AcceptScope::Selection(&[7])).is_err());
         assert!(accepted_points(&prediction, AcceptScope::AgreesWithSegment(&[0])).is_err());
+    }
+
+    #[test]
+    fn unlabelled_votes_count_so_scattered_noise_on_a_wall_is_left_alone() {
+        // A wall segment of 10 points: 8 unpredicted, 2 noisy "clock" votes; a chair segment
+        // of 5 points: 4 chair, 1 unpredicted.
+        let mut prediction = vec![0; 15];
+        prediction[3] = 9;
+        prediction[7] = 9;
+        prediction[10..14].fill(4);
+        let segments: Vec<u32> = (0..15).map(|i| u32::from(i >= 10)).collect();
+        assert_eq!(segment_majorities(&prediction, &segments), [0, 4]);
+        assert_eq!(
+            accepted_points(&prediction, AcceptScope::AgreesWithSegment(&segments)).unwrap(),
+            [10, 11, 12, 13]
+        );
+        // The noise alone in its segment is its clear majority, though: the share is of the
+        // whole segment, not of the points that have a prediction.
+        assert_eq!(segment_majorities(&[0, 9, 9], &[0, 1, 1]), [0, 9]);
     }
 
     #[test]

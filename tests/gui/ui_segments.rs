@@ -218,17 +218,7 @@ fn accept_prediction_for_the_active_label_from_the_labels_menu() {
         .layers
         .ground_truth()
         .to_vec();
-    // "Labels" is the menu and the right panel's heading: open whichever is the menu.
-    let candidates = harness.query_all_by_label("Labels").count();
-    for k in 0..candidates {
-        if let Some(node) = harness.query_all_by_label("Labels").nth(k) {
-            node.click();
-        }
-        harness.run_steps(2);
-        if harness.query_by_label("Accept prediction").is_some() {
-            break;
-        }
-    }
+    open_labels_menu(&mut harness);
     harness.get_by_label("Accept prediction").hover();
     harness.run_steps(2);
     harness.get_by_label("for the active label").click();
@@ -253,6 +243,98 @@ fn accept_prediction_for_the_active_label_from_the_labels_menu() {
     assert_eq!(
         entries.last().map(|e| e.name.as_str()),
         Some("accept prediction (class)")
+    );
+}
+
+/// Open the Labels menu (the menu, not the right panel's heading of the same name).
+fn open_labels_menu(harness: &mut Harness<'static, TourlabelApp>) {
+    let candidates = harness.query_all_by_label("Labels").count();
+    for k in 0..candidates {
+        if let Some(node) = harness.query_all_by_label("Labels").nth(k) {
+            node.click();
+        }
+        harness.run_steps(2);
+        if harness.query_by_label("Accept prediction").is_some() {
+            return;
+        }
+    }
+}
+
+#[test]
+fn accept_by_superpoint_leaves_the_wall_and_floor_noise_alone() {
+    // The demo's prediction is its truth with 15% of the labels changed at random, walls and
+    // floor (unlabelled in the truth) included. Starting from an empty ground truth, accepting
+    // "where it agrees with its superpoint" must take the objects and leave that noise.
+    let mut harness = demo();
+    let table = harness.state().table.clone();
+    let truth = harness.state().layers[0]
+        .labels
+        .layers
+        .ground_truth()
+        .to_vec();
+    let prediction = harness.state().layers[0]
+        .labels
+        .layers
+        .prediction()
+        .expect("the demo has a prediction")
+        .to_vec();
+    let empty = vec![0; truth.len()];
+    harness.state_mut().layers[0]
+        .labels
+        .replace_ground_truth(&empty, "clear", &table)
+        .expect("clear the ground truth");
+    harness.state_mut().set_tool(Tool::Segment);
+    step_until(&mut harness, "the superpoints are computed", |app| {
+        app.layers[0].segments.superpoints.is_some()
+    });
+    open_labels_menu(&mut harness);
+    harness.get_by_label("Accept prediction").hover();
+    harness.run_steps(2);
+    harness
+        .get_by_label("where it agrees with its superpoint")
+        .click();
+    harness.run_steps(3);
+    if let Some(dir) = std::env::var_os("UI_TEST_KEEP") {
+        if let Ok(img) = harness.render() {
+            let _ = img.save(std::path::Path::new(&dir).join("accept-by-superpoint.png"));
+        }
+    }
+    let after = harness.state().layers[0]
+        .labels
+        .layers
+        .ground_truth()
+        .to_vec();
+    let noise_on_surfaces = (0..truth.len())
+        .filter(|&i| truth[i] == 0 && prediction[i] != 0)
+        .count();
+    let accepted_on_surfaces = (0..truth.len())
+        .filter(|&i| truth[i] == 0 && after[i] != 0)
+        .count();
+    assert!(
+        noise_on_surfaces > 500,
+        "the demo has wall and floor noise to leave: {noise_on_surfaces}"
+    );
+    assert!(
+        accepted_on_surfaces * 50 <= noise_on_surfaces,
+        "{accepted_on_surfaces} of {noise_on_surfaces} noisy wall/floor points were accepted"
+    );
+    let objects = truth.iter().filter(|&&l| l != 0).count();
+    let accepted = after.iter().filter(|&&l| l != 0).count();
+    let right = (0..truth.len())
+        .filter(|&i| after[i] != 0 && after[i] == truth[i])
+        .count();
+    assert!(
+        accepted * 2 > objects,
+        "most object points are accepted: {accepted} of {objects}"
+    );
+    assert!(
+        right * 100 >= accepted * 97,
+        "what is accepted is right: {right} of {accepted}"
+    );
+    let entries = harness.state().layers[0].labels.history.entries();
+    assert_eq!(
+        entries.last().map(|e| e.name.as_str()),
+        Some("accept prediction (agrees with segment)")
     );
 }
 
