@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+mod scheme;
+pub use scheme::{ColourScheme, COLOUR_BLIND_SAFE, COLOUR_BLIND_SAFE_BACKGROUND, UNLABELLED_GREY};
+
 /// A final label id (0 = unlabeled, 1..=11 the paper's labels in Table 1 order, 12 background).
 pub type LabelId = u32;
 

@@ -43,7 +43,7 @@ use std::path::{Path, PathBuf};
 use indexmap::IndexMap;
 use rayon::prelude::*;
 
-use crate::labels::{LabelId, LabelTable, UNLABELED};
+use crate::labels::{LabelId, UNLABELED};
 use crate::scene::{ImageId, LabelImage, PointCloud, Reconstruction, TrackElement};
 use crate::segment::probmap::ProbabilityMap;
 
@@ -341,26 +341,18 @@ impl Backprojection {
         counts
     }
 
-    /// The model's points with these labels, coloured with the label colours (as in the paper).
-    pub fn to_point_cloud(
-        &self,
-        reconstruction: &Reconstruction,
-        table: &LabelTable,
-    ) -> PointCloud {
-        labelled_cloud(reconstruction, &self.labels, table)
+    /// The model's points with these labels as their `label` property, keeping the model's own
+    /// colours (so the scene stays visible in any viewer; the label colours are the viewer's).
+    pub fn to_point_cloud(&self, reconstruction: &Reconstruction) -> PointCloud {
+        labelled_cloud(reconstruction, &self.labels)
     }
 }
 
-/// The model's points (in points3D order) with `labels`, coloured with the label colours.
-pub fn labelled_cloud(
-    reconstruction: &Reconstruction,
-    labels: &[LabelId],
-    table: &LabelTable,
-) -> PointCloud {
+/// The model's points (in points3D order) with their own RGB and `labels` as the label
+/// property. Result PLYs used to carry the label colours as RGB, which lost the scene's colours
+/// and drew unlabelled points black; a viewer colours by the label property instead.
+pub fn labelled_cloud(reconstruction: &Reconstruction, labels: &[LabelId]) -> PointCloud {
     let mut cloud = reconstruction.to_point_cloud();
-    for (c, &l) in cloud.colors.iter_mut().zip(labels) {
-        *c = table.color(l);
-    }
     cloud.labels = Some(labels.to_vec());
     cloud
 }

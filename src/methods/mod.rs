@@ -206,14 +206,13 @@ fn label_counts(labels: &[LabelId], table: &LabelTable) -> BTreeMap<String, usiz
     counts
 }
 
-/// Write `<method>.ply` (label colours, label ids, points3D order), `<method>.labels.txt` (one
+/// Write `<method>.ply` (the model's RGB, a `label` property, points3D order), `<method>.labels.txt` (one
 /// label id per line, same order) and `summary.json`, each atomically; summary.json last, so its
 /// presence marks a complete result.
 fn write_results(
     out_dir: &Path,
     reconstruction: &Reconstruction,
     labels: &[LabelId],
-    table: &LabelTable,
     summary: &MethodSummary,
 ) -> Result<(), MethodError> {
     let (ply, txt, json) = result_paths(out_dir, &summary.method);
@@ -223,7 +222,7 @@ fn write_results(
     };
     std::fs::create_dir_all(out_dir).map_err(|e| write_err(out_dir, e.to_string()))?;
     let _ = std::fs::remove_file(&json);
-    let cloud = labelled_cloud(reconstruction, labels, table);
+    let cloud = labelled_cloud(reconstruction, labels);
     crate::io::ply::write_ply_path(&ply, &cloud).map_err(|e| write_err(&ply, e.to_string()))?;
     let mut text = String::with_capacity(labels.len() * 3);
     for l in labels {
@@ -317,7 +316,7 @@ pub fn run_backprojection(
         observations: Some(observations),
     };
     let t = Instant::now();
-    write_results(out_dir, reconstruction, &bp.labels, table, &summary)?;
+    write_results(out_dir, reconstruction, &bp.labels, &summary)?;
     summary.timings.push(StageTiming {
         stage: "writing results".into(),
         seconds: t.elapsed().as_secs_f64(),
@@ -404,7 +403,7 @@ pub fn run_overlay_classification(
         timings,
         observations: None,
     };
-    write_results(out_dir, reconstruction, &labels, table, &summary)?;
+    write_results(out_dir, reconstruction, &labels, &summary)?;
     Ok((labels, summary))
 }
 

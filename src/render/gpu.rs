@@ -122,6 +122,17 @@ impl Palette {
         p
     }
 
+    /// The palette of a label table in a colour scheme (the viewer's; unlabelled is grey).
+    pub fn from_scheme(
+        table: &crate::labels::LabelTable,
+        scheme: crate::labels::ColourScheme,
+        hidden: &[u32],
+    ) -> Palette {
+        let mut p = Palette::from_colors(&scheme.colors(table), hidden);
+        p.background[0] = table.background().unwrap_or(0);
+        p
+    }
+
     /// The palette of a label table (colour of every id up to its largest).
     pub fn from_table(table: &crate::labels::LabelTable, hidden: &[u32]) -> Palette {
         let colors: Vec<[u8; 3]> = (0..=table.max_id()).map(|id| table.color(id)).collect();

@@ -293,7 +293,7 @@ impl TourlabelApp {
             size_px,
             layers,
             line_layers,
-            palette: Palette::from_table(&self.table, &hidden),
+            palette: Palette::from_scheme(&self.table, self.settings.label_colours, &hidden),
             background: [0.06, 0.06, 0.08, 1.0],
         };
         let painter = ui.painter_at(rect);
@@ -315,7 +315,7 @@ impl TourlabelApp {
             self.draw_selection_overlay(&painter, rect, ppp, &view);
         }
         if response.hovered() || self.tools.busy_in(k) {
-            let colour = self.table.color(self.tools.label);
+            let colour = self.label_color(self.tools.label);
             let colour = match self.tools.settings.action {
                 ToolAction::Paint => super::app::color32(colour),
                 ToolAction::Erase => Color32::WHITE,

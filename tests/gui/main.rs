@@ -7,6 +7,7 @@ mod common;
 mod render;
 mod render_limits;
 mod ui;
+mod ui_colours;
 mod ui_label_meaning;
 mod ui_pipeline;
 mod ui_segments;

@@ -200,7 +200,7 @@ fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
         .min_by_key(|l| gt_count(&harness, l.id))
         .map(|l| l.id)
         .unwrap();
-    let colour = table.color(label);
+    let colour = harness.state().label_color(label);
     harness.state_mut().set_tool(Tool::Brush);
     {
         let app = harness.state_mut();

@@ -73,12 +73,10 @@ fn oracle_maps_recover_ground_truth_exactly() {
             assert_eq!((v.used, v.dropped_unlabeled as usize), (0, p.track.len()));
         }
     }
-    // the coloured cloud is in points3D order with label colours
-    let cloud = bp.to_point_cloud(&s.reconstruction, &s.table);
+    // the labelled cloud is in points3D order, keeps the model's colours and carries the labels
+    let cloud = bp.to_point_cloud(&s.reconstruction);
     assert_eq!(cloud.labels.as_deref(), Some(&s.point_labels[..]));
-    for (c, &l) in cloud.colors.iter().zip(&s.point_labels) {
-        assert_eq!(*c, s.table.color(l));
-    }
+    assert_eq!(cloud.colors, s.reconstruction.to_point_cloud().colors);
 }
 
 /// Replace `share` of the pixels of every map by a uniformly random label 0..=11 (seeded).

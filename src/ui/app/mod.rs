@@ -49,6 +49,8 @@ pub struct ViewerSettings {
     /// What each file's own label ids mean and which layer they open as, as the user answered
     /// when the file left doubt (key: the canonical path).
     pub label_meanings: std::collections::BTreeMap<String, FileLabelChoice>,
+    /// How labels are coloured in the views and legends (View > Label colours).
+    pub label_colours: crate::labels::ColourScheme,
 }
 
 impl Default for ViewerSettings {
@@ -61,6 +63,7 @@ impl Default for ViewerSettings {
             motion_points: 150_000,
             tools: ToolSettings::default(),
             label_meanings: Default::default(),
+            label_colours: Default::default(),
         }
     }
 }
@@ -607,6 +610,11 @@ impl TourlabelApp {
     }
 
     /// Copy the selected layer's prediction into its ground truth.
+    /// The colour label `id` draws in, in the scheme View > Label colours chose.
+    pub fn label_color(&self, id: LabelId) -> [u8; 3] {
+        self.settings.label_colours.color(&self.table, id)
+    }
+
     pub fn copy_prediction(&mut self) {
         let table = self.table.clone();
         let protect = self.tools.settings.protect_labelled;

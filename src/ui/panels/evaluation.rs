@@ -29,7 +29,11 @@ impl TourlabelApp {
                 match layer {
                     Some((name, Some(scores), Some(m))) => {
                         ui.heading(format!("{name}: prediction vs ground truth"));
-                        layer_charts(ui, &name, &scores, &m, &table);
+                        let colours = LabelColours {
+                            table: &table,
+                            scheme: self.settings.label_colours,
+                        };
+                        layer_charts(ui, &name, &scores, &m, &colours);
                     }
                     _ => {
                         ui.label("The selected layer needs a prediction and a ground truth.");
@@ -85,49 +89,19 @@ impl TourlabelApp {
     }
 }
 
-/// Per-class IoU bars (egui_plot), scores and the confusion heatmap of one layer.
+/// Per-class IoU bars, scores and the confusion heatmap of one layer.
 fn layer_charts(
     ui: &mut egui::Ui,
     name: &str,
     scores: &crate::eval::Scores,
     m: &crate::eval::confusion::ConfusionMatrix,
-    table: &crate::labels::LabelTable,
+    colours: &LabelColours<'_>,
 ) {
     ui.label(format!(
         "Per-class IoU (standard IoU, {}; a class in neither labelling has no bar)",
         scores.rule_line().unwrap_or_default()
     ));
-    let bars: Vec<egui_plot::Bar> = scores
-        .classes
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            egui_plot::Bar::new(k as f64, 100.0 * c.iou.unwrap_or(0.0))
-                .name(&c.name)
-                .fill(color32(table.color(c.id)))
-        })
-        .collect();
-    let names: Vec<String> = scores.classes.iter().map(|c| c.name.clone()).collect();
-    egui_plot::Plot::new("iou bars")
-        .height(200.0)
-        .include_y(0.0)
-        .include_y(100.0)
-        .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .x_grid_spacer(egui_plot::uniform_grid_spacer(|_| [1.0, 5.0, 10.0]))
-        .x_axis_formatter(move |mark, _| {
-            let k = mark.value.round();
-            if (mark.value - k).abs() < 1e-6 && k >= 0.0 {
-                names.get(k as usize).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        })
-        .y_axis_label("IoU %")
-        .show(ui, |plot| {
-            plot.bar_chart(egui_plot::BarChart::new("IoU", bars))
-        });
+    iou_bars(ui, scores, colours);
     ui.label(match (scores.miou, scores.accuracy) {
         (Some(m), Some(a)) => format!("mIoU {:.1} %, accuracy {:.1} %", 100.0 * m, 100.0 * a),
         _ => "mIoU -".to_string(),
@@ -139,7 +113,7 @@ fn layer_charts(
         ));
     }
     ui.label("Confusion matrix (rows: ground truth, columns: prediction; shade = row share)");
-    confusion_heatmap(ui, m, table);
+    confusion_heatmap(ui, m, colours);
     if ui.button("Copy scores as Markdown").clicked() {
         let report = crate::eval::report::EvalReport::new(
             crate::eval::report::EvalMode::Standard,
@@ -192,30 +166,127 @@ fn table1_grid(ui: &mut egui::Ui, t1: &crate::eval::Table1) {
     });
 }
 
-/// The confusion matrix as a grid of cells shaded by row share.
-fn confusion_heatmap(
-    ui: &mut egui::Ui,
-    m: &crate::eval::confusion::ConfusionMatrix,
-    table: &crate::labels::LabelTable,
-) {
-    let n = m.num_labels();
-    let cell = 18.0;
-    let label_w = 70.0;
-    let (rect, _) = ui.allocate_exact_size(
-        Vec2::new(label_w + cell * n as f32, cell * (n as f32 + 1.0)),
+/// The table and the scheme the viewer draws labels with.
+struct LabelColours<'a> {
+    table: &'a crate::labels::LabelTable,
+    scheme: crate::labels::ColourScheme,
+}
+
+impl LabelColours<'_> {
+    fn color(&self, id: LabelId) -> Color32 {
+        color32(self.scheme.color(self.table, id))
+    }
+}
+
+/// One horizontal bar per class, every class named beside its bar (a vertical chart has no
+/// room for eleven names under its bars), the IoU written at the bar's end.
+fn iou_bars(ui: &mut egui::Ui, scores: &crate::eval::Scores, colours: &LabelColours<'_>) {
+    let row = 16.0;
+    let font = egui::FontId::proportional(11.0);
+    let name_w = scores
+        .classes
+        .iter()
+        .map(|c| {
+            ui.painter()
+                .layout_no_wrap(c.name.clone(), font.clone(), Color32::WHITE)
+                .size()
+                .x
+        })
+        .fold(40.0, f32::max)
+        + 8.0;
+    let width = ui.available_width().clamp(240.0, 560.0);
+    let (rect, response) = ui.allocate_exact_size(
+        Vec2::new(width, row * scores.classes.len() as f32),
         Sense::hover(),
     );
     let painter = ui.painter_at(rect);
+    let text = ui.visuals().text_color();
+    let bar_w = (width - name_w - 48.0).max(40.0);
+    for (k, c) in scores.classes.iter().enumerate() {
+        let y = rect.top() + row * k as f32;
+        painter.text(
+            egui::pos2(rect.left() + name_w - 6.0, y + row / 2.0),
+            egui::Align2::RIGHT_CENTER,
+            &c.name,
+            font.clone(),
+            text,
+        );
+        let left = rect.left() + name_w;
+        painter.rect_stroke(
+            egui::Rect::from_min_size(egui::pos2(left, y + 2.0), Vec2::new(bar_w, row - 4.0)),
+            1.0,
+            egui::Stroke::new(1.0, ui.visuals().weak_text_color()),
+            egui::StrokeKind::Inside,
+        );
+        let value = match c.iou {
+            Some(iou) => {
+                let w = bar_w * iou.clamp(0.0, 1.0) as f32;
+                painter.rect_filled(
+                    egui::Rect::from_min_size(egui::pos2(left, y + 2.0), Vec2::new(w, row - 4.0)),
+                    1.0,
+                    colours.color(c.id),
+                );
+                format!("{:.1}", 100.0 * iou)
+            }
+            None => "-".to_string(),
+        };
+        painter.text(
+            egui::pos2(left + bar_w + 6.0, y + row / 2.0),
+            egui::Align2::LEFT_CENTER,
+            value,
+            font.clone(),
+            text,
+        );
+    }
+    if let Some(pos) = response.hover_pos() {
+        let k = ((pos.y - rect.top()) / row) as usize;
+        if let Some(c) = scores.classes.get(k) {
+            response.on_hover_text(match c.iou {
+                Some(iou) => format!("{}: IoU {:.1} %", c.name, 100.0 * iou),
+                None => format!("{}: in neither labelling", c.name),
+            });
+        }
+    }
+}
+
+/// The confusion matrix as a grid of cells shaded by row share, every row and column named
+/// (column names upright above their colour chips); hovering a cell gives its count.
+fn confusion_heatmap(
+    ui: &mut egui::Ui,
+    m: &crate::eval::confusion::ConfusionMatrix,
+    colours: &LabelColours<'_>,
+) {
+    let n = m.num_labels();
+    let cell = 18.0;
     let font = egui::FontId::proportional(10.0);
+    let text = ui.visuals().text_color();
+    let names: Vec<String> = (0..n).map(|i| colours.table.name(i as LabelId)).collect();
+    let widest = names
+        .iter()
+        .map(|t| {
+            ui.painter()
+                .layout_no_wrap(t.clone(), font.clone(), text)
+                .size()
+                .x
+        })
+        .fold(30.0, f32::max);
+    let label_w = widest + 8.0;
+    let header = widest + 6.0 + cell;
+    let (rect, response) = ui.allocate_exact_size(
+        Vec2::new(label_w + cell * n as f32, header + cell * n as f32),
+        Sense::hover(),
+    );
+    let painter = ui.painter_at(rect);
+    let top = rect.top() + header;
     for gt in 0..n {
         let row = m.row_sum(gt as LabelId).max(1) as f32;
-        let y = rect.top() + cell * (gt as f32 + 1.0);
+        let y = top + cell * gt as f32;
         painter.text(
             egui::pos2(rect.left() + label_w - 4.0, y + cell / 2.0),
             egui::Align2::RIGHT_CENTER,
-            table.name(gt as LabelId),
+            &names[gt],
             font.clone(),
-            ui.visuals().text_color(),
+            text,
         );
         for pred in 0..n {
             let v = m.get(gt as LabelId, pred as LabelId) as f32 / row;
@@ -230,9 +301,32 @@ fn confusion_heatmap(
             painter.rect_filled(r, 1.0, fill);
         }
     }
-    for pred in 0..n {
+    for (pred, name) in names.iter().enumerate() {
         let x = rect.left() + label_w + cell * pred as f32;
-        let r = egui::Rect::from_min_size(egui::pos2(x, rect.top()), Vec2::splat(cell - 1.0));
-        painter.rect_filled(r, 2.0, color32(table.color(pred as LabelId)));
+        let chip = egui::Rect::from_min_size(egui::pos2(x, top - cell), Vec2::splat(cell - 1.0));
+        painter.rect_filled(chip, 2.0, colours.color(pred as LabelId));
+        // the name reads bottom to top, ending just above its chip
+        let galley = painter.layout_no_wrap(name.clone(), font.clone(), text);
+        let h = galley.size().y;
+        let pos = egui::pos2(x + (cell - h) / 2.0, top - cell - 3.0);
+        painter.add(
+            egui::epaint::TextShape::new(pos, galley, text)
+                .with_angle(-std::f32::consts::FRAC_PI_2),
+        );
+    }
+    if let Some(pos) = response.hover_pos() {
+        let col = ((pos.x - rect.left() - label_w) / cell).floor();
+        let row = ((pos.y - top) / cell).floor();
+        if col >= 0.0 && row >= 0.0 && (col as usize) < n && (row as usize) < n {
+            let (gt, pred) = (row as usize, col as usize);
+            let count = m.get(gt as LabelId, pred as LabelId);
+            let share = count as f64 / m.row_sum(gt as LabelId).max(1) as f64;
+            response.on_hover_text(format!(
+                "ground truth {}, predicted {}: {count} points ({:.1} % of the row)",
+                names[gt],
+                names[pred],
+                100.0 * share
+            ));
+        }
     }
 }

@@ -56,7 +56,7 @@ impl TourlabelApp {
             .num_columns(3)
             .show(ui, |ui| {
                 for c in &scores.classes {
-                    chip(ui, self.table.color(c.id), 12.0);
+                    chip(ui, self.label_color(c.id), 12.0);
                     let name = if self.highlight == Some(c.id) {
                         RichText::new(&c.name).strong().underline()
                     } else {

@@ -56,7 +56,9 @@ impl TourlabelApp {
                     if !search.is_empty() && !l.name.to_lowercase().contains(&search) {
                         continue;
                     }
-                    if chip(ui, l.color, 14.0).clicked() && l.id != UNLABELED {
+                    if chip(ui, self.settings.label_colours.color(&table, l.id), 14.0).clicked()
+                        && l.id != UNLABELED
+                    {
                         picked = Some(l.id);
                     }
                     ui.label(RichText::new(key.unwrap_or("")).monospace().weak());

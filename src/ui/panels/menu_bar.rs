@@ -149,6 +149,17 @@ impl TourlabelApp {
                     "Fly (WASD, Q/E down/up, drag looks)",
                 );
                 ui.checkbox(&mut self.settings.show_cameras, "Camera frustums and path");
+                ui.menu_button("Label colours", |ui| {
+                    for scheme in crate::labels::ColourScheme::ALL {
+                        if ui
+                            .radio(self.settings.label_colours == scheme, scheme.name())
+                            .clicked()
+                        {
+                            self.settings.label_colours = scheme;
+                            ui.close();
+                        }
+                    }
+                });
                 ui.add(
                     egui::Slider::new(&mut self.settings.motion_points, 10_000..=2_000_000)
                         .logarithmic(true)
