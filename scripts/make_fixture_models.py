@@ -18,6 +18,10 @@
   (r, g, b) @ W + bias, with red -> class 5, green -> 9, blue -> 20, black -> 0 (bias 100 on
   class 0, so a colour needs a majority of a resampled pixel to win).
 
+- segformer/ and mmseg/: a Hugging Face optimum export and an mmdeploy export of an ADE20K
+  segmenter with the real I/O conventions (see segformer_fixture and mmseg_fixture), recognised
+  with no description.
+
 Run: .venv/bin/python3 scripts/make_fixture_models.py
 """
 import json
@@ -164,7 +168,83 @@ def u8_argmax_fixture():
         )
 
 
+def ade_names():
+    """ADE20K's 150 class names (first WordNet name, objectInfo150 order) from assets/labels.toml."""
+    import tomllib
+
+    with open(os.path.join(ROOT, "assets", "labels.toml"), "rb") as f:
+        classes = tomllib.load(f)["ade20k"]["classes"]
+    return [c["names"][0] for c in sorted(classes, key=lambda c: c["index"])]
+
+
+# Class ids of the two exports below (id = ADE20K index - 1): red -> bed, green -> chair,
+# blue -> table, anything else -> wall. A colour wins only when it was normalised with ImageNet's
+# mean and std: class score = normalised channel - 2 (a saturated channel normalises to 2.25,
+# 2.43, 2.64), the wall's score is 0, so a model fed byte / 255 or byte / 127.5 - 1 sees walls.
+BED, TABLE, CHAIR, WALL = 7, 15, 19, 0
+
+
+def ade_conv_weights():
+    w = np.zeros((150, 3, 1, 1), np.float32)
+    b = np.full(150, -100.0, np.float32)
+    b[WALL] = 0.0
+    for k, c in ((BED, 0), (CHAIR, 1), (TABLE, 2)):
+        w[k, c, 0, 0] = 1.0
+        b[k] = -2.0
+    return w, b
+
+
+def segformer_fixture():
+    """segformer/: what `optimum-cli export onnx --task semantic-segmentation` makes of a
+    SegFormer: pixel_values [batch, 3, height, width] (dynamic) -> logits [batch, 150, height/4,
+    width/4], with the model folder's config.json (id2label, HF's ADE20K names with their stray
+    spaces) and preprocessor_config.json (ImageNet mean/std, 64 x 64)."""
+    d = os.path.join(OUT, "segformer")
+    os.makedirs(d, exist_ok=True)
+    w, b = ade_conv_weights()
+    graph = helper.make_graph(
+        [
+            helper.make_node("AveragePool", ["pixel_values"], ["pooled"], kernel_shape=[4, 4], strides=[4, 4]),
+            helper.make_node("Conv", ["pooled", "w", "b"], ["logits"]),
+        ],
+        "fixture_segformer",
+        [helper.make_tensor_value_info("pixel_values", TensorProto.FLOAT, ["batch", 3, "height", "width"])],
+        [helper.make_tensor_value_info("logits", TensorProto.FLOAT, ["batch", 150, "h4", "w4"])],
+        [numpy_helper.from_array(w, "w"), numpy_helper.from_array(b, "b")],
+    )
+    save(helper.make_model(graph, opset_imports=OPSET), os.path.join(d, "model.onnx"))
+    names = ade_names()
+    names[BED] = "bed "  # as in nvidia/segformer-*-finetuned-ade-512-512's config.json
+    with open(os.path.join(d, "config.json"), "w") as f:
+        json.dump({"model_type": "segformer", "id2label": {str(i): n for i, n in enumerate(names)}}, f, indent=1)
+    with open(os.path.join(d, "preprocessor_config.json"), "w") as f:
+        json.dump({"do_normalize": True, "do_resize": True, "image_mean": [0.485, 0.456, 0.406],
+                   "image_std": [0.229, 0.224, 0.225], "size": {"height": 64, "width": 64}}, f, indent=1)
+
+
+def mmseg_fixture():
+    """mmseg/: what mmdeploy's ONNX export of an mmsegmentation ADE20K model looks like:
+    input [1, 3, 32, 32] float (mean/std on 0-255 bytes, ImageNet's) -> output [1, 1, 32, 32]
+    int64 class map (with_argmax), classes in ADE20K's 150-class order, no names."""
+    d = os.path.join(OUT, "mmseg")
+    os.makedirs(d, exist_ok=True)
+    w, b = ade_conv_weights()
+    graph = helper.make_graph(
+        [
+            helper.make_node("Conv", ["input", "w", "b"], ["seg_logits"]),
+            helper.make_node("ArgMax", ["seg_logits"], ["output"], axis=1, keepdims=1),
+        ],
+        "fixture_mmseg",
+        [helper.make_tensor_value_info("input", TensorProto.FLOAT, [1, 3, 32, 32])],
+        [helper.make_tensor_value_info("output", TensorProto.INT64, [1, 1, 32, 32])],
+        [numpy_helper.from_array(w, "w"), numpy_helper.from_array(b, "b")],
+    )
+    save(helper.make_model(graph, opset_imports=OPSET), os.path.join(d, "end2end.onnx"))
+
+
 if __name__ == "__main__":
     os.makedirs(OUT, exist_ok=True)
     clip_fixture()
     u8_argmax_fixture()
+    segformer_fixture()
+    mmseg_fixture()

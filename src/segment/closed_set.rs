@@ -7,12 +7,13 @@ use std::path::Path;
 use ort::session::Session;
 use ort::value::{TensorElementType, TensorRef, ValueType};
 
-use super::description::{load_description, InputDtype, LoadedDescription, OutputKind};
+use super::description::{load_or_recognise, InputDtype, LoadedDescription, OutputKind};
 use super::preprocess::{
     fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence, Layout,
     ScoreGrid,
 };
 use super::probmap::{mirror_tensor, probability_planes, ProbabilityMap, DEFAULT_MAX_SIDE};
+use super::recognise::{ModelSignature, TensorElement, TensorSignature};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
 use crate::labels::{LabelTable, UNLABELED};
 use crate::scene::LabelImage;
@@ -72,6 +73,40 @@ pub(crate) fn list_outlets(outlets: &[ort::value::Outlet]) -> String {
         .join(", ")
 }
 
+/// The inputs and outputs of the ONNX model at `path`, for recognising its conventions.
+pub fn read_signature(path: &Path) -> Result<ModelSignature, SegmentError> {
+    let session = open_session(path, 1)?;
+    let sig = |o: &ort::value::Outlet| {
+        let (element, shape) = match tensor_info(o.dtype()) {
+            Some((ty, shape)) => (
+                match ty {
+                    TensorElementType::Float32 => TensorElement::F32,
+                    TensorElementType::Uint8 => TensorElement::U8,
+                    TensorElementType::Int64
+                    | TensorElementType::Int32
+                    | TensorElementType::Int16
+                    | TensorElementType::Int8
+                    | TensorElementType::Uint16
+                    | TensorElementType::Uint32
+                    | TensorElementType::Uint64 => TensorElement::Integer,
+                    _ => TensorElement::Other,
+                },
+                shape,
+            ),
+            None => (TensorElement::Other, Vec::new()),
+        };
+        TensorSignature {
+            name: o.name().to_string(),
+            element,
+            shape,
+        }
+    };
+    Ok(ModelSignature {
+        inputs: session.inputs().iter().map(sig).collect(),
+        outputs: session.outputs().iter().map(sig).collect(),
+    })
+}
+
 /// A closed-set segmenter: ONNX session + description.
 pub struct ClosedSetSegmenter {
     session: Session,
@@ -93,10 +128,11 @@ impl std::fmt::Debug for ClosedSetSegmenter {
 }
 
 impl ClosedSetSegmenter {
-    /// Load from a description .toml or an .onnx file (see [`load_description`]); `threads` 0 =
-    /// the description's setting, whose 0 = all cores.
+    /// Load from a description .toml or an .onnx file (a description beside it, a built-in
+    /// preset, or a recognised export: see [`load_or_recognise`]); `threads` 0 = the
+    /// description's setting, whose 0 = all cores.
     pub fn load(path: &Path, table: &LabelTable, threads: usize) -> Result<Self, SegmentError> {
-        let loaded = load_description(path, table)?;
+        let loaded = load_or_recognise(path, table, Some(&read_signature))?;
         let d = &loaded.description;
         let threads = if threads == 0 {
             d.settings.threads

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::preprocess::{Layout, ResizePolicy};
+use super::recognise::ModelSignature;
 use super::SegmentError;
 use crate::labels::{LabelId, LabelTable, UNLABELED};
 
@@ -344,6 +345,20 @@ pub fn load_description(
     path: &Path,
     table: &LabelTable,
 ) -> Result<LoadedDescription, SegmentError> {
+    load_or_recognise(path, table, None)
+}
+
+/// Reads a model's tensor signature (ONNX Runtime, in the caller) for recognition.
+pub type SignatureReader<'a> = &'a dyn Fn(&Path) -> Result<ModelSignature, SegmentError>;
+
+/// [`load_description`], and for an .onnx file with neither a description nor a preset, a
+/// description recognised from its signature (read by `signature`) and the JSON files beside
+/// it (see [`super::recognise`]).
+pub fn load_or_recognise(
+    path: &Path,
+    table: &LabelTable,
+    signature: Option<SignatureReader<'_>>,
+) -> Result<LoadedDescription, SegmentError> {
     if !path.exists() {
         return Err(SegmentError::Model {
             path: path.to_path_buf(),
@@ -409,12 +424,39 @@ pub fn load_description(
             classes,
         });
     }
+    if let Some(read_signature) = signature {
+        let sig = read_signature(path)?;
+        let name = super::recognise::default_name(path);
+        if let Some(r) = super::recognise::recognise(path, &sig, &name)? {
+            let origin = format!(
+                "recognised as a {} (classes: {})",
+                r.convention.name(),
+                r.classes_from
+            );
+            let description = ModelDescription::parse(&r.text, Path::new(&origin))?;
+            let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+            let classes = description.resolve_classes(&dir, table, Path::new(&origin))?;
+            return Ok(LoadedDescription {
+                description,
+                model_path: path.to_path_buf(),
+                origin,
+                text: r.text,
+                classes,
+            });
+        }
+    }
     Err(SegmentError::Model {
         path: path.to_path_buf(),
         reason: format!(
             "no model description: write {} (see assets/models/ade20k-deeplabv3-mnv2.toml for the format); \
-             its sha256 {hash} matches no built-in preset",
-            beside.display()
+             its sha256 {hash} matches no built-in preset{}",
+            beside.display(),
+            if signature.is_some() {
+                ", and its inputs and outputs follow none of the recognised exports \
+                 (Hugging Face optimum, mmdeploy, TensorFlow DeepLab)"
+            } else {
+                ""
+            }
         ),
     })
 }

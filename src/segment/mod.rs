@@ -12,6 +12,7 @@ pub mod npy;
 pub mod overlay;
 pub mod preprocess;
 pub mod probmap;
+pub mod recognise;
 pub mod runner;
 pub mod runtime;
 

@@ -45,6 +45,7 @@ pub const TARGETS: &[Target] = &[
     ("embed_vocab", embed_vocab),
     ("frame_image", frame_image),
     ("frames_json", frames_json),
+    ("hf_model_config", hf_model_config),
     ("journal", journal),
     ("keywords_json", keywords_json),
     ("label_csv", label_csv),
@@ -633,6 +634,44 @@ pub fn dense_json(data: &[u8]) {
         ),
         &["dense.json"],
     );
+}
+
+/// A Hugging Face export's config.json (id2label) and, after the first NUL,
+/// preprocessor_config.json, recognised beside a SegFormer-shaped model: what is recognised
+/// must be a description that parses and resolves.
+pub fn hf_model_config(data: &[u8]) {
+    use tourlabel::segment::recognise::{
+        recognise, ModelSignature, TensorElement, TensorSignature,
+    };
+    let dir = scratch_subdir("hf-export");
+    let (config, pre) = two_files(data);
+    std::fs::write(dir.join("config.json"), config).expect("write config.json");
+    if let Some(pre) = pre {
+        std::fs::write(dir.join("preprocessor_config.json"), pre)
+            .expect("write preprocessor_config.json");
+    }
+    let tensor = |name: &str, element, shape: &[i64]| TensorSignature {
+        name: name.into(),
+        element,
+        shape: shape.to_vec(),
+    };
+    let signature = ModelSignature {
+        inputs: vec![tensor("pixel_values", TensorElement::F32, &[-1, 3, -1, -1])],
+        outputs: vec![tensor("logits", TensorElement::F32, &[-1, -1, -1, -1])],
+    };
+    let model = dir.join("model.onnx");
+    if let Some(Some(r)) = named(
+        recognise(&model, &signature, "fuzz"),
+        &["config.json", "preprocessor_config.json"],
+    ) {
+        let d = tourlabel::segment::description::ModelDescription::parse(
+            &r.text,
+            Path::new("recognised"),
+        )
+        .expect("a recognised description parses");
+        d.resolve_classes(&dir, table(), &model)
+            .expect("recognised classes resolve");
+    }
 }
 
 /// A camera-to-world pose or intrinsics matrix (4x4 text) of a posed RGB-D folder.

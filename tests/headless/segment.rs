@@ -236,6 +236,72 @@ fn description_errors_are_clear_and_corrupt_models_do_not_crash() {
     );
 }
 
+/// Segment a quadrants frame (red, green / blue, black) with the recognised model at `rel` and
+/// check red -> bed, green -> chair, blue -> table, black -> wall (unlabeled).
+#[cfg(feature = "onnx")]
+fn recognised_model_labels_the_quadrants(rel: &str, origin: &str) {
+    common::segment::use_test_onnxruntime();
+    let table = LabelTable::builtin();
+    let model = common::segment::fixture_model(rel);
+    assert!(
+        !model.with_extension("toml").exists(),
+        "the fixture has no description"
+    );
+    let mut seg = ClosedSetSegmenter::load(&model, &table, 1).unwrap();
+    assert!(
+        seg.description().origin.contains(origin),
+        "{}",
+        seg.description().origin
+    );
+    let frame = Frame {
+        stem: "q".into(),
+        image: quadrants(64, 48),
+    };
+    let s = seg.segment(&frame, &Vocabulary::default()).unwrap();
+    let name = |x: u32, y: u32| table.name(u32::from(s.final_labels.get(x, y).unwrap()));
+    assert_eq!(name(10, 10), "bed", "red");
+    assert_eq!(name(50, 10), "chair", "green");
+    assert_eq!(name(10, 40), "table", "blue");
+    assert_eq!(
+        s.final_labels.get(50, 40),
+        Some(0),
+        "black is wall: unlabeled"
+    );
+    assert_eq!(s.source_names[19], "chair");
+}
+
+#[cfg(feature = "onnx")]
+#[test]
+fn a_hugging_face_segformer_export_works_with_no_description() {
+    recognised_model_labels_the_quadrants("segformer/model.onnx", "Hugging Face");
+}
+
+#[cfg(feature = "onnx")]
+#[test]
+fn an_mmdeploy_export_works_with_no_description() {
+    recognised_model_labels_the_quadrants("mmseg/end2end.onnx", "mmsegmentation");
+}
+
+#[cfg(feature = "onnx")]
+#[test]
+fn a_segformer_without_its_config_json_says_which_file_to_copy() {
+    common::segment::use_test_onnxruntime();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("model.onnx");
+    std::fs::copy(
+        common::segment::fixture_model("segformer/model.onnx"),
+        &model,
+    )
+    .unwrap();
+    let e = ClosedSetSegmenter::load(&model, &LabelTable::builtin(), 1)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("config.json") && e.contains(&model.display().to_string()),
+        "{e}"
+    );
+}
+
 #[cfg(feature = "onnx")]
 #[test]
 fn u8_argmax_model_works_from_its_description_alone() {

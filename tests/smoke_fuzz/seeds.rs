@@ -349,6 +349,31 @@ pub fn all(root: &Path) -> Vec<(&'static str, Files)> {
             ]
         }),
         (
+            "hf_model_config",
+            vec![
+                file(
+                    "segformer.json",
+                    [
+                        std::fs::read(
+                            crate::root().join("tests/fixtures/models/segformer/config.json"),
+                        )
+                        .unwrap(),
+                        vec![0],
+                        std::fs::read(
+                            crate::root()
+                                .join("tests/fixtures/models/segformer/preprocessor_config.json"),
+                        )
+                        .unwrap(),
+                    ]
+                    .concat(),
+                ),
+                file(
+                    "small.json",
+                    br#"{"id2label": {"0": "wall", "1": "bed "}}"#.to_vec(),
+                ),
+            ],
+        ),
+        (
             "step_record",
             vec![file(
                 "frames.inputs.json",
