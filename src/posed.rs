@@ -112,6 +112,11 @@ pub struct PosedFrames {
 }
 
 impl PosedFrames {
+    /// Drop the first `n` frames (each keeps its position, so its timestamp stays the same).
+    pub fn skip_first(&mut self, n: usize) {
+        self.frames.drain(..n.min(self.frames.len()));
+    }
+
     /// Keep the first `n` frames.
     pub fn keep_first(&mut self, n: usize) {
         self.frames.truncate(n);

@@ -29,11 +29,13 @@
 
 mod explain;
 mod maps;
+mod pool;
 mod probability;
 mod smooth;
 
 pub use explain::explain_point;
 pub use maps::{load_label_maps, load_probability_maps, read_label_map, ProbabilityMaps};
+pub use pool::{pool_over_segments, pool_with_segments};
 pub use probability::backproject_probability;
 pub use smooth::smooth_scores;
 
@@ -160,6 +162,35 @@ impl Default for Smoothing {
     }
 }
 
+/// Segment-level votes: the vote shares pooled over the model points' superpoints (at `level`,
+/// 0 = finest) where one label holds at least `min_share` of the segment's mass. In tour.toml:
+/// `[backproject.segments] enabled = false` turns them off.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SegmentPooling {
+    pub enabled: bool,
+    pub level: usize,
+    pub min_share: f32,
+}
+
+impl SegmentPooling {
+    pub const OFF: SegmentPooling = SegmentPooling {
+        enabled: false,
+        level: 1,
+        min_share: 0.6,
+    };
+}
+
+impl Default for SegmentPooling {
+    /// On: level 1, share 0.6 (see [`BackprojectSettings::default`]).
+    fn default() -> Self {
+        SegmentPooling {
+            enabled: true,
+            ..SegmentPooling::OFF
+        }
+    }
+}
+
 /// Settings of the vote. Every field has a default, so a tour.toml `[backproject]` table may
 /// name only what it changes.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -178,6 +209,8 @@ pub struct BackprojectSettings {
     /// this, else the point stays unlabeled.
     pub min_score: f32,
     pub smoothing: Smoothing,
+    /// Segment-level votes (after the smoothing).
+    pub segments: SegmentPooling,
 }
 
 impl BackprojectSettings {
@@ -190,16 +223,20 @@ impl BackprojectSettings {
             unlabeled_weight: 1.0,
             min_score: 0.0,
             smoothing: Smoothing::OFF,
+            segments: SegmentPooling::OFF,
         }
     }
 }
 
 impl Default for BackprojectSettings {
     /// Chosen on the real ScanNet benchmark (scripts/bench_scannet.py; tuned on frames 0-74,
-    /// checked on the held-out frames 75-149, see the README): probability votes with the
-    /// unlabeled mass weighted 0.1 (ADE20K gives most of an object's pixels a large "wall" or
-    /// "floor" share, so a label that is merely likely must win over it), and smoothing over 32
-    /// neighbours at weight 0.5 (it labels points no frame saw and repairs isolated votes).
+    /// checked on the held-out frames 75-149, see docs/benchmarks.md): probability votes with
+    /// the unlabeled mass weighted 0.1 (ADE20K gives most of an object's pixels a large "wall"
+    /// or "floor" share, so a label that is merely likely must win over it), smoothing over 32
+    /// neighbours at weight 0.5 (it labels points no frame saw and repairs isolated votes), and
+    /// segment-level votes over the level-1 superpoints where one label holds 60% of a
+    /// segment's votes (`scripts/bench_scannet.py --cross-validate`: chosen on 0-74, +1.4 on
+    /// 75-149; the choice made on 75-149, level 0, gives +1.1 on 0-74).
     fn default() -> Self {
         Self {
             vote: VoteMode::Probability,
@@ -208,6 +245,7 @@ impl Default for BackprojectSettings {
                 neighbours: 32,
                 weight: 0.5,
             },
+            segments: SegmentPooling::default(),
             ..Self::paper()
         }
     }
@@ -642,7 +680,7 @@ pub fn backproject_with(
     settings: &BackprojectSettings,
 ) -> Backprojection {
     match settings.vote {
-        VoteMode::Argmax if !settings.smoothing.is_on() => {
+        VoteMode::Argmax if !settings.smoothing.is_on() && !settings.segments.enabled => {
             backproject(reconstruction, maps, filter, settings)
         }
         VoteMode::Argmax => {
@@ -661,6 +699,7 @@ pub fn backproject_with(
                 }
             }
             let shares = smooth_scores(reconstruction, &shares, planes, settings.smoothing);
+            let shares = pool_over_segments(reconstruction, &shares, planes, settings.segments);
             probability::decide_all(&mut bp, &shares, planes, 0.0);
             bp
         }
@@ -672,6 +711,7 @@ pub fn backproject_with(
             } else {
                 shares
             };
+            let shares = pool_over_segments(reconstruction, &shares, planes, settings.segments);
             probability::decide_all(&mut bp, &shares, planes, settings.min_score);
             bp
         }

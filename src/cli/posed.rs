@@ -33,6 +33,10 @@ pub struct PosedArgs {
     /// Also write the oracle narration (what each frame sees, from the ground truth) as SRT.
     #[arg(long)]
     pub srt: Option<PathBuf>,
+    /// Skip the first N frames (applied before --first, so `--skip 75 --first 75` is frames
+    /// 75-149; frames keep their position in the folder and so their timestamps).
+    #[arg(long)]
+    pub skip: Option<usize>,
     /// Only the first N frames.
     #[arg(long, conflicts_with = "every")]
     pub first: Option<usize>,
@@ -59,6 +63,9 @@ pub fn run(args: &PosedArgs) -> Result<()> {
         bail!("--fps must be a positive number, not {}", args.fps);
     }
     let mut frames = posed::read_posed_folder(&args.input)?;
+    if let Some(n) = args.skip {
+        frames.skip_first(n);
+    }
     if let Some(n) = args.first {
         frames.keep_first(n);
     }

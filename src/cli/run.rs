@@ -47,6 +47,16 @@ pub struct RunArgs {
     /// 3D smoothing: the neighbours' weight (0..1).
     #[arg(long)]
     pub smooth_weight: Option<f32>,
+    /// Segment-level votes: pool the votes over the model points' superpoints at this level
+    /// (0 = finest; default 1) where one label holds --segment-share of a segment's votes.
+    #[arg(long)]
+    pub segment_pool: Option<usize>,
+    /// No segment-level votes.
+    #[arg(long, conflicts_with = "segment_pool")]
+    pub no_segment_pool: bool,
+    /// Segment-level votes: the share one label needs for a segment to pool (0..1).
+    #[arg(long)]
+    pub segment_share: Option<f32>,
     /// Votes (argmax) or observations (probability) a point's label needs.
     #[arg(long)]
     pub min_votes: Option<u32>,
@@ -293,6 +303,16 @@ pub fn backproject_settings(tour: &Tour, args: &RunArgs) -> Result<BackprojectSe
     }
     if let Some(w) = args.smooth_weight {
         s.smoothing.weight = w;
+    }
+    if let Some(level) = args.segment_pool {
+        s.segments.enabled = true;
+        s.segments.level = level;
+    }
+    if args.no_segment_pool {
+        s.segments.enabled = false;
+    }
+    if let Some(share) = args.segment_share {
+        s.segments.min_share = share;
     }
     if let Some(n) = args.min_votes {
         s.min_votes = n;
