@@ -26,6 +26,7 @@ pub mod segment;
 pub mod speech;
 pub mod subtitles;
 pub mod synthetic;
+mod text;
 pub mod tour;
 pub mod video;
 

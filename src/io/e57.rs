@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::io::cloud::display_origin;
+use crate::io::cloud_common::display_origin;
 use crate::progress::Progress;
 use crate::scene::PointCloud;
 

@@ -6,9 +6,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use crate::io::asprs::{AsprsError, AsprsTable};
-use crate::io::cloud::CloudFormat;
-use crate::keywords::singular;
+use crate::io::cloud_common::CloudFormat;
 use crate::labels::{LabelId, LabelTable, UNLABELED};
+use crate::text::singular;
 
 /// NYU40 ids of the ScanNet benchmark's 20 classes, in benchmark order (wall, floor, cabinet,
 /// bed, chair, sofa, table, door, window, bookshelf, picture, counter, desk, curtain,

@@ -6,6 +6,7 @@
 pub mod asprs;
 pub mod atomic;
 pub mod cloud;
+pub mod cloud_common;
 pub mod colmap;
 pub mod csv_labels;
 pub mod e57;

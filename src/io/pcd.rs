@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use pcd_rs::{DataKind, DynReader, DynRecord, DynWriter, Field, FieldDef, Schema, ValueKind};
 
 use crate::io::atomic::{write_bytes_atomic, AtomicWriteError};
-use crate::io::cloud::display_origin;
+use crate::io::cloud_common::display_origin;
 use crate::progress::Progress;
 use crate::scene::PointCloud;
 

@@ -1,7 +1,10 @@
-//! English morphology and word lists for the noun finder: singular forms, verb bases, the
+//! English morphology and word lists for the noun finder: verb bases (singular forms are in
+//! `crate::text`, below `io`, which needs them too), the
 //! words that start or end an object phrase, and the tokenizer that splits a cue into segments.
 
 use super::MappedBy;
+pub(crate) use crate::text::singular;
+use crate::text::NOT_PLURAL;
 
 /// Words after which a noun/verb-ambiguous word ("stand", "light", "cover") is a verb.
 pub(super) const VERB_CONTEXT: &[&str] = &[
@@ -9,118 +12,6 @@ pub(super) const VERB_CONTEXT: &[&str] = &[
     "may", "might", "must", "just", "also", "really", "please", "let", "lets", "don't", "we'll",
     "you'll", "i'll", "gonna", "wanna",
 ];
-
-/// Nouns whose plural is not made with -s / -es.
-pub(super) const IRREGULAR_PLURALS: &[(&str, &str)] = &[
-    ("people", "person"),
-    ("children", "child"),
-    ("men", "man"),
-    ("women", "woman"),
-    ("feet", "foot"),
-    ("teeth", "tooth"),
-    ("mice", "mouse"),
-    ("knives", "knife"),
-    ("wives", "wife"),
-    ("lives", "life"),
-    ("leaves", "leaf"),
-    ("shoes", "shoe"),
-    ("toes", "toe"),
-    ("canvases", "canvas"),
-    ("buses", "bus"),
-    ("cacti", "cactus"),
-    ("pouffes", "pouffe"),
-    ("lenses", "lens"),
-];
-
-/// Words ending in -s that are not plurals (or whose plural is the same).
-pub(super) const NOT_PLURAL: &[&str] = &[
-    "bus",
-    "gas",
-    "canvas",
-    "lens",
-    "chassis",
-    "dais",
-    "series",
-    "species",
-    "news",
-    "clothes",
-    "scissors",
-    "trousers",
-    "pants",
-    "jeans",
-    "shorts",
-    "pajamas",
-    "pyjamas",
-    "this",
-    "his",
-    "hers",
-    "its",
-    "was",
-    "is",
-    "has",
-    "does",
-    "yes",
-    "us",
-    "as",
-    "always",
-    "perhaps",
-    "towards",
-    "upstairs",
-    "downstairs",
-    "indoors",
-    "outdoors",
-    "atlas",
-    "cactus",
-    "iris",
-    "analysis",
-    "basis",
-    "thus",
-    "plus",
-    "bonus",
-    "campus",
-    "octopus",
-    "virus",
-    "status",
-    "focus",
-    "whereas",
-    "besides",
-    "across",
-    "less",
-    "unless",
-    "sometimes",
-    "lots",
-];
-
-/// Singular of an English noun (plurals ending in -s/-es/-ies/-ves and a list of irregular ones).
-/// Words that are not plurals come back unchanged.
-pub fn singular(word: &str) -> String {
-    let w = word;
-    if let Some((_, s)) = IRREGULAR_PLURALS.iter().find(|(p, _)| *p == w) {
-        return s.to_string();
-    }
-    if NOT_PLURAL.contains(&w)
-        || w.len() < 3
-        || !w.ends_with('s')
-        || w.ends_with("ss")
-        || w.ends_with("us")
-    {
-        return w.to_string();
-    }
-    if let Some(stem) = w.strip_suffix("ies") {
-        if stem.len() >= 2 {
-            return format!("{stem}y");
-        }
-    }
-    if let Some(stem) = w.strip_suffix("lves") {
-        return format!("{stem}lf"); // shelves, halves
-    }
-    for suffix in ["sses", "shes", "ches", "xes", "zzes", "oes"] {
-        if w.ends_with(suffix) {
-            return w[..w.len() - 2].to_string(); // glasses->glass, benches->bench, boxes->box
-        }
-    }
-    w[..w.len() - 1].to_string()
-}
 
 /// Base forms a word could have as a verb (works, worked, working, placed, placing, sitting).
 pub(super) fn verb_bases(w: &str) -> Vec<String> {

@@ -15,8 +15,8 @@ use crate::video::FramesIndex;
 mod extractor;
 mod grammar;
 
+pub use crate::text::singular;
 pub use extractor::KeywordExtractor;
-pub use grammar::singular;
 
 /// The built-in lexicon text (assets/lexicon.txt).
 pub const LEXICON_TEXT: &str = include_str!("../../assets/lexicon.txt");

@@ -7,6 +7,7 @@
 //! `tourlabel synth --video` renders a textured walk through the same room (`video`).
 
 mod decor;
+mod material;
 pub mod shade;
 pub mod texture;
 pub mod video;

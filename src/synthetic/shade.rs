@@ -4,7 +4,8 @@
 
 use glam::{DQuat, DVec3, Mat3A, Vec2, Vec3A};
 
-use super::texture::{self, rgb, Pattern, Surface};
+use super::material;
+use super::texture::{rgb, Pattern, Surface};
 use super::{room, Primitive};
 use crate::labels::{LabelId, BACKGROUND, UNLABELED};
 use crate::scene::LabelImage;
@@ -290,7 +291,7 @@ impl VideoScene {
     /// also whether the main light is blocked there.
     pub fn shade(&self, hit: &Hit, p: Vec3A, fw: f32) -> (Vec3A, bool) {
         let s = self.surface(hit.prim, hit.axis, hit.side);
-        let albedo = texture::albedo(s, face_uv(hit.axis, p), fw);
+        let albedo = material::albedo(s, face_uv(hit.axis, p), fw);
         if s.emissive() {
             return (albedo, false);
         }
@@ -554,7 +555,7 @@ mod tests {
                                 u0 + (u1 - u0) * ((k % 16) as f32 + 0.5) / 16.0,
                                 v0 + (v1 - v0) * ((k / 16) as f32 + 0.5) / 16.0,
                             );
-                            texture::albedo(s, uv, 0.002)
+                            material::albedo(s, uv, 0.002)
                         })
                         .collect();
                     faces.push((p.name, axis, side, samples));

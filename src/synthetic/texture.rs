@@ -1,10 +1,8 @@
 //! Procedural materials of the rendered room (wood, fabric, wallpaper, tiles, plaster; objects'
-//! own faces in `decor`): functions of a face's 2D world coordinates, so a point looks the same
+//! own faces in `decor`, which builds on these; `material::albedo` picks one per face): functions of a face's 2D world coordinates, so a point looks the same
 //! from every view, with multi-octave noise and edges that fade below the pixel footprint.
 
 use glam::{Vec2, Vec3A};
-
-use super::decor;
 
 /// What a surface is made of. Sizes are metres in the face's (u, v) coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -174,70 +172,6 @@ pub(super) fn palette(h: f32) -> Vec3A {
     rgb(P[((h * P.len() as f32) as usize).min(P.len() - 1)])
 }
 
-/// The albedo (0..1) of surface `s` at face coordinates `uv`, footprint `fw` metres per pixel.
-pub fn albedo(s: &Surface, uv: Vec2, fw: f32) -> Vec3A {
-    let c = match s.pattern {
-        Pattern::Wood {
-            plank,
-            length,
-            along_u,
-        } => wood(uv, fw, s.seed, s.base, plank, length, along_u),
-        Pattern::Fabric {
-            accent,
-            stripe,
-            plaid,
-        } => fabric(uv, fw, s.seed, s.base, accent, stripe, plaid),
-        Pattern::Wallpaper {
-            accent,
-            accent2,
-            cell,
-            stripes,
-        } => {
-            if uv.y < 0.1 && s.rect[1] <= 0.0 {
-                skirting(uv, fw, s.seed)
-            } else {
-                wallpaper(uv, fw, s.seed, s.base, accent, accent2, cell, stripes)
-            }
-        }
-        Pattern::Tiles {
-            size,
-            height,
-            above,
-        } => match above {
-            Some((a, b)) if uv.y >= height => {
-                wallpaper(uv, fw, s.seed ^ 0x55, s.base, a, b, 0.3, false)
-            }
-            _ if uv.y < 0.1 => skirting(uv, fw, s.seed),
-            _ => tiles(uv, fw, s.seed, s.base, size),
-        },
-        Pattern::Plaster => plaster(uv, fw, s.seed, s.base),
-        Pattern::Rug { accent, accent2 } => decor::rug(uv, fw, s, accent, accent2),
-        Pattern::Books => decor::books(uv, fw, s),
-        Pattern::CabinetFront => decor::cabinet(uv, fw, s),
-        Pattern::Screen => decor::screen(uv, fw, s),
-        Pattern::Painting => decor::painting(uv, fw, s),
-        Pattern::ClockFace => decor::clock(uv, fw, s),
-        Pattern::Lamp { shade_from } => {
-            if uv.y >= shade_from {
-                let cream = rgb([235, 220, 185]);
-                let pleat = 0.5 + 0.5 * (uv.x * std::f32::consts::TAU / 0.012).sin();
-                let c = fabric(uv, fw, s.seed, cream, cream, 0.0, false);
-                c * (1.0 - 0.12 * pleat * keep(0.012, fw))
-            } else {
-                let streak = fbm(Vec2::new(uv.x * 20.0, uv.y), 4.0, 5, fw, s.seed);
-                s.base * (1.0 + 0.6 * streak + 0.3 * fbm(uv, 3.0, 3, fw, s.seed + 9))
-            }
-        }
-        Pattern::Plastic => {
-            s.base * (1.0 + 0.9 * fbm(uv, 6.0, 7, fw, s.seed))
-                + Vec3A::splat(
-                    0.04 * value_noise(uv.x * 40.0, uv.y * 40.0, s.seed + 1) * keep(0.025, fw),
-                )
-        }
-    };
-    c.clamp(Vec3A::ZERO, Vec3A::ONE)
-}
-
 pub(super) fn wood(
     uv: Vec2,
     fw: f32,
@@ -352,7 +286,7 @@ pub(super) fn motif(p: Vec2, kind: u32, r: f32) -> f32 {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn wallpaper(
+pub(super) fn wallpaper(
     uv: Vec2,
     fw: f32,
     seed: u32,
@@ -398,7 +332,7 @@ fn wallpaper(
     col
 }
 
-fn skirting(uv: Vec2, fw: f32, seed: u32) -> Vec3A {
+pub(super) fn skirting(uv: Vec2, fw: f32, seed: u32) -> Vec3A {
     let white = rgb([235, 232, 225]);
     let mut col = white * (1.0 + 0.1 * fbm(uv, 8.0, 4, fw, seed + 5));
     // A groove near the top and a shadow line at the top edge.
@@ -407,7 +341,7 @@ fn skirting(uv: Vec2, fw: f32, seed: u32) -> Vec3A {
     col
 }
 
-fn tiles(uv: Vec2, fw: f32, seed: u32, base: Vec3A, size: f32) -> Vec3A {
+pub(super) fn tiles(uv: Vec2, fw: f32, seed: u32, base: Vec3A, size: f32) -> Vec3A {
     let g = uv / size;
     let (i, j) = (g.x.floor() as i32, g.y.floor() as i32);
     let f = g - Vec2::new(i as f32, j as f32);
@@ -425,7 +359,7 @@ fn tiles(uv: Vec2, fw: f32, seed: u32, base: Vec3A, size: f32) -> Vec3A {
     mix(col, rgb([120, 115, 105]), cover(0.002 - grout, fw))
 }
 
-fn plaster(uv: Vec2, fw: f32, seed: u32, base: Vec3A) -> Vec3A {
+pub(super) fn plaster(uv: Vec2, fw: f32, seed: u32, base: Vec3A) -> Vec3A {
     let mut col = base * (1.0 + 0.45 * fbm(uv, 1.2, 9, fw, seed));
     let cell = 0.18;
     let g = uv / cell;

@@ -11,7 +11,7 @@ use las::point::Format;
 use las::{Builder, PointData, PointDataBuilder, Reader, Transform, Vector, Writer};
 
 use crate::io::atomic::{write_atomic, AtomicWriteError};
-use crate::io::cloud::display_origin;
+use crate::io::cloud_common::display_origin;
 use crate::progress::Progress;
 use crate::scene::PointCloud;
 
