@@ -11,7 +11,7 @@ use crate::labels::{LabelId, LabelTable, UNLABELED};
 pub enum ColorClassifier {
     /// The paper: highest cosine similarity between the point's RGB and the 12 label colours
     /// (11 labels + black for unlabeled). Black and near-black points (every channel at most
-    /// [`crate::eval::color::NEAR_BLACK_MAX_CHANNEL`]) have no reliable hue and are unlabeled;
+    /// [`crate::eval::NEAR_BLACK_MAX_CHANNEL`]) have no reliable hue and are unlabeled;
     /// ties go to the smallest label id. The default, as in the CLI and GUI.
     Cosine,
     /// Nearest (CIE76 distance in CIELAB, D65) to each label's *expected overlay colour*, i.e.
@@ -48,9 +48,9 @@ impl ColorClassifier {
 
 /// The paper's classifier: the label whose colour has the highest cosine similarity with `rgb`;
 /// black and near-black colours are unlabeled. One implementation,
-/// [`crate::eval::color::CosineClassifier`], shared with the evaluation.
+/// [`crate::eval::CosineClassifier`], shared with the evaluation.
 pub fn classify_cosine(rgb: [u8; 3], table: &LabelTable) -> LabelId {
-    crate::eval::color::classify_cosine(rgb, table)
+    crate::eval::classify_cosine(rgb, table)
 }
 
 /// sRGB (8 bit) -> CIELAB (D65 white).
@@ -85,7 +85,7 @@ const FEASIBLE_TOLERANCE: f64 = 12.0;
 #[derive(Debug, Clone)]
 pub struct PreparedClassifier {
     kind: ColorClassifier,
-    cosine: crate::eval::color::CosineClassifier,
+    cosine: crate::eval::CosineClassifier,
     /// (label id, label colour, expected overlay colour in Lab) of the object labels (not
     /// unlabeled, not background: colours never classify to background).
     lab_palette: Vec<(LabelId, [f64; 3], [f64; 3])>,
@@ -109,7 +109,7 @@ impl PreparedClassifier {
         };
         Self {
             kind,
-            cosine: crate::eval::color::CosineClassifier::new(table),
+            cosine: crate::eval::CosineClassifier::new(table),
             lab_palette,
         }
     }
@@ -224,7 +224,7 @@ mod tests {
     fn one_cosine_classifier_unlabels_near_black() {
         let table = LabelTable::builtin();
         let prepared = PreparedClassifier::new(ColorClassifier::default(), &table);
-        let shared = crate::eval::color::CosineClassifier::new(&table);
+        let shared = crate::eval::CosineClassifier::new(&table);
         // Dim label hues (the paper-literal rule gave each its hue's label) and noise.
         for rgb in [
             [0u8, 0, 0],

@@ -2,13 +2,13 @@
 //! screen-space selection (brush, rectangle, lasso/polygon), region grow, superpoints and planes.
 //! No GUI here: the viewer calls these functions and draws the results.
 
-pub mod accept;
+mod accept;
 pub mod annotator;
-pub mod grow;
-pub mod history;
-pub mod layers;
+mod grow;
+mod history;
+mod layers;
 pub mod planes;
-pub mod select;
+mod select;
 pub mod superpoints;
 
 pub use accept::AcceptScope;
@@ -16,7 +16,8 @@ pub use grow::{GrowParams, RegionGrower};
 pub use history::{Change, History, HistoryEntry, LabelValues, NewLabels, Operation, PaintOptions};
 pub use layers::{LabelLayers, LabelVisibility, MAX_LABEL_ID};
 pub use select::{
-    DepthRange, ProjectedView, ProjectionOptions, SelectMode, Shape, StrokeSelection,
+    point_in_polygon, DepthRange, ProjectedView, ProjectionOptions, SelectMode, Shape,
+    StrokeSelection,
 };
 
 use crate::labels::LabelId;

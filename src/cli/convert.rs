@@ -5,8 +5,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
-use crate::io::cloud::{read_cloud_path, write_cloud_path, CloudFormat, LabelMapper, WriteOptions};
+use crate::io::cloud::{read_cloud_path, write_cloud_path, CloudFormat, WriteOptions};
+
 use crate::io::colmap::{self, ModelFormat};
+use crate::io::label_meaning::LabelMapper;
 use crate::io::pcd::PcdEncoding;
 use crate::io::ply::PlyFormat;
 use crate::labels::LabelTable;

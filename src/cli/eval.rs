@@ -13,8 +13,9 @@ use crate::eval::{
     ScoreOptions, Unpainted,
 };
 use crate::io::atomic::write_bytes_atomic;
-use crate::io::cloud::{shift_origin, LabelMapper, LabelMapping};
+use crate::io::cloud::shift_origin;
 use crate::io::label_meaning::{guess_meaning, MeaningGuess};
+use crate::io::label_meaning::{LabelMapper, LabelMapping};
 use crate::labels::LabelTable;
 use crate::scene::PointCloud;
 
@@ -164,14 +165,14 @@ pub struct EvalArgs {
     #[arg(long)]
     pub transfer: Option<f64>,
     /// Paper mode: proximity threshold in scene units.
-    #[arg(long, default_value_t = crate::eval::paper::PAPER_PROXIMITY)]
+    #[arg(long, default_value_t = crate::eval::PAPER_PROXIMITY)]
     pub proximity: f64,
     /// Paper mode: proximity threshold as a fraction of the ground truth's bounding-box
     /// diagonal (overrides --proximity).
     #[arg(long)]
     pub proximity_relative: Option<f64>,
     /// Paper mode: colours must have a cosine similarity above this.
-    #[arg(long, default_value_t = crate::eval::paper::PAPER_MIN_COSINE)]
+    #[arg(long, default_value_t = crate::eval::PAPER_MIN_COSINE)]
     pub min_cosine: f32,
     /// Paper mode: where the prediction's labels come from (default: its label property when it
     /// has one, else cosine colour; for a tour: exact colour for *-bp, cosine colour for *-colmap).
@@ -179,7 +180,7 @@ pub struct EvalArgs {
     pub pred_labels: Option<LabelSourceArg>,
     /// Tour mode: transfer threshold (fraction of the ground-truth diagonal) for the methods
     /// that made their own reconstruction.
-    #[arg(long, default_value_t = crate::eval::transfer::DEFAULT_TRANSFER_FRACTION)]
+    #[arg(long, default_value_t = crate::eval::DEFAULT_TRANSFER_FRACTION)]
     pub tour_transfer: f64,
 }
 

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use anyhow::bail;
 
 use crate::eval::tour::load_labelled_cloud;
-use crate::io::cloud::{write_labels_into, LabelMapper};
+use crate::io::cloud::write_labels_into;
 use crate::io::label_files::sidecar_path;
+use crate::io::label_meaning::LabelMapper;
 use crate::labels::LabelTable;
 
 use super::eval::MappingArg;

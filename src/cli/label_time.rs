@@ -61,7 +61,7 @@ pub fn run(args: &LabelTimeArgs) -> anyhow::Result<()> {
     let mapping = args
         .gt_mapping
         .resolve(&args.ground_truth, &gt, &table, "--gt-mapping")?;
-    gt = crate::io::cloud::LabelMapper::new(mapping, table.clone(), None)?
+    gt = crate::io::label_meaning::LabelMapper::new(mapping, table.clone(), None)?
         .for_file(&args.ground_truth)?
         .to_final(&gt, &args.ground_truth)?;
     let prediction = match &args.prediction {

@@ -8,7 +8,7 @@ use anyhow::{bail, Context};
 use glam::Vec3;
 
 use crate::labels::{LabelId, LabelTable};
-use crate::render::offscreen::OffscreenRenderer;
+use crate::render::OffscreenRenderer;
 use crate::render::{
     Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, OrbitCamera, Palette, UpAxis,
 };
@@ -276,12 +276,7 @@ fn bench(args: &RenderArgs, frames: usize) -> anyhow::Result<()> {
     for n in [1_000_000usize, 10_000_000] {
         let cloud = generated_cloud(n, 1);
         let t = std::time::Instant::now();
-        let draw = CloudDrawData::build(
-            &cloud,
-            None,
-            crate::render::draw_data::DEFAULT_LOD_POINTS,
-            1,
-        );
+        let draw = CloudDrawData::build(&cloud, None, crate::render::DEFAULT_LOD_POINTS, 1);
         let build_ms = t.elapsed().as_secs_f64() * 1000.0;
         let t = std::time::Instant::now();
         let gpu_cloud =

@@ -16,7 +16,7 @@ use crate::methods::steps::{
 use crate::methods::{Method, SegmenterRole};
 use crate::progress::Progress;
 use crate::segment::choice::SegmenterChoice;
-use crate::segment::runner::{list_frames, mask_path, segment_folder_only};
+use crate::segment::{list_frames, mask_path, segment_folder_only};
 use crate::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]

@@ -9,7 +9,7 @@ use anyhow::{bail, Context};
 use crate::labels::LabelTable;
 use crate::progress::Progress;
 use crate::segment::choice::{SegmenterChoice, SegmenterKind};
-use crate::segment::runner::segment_folder;
+use crate::segment::segment_folder;
 
 /// Arguments of `tourlabel segment`.
 #[derive(clap::Args, Debug, Clone)]
@@ -118,7 +118,7 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
         segmenter.name(),
         summary.segmented,
         summary.skipped,
-        crate::segment::runner::masks_dir(&args.tour, segmenter.name()).display()
+        crate::segment::masks_dir(&args.tour, segmenter.name()).display()
     );
     Ok(())
 }

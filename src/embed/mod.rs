@@ -3,14 +3,14 @@
 //! vocabulary mapper that gives a keyword the label table lacks its closest ADE20K class.
 
 pub mod install;
-pub mod mapper;
-pub mod model;
-pub mod tokenizer;
+mod mapper;
+mod model;
+mod tokenizer;
 
 use std::path::{Path, PathBuf};
 
 pub use mapper::{ClassMapper, DEFAULT_THRESHOLD};
-pub use model::{cosine, Encoder};
+pub use model::{cosine, Encoder, SafeTensors};
 pub use tokenizer::WordPiece;
 
 /// Errors of loading and running the embedding model.

@@ -2,17 +2,17 @@
 //! live IoU), standard and paper IoU, Sim(3) alignment and label transfer between reconstructions,
 //! reports and Table 1 of a tour, and PNG charts. Headless: the GUI panels read these types, nothing here draws UI.
 
-pub mod align;
-pub mod color;
-pub mod confusion;
+mod align;
+mod color;
+mod confusion;
 pub mod ground_truth;
-pub mod iou;
-pub mod paper;
+mod iou;
+mod paper;
 pub mod plot;
-pub mod report;
-pub mod score;
+mod report;
+mod score;
 pub mod tour;
-pub mod transfer;
+mod transfer;
 
 use std::path::PathBuf;
 
@@ -22,13 +22,19 @@ pub use align::{
     align_reconstructions, ransac_sim3, refine_icp, umeyama, Alignment, IcpConfig, IcpFit,
     RansacConfig, Sim3,
 };
-pub use color::{classify_cosine, classify_exact, cosine_similarity};
+pub use color::{
+    classify_cosine, classify_exact, cosine_similarity, CosineClassifier, NEAR_BLACK_MAX_CHANNEL,
+};
 pub use confusion::{ConfusionMatrix, IncrementalConfusion, LabelChange};
-pub use iou::{standard_iou, standard_iou_rules, ClassScore, IouRules, Scores, Unpainted};
-pub use paper::{paper_iou, LabelSource, PaperCloud, PaperConfig, Proximity};
+pub use iou::{
+    is_labelled, standard_iou, standard_iou_rules, ClassScore, IouRules, Scores, Unpainted,
+};
+pub use paper::{
+    paper_iou, LabelSource, PaperCloud, PaperConfig, Proximity, PAPER_MIN_COSINE, PAPER_PROXIMITY,
+};
 pub use report::{EvalMode, EvalReport, Table1, TABLE1_METHODS};
 pub use score::{score_clouds, Matching, ScoreOptions, Scored};
-pub use transfer::{transfer_labels, Transfer};
+pub use transfer::{transfer_labels, Transfer, DEFAULT_TRANSFER_FRACTION};
 
 /// Which of the two labellings a message is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -14,7 +14,7 @@ use crate::progress::Progress;
 use crate::scene::PointCloud;
 
 pub use crate::io::cloud_common::{display_origin, shift_origin, CloudFormat};
-pub use crate::io::label_meaning::{LabelMapper, LabelMapping, LabelMeaningError};
+use crate::io::label_meaning::LabelMeaningError;
 
 /// Errors of the format-independent entry points; the format's own error names file and cause.
 #[derive(Debug, thiserror::Error)]

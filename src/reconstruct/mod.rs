@@ -9,8 +9,8 @@
 //! output folder (a failed run leaves its log as `<output>.failed.log`).
 
 mod attempts;
-pub mod binary;
-pub mod checks;
+mod binary;
+mod checks;
 pub mod known_poses;
 mod process;
 pub mod pycolmap;
@@ -19,9 +19,9 @@ mod run;
 use std::path::{Path, PathBuf};
 
 use crate::scene::CameraModel;
-pub use binary::ColmapBinary;
+pub use binary::{parse_options, parse_version, ColmapBinary};
 pub use checks::{CheckKind, CheckResult, ModelChecks};
-pub use pycolmap::Pycolmap;
+use pycolmap::Pycolmap;
 pub use run::{reconstruct, reconstruct_from_poses};
 
 /// How many log lines an error quotes.

@@ -1,7 +1,7 @@
 //! Draws a renderer target into someone else's render pass (egui's), over the pass's current
 //! viewport, with a full-screen triangle and a nearest sampler. Knows nothing about egui.
 
-use super::renderer::RenderTarget;
+use super::target::RenderTarget;
 
 pub const COMPOSITE_WGSL: &str = include_str!("../../shaders/composite.wgsl");
 

@@ -2,24 +2,31 @@
 //! offscreen rendering and read-back, and compositing into another pass. No egui here: the
 //! GUI reaches it through one bridge file in `ui`.
 
-pub mod camera;
-pub mod composite;
-pub mod draw_data;
-pub mod errors;
-pub mod gpu;
-pub mod headless;
-pub mod offscreen;
-pub mod picking;
-pub mod renderer;
-pub mod scene_lines;
-pub mod target;
+mod camera;
+mod composite;
+mod draw_data;
+mod errors;
+mod gpu;
+mod headless;
+mod offscreen;
+mod picking;
+mod renderer;
+mod scene_lines;
+mod target;
 
 pub use camera::{Bounds, CameraView, Intrinsics, NavigationMode, OrbitCamera, UpAxis};
-pub use draw_data::CloudDrawData;
-pub use errors::{GpuErrors, GpuEvent, GpuEventKind};
-pub use gpu::{ColorMode, Palette};
-pub use headless::HeadlessGpu;
-pub use renderer::{CloudGpu, DrawSettings, PointCloudRenderer, ViewResources};
+pub use composite::Compositor;
+pub use draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
+pub use errors::{check_buffer_size, Binding, GpuErrors, GpuEvent, GpuEventKind};
+pub use gpu::{
+    pack_color, pack_labels, ColorMode, Palette, ERROR_CORRECT, ERROR_DIMMED, ERROR_UNLABELLED,
+    ERROR_WRONG,
+};
+pub use headless::{HeadlessGpu, LimitsFn};
+pub use offscreen::OffscreenRenderer;
+pub use picking::{pick_point, Pick};
+pub use renderer::{CloudGpu, DrawSettings, LineSetGpu, PointCloudRenderer, ViewResources};
+pub use scene_lines::{camera_frustums, camera_path};
 pub use target::RenderTarget;
 
 /// Errors of the renderer.

@@ -11,7 +11,7 @@ use wgpu::util::DeviceExt;
 use super::draw_data::CloudDrawData;
 use super::errors::{check_buffer_size, max_storage_bytes, Binding, GpuErrors, GpuEvent};
 use super::gpu::{ColorMode, DrawUniforms, LineUniforms, LineVertex, Palette};
-pub use super::target::{RenderTarget, COLOR_FORMAT, DEPTH_FORMAT};
+use super::target::{RenderTarget, COLOR_FORMAT, DEPTH_FORMAT};
 use super::RenderError;
 use crate::scene::PointCloud;
 

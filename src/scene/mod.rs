@@ -2,12 +2,12 @@
 //! tracks) and a plain point cloud (positions, colours, optional labels) for any PLY.
 //! Pure data plus geometry; reading and writing files lives in `io`.
 
-pub mod camera;
+mod camera;
 
 use glam::{DQuat, DVec2, DVec3};
 use indexmap::IndexMap;
 
-pub use camera::{Camera, CameraModel};
+pub use camera::{Camera, CameraError, CameraModel};
 
 /// COLMAP camera id.
 #[derive(

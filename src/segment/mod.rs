@@ -12,7 +12,7 @@ pub mod npy;
 pub mod overlay;
 pub mod preprocess;
 pub mod probmap;
-pub mod runner;
+mod runner;
 pub mod runtime;
 
 #[cfg(feature = "onnx")]
@@ -29,7 +29,10 @@ use serde::{Deserialize, Serialize};
 use crate::labels::{LabelId, LabelTable, UNLABELED};
 use crate::scene::LabelImage;
 
-pub use runner::{segment_frames, FrameInput, RunSummary};
+pub use runner::{
+    list_frames, load_keywords, mask_path, masks_dir, segment_folder, segment_folder_only,
+    segment_frames, FrameInput, MaskSet, RunSummary,
+};
 
 /// Everything that can go wrong while segmenting, loading models or masks.
 #[derive(Debug, thiserror::Error)]

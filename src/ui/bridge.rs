@@ -8,8 +8,8 @@ use std::sync::Arc;
 use egui_wgpu::wgpu;
 use glam::Mat4;
 
-use crate::render::composite::Compositor;
-use crate::render::renderer::LineSetGpu;
+use crate::render::Compositor;
+use crate::render::LineSetGpu;
 use crate::render::{
     CloudGpu, DrawSettings, GpuErrors, Palette, PointCloudRenderer, ViewResources,
 };

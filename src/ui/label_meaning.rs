@@ -4,7 +4,7 @@
 
 use egui::RichText;
 
-use crate::io::cloud::LabelMapping;
+use crate::io::label_meaning::LabelMapping;
 use crate::ui::app::TourlabelApp;
 use crate::ui::loader::{choice_key, FileLabelChoice, FileLabelsAs, LabelQuestion, LoadJob};
 
@@ -168,7 +168,8 @@ impl TourlabelApp {
     /// every other field kept) and saved as `out`, in the ids the file was read with (ASPRS
     /// classes for a file opened as ASPRS, else final ids). `out`'s meaning is remembered.
     pub fn export_into_cloud(&mut self, out: &std::path::Path) -> Result<String, String> {
-        use crate::io::cloud::{write_labels_into, LabelMapper};
+        use crate::io::cloud::write_labels_into;
+        use crate::io::label_meaning::LabelMapper;
         let layer = self.selected_layer().ok_or("no layer selected")?;
         let src = layer
             .cloud_file()
@@ -201,7 +202,8 @@ impl TourlabelApp {
     /// The labels of a cloud file (LAS/LAZ, PCD, E57, PLY) as final ids for an import: read with
     /// the meaning remembered for it, or the one its ids leave no doubt about.
     pub fn cloud_file_labels(&self, path: &std::path::Path) -> Result<Vec<u32>, String> {
-        use crate::io::cloud::{read_cloud_path, LabelMapper};
+        use crate::io::cloud::read_cloud_path;
+        use crate::io::label_meaning::LabelMapper;
         use crate::io::label_meaning::{guess_meaning, MeaningGuess};
         let opened =
             read_cloud_path(path, &crate::progress::Progress::new()).map_err(|e| e.to_string())?;

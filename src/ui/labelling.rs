@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use crate::annotate::{AnnotateError, Change, History, LabelLayers, LabelVisibility, PaintOptions};
-use crate::eval::confusion::{IncrementalConfusion, LabelChange};
-use crate::eval::iou::{IouRules, Scores};
+use crate::eval::{IncrementalConfusion, LabelChange};
+use crate::eval::{IouRules, Scores};
 use crate::io::label_files::{
     journal_has_recoverable_edits, journal_path, read_journal, recover_onto, save_labels,
     table_rows, JournalWriter, LabelFileError,
@@ -218,7 +218,7 @@ impl LayerLabels {
     }
 
     /// The live confusion matrix, when there is a prediction.
-    pub fn confusion(&self) -> Option<&crate::eval::confusion::ConfusionMatrix> {
+    pub fn confusion(&self) -> Option<&crate::eval::ConfusionMatrix> {
         self.live.as_ref().map(|l| l.matrix())
     }
 
@@ -626,7 +626,7 @@ impl LayerLabels {
             }
             k += 1;
             let values = (first..=last.min(gt.len().saturating_sub(1)))
-                .map(|i| crate::render::gpu::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
+                .map(|i| crate::render::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
                 .collect();
             runs.push((first, values));
         }
@@ -638,7 +638,7 @@ impl LayerLabels {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::eval::iou::standard_iou;
+    use crate::eval::standard_iou;
 
     fn table() -> LabelTable {
         LabelTable::builtin()
@@ -665,7 +665,7 @@ mod tests {
 
     #[test]
     fn live_scores_follow_the_rules_and_background_paint() {
-        use crate::eval::iou::{standard_iou_rules, Unpainted};
+        use crate::eval::{standard_iou_rules, Unpainted};
         use crate::labels::BACKGROUND;
         let t = table();
         // a method that calls every point bed; ground truth: two beds, the rest unpainted
@@ -721,7 +721,7 @@ mod tests {
         for i in [3, 10, 4000] {
             assert!(covered.contains(&i));
         }
-        assert_eq!(runs[1].1[0], crate::render::gpu::pack_labels(0, 2));
+        assert_eq!(runs[1].1[0], crate::render::pack_labels(0, 2));
         assert!(l.take_gpu_updates().is_empty());
     }
 

@@ -7,15 +7,17 @@ use std::sync::{Arc, OnceLock};
 
 use egui_wgpu::wgpu;
 
-use crate::io::cloud::{read_cloud_path, LabelMapper, LabelMapping};
+use crate::io::cloud::read_cloud_path;
+
 use crate::io::label_files::{read_sidecar, sidecar_path};
 use crate::io::label_meaning::{guess_meaning, has_names, MeaningGuess};
+use crate::io::label_meaning::{LabelMapper, LabelMapping};
 use crate::labels::{LabelId, LabelTable};
 use crate::progress::Progress;
-use crate::render::draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
-use crate::render::renderer::LineSetGpu;
-use crate::render::scene_lines::{camera_frustums, camera_path};
+use crate::render::LineSetGpu;
+use crate::render::{camera_frustums, camera_path};
 use crate::render::{Bounds, CloudGpu, PointCloudRenderer, UpAxis};
+use crate::render::{CloudDrawData, DEFAULT_LOD_POINTS};
 use crate::scene::{PointCloud, Reconstruction};
 use crate::ui::labelling::SaveTarget;
 

@@ -237,7 +237,7 @@ impl super::TourlabelApp {
                 let colors = colors.as_deref().unwrap_or(&l.cloud.colors);
                 let packed: Vec<u32> = colors
                     .iter()
-                    .map(|c| crate::render::gpu::pack_color(*c))
+                    .map(|c| crate::render::pack_color(*c))
                     .collect();
                 super::bridge::ViewerGpu::write_colors(&self.render_state, l.id, 0, &packed);
             }

@@ -11,7 +11,7 @@ use super::paint::{PaintCommand, PaintTarget, Tool, ToolAction};
 use super::viewports::{split_rect, Pane};
 use crate::annotate::PaintOptions;
 use crate::labels::UNLABELED;
-use crate::render::picking::pick_point;
+use crate::render::pick_point;
 use crate::render::{CameraView, ColorMode, DrawSettings, NavigationMode, OrbitCamera, Palette};
 
 /// Seconds after the last camera change during which frames draw the LOD subsample.

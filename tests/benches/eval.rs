@@ -85,8 +85,8 @@ fn write_for_python(
     let scores =
         paper_iou(gt, pred, &PaperConfig::default(), table).map_err(std::io::Error::other)?;
     let json = serde_json::json!({
-        "radius": tourlabel::eval::paper::PAPER_PROXIMITY,
-        "min_cosine": tourlabel::eval::paper::PAPER_MIN_COSINE,
+        "radius": tourlabel::eval::PAPER_PROXIMITY,
+        "min_cosine": tourlabel::eval::PAPER_MIN_COSINE,
         "num_labels": table.max_id() + 1,
         "classes": scores.classes,
         "miou": scores.miou,

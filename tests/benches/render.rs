@@ -8,7 +8,7 @@ use criterion::{criterion_group, Criterion};
 #[path = "cpu_time.rs"]
 mod cpu_time;
 use tourlabel::cli::render::{generated_cloud, run, ColorArg, RenderArgs};
-use tourlabel::render::draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
+use tourlabel::render::{CloudDrawData, DEFAULT_LOD_POINTS};
 
 fn draw_data(c: &mut Criterion) {
     let cloud = generated_cloud(10_000_000, 2);

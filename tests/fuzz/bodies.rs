@@ -248,10 +248,10 @@ pub fn colmap_database(data: &[u8]) {
 pub fn colmap_help(data: &[u8]) {
     let text = String::from_utf8_lossy(data);
     // Tool output, not a file: nothing to name.
-    if let Some(v) = tourlabel::reconstruct::binary::parse_version(&text) {
+    if let Some(v) = tourlabel::reconstruct::parse_version(&text) {
         assert!(v.starts_with(|c: char| c.is_ascii_digit()));
     }
-    let _ = tourlabel::reconstruct::binary::parse_options(&text);
+    let _ = tourlabel::reconstruct::parse_options(&text);
 }
 
 /// reconstruct.json of a finished reconstruction.
@@ -492,7 +492,7 @@ pub fn label_text(data: &[u8]) {
 /// written beside results (TOML, JSON), 3 the per-label counts CSV. Written tables read back
 /// the same.
 pub fn label_table(data: &[u8]) {
-    use tourlabel::io::label_table_file::{read_label_counts, read_label_table, write_label_table};
+    use tourlabel::io::label_files::{read_label_counts, read_label_table, write_label_table};
     let Some((m, rest)) = mode(data) else { return };
     match m % 4 {
         0 => {
@@ -597,10 +597,7 @@ pub fn keywords_json(data: &[u8]) {
 /// `{frame: [words]}` map).
 pub fn segment_keywords(data: &[u8]) {
     let path = scratch("keywords.json", data);
-    let _ = named(
-        tourlabel::segment::runner::load_keywords(&path),
-        &["keywords.json"],
-    );
+    let _ = named(tourlabel::segment::load_keywords(&path), &["keywords.json"]);
 }
 
 /// A step's record (`OUTPUT.inputs.json`): unreadable means "no record", never a panic.
@@ -807,7 +804,7 @@ pub fn clip_bpe(data: &[u8]) {
 /// A safetensors file (the MiniLM weights).
 pub fn safetensors(data: &[u8]) {
     let _ = named(
-        tourlabel::embed::model::SafeTensors::parse(data, Path::new("model.safetensors")),
+        tourlabel::embed::SafeTensors::parse(data, Path::new("model.safetensors")),
         &["model.safetensors"],
     );
 }
@@ -817,7 +814,7 @@ pub fn embed_vocab(data: &[u8]) {
     let text = String::from_utf8_lossy(data);
     let path = Path::new("vocab.txt");
     if let Some(t) = named(
-        tourlabel::embed::tokenizer::WordPiece::from_vocab_text(&text, path),
+        tourlabel::embed::WordPiece::from_vocab_text(&text, path),
         &["vocab.txt"],
     ) {
         let _ = t.encode("something to sit on");

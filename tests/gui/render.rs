@@ -5,7 +5,7 @@
 
 use glam::{DQuat, DVec3, Vec2, Vec3};
 use tourlabel::labels::LabelTable;
-use tourlabel::render::offscreen::OffscreenRenderer;
+use tourlabel::render::OffscreenRenderer;
 use tourlabel::render::{
     Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, OrbitCamera, Palette, UpAxis,
 };
@@ -177,9 +177,9 @@ fn label_colours_land_where_the_camera_projects_the_clusters() {
             "cluster {id} at {p} in ground-truth mode"
         );
         let expected_err = match gt_id {
-            0 => tourlabel::render::gpu::ERROR_UNLABELLED,
-            g if g == id => tourlabel::render::gpu::ERROR_CORRECT,
-            _ => tourlabel::render::gpu::ERROR_WRONG,
+            0 => tourlabel::render::ERROR_UNLABELLED,
+            g if g == id => tourlabel::render::ERROR_CORRECT,
+            _ => tourlabel::render::ERROR_WRONG,
         };
         assert_eq!(
             pixel(&err, 200, p),
@@ -243,9 +243,9 @@ fn error_view_shows_background_left_alone_as_correct() {
     for (c, centre) in centres.iter().enumerate() {
         let p = view.project(*centre).expect("cluster visible").pixel;
         let expected = if preds[c] == 1 {
-            tourlabel::render::gpu::ERROR_WRONG
+            tourlabel::render::ERROR_WRONG
         } else {
-            tourlabel::render::gpu::ERROR_CORRECT
+            tourlabel::render::ERROR_CORRECT
         };
         assert_eq!(
             pixel(&err, 200, p),
@@ -487,7 +487,7 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         color_mode: ColorMode::Label,
         ..all
     };
-    let new_labels = vec![tourlabel::render::gpu::pack_labels(9, 0); 700];
+    let new_labels = vec![tourlabel::render::pack_labels(9, 0); 700];
     chunked.write_labels(&off.gpu.queue, 250, &new_labels);
     let mut encoder = off.gpu.device.create_command_encoder(&Default::default());
     small_chunks.render(

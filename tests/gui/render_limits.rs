@@ -5,9 +5,9 @@
 #![cfg(feature = "render")]
 
 use tourlabel::labels::LabelTable;
-use tourlabel::render::errors::{check_buffer_size, Binding};
-use tourlabel::render::gpu::pack_labels;
-use tourlabel::render::offscreen::OffscreenRenderer;
+use tourlabel::render::pack_labels;
+use tourlabel::render::OffscreenRenderer;
+use tourlabel::render::{check_buffer_size, Binding};
 use tourlabel::render::{
     Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, GpuEventKind, OrbitCamera, Palette,
     RenderError, UpAxis,
@@ -29,7 +29,7 @@ fn lowered(adapter: wgpu::Limits) -> wgpu::Limits {
     }
 }
 
-fn offscreen(limits: tourlabel::render::headless::LimitsFn) -> OffscreenRenderer {
+fn offscreen(limits: tourlabel::render::LimitsFn) -> OffscreenRenderer {
     OffscreenRenderer::with_limits(limits)
         .expect("a wgpu adapter is required (install mesa-vulkan-drivers, set WGPU_BACKEND=vulkan)")
 }

@@ -99,7 +99,7 @@ fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
             .ok();
     }
     let error_px = view_pixels(&error_img);
-    use tourlabel::render::gpu::{ERROR_CORRECT, ERROR_WRONG};
+    use tourlabel::render::{ERROR_CORRECT, ERROR_WRONG};
     let correct = count(&error_px, &[ERROR_CORRECT]);
     let wrong = count(&error_px, &[ERROR_WRONG]);
     assert!(
@@ -249,7 +249,7 @@ fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
         "one stroke is one undo step"
     );
     let live = layer.labels.scores.clone().unwrap();
-    let full = tourlabel::eval::iou::standard_iou(
+    let full = tourlabel::eval::standard_iou(
         layer.labels.layers.ground_truth(),
         layer.labels.layers.prediction().unwrap(),
         &table,
@@ -345,7 +345,7 @@ fn side_by_side_viewports_show_ground_truth_and_prediction() {
     harness.state_mut().set_viewport_count(1);
     harness.run_steps(3);
     let img = harness.render().expect("render");
-    use tourlabel::render::gpu::{ERROR_CORRECT, ERROR_DIMMED};
+    use tourlabel::render::{ERROR_CORRECT, ERROR_DIMMED};
     let px = view_pixels(&img);
     assert!(
         count_colour(&px, ERROR_DIMMED) > 500,
@@ -538,7 +538,7 @@ fn the_evaluation_window_scores_a_tour_as_table_1() {
         &coloured(&pred),
     )
     .unwrap();
-    let expected = tourlabel::eval::iou::standard_iou(&gt, &pred, &table).unwrap();
+    let expected = tourlabel::eval::standard_iou(&gt, &pred, &table).unwrap();
 
     let mut harness = demo_harness();
     let ctx = harness.ctx.clone();

@@ -10,7 +10,7 @@ use crate::common;
 use std::time::Duration;
 
 use egui_kittest::kittest::Queryable;
-use tourlabel::io::cloud::LabelMapping;
+use tourlabel::io::label_meaning::LabelMapping;
 use tourlabel::io::ply::write_ply_path;
 use tourlabel::labels::LabelTable;
 use tourlabel::scene::PointCloud;
@@ -146,7 +146,8 @@ fn final_ids_open_without_a_question_and_without_labels_drops_them() {
 
 #[test]
 fn labels_go_back_into_a_las_file_in_the_ids_it_was_read_with() {
-    use tourlabel::io::cloud::{read_cloud_path, write_cloud_path, LabelMapper, WriteOptions};
+    use tourlabel::io::cloud::{read_cloud_path, write_cloud_path, WriteOptions};
+    use tourlabel::io::label_meaning::LabelMapper;
     use tourlabel::progress::Progress;
     use tourlabel::ui::DialogPurpose;
     let dir = tempfile::tempdir().unwrap();

@@ -67,7 +67,7 @@ fn fox_backprojection_of_real_ade20k_masks_matches_numpy() {
     let model = common::shared("models/ade20k-deeplabv3-mnv2/model.onnx");
     let mut seg = ClosedSetSegmenter::load(&model, &table, 0).expect("load ADE20K model");
     let progress = tourlabel::progress::Progress::new();
-    let summary = tourlabel::segment::runner::segment_folder(
+    let summary = tourlabel::segment::segment_folder(
         &mut seg,
         &fox.images_dir,
         None,
@@ -78,10 +78,8 @@ fn fox_backprojection_of_real_ade20k_masks_matches_numpy() {
     )
     .unwrap();
     assert_eq!(summary.segmented, 12);
-    let masks = tourlabel::segment::runner::masks_dir(
-        tmp.path(),
-        tourlabel::segment::Segmenter::name(&seg),
-    );
+    let masks =
+        tourlabel::segment::masks_dir(tmp.path(), tourlabel::segment::Segmenter::name(&seg));
     check_against_numpy(&fox, tmp.path(), &masks, 1);
 }
 

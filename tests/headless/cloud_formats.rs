@@ -15,9 +15,8 @@ use std::process::Command;
 use pcd_rs::{DataKind, DynRecord, DynWriter, Field, FieldDef, Schema, ValueKind, WriterInit};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tourlabel::io::cloud::{
-    read_cloud_path, write_cloud_path, write_labels_into, LabelMapper, LabelMapping, WriteOptions,
-};
+use tourlabel::io::cloud::{read_cloud_path, write_cloud_path, write_labels_into, WriteOptions};
+use tourlabel::io::label_meaning::{LabelMapper, LabelMapping};
 use tourlabel::io::las::read_las_path;
 use tourlabel::io::pcd::{read_pcd_path, PcdEncoding};
 use tourlabel::labels::LabelTable;

@@ -188,7 +188,7 @@ fn a_bad_pose_file_is_named() {
 fn depth_maps_are_not_taken_as_frames() {
     let dir = common::shared(POSED);
     let images = tourlabel::video::list_images(&dir).expect("list images");
-    let frames = tourlabel::segment::runner::list_frames(&dir).expect("list frames");
+    let frames = tourlabel::segment::list_frames(&dir).expect("list frames");
     for list in [&images, &frames] {
         assert_eq!(list.len(), 150);
         assert!(list

@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use tourlabel::eval::align::{align_reconstructions, RansacConfig};
+use tourlabel::eval::{align_reconstructions, RansacConfig};
 use tourlabel::progress::Progress;
 use tourlabel::reconstruct::{
     read_output, reconstruct, reconstruct_from_poses, BackendChoice, ColmapBinary, ColmapSettings,

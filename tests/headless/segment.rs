@@ -14,8 +14,8 @@ use tourlabel::progress::Progress;
 use tourlabel::scene::LabelImage;
 use tourlabel::segment::import::MaskImporter;
 use tourlabel::segment::labelmap::read_label_map;
+use tourlabel::segment::list_frames;
 use tourlabel::segment::overlay::{overlay, PAPER_ALPHA};
-use tourlabel::segment::runner::list_frames;
 use tourlabel::segment::{segment_frames, Frame, FrameInput, Segmenter, Vocabulary};
 
 #[cfg(feature = "onnx")]

@@ -202,7 +202,7 @@ pub fn all(root: &Path) -> Vec<(&'static str, Files)> {
                     with_mode(
                         1,
                         &written("t.toml", |p| {
-                            tourlabel::io::label_table_file::write_label_table(p, table.labels())
+                            tourlabel::io::label_files::write_label_table(p, table.labels())
                                 .unwrap()
                         }),
                     ),
@@ -212,7 +212,7 @@ pub fn all(root: &Path) -> Vec<(&'static str, Files)> {
                     with_mode(
                         2,
                         &written("t.json", |p| {
-                            tourlabel::io::label_table_file::write_label_table(p, table.labels())
+                            tourlabel::io::label_files::write_label_table(p, table.labels())
                                 .unwrap()
                         }),
                     ),
@@ -222,7 +222,7 @@ pub fn all(root: &Path) -> Vec<(&'static str, Files)> {
                     with_mode(
                         3,
                         &written("c.csv", |p| {
-                            tourlabel::io::label_table_file::write_label_counts(
+                            tourlabel::io::label_files::write_label_counts(
                                 p,
                                 &labels,
                                 table.labels(),

@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 use indexmap::IndexMap;
 
 use crate::io::atomic::{write_atomic, AtomicWriteError};
-use crate::scene::camera::CameraError;
+use crate::scene::CameraError;
 use crate::scene::{Camera, CameraId, Image, ImageId, Point3D, Point3DId, Reconstruction};
 
 /// What went wrong reading or writing a COLMAP model; every variant names the file.

@@ -438,7 +438,7 @@ fn submodel_check(model: &Reconstruction, models: &[&Reconstruction]) -> CheckRe
             continue;
         }
         // Collinear shared centres leave the fit open: nothing to compare.
-        let Ok(sim) = crate::eval::align::umeyama(&src, &dst) else {
+        let Ok(sim) = crate::eval::umeyama(&src, &dst) else {
             continue;
         };
         let k = src.len() as f64;

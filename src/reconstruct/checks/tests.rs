@@ -242,7 +242,7 @@ fn large_errors_short_tracks_and_no_points_fail() {
 fn sub_models_sharing_frames_must_agree() {
     let rec = walk(&(0..30).collect::<Vec<_>>(), arc, 400);
     // A second model of frames 25-40 in its own frame (scaled, turned, moved): it agrees.
-    let sim = crate::eval::align::Sim3 {
+    let sim = crate::eval::Sim3 {
         scale: 0.3,
         rotation: glam::DQuat::from_rotation_y(1.0),
         translation: DVec3::new(4.0, -1.0, 2.0),

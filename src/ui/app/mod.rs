@@ -27,7 +27,7 @@ use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
 use super::viewports::Viewports;
 use crate::annotate::RegionGrower;
 use crate::labels::{LabelId, LabelTable};
-use crate::render::picking::Pick;
+use crate::render::Pick;
 use crate::render::{Bounds, ColorMode, NavigationMode, OrbitCamera, PointCloudRenderer};
 use crate::scene::{PointCloud, Reconstruction};
 

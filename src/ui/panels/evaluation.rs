@@ -90,7 +90,7 @@ fn layer_charts(
     ui: &mut egui::Ui,
     name: &str,
     scores: &crate::eval::Scores,
-    m: &crate::eval::confusion::ConfusionMatrix,
+    m: &crate::eval::ConfusionMatrix,
     table: &crate::labels::LabelTable,
 ) {
     ui.label(format!(
@@ -141,8 +141,8 @@ fn layer_charts(
     ui.label("Confusion matrix (rows: ground truth, columns: prediction; shade = row share)");
     confusion_heatmap(ui, m, table);
     if ui.button("Copy scores as Markdown").clicked() {
-        let report = crate::eval::report::EvalReport::new(
-            crate::eval::report::EvalMode::Standard,
+        let report = crate::eval::EvalReport::new(
+            crate::eval::EvalMode::Standard,
             format!("{name} prediction"),
             format!("{name} ground truth"),
             scores.clone(),
@@ -195,7 +195,7 @@ fn table1_grid(ui: &mut egui::Ui, t1: &crate::eval::Table1) {
 /// The confusion matrix as a grid of cells shaded by row share.
 fn confusion_heatmap(
     ui: &mut egui::Ui,
-    m: &crate::eval::confusion::ConfusionMatrix,
+    m: &crate::eval::ConfusionMatrix,
     table: &crate::labels::LabelTable,
 ) {
     let n = m.num_labels();

@@ -9,7 +9,7 @@ use egui::{vec2, Color32, RichText, Sense};
 use super::{chip, JobDone, PipelinePanel, TourData};
 use crate::labels::LabelId;
 use crate::segment::choice::{SegmenterChoice, SegmenterKind};
-use crate::segment::runner::{segment_folder, MaskSet};
+use crate::segment::{segment_folder, MaskSet};
 
 /// Which segmenter the tab runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
