@@ -1,6 +1,7 @@
 //! The bundled demo: the default synthetic room with its exact ground truth and a predicted
 //! labelling made by corrupting a share of the labels (the app scores it with `eval`). No GUI
-//! or GPU here, so the CLI and tests use it too.
+//! or GPU here, so the CLI and tests use it too; also the
+//! generated clouds of the renderer benchmarks.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -67,6 +68,25 @@ pub fn corrupt_labels(
             }
         })
         .collect()
+}
+
+/// A generated cloud of `n` points filling a 10 m x 8 m x 3 m box with random colours.
+pub fn generated_cloud(n: usize, seed: u64) -> PointCloud {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut cloud = PointCloud::with_capacity(n);
+    for _ in 0..n {
+        let p = glam::Vec3::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-4.0..4.0),
+            rng.random_range(0.0..3.0),
+        );
+        cloud.positions.push(p.to_array());
+        cloud
+            .colors
+            .push([rng.random(), rng.random(), rng.random()]);
+    }
+    cloud.labels = Some((0..n).map(|i| (i % 12) as LabelId).collect());
+    cloud
 }
 
 #[cfg(test)]

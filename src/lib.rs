@@ -6,7 +6,6 @@
 pub mod annotate;
 pub mod backproject;
 pub mod classify;
-pub mod cli;
 pub mod demo;
 pub mod dense;
 #[cfg(feature = "embed")]

@@ -5,13 +5,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 
-use crate::io::cloud::{read_cloud_path, write_cloud_path, CloudFormat, WriteOptions};
+use tourlabel::io::cloud::{read_cloud_path, write_cloud_path, CloudFormat, WriteOptions};
 
-use crate::io::colmap::{self, ModelFormat};
-use crate::io::label_meaning::LabelMapper;
-use crate::io::pcd::PcdEncoding;
-use crate::io::ply::PlyFormat;
-use crate::labels::LabelTable;
+use tourlabel::io::colmap::{self, ModelFormat};
+use tourlabel::io::label_meaning::LabelMapper;
+use tourlabel::io::pcd::PcdEncoding;
+use tourlabel::io::ply::PlyFormat;
+use tourlabel::labels::LabelTable;
 
 use super::eval::MappingArg;
 

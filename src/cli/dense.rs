@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::dense::{dense_step, DenseSettings, DenseSource, DENSE_MODEL_DIR, DENSE_PLY};
-use crate::tour::{StepOutcome, Tour};
+use tourlabel::dense::{dense_step, DenseSettings, DenseSource, DENSE_MODEL_DIR, DENSE_PLY};
+use tourlabel::tour::{StepOutcome, Tour};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct DenseArgs {

@@ -6,18 +6,18 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
 
-use crate::eval::plot::{report_chart, save_png};
-use crate::eval::tour::{evaluate_tour, load_labelled_cloud_with_origin, TourEvalOptions};
-use crate::eval::{
+use tourlabel::eval::plot::{report_chart, save_png};
+use tourlabel::eval::tour::{evaluate_tour, load_labelled_cloud_with_origin, TourEvalOptions};
+use tourlabel::eval::{
     score_clouds, EvalMode, EvalReport, IouRules, LabelSource, Matching, PaperConfig, Proximity,
     ScoreOptions, Unpainted,
 };
-use crate::io::atomic::write_bytes_atomic;
-use crate::io::cloud::shift_origin;
-use crate::io::label_meaning::{guess_meaning, MeaningGuess};
-use crate::io::label_meaning::{LabelMapper, LabelMapping};
-use crate::labels::LabelTable;
-use crate::scene::PointCloud;
+use tourlabel::io::atomic::write_bytes_atomic;
+use tourlabel::io::cloud::shift_origin;
+use tourlabel::io::label_meaning::{guess_meaning, MeaningGuess};
+use tourlabel::io::label_meaning::{LabelMapper, LabelMapping};
+use tourlabel::labels::LabelTable;
+use tourlabel::scene::PointCloud;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ModeArg {
@@ -165,14 +165,14 @@ pub struct EvalArgs {
     #[arg(long)]
     pub transfer: Option<f64>,
     /// Paper mode: proximity threshold in scene units.
-    #[arg(long, default_value_t = crate::eval::PAPER_PROXIMITY)]
+    #[arg(long, default_value_t = tourlabel::eval::PAPER_PROXIMITY)]
     pub proximity: f64,
     /// Paper mode: proximity threshold as a fraction of the ground truth's bounding-box
     /// diagonal (overrides --proximity).
     #[arg(long)]
     pub proximity_relative: Option<f64>,
     /// Paper mode: colours must have a cosine similarity above this.
-    #[arg(long, default_value_t = crate::eval::PAPER_MIN_COSINE)]
+    #[arg(long, default_value_t = tourlabel::eval::PAPER_MIN_COSINE)]
     pub min_cosine: f32,
     /// Paper mode: where the prediction's labels come from (default: its label property when it
     /// has one, else cosine colour; for a tour: exact colour for *-bp, cosine colour for *-colmap).
@@ -180,7 +180,7 @@ pub struct EvalArgs {
     pub pred_labels: Option<LabelSourceArg>,
     /// Tour mode: transfer threshold (fraction of the ground-truth diagonal) for the methods
     /// that made their own reconstruction.
-    #[arg(long, default_value_t = crate::eval::DEFAULT_TRANSFER_FRACTION)]
+    #[arg(long, default_value_t = tourlabel::eval::DEFAULT_TRANSFER_FRACTION)]
     pub tour_transfer: f64,
 }
 

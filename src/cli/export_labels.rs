@@ -5,11 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::bail;
 
-use crate::eval::tour::load_labelled_cloud;
-use crate::io::cloud::write_labels_into;
-use crate::io::label_files::sidecar_path;
-use crate::io::label_meaning::LabelMapper;
-use crate::labels::LabelTable;
+use tourlabel::eval::tour::load_labelled_cloud;
+use tourlabel::io::cloud::write_labels_into;
+use tourlabel::io::label_files::sidecar_path;
+use tourlabel::io::label_meaning::LabelMapper;
+use tourlabel::labels::LabelTable;
 
 use super::eval::MappingArg;
 

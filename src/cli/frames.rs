@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::progress::Progress;
-use crate::tour::{StepOutcome, Tour};
+use tourlabel::progress::Progress;
+use tourlabel::tour::{StepOutcome, Tour};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct FramesArgs {

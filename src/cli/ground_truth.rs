@@ -7,10 +7,10 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 
 use super::eval::{map_labels, MappingArg};
-use crate::eval::ground_truth::{transfer_ground_truth, GroundTruthOptions, PosePairing};
-use crate::eval::tour::{find_model, load_labelled_cloud_with_origin};
-use crate::labels::LabelTable;
-use crate::tour::Tour;
+use tourlabel::eval::ground_truth::{transfer_ground_truth, GroundTruthOptions, PosePairing};
+use tourlabel::eval::tour::{find_model, load_labelled_cloud_with_origin};
+use tourlabel::labels::LabelTable;
+use tourlabel::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct GroundTruthArgs {
@@ -50,8 +50,8 @@ pub fn run(args: &GroundTruthArgs) -> Result<()> {
             args.tour.display()
         )
     })?;
-    let truth_dir = crate::io::colmap::find_model_dir(&args.poses)?;
-    let truth = crate::io::colmap::read_model(&truth_dir)
+    let truth_dir = tourlabel::io::colmap::find_model_dir(&args.poses)?;
+    let truth = tourlabel::io::colmap::read_model(&truth_dir)
         .with_context(|| format!("reading the true poses {}", truth_dir.display()))?;
     let (mut gt, _) = load_labelled_cloud_with_origin(&args.cloud)?;
     if gt.labels.is_none() {
@@ -92,7 +92,7 @@ pub fn run(args: &GroundTruthArgs) -> Result<()> {
     let dir = tour.dir().join("labels");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join("ground_truth.ply");
-    crate::io::ply::write_ply_path(&path, &cloud)?;
+    tourlabel::io::ply::write_ply_path(&path, &cloud)?;
     let a = &out.alignment;
     println!(
         "aligned {} of {} tour images to their true poses ({} inliers, camera rms {:.4}, scale {:.4})",

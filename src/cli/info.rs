@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::io::asprs::AsprsTable;
-use crate::io::cloud::read_cloud_path;
-use crate::labels::LabelTable;
-use crate::scene::PointCloud;
+use tourlabel::io::asprs::AsprsTable;
+use tourlabel::io::cloud::read_cloud_path;
+use tourlabel::labels::LabelTable;
+use tourlabel::scene::PointCloud;
 
 #[derive(Debug, clap::Args)]
 pub struct InfoArgs {
@@ -36,16 +36,16 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
             .any(|c| e.eq_ignore_ascii_case(c))
     }) || starts_with_ply(&args.path);
     if args.path.is_file() && !is_cloud {
-        let tools = crate::video::Ffmpeg::locate()?;
-        let info = crate::video::probe(&tools, &args.path)?;
+        let tools = tourlabel::video::Ffmpeg::locate()?;
+        let info = tourlabel::video::probe(&tools, &args.path)?;
         println!("video {}", args.path.display());
         print_video(&info);
         return Ok(());
     }
     let mut origin = [0.0; 3];
     let cloud = if args.path.is_dir() {
-        let dir = crate::io::colmap::find_model_dir(&args.path)?;
-        let rec = crate::io::colmap::read_model(&dir)
+        let dir = tourlabel::io::colmap::find_model_dir(&args.path)?;
+        let rec = tourlabel::io::colmap::read_model(&dir)
             .with_context(|| format!("reading COLMAP model {}", dir.display()))?;
         let s = rec.stats();
         println!("COLMAP model {}", dir.display());
@@ -54,7 +54,10 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
         println!("  points:       {}", s.points);
         println!("  observations: {}", s.observations);
         println!("  mean track:   {:.3}", s.mean_track_length);
-        for issue in crate::io::colmap::consistency_issues(&rec).iter().take(10) {
+        for issue in tourlabel::io::colmap::consistency_issues(&rec)
+            .iter()
+            .take(10)
+        {
             println!("  warning: {issue}");
         }
         rec.to_point_cloud()
@@ -63,7 +66,7 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
         println!("{} {}", opened.format.name(), args.path.display());
         println!("  format:       {}", opened.detail);
         println!("  points:       {}", opened.cloud.len());
-        if let Some(files) = crate::io::scannet::scannet_files(&args.path) {
+        if let Some(files) = tourlabel::io::scannet::scannet_files(&args.path) {
             print_scannet(&files, opened.cloud.len());
         }
         origin = opened.origin;
@@ -84,8 +87,8 @@ pub fn run(args: &InfoArgs) -> anyhow::Result<()> {
 }
 
 /// The ScanNet files found beside a `*_vh_clean_2.ply` and what they hold.
-fn print_scannet(files: &crate::io::scannet::ScanNetFiles, vertices: usize) {
-    use crate::io::scannet::{read_scannet_labels, read_scannet_segments};
+fn print_scannet(files: &tourlabel::io::scannet::ScanNetFiles, vertices: usize) {
+    use tourlabel::io::scannet::{read_scannet_labels, read_scannet_segments};
     println!("  ScanNet scene {}:", files.scene);
     let name = |p: &Path| {
         p.file_name()
@@ -132,7 +135,7 @@ fn starts_with_ply(path: &Path) -> bool {
 }
 
 /// The lines `info` and `new` print about a video.
-pub fn print_video(info: &crate::video::VideoInfo) {
+pub fn print_video(info: &tourlabel::video::VideoInfo) {
     let turned = match info.rotation_cw {
         0 => String::new(),
         r => format!(

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::keywords::{EmbeddingUse, Keyword, KeywordsFile, MappedBy};
-use crate::tour::{StepOutcome, Tour};
+use tourlabel::keywords::{EmbeddingUse, Keyword, KeywordsFile, MappedBy};
+use tourlabel::tour::{StepOutcome, Tour};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct KeywordsArgs {
@@ -16,7 +16,7 @@ pub struct KeywordsArgs {
 
 pub fn run(args: &KeywordsArgs) -> Result<()> {
     let tour = Tour::open(&args.tour)?;
-    let progress = crate::progress::Progress::new();
+    let progress = tourlabel::progress::Progress::new();
     let (outcome, file) = super::watch_progress(&progress, || tour.run_keywords(&progress))?;
     print!("{}", format_tables(&file));
     if let Some(note) = embedding_note(&file) {
@@ -138,12 +138,12 @@ pub fn format_tables(file: &KeywordsFile) -> String {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::keywords::{Vocabulary, VocabularyEntry};
+    use tourlabel::keywords::{Vocabulary, VocabularyEntry};
 
     #[test]
     fn the_step_says_how_to_map_unknown_words() {
-        let table = crate::labels::LabelTable::builtin();
-        let ex = crate::keywords::KeywordExtractor::new(&table);
+        let table = tourlabel::labels::LabelTable::builtin();
+        let ex = tourlabel::keywords::KeywordExtractor::new(&table);
         let keywords = ex
             .extract("a zorblet and a frobnitz by the bed")
             .into_iter()
@@ -153,7 +153,7 @@ mod tests {
             })
             .collect();
         let mut file = KeywordsFile {
-            version: crate::keywords::KEYWORDS_FILE_VERSION,
+            version: tourlabel::keywords::KEYWORDS_FILE_VERSION,
             cue_window_s: 2.0,
             cues: vec![],
             frames: vec![],

@@ -10,14 +10,14 @@ use std::time::Instant;
 use anyhow::Context;
 
 use super::eval::MappingArg;
-use crate::annotate::annotator::{
+use tourlabel::annotate::annotator::{
     blob_prediction, run_annotator, thinnest_axis, ActionCosts, AnnotatorInput, AnnotatorSettings,
     AnnotatorStep, Toolset, CAMERA_MOVE, ZOOM_IN,
 };
-use crate::annotate::planes::{detect_planes, PlaneSettings};
-use crate::annotate::superpoints::{cache, SuperpointSettings};
-use crate::labels::{LabelTable, UNLABELED};
-use crate::progress::Progress;
+use tourlabel::annotate::planes::{detect_planes, PlaneSettings};
+use tourlabel::annotate::superpoints::{cache, SuperpointSettings};
+use tourlabel::labels::{LabelTable, UNLABELED};
+use tourlabel::progress::Progress;
 
 #[derive(Debug, clap::Args)]
 pub struct LabelTimeArgs {
@@ -51,7 +51,7 @@ pub struct LabelTimeArgs {
 
 pub fn run(args: &LabelTimeArgs) -> anyhow::Result<()> {
     let table = LabelTable::builtin();
-    let mut cloud = crate::io::ply::read_ply_path(&args.ground_truth)?;
+    let mut cloud = tourlabel::io::ply::read_ply_path(&args.ground_truth)?;
     let mut gt = cloud.labels.take().with_context(|| {
         format!(
             "{} has no label property to use as ground truth",
@@ -61,12 +61,12 @@ pub fn run(args: &LabelTimeArgs) -> anyhow::Result<()> {
     let mapping = args
         .gt_mapping
         .resolve(&args.ground_truth, &gt, &table, "--gt-mapping")?;
-    gt = crate::io::label_meaning::LabelMapper::new(mapping, table.clone(), None)?
+    gt = tourlabel::io::label_meaning::LabelMapper::new(mapping, table.clone(), None)?
         .for_file(&args.ground_truth)?
         .to_final(&gt, &args.ground_truth)?;
     let prediction = match &args.prediction {
         Some(p) => {
-            let pred = crate::io::ply::read_ply_path(p)?;
+            let pred = tourlabel::io::ply::read_ply_path(p)?;
             let labels = pred
                 .labels
                 .with_context(|| format!("{} has no label property", p.display()))?;

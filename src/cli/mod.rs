@@ -134,15 +134,15 @@ pub fn error_chain(error: &anyhow::Error) -> String {
 
 /// Run `work` with a fresh [`Progress`] shown as a bar (see [`watch_progress`]).
 pub(crate) fn with_progress_bar<T: Send>(
-    work: impl FnOnce(&crate::progress::Progress) -> T + Send,
+    work: impl FnOnce(&tourlabel::progress::Progress) -> T + Send,
 ) -> T {
-    let progress = crate::progress::Progress::new();
+    let progress = tourlabel::progress::Progress::new();
     watch_progress(&progress, || work(&progress))
 }
 
 /// A bar for long CLI work, driven by a core `Progress` from another thread.
 pub(crate) fn watch_progress<T: Send>(
-    progress: &crate::progress::Progress,
+    progress: &tourlabel::progress::Progress,
     work: impl FnOnce() -> T + Send,
 ) -> T {
     use indicatif::{ProgressBar, ProgressStyle};

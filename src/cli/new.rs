@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::tour::{Tour, TourSettings};
+use tourlabel::tour::{Tour, TourSettings};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct NewArgs {
@@ -74,7 +74,7 @@ pub fn run(args: &NewArgs) -> Result<()> {
         tour.toml_path().display()
     );
     if let Some(video) = &tour.config.inputs.video {
-        match crate::video::Ffmpeg::locate().and_then(|t| crate::video::probe(&t, video)) {
+        match tourlabel::video::Ffmpeg::locate().and_then(|t| tourlabel::video::probe(&t, video)) {
             Ok(info) => super::info::print_video(&info),
             Err(e) => println!("  (cannot probe the video yet: {e})"),
         }
@@ -83,7 +83,7 @@ pub fn run(args: &NewArgs) -> Result<()> {
     // does not exist is an error now rather than at that step.
     match tour.find_subtitle_source(None) {
         Ok(source) => println!("subtitles: {}", source.describe()),
-        Err(e @ crate::tour::TourError::NoSuchSubtitles { .. }) => return Err(e.into()),
+        Err(e @ tourlabel::tour::TourError::NoSuchSubtitles { .. }) => return Err(e.into()),
         Err(e) => println!("subtitles: none yet ({e})"),
     }
     println!(

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 
-use crate::labels::LabelTable;
-use crate::posed::{self, BuildOptions, NarrationOptions};
+use tourlabel::labels::LabelTable;
+use tourlabel::posed::{self, BuildOptions, NarrationOptions};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct PosedArgs {
@@ -25,7 +25,7 @@ pub struct PosedArgs {
     #[arg(long, conflicts_with = "cloud")]
     pub truth: Option<PathBuf>,
     /// Without --cloud: the fusion's voxel edge in metres.
-    #[arg(long, default_value_t = crate::dense::RgbdFusionOptions::default().voxel_m)]
+    #[arg(long, default_value_t = tourlabel::dense::RgbdFusionOptions::default().voxel_m)]
     pub voxel: f64,
     /// Model folder to write (cameras.bin, images.bin, points3D.bin).
     #[arg(long)]
@@ -71,7 +71,7 @@ pub fn run(args: &PosedArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let (model, stats, narration_labels) = match &args.cloud {
         Some(path) => {
-            let cloud = crate::io::ply::read_ply_path(path)
+            let cloud = tourlabel::io::ply::read_ply_path(path)
                 .with_context(|| format!("reading the cloud {}", path.display()))?;
             let options = BuildOptions {
                 depth_tolerance_m: args.depth_tolerance,
@@ -88,7 +88,7 @@ pub fn run(args: &PosedArgs) -> Result<()> {
         }
         None => fused_model(args, &frames)?,
     };
-    crate::io::colmap::write_model_bin(&args.out, &model)?;
+    tourlabel::io::colmap::write_model_bin(&args.out, &model)?;
     println!(
         "wrote {} ({:.1} s)",
         args.out.display(),
@@ -123,7 +123,10 @@ pub fn run(args: &PosedArgs) -> Result<()> {
         };
         let cues =
             posed::narration_cues(&frames, &model, nyu40, &LabelTable::builtin(), &narration);
-        crate::io::atomic::write_bytes_atomic(srt, crate::subtitles::to_srt(&cues).as_bytes())?;
+        tourlabel::io::atomic::write_bytes_atomic(
+            srt,
+            tourlabel::subtitles::to_srt(&cues).as_bytes(),
+        )?;
         println!(
             "wrote {} ({} cues, oracle narration from the ground truth)",
             srt.display(),
@@ -150,19 +153,20 @@ fn fused_model(
     args: &PosedArgs,
     frames: &posed::PosedFrames,
 ) -> Result<(
-    crate::scene::Reconstruction,
+    tourlabel::scene::Reconstruction,
     posed::BuildStats,
     Result<Vec<u32>>,
 )> {
-    let mut settings = crate::dense::DenseSettings::default();
+    let mut settings = tourlabel::dense::DenseSettings::default();
     settings.rgbd.voxel_m = args.voxel;
     settings.depth_tolerance_m = args.depth_tolerance;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let (cloud, model, stats, fusion) =
-        super::with_progress_bar(|p| crate::dense::dense_model_from_posed(frames, &settings, p))?;
-    let ply = args.out.join(crate::dense::DENSE_PLY);
-    crate::dense::write_dense_ply(&ply, &cloud)?;
+    let (cloud, model, stats, fusion) = super::with_progress_bar(|p| {
+        tourlabel::dense::dense_model_from_posed(frames, &settings, p)
+    })?;
+    let ply = args.out.join(tourlabel::dense::DENSE_PLY);
+    tourlabel::dense::write_dense_ply(&ply, &cloud)?;
     println!(
         "fused {} points from {} frames ({} depth samples in {} voxels of {} m, {:.1} s): {}",
         fusion.points,
@@ -188,9 +192,9 @@ fn fused_model(
 fn truth_on_fused(
     path: &std::path::Path,
     frames: &posed::PosedFrames,
-    fused: &crate::scene::PointCloud,
+    fused: &tourlabel::scene::PointCloud,
 ) -> Result<Vec<u32>> {
-    let mut truth = crate::io::ply::read_ply_path(path)
+    let mut truth = tourlabel::io::ply::read_ply_path(path)
         .with_context(|| format!("reading the ground truth {}", path.display()))?;
     if truth.labels.is_none() {
         bail!("{}: the ground truth has no `label` values", path.display());
@@ -203,7 +207,10 @@ fn truth_on_fused(
             *p = v.as_vec3().to_array();
         }
     }
-    let moved =
-        crate::eval::transfer_labels(fused, &truth, crate::eval::Proximity::Absolute(0.05))?;
+    let moved = tourlabel::eval::transfer_labels(
+        fused,
+        &truth,
+        tourlabel::eval::Proximity::Absolute(0.05),
+    )?;
     Ok(moved.labels)
 }

@@ -5,11 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::methods::steps::{reconstruct_step, tour_colmap_settings, ReconstructInput};
-use crate::reconstruct::{
+use tourlabel::methods::steps::{reconstruct_step, tour_colmap_settings, ReconstructInput};
+use tourlabel::reconstruct::{
     BackendChoice, ColmapSettings, MapperChoice, MatcherChoice, OverlayPoses,
 };
-use crate::tour::{StepOutcome, Tour};
+use tourlabel::tour::{StepOutcome, Tour};
 
 /// COLMAP options shared by `reconstruct` and `run` (each overrides tour.toml's `[colmap]`).
 #[derive(Debug, Clone, Default, clap::Args)]

@@ -5,14 +5,14 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use glam::Vec3;
 
-use crate::labels::{LabelId, LabelTable};
-use crate::render::OffscreenRenderer;
-use crate::render::{
+use tourlabel::demo::generated_cloud;
+use tourlabel::labels::{LabelId, LabelTable};
+use tourlabel::render::OffscreenRenderer;
+use tourlabel::render::{
     Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, OrbitCamera, Palette, UpAxis,
 };
-use crate::scene::{PointCloud, Reconstruction};
+use tourlabel::scene::{PointCloud, Reconstruction};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ColorArg {
@@ -74,7 +74,7 @@ struct Source {
 
 fn load(path: &Path) -> anyhow::Result<Source> {
     if path.as_os_str() == "demo" {
-        let demo = crate::demo::demo_scene();
+        let demo = tourlabel::demo::demo_scene();
         return Ok(Source {
             cloud: demo.cloud,
             ground_truth: Some(demo.ground_truth),
@@ -83,7 +83,7 @@ fn load(path: &Path) -> anyhow::Result<Source> {
         });
     }
     if path.is_dir() {
-        let rec = crate::io::colmap::read_model(&crate::io::colmap::find_model_dir(path)?)?;
+        let rec = tourlabel::io::colmap::read_model(&tourlabel::io::colmap::find_model_dir(path)?)?;
         let cloud = rec.to_point_cloud();
         return Ok(Source {
             cloud,
@@ -92,7 +92,7 @@ fn load(path: &Path) -> anyhow::Result<Source> {
             up: UpAxis::NegY,
         });
     }
-    let cloud = crate::io::ply::read_ply_path(path)?;
+    let cloud = tourlabel::io::ply::read_ply_path(path)?;
     // a PLY's label property is both what is shown as "label" and as "ground truth"
     let ground_truth = cloud.labels.clone();
     Ok(Source {
@@ -184,7 +184,7 @@ fn render_to_rgba(
     let mut off = OffscreenRenderer::new()?;
     match render_once(&off, source, view, mode, point_size) {
         // a device lost mid-frame (driver reset): one more try on a new device
-        Err(crate::render::RenderError::DeviceLost(why)) => {
+        Err(tourlabel::render::RenderError::DeviceLost(why)) => {
             eprintln!("the GPU device was lost ({why}); rendering again on a new one");
             off.recover()?;
             Ok(render_once(&off, source, view, mode, point_size)?)
@@ -199,7 +199,7 @@ fn render_once(
     view: &CameraView,
     mode: ColorMode,
     point_size: f32,
-) -> Result<Vec<u8>, crate::render::RenderError> {
+) -> Result<Vec<u8>, tourlabel::render::RenderError> {
     let draw = CloudDrawData::build(&source.cloud, source.ground_truth.as_deref(), 0, 0);
     let gpu_cloud =
         off.renderer
@@ -235,29 +235,9 @@ fn write_png(out: &Path, width: u32, height: u32, rgba: Vec<u8>) -> anyhow::Resu
         image::ImageFormat::Png,
     )
     .context("encoding PNG")?;
-    crate::io::atomic::write_bytes_atomic(out, &bytes)
+    tourlabel::io::atomic::write_bytes_atomic(out, &bytes)
         .with_context(|| format!("writing {}", out.display()))?;
     Ok(())
-}
-
-/// A generated cloud of `n` points filling a 10 m x 8 m x 3 m box with random colours.
-pub fn generated_cloud(n: usize, seed: u64) -> PointCloud {
-    use rand::{Rng, SeedableRng};
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut cloud = PointCloud::with_capacity(n);
-    for _ in 0..n {
-        let p = Vec3::new(
-            rng.random_range(-5.0..5.0),
-            rng.random_range(-4.0..4.0),
-            rng.random_range(0.0..3.0),
-        );
-        cloud.positions.push(p.to_array());
-        cloud
-            .colors
-            .push([rng.random(), rng.random(), rng.random()]);
-    }
-    cloud.labels = Some((0..n).map(|i| (i % 12) as LabelId).collect());
-    cloud
 }
 
 /// Points drawn per frame while the camera moves.
@@ -276,7 +256,7 @@ fn bench(args: &RenderArgs, frames: usize) -> anyhow::Result<()> {
     for n in [1_000_000usize, 10_000_000] {
         let cloud = generated_cloud(n, 1);
         let t = std::time::Instant::now();
-        let draw = CloudDrawData::build(&cloud, None, crate::render::DEFAULT_LOD_POINTS, 1);
+        let draw = CloudDrawData::build(&cloud, None, tourlabel::render::DEFAULT_LOD_POINTS, 1);
         let build_ms = t.elapsed().as_secs_f64() * 1000.0;
         let t = std::time::Instant::now();
         let gpu_cloud =

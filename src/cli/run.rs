@@ -7,17 +7,17 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 
-use crate::backproject::BackprojectSettings;
-use crate::classify::ColorClassifier;
-use crate::methods::steps::{
+use tourlabel::backproject::BackprojectSettings;
+use tourlabel::classify::ColorClassifier;
+use tourlabel::methods::steps::{
     method_reconstruction, run_method_in_tour, tour_backproject_settings, tour_colmap_settings,
     FilterMode, RunOptions,
 };
-use crate::methods::{Method, SegmenterRole};
-use crate::progress::Progress;
-use crate::segment::choice::SegmenterChoice;
-use crate::segment::{list_frames, mask_path, segment_folder_only};
-use crate::tour::Tour;
+use tourlabel::methods::{Method, SegmenterRole};
+use tourlabel::progress::Progress;
+use tourlabel::segment::choice::SegmenterChoice;
+use tourlabel::segment::{list_frames, mask_path, segment_folder_only};
+use tourlabel::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
@@ -33,8 +33,8 @@ pub struct RunArgs {
     /// Back-projection vote: `probability` (each observation adds the label probabilities at
     /// its keypoint) or `argmax` (one vote for the label map's pixel, the paper's). Default:
     /// `[backproject] vote` in tour.toml, else the built-in default.
-    #[arg(long, value_parser = crate::backproject::VoteMode::parse)]
-    pub vote: Option<crate::backproject::VoteMode>,
+    #[arg(long, value_parser = tourlabel::backproject::VoteMode::parse)]
+    pub vote: Option<tourlabel::backproject::VoteMode>,
     /// Probability votes: weight of the unlabeled (background) mass against the labels' 1.
     #[arg(long)]
     pub unlabeled_weight: Option<f32>,
@@ -167,7 +167,7 @@ fn prepare_inputs(
         &tour.config.inputs.frames_dir,
     ) {
         (Some(model), Some(images)) => {
-            let rec = crate::io::colmap::read_model(model)
+            let rec = tourlabel::io::colmap::read_model(model)
                 .with_context(|| format!("reading the tour's COLMAP model {}", model.display()))?;
             let names: std::collections::BTreeSet<String> =
                 rec.images.values().map(|im| im.name.clone()).collect();
@@ -225,7 +225,8 @@ fn prepare_inputs(
         let (table, _) = tour.label_table()?;
         let mut choice = SegmenterChoice::parse(word, model, clip)?;
         choice.name = Some(folder.clone());
-        if let crate::segment::choice::SegmenterKind::ClosedSet { flip, .. } = &mut choice.kind {
+        if let tourlabel::segment::choice::SegmenterKind::ClosedSet { flip, .. } = &mut choice.kind
+        {
             *flip = args.flip || defaults.flip;
         }
         let mut segmenter = choice

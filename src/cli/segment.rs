@@ -1,15 +1,15 @@
 //! `tourlabel segment TOUR --segmenter closed-set|open-vocab|import:DIR`: segments the tour's
 //! frames (TOUR/frames/*) with their keywords (TOUR/keywords.json) into TOUR/masks/<segmenter>/,
-//! showing a progress bar with ETA. A thin layer over `crate::segment`.
+//! showing a progress bar with ETA. A thin layer over `tourlabel::segment`.
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::labels::LabelTable;
-use crate::progress::Progress;
-use crate::segment::choice::{SegmenterChoice, SegmenterKind};
-use crate::segment::segment_folder;
+use tourlabel::labels::LabelTable;
+use tourlabel::progress::Progress;
+use tourlabel::segment::choice::{SegmenterChoice, SegmenterKind};
+use tourlabel::segment::segment_folder;
 
 /// Arguments of `tourlabel segment`.
 #[derive(clap::Args, Debug, Clone)]
@@ -118,7 +118,7 @@ pub fn run(args: &SegmentArgs) -> anyhow::Result<()> {
         segmenter.name(),
         summary.segmented,
         summary.skipped,
-        crate::segment::masks_dir(&args.tour, segmenter.name()).display()
+        tourlabel::segment::masks_dir(&args.tour, segmenter.name()).display()
     );
     Ok(())
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::tour::{StepOutcome, Tour};
+use tourlabel::tour::{StepOutcome, Tour};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct SubtitlesArgs {
@@ -47,7 +47,7 @@ pub fn run(args: &SubtitlesArgs) -> Result<()> {
         tour = chosen;
     }
     let source = tour.find_subtitle_source(None)?;
-    let progress = crate::progress::Progress::new();
+    let progress = tourlabel::progress::Progress::new();
     let outcome = super::watch_progress(&progress, || tour.run_subtitles(None, &progress))?;
     let cues = tour.load_cues()?;
     let verb = match outcome {

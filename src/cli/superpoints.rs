@@ -7,9 +7,9 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use crate::annotate::planes::{detect_planes, PlaneSettings};
-use crate::annotate::superpoints::{cache, compute, segment_color, SuperpointSettings};
-use crate::progress::Progress;
+use tourlabel::annotate::planes::{detect_planes, PlaneSettings};
+use tourlabel::annotate::superpoints::{cache, compute, segment_color, SuperpointSettings};
+use tourlabel::progress::Progress;
 
 #[derive(Debug, clap::Args)]
 pub struct SuperpointsArgs {
@@ -33,7 +33,7 @@ pub struct SuperpointsArgs {
 
 pub fn run(args: &SuperpointsArgs) -> anyhow::Result<()> {
     let t = Instant::now();
-    let cloud = crate::io::ply::read_ply_path(&args.cloud)?;
+    let cloud = tourlabel::io::ply::read_ply_path(&args.cloud)?;
     println!(
         "read {} points in {:.2} s",
         cloud.len(),
@@ -113,7 +113,7 @@ pub fn run(args: &SuperpointsArgs) -> anyhow::Result<()> {
             .iter()
             .map(|&s| segment_color(s))
             .collect();
-        crate::io::ply::write_ply_path(out, &colored)
+        tourlabel::io::ply::write_ply_path(out, &colored)
             .with_context(|| format!("writing {}", out.display()))?;
         println!("wrote {}", out.display());
     }

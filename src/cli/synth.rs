@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::synthetic::{generate, SyntheticConfig};
+use tourlabel::synthetic::{generate, SyntheticConfig};
 
 #[derive(Debug, clap::Args)]
 pub struct SynthArgs {
@@ -39,7 +39,7 @@ pub struct SynthArgs {
 }
 
 fn run_video(args: &SynthArgs) -> anyhow::Result<()> {
-    use crate::synthetic::video::{write_mp4, write_video_scene, VideoConfig};
+    use tourlabel::synthetic::video::{write_mp4, write_video_scene, VideoConfig};
     let width = args.width.unwrap_or(1000) & !1;
     let config = VideoConfig {
         seed: args.seed,
@@ -85,12 +85,12 @@ pub fn run(args: &SynthArgs) -> anyhow::Result<()> {
     }
     let width = args.width.unwrap_or(320);
     if let Some(n) = args.surface_points {
-        let (mut cloud, labels) = crate::synthetic::surface_cloud(n, args.seed);
+        let (mut cloud, labels) = tourlabel::synthetic::surface_cloud(n, args.seed);
         cloud.labels = Some(labels);
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("creating {}", args.out.display()))?;
         let path = args.out.join("surface.ply");
-        crate::io::ply::write_ply_path(&path, &cloud)?;
+        tourlabel::io::ply::write_ply_path(&path, &cloud)?;
         println!("wrote {}: {} labelled points", path.display(), cloud.len());
         return Ok(());
     }
@@ -104,11 +104,11 @@ pub fn run(args: &SynthArgs) -> anyhow::Result<()> {
     let scene = generate(&config);
     let sparse = args.out.join("sparse");
     std::fs::create_dir_all(&sparse).with_context(|| format!("creating {}", sparse.display()))?;
-    crate::io::colmap::write_model_bin(&sparse, &scene.reconstruction)?;
+    tourlabel::io::colmap::write_model_bin(&sparse, &scene.reconstruction)?;
     let mut cloud = scene.reconstruction.to_point_cloud();
     cloud.labels = Some(scene.point_labels.clone());
     let gt = args.out.join("ground_truth.ply");
-    crate::io::ply::write_ply_path(&gt, &cloud)?;
+    tourlabel::io::ply::write_ply_path(&gt, &cloud)?;
     let maps = args.out.join("label_maps");
     std::fs::create_dir_all(&maps).with_context(|| format!("creating {}", maps.display()))?;
     for (id, map) in &scene.label_images {

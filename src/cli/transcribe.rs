@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use crate::speech::{self, TranscribeOptions};
-use crate::tour::Tour;
+use tourlabel::speech::{self, TranscribeOptions};
+use tourlabel::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct TranscribeArgs {

@@ -31,7 +31,7 @@ pub enum LabelsAs {
 }
 
 pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
-    use crate::ui::loader::{set_file_labels, FileLabels, FileLabelsAs};
+    use tourlabel::ui::loader::{set_file_labels, FileLabels, FileLabelsAs};
     set_file_labels(FileLabels {
         layer: args.labels_as.map(|l| match l {
             LabelsAs::Prediction => FileLabelsAs::Prediction,
@@ -43,5 +43,5 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
             .map(MappingArg::named_or_final),
         asprs_table: args.asprs_table.clone(),
     });
-    crate::ui::run_app(args.paths.clone())
+    tourlabel::ui::run_app(args.paths.clone())
 }

@@ -7,7 +7,7 @@ use criterion::{criterion_group, Criterion};
 
 #[path = "cpu_time.rs"]
 mod cpu_time;
-use tourlabel::cli::render::{generated_cloud, run, ColorArg, RenderArgs};
+use tourlabel::demo::generated_cloud;
 use tourlabel::render::{CloudDrawData, DEFAULT_LOD_POINTS};
 
 fn draw_data(c: &mut Criterion) {
@@ -38,19 +38,19 @@ fn main() {
         // RENDER_BENCH_FRAMES=0: only the CPU-side draw-data benchmark.
         return;
     }
-    let args = RenderArgs {
-        path: None,
-        out: None,
-        width: 1280,
-        height: 800,
-        color: ColorArg::Label,
-        camera: "fit".into(),
-        point_size: 2.0,
-        up: None,
-        bench_frames: Some(frames),
-    };
-    if let Err(e) = run(&args) {
-        eprintln!("frame benchmark failed: {e:#}");
-        std::process::exit(1);
+    // The frame benchmark is the binary's `render --bench-frames N` (cli is the binary's).
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .args([
+            "render", "--width", "1280", "--height", "800", "--color", "label",
+        ])
+        .args(["--camera", "fit", "--point-size", "2", "--bench-frames"])
+        .arg(frames.to_string())
+        .status();
+    match status {
+        Ok(s) if s.success() => {}
+        other => {
+            eprintln!("frame benchmark failed: {other:?}");
+            std::process::exit(1);
+        }
     }
 }

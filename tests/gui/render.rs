@@ -519,18 +519,20 @@ fn cli_render_from_a_synthetic_image_matches_its_exact_label_map() {
     let labels = &demo.scene.label_images[image_id];
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("gt.png");
-    let args = tourlabel::cli::render::RenderArgs {
-        path: Some("demo".into()),
-        out: Some(out.clone()),
-        width: labels.width,
-        height: labels.height,
-        color: tourlabel::cli::render::ColorArg::Gt,
-        camera: image.name.clone(),
-        point_size: 6.0,
-        up: None,
-        bench_frames: None,
-    };
-    tourlabel::cli::render::run(&args).expect("render");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .args(["render", "demo", "--color", "gt", "--point-size", "6"])
+        .args(["--width", &labels.width.to_string()])
+        .args(["--height", &labels.height.to_string()])
+        .args(["--camera", &image.name])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run tourlabel render");
+    assert!(
+        output.status.success(),
+        "render: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let png = image::open(&out).expect("PNG written").to_rgba8();
     if let Ok(d) = std::env::var("RENDER_TEST_KEEP") {
         png.save(std::path::Path::new(&d).join("gt.png")).ok();

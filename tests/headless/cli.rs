@@ -2,6 +2,9 @@
 
 use std::process::Command;
 
+/// The columns of label_time.csv as `label-time` writes them (one row per step, costs by part).
+const LABEL_TIME_CSV_HEADER: &str = "toolset,action,view,label,seen_gain,gain,action_s,label_pick_s,brush_resize_s,camera_s,hide_s,seconds,accuracy";
+
 fn tourlabel(args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_tourlabel"))
         .args(args)
@@ -149,7 +152,7 @@ fn superpoints_and_label_time_run_on_a_synthetic_surface_cloud() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some(tourlabel::cli::label_time::CSV_HEADER),
+        Some(LABEL_TIME_CSV_HEADER),
         "one row per step, costs by part"
     );
     let mut seconds = 0.0;
