@@ -12,7 +12,7 @@ use glam::DVec3;
 use indexmap::IndexMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tourlabel::io::colmap::{parse_points3d_bin, read_points3d_file, write_points3d_bin};
+use tourlabel::io::colmap::{parse_points3d_bin, read_points3d_path, write_points3d_bin};
 use tourlabel::scene::{ImageId, Point3D, Point3DId, TrackElement};
 
 const NUM_POINTS: u64 = 1_000_000;
@@ -63,7 +63,7 @@ fn bench_points3d(c: &mut Criterion) {
     group.throughput(Throughput::Bytes(bytes.len() as u64));
     group.bench_function("read file", |b| {
         b.iter(|| {
-            let points = read_points3d_file(black_box(&path)).expect("read");
+            let points = read_points3d_path(black_box(&path)).expect("read");
             assert_eq!(points.len() as u64, NUM_POINTS);
             points
         })
@@ -77,7 +77,7 @@ fn bench_points3d(c: &mut Criterion) {
                 let mut total = Duration::ZERO;
                 for _ in 0..iters {
                     let start = thread_cpu_time().unwrap_or_default();
-                    let points = read_points3d_file(black_box(&path)).expect("read");
+                    let points = read_points3d_path(black_box(&path)).expect("read");
                     let end = thread_cpu_time().unwrap_or_default();
                     total += end.saturating_sub(start);
                     drop(points);

@@ -234,8 +234,8 @@ pub fn find_model_dir(dir: &Path) -> Result<PathBuf, ColmapError> {
         numbered.sort();
         for (_, path) in numbered {
             let images = match detect_format(&path)? {
-                ModelFormat::Bin => read_images_file(&path.join(format!("{IMAGES}.bin")))?,
-                ModelFormat::Txt => read_images_file(&path.join(format!("{IMAGES}.txt")))?,
+                ModelFormat::Bin => read_images_path(&path.join(format!("{IMAGES}.bin")))?,
+                ModelFormat::Txt => read_images_path(&path.join(format!("{IMAGES}.txt")))?,
             };
             if best.as_ref().is_none_or(|(n, _)| images.len() > *n) {
                 best = Some((images.len(), path));
@@ -270,10 +270,10 @@ pub fn read_model_checked(dir: &Path) -> Result<(Reconstruction, ModelReport), C
 /// Reads the model in `dir` in the given format.
 pub fn read_model_as(dir: &Path, format: ModelFormat) -> Result<Reconstruction, ColmapError> {
     let path = |stem: &str| dir.join(format!("{stem}.{}", format.extension()));
-    let cameras = read_cameras_file(&path(CAMERAS))?;
+    let cameras = read_cameras_path(&path(CAMERAS))?;
     let images_path = path(IMAGES);
-    let images = read_images_file(&images_path)?;
-    let points3d = read_points3d_file(&path(POINTS3D))?;
+    let images = read_images_path(&images_path)?;
+    let points3d = read_points3d_path(&path(POINTS3D))?;
     for (index, image) in images.values().enumerate() {
         if !cameras.contains_key(&image.camera_id) {
             return Err(ColmapError::UnknownCamera {
@@ -486,7 +486,7 @@ fn kind_of(path: &Path) -> Result<ModelFormat, ColmapError> {
 }
 
 /// Reads a cameras.bin or cameras.txt (chosen by the extension).
-pub fn read_cameras_file(path: &Path) -> Result<IndexMap<CameraId, Camera>, ColmapError> {
+pub fn read_cameras_path(path: &Path) -> Result<IndexMap<CameraId, Camera>, ColmapError> {
     let format = kind_of(path)?;
     let bytes = read_path(path)?;
     match format {
@@ -496,7 +496,7 @@ pub fn read_cameras_file(path: &Path) -> Result<IndexMap<CameraId, Camera>, Colm
 }
 
 /// Reads an images.bin or images.txt (chosen by the extension).
-pub fn read_images_file(path: &Path) -> Result<IndexMap<ImageId, Image>, ColmapError> {
+pub fn read_images_path(path: &Path) -> Result<IndexMap<ImageId, Image>, ColmapError> {
     let format = kind_of(path)?;
     let bytes = read_path(path)?;
     match format {
@@ -506,7 +506,7 @@ pub fn read_images_file(path: &Path) -> Result<IndexMap<ImageId, Image>, ColmapE
 }
 
 /// Reads a points3D.bin or points3D.txt (chosen by the extension).
-pub fn read_points3d_file(path: &Path) -> Result<IndexMap<Point3DId, Point3D>, ColmapError> {
+pub fn read_points3d_path(path: &Path) -> Result<IndexMap<Point3DId, Point3D>, ColmapError> {
     let format = kind_of(path)?;
     let bytes = read_path(path)?;
     match format {
@@ -550,6 +550,27 @@ pub fn read_points3d_bin(
 }
 
 /// Reads cameras.txt content.
+///
+/// # Examples
+///
+/// ```
+/// use std::path::Path;
+/// use tourlabel::io::colmap::{read_cameras_bin, read_cameras_txt, write_cameras_bin};
+/// use tourlabel::scene::{CameraId, CameraModel};
+///
+/// let text = "# Camera list with one line of data per camera:\n\
+///             1 PINHOLE 640 480 500 500 320 240\n";
+/// let cameras = read_cameras_txt(text.as_bytes(), Path::new("cameras.txt"))?;
+/// let camera = &cameras[&CameraId(1)];
+/// assert_eq!(camera.model, CameraModel::Pinhole);
+/// assert_eq!((camera.width, camera.height), (640, 480));
+///
+/// // The binary encoding round-trips through any `Write` and `Read`.
+/// let mut bin = Vec::new();
+/// write_cameras_bin(&mut bin, &cameras)?;
+/// assert_eq!(read_cameras_bin(&bin[..], Path::new("cameras.bin"))?, cameras);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn read_cameras_txt(
     r: impl Read,
     name: &Path,

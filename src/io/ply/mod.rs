@@ -241,6 +241,26 @@ struct VertexPlan {
 }
 
 /// Read a PLY point cloud from any reader; `name` is the file name used in error messages.
+///
+/// # Examples
+///
+/// ```
+/// use std::path::Path;
+/// use tourlabel::io::ply::{read_ply, write_ply, PlyFormat};
+///
+/// let text = "ply\nformat ascii 1.0\nelement vertex 2\n\
+///             property float x\nproperty float y\nproperty float z\nend_header\n\
+///             0 0 0\n1 2 3\n";
+/// let cloud = read_ply(text.as_bytes(), Path::new("two.ply"))?;
+/// assert_eq!(cloud.len(), 2);
+/// assert_eq!(cloud.positions[1], [1.0, 2.0, 3.0]);
+///
+/// // Written as binary and read back from the bytes, the cloud is the same.
+/// let mut bytes = Vec::new();
+/// write_ply(&mut bytes, &cloud, PlyFormat::BinaryLittleEndian)?;
+/// assert_eq!(read_ply(&bytes[..], Path::new("two.ply"))?, cloud);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn read_ply(reader: impl Read, name: &Path) -> Result<PointCloud, PlyError> {
     read_ply_sized(reader, name, None)
 }
