@@ -10,7 +10,7 @@ use tourlabel::demo::generated_cloud;
 use tourlabel::labels::{LabelId, LabelTable};
 use tourlabel::render::OffscreenRenderer;
 use tourlabel::render::{
-    Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, OrbitCamera, Palette, UpAxis,
+    Bounds, CameraView, ColorMode, DrawSettings, OrbitCamera, PackedCloud, Palette, UpAxis,
 };
 use tourlabel::scene::{PointCloud, Reconstruction};
 
@@ -200,7 +200,7 @@ fn render_once(
     mode: ColorMode,
     point_size: f32,
 ) -> Result<Vec<u8>, tourlabel::render::RenderError> {
-    let draw = CloudDrawData::build(&source.cloud, source.ground_truth.as_deref(), 0, 0);
+    let draw = PackedCloud::build(&source.cloud, source.ground_truth.as_deref(), 0, 0);
     let gpu_cloud =
         off.renderer
             .upload_cloud(&off.gpu.device, &off.gpu.queue, &source.cloud, &draw)?;
@@ -256,7 +256,7 @@ fn bench(args: &RenderArgs, frames: usize) -> anyhow::Result<()> {
     for n in [1_000_000usize, 10_000_000] {
         let cloud = generated_cloud(n, 1);
         let t = std::time::Instant::now();
-        let draw = CloudDrawData::build(&cloud, None, tourlabel::render::DEFAULT_LOD_POINTS, 1);
+        let draw = PackedCloud::build(&cloud, None, tourlabel::render::DEFAULT_LOD_POINTS, 1);
         let build_ms = t.elapsed().as_secs_f64() * 1000.0;
         let t = std::time::Instant::now();
         let gpu_cloud =

@@ -16,7 +16,7 @@ use tourlabel::methods::steps::{
 use tourlabel::methods::{Method, SegmenterRole};
 use tourlabel::progress::Progress;
 use tourlabel::segment::choice::SegmenterChoice;
-use tourlabel::segment::{list_frames, mask_path, segment_folder_only};
+use tourlabel::segment::{list_frames, mask_path, segment_folder_only, FolderInputs};
 use tourlabel::tour::Tour;
 
 #[derive(Debug, Clone, clap::Args)]
@@ -236,16 +236,12 @@ fn prepare_inputs(
         let progress = Progress::new();
         let seg = segmenter.as_mut();
         let summary = super::watch_progress(&progress, || {
-            segment_folder_only(
-                seg,
-                &frames_dir,
-                only.as_ref(),
-                keywords.as_deref(),
-                tour.dir(),
-                &table,
-                &progress,
-                true,
-            )
+            let inputs = FolderInputs {
+                frames_dir: &frames_dir,
+                only: only.as_ref(),
+                keywords: keywords.as_deref(),
+            };
+            segment_folder_only(seg, &inputs, tour.dir(), &table, &progress, true)
         })?;
         println!(
             "masks/{folder}: {} frames segmented, {} cached",

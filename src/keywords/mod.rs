@@ -332,7 +332,6 @@ pub fn extract_mapped(
 /// Keywords per cue, per frame (cues within +/- `window` s of the frame's timestamp) and for
 /// the whole video; keywords the label table lacks go through `open_vocabulary` when given
 /// (`embedding` records what was done).
-#[allow(clippy::too_many_arguments)]
 pub fn build_keywords_file(
     extractor: &KeywordExtractor,
     open_vocabulary: Option<&dyn OpenVocabulary>,

@@ -238,23 +238,58 @@ fn write_results(
     Ok(())
 }
 
-/// A "-bp" method: back-project `maps` onto `reconstruction` (read from `model_dir`) and write
-/// the result folder. `timings` are earlier stages (e.g. reading the model) to record first.
-#[allow(clippy::too_many_arguments)]
+/// What a method labels and where its result folder goes: the parameters both approaches share.
+#[derive(Debug, Clone, Copy)]
+pub struct MethodJob<'a> {
+    /// The method's name (`csail-bp`, `csail-colmap`, ...), also the result files' stem.
+    pub method: &'a str,
+    /// The model whose points are labelled.
+    pub reconstruction: &'a Reconstruction,
+    /// The folder the model was read from (recorded in the summary).
+    pub model_dir: &'a Path,
+    /// The label table of the names and colours written.
+    pub table: &'a LabelTable,
+    /// The result folder.
+    pub out_dir: &'a Path,
+}
+
+/// The inputs of a back-projection besides the model: the label maps and how they vote.
+#[derive(Debug, Clone, Copy)]
+pub struct BackprojectionInputs<'a> {
+    /// One label map per image.
+    pub maps: &'a indexmap::IndexMap<ImageId, LabelImage>,
+    /// Per-pixel probabilities, for the probability vote.
+    pub probs: Option<&'a ProbabilityMaps>,
+    /// The folder the maps were read from (recorded in the summary).
+    pub masks_dir: &'a Path,
+    /// Which labels the subtitles allow.
+    pub filter: &'a SubtitleFilter,
+    /// The vote's settings.
+    pub settings: &'a BackprojectSettings,
+}
+
+/// A "-bp" method: back-project `inputs.maps` onto `job.reconstruction` and write the result
+/// folder. `timings` are earlier stages (e.g. reading the model) to record first.
 pub fn run_backprojection(
-    method: &str,
-    reconstruction: &Reconstruction,
-    model_dir: &Path,
-    maps: &indexmap::IndexMap<ImageId, LabelImage>,
-    probs: Option<&ProbabilityMaps>,
-    masks_dir: &Path,
-    filter: &SubtitleFilter,
-    settings: &BackprojectSettings,
-    table: &LabelTable,
-    out_dir: &Path,
+    job: &MethodJob,
+    inputs: &BackprojectionInputs,
     mut timings: Vec<StageTiming>,
     progress: &Progress,
 ) -> Result<(Backprojection, MethodSummary), MethodError> {
+    let MethodJob {
+        method,
+        reconstruction,
+        model_dir,
+        table,
+        out_dir,
+    } = *job;
+    let BackprojectionInputs {
+        maps,
+        probs,
+        masks_dir,
+        filter,
+        settings,
+    } = *inputs;
     progress.stage(format!("{method}: back-projection"));
     progress.check().map_err(|_| MethodError::Cancelled)?;
     let t = Instant::now();
@@ -373,18 +408,20 @@ fn why_nothing_labelled(
     format!("{used} observations voted ({filtered} dropped by the subtitle filter), but {mode}.")
 }
 
-#[allow(clippy::too_many_arguments)]
 /// A "-colmap" method: classify the colours of the points of a model built from overlay frames.
 pub fn run_overlay_classification(
-    method: &str,
-    reconstruction: &Reconstruction,
-    model_dir: &Path,
+    job: &MethodJob,
     classifier: ColorClassifier,
-    table: &LabelTable,
-    out_dir: &Path,
     mut timings: Vec<StageTiming>,
     progress: &Progress,
 ) -> Result<(Vec<LabelId>, MethodSummary), MethodError> {
+    let MethodJob {
+        method,
+        reconstruction,
+        model_dir,
+        table,
+        out_dir,
+    } = *job;
     progress.stage(format!("{method}: colour classification"));
     progress.check().map_err(|_| MethodError::Cancelled)?;
     let t = Instant::now();
@@ -438,21 +475,22 @@ mod tests {
         });
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("csail-bp");
-        let (bp, summary) = run_backprojection(
-            "csail-bp",
-            &s.reconstruction,
-            Path::new("model"),
-            &s.label_images,
-            None,
-            Path::new("masks"),
-            &SubtitleFilter::None,
-            &BackprojectSettings::paper(),
-            &s.table,
-            &out,
-            Vec::new(),
-            &Progress::new(),
-        )
-        .unwrap();
+        let job = MethodJob {
+            method: "csail-bp",
+            reconstruction: &s.reconstruction,
+            model_dir: Path::new("model"),
+            table: &s.table,
+            out_dir: &out,
+        };
+        let inputs = BackprojectionInputs {
+            maps: &s.label_images,
+            probs: None,
+            masks_dir: Path::new("masks"),
+            filter: &SubtitleFilter::None,
+            settings: &BackprojectSettings::paper(),
+        };
+        let (bp, summary) =
+            run_backprojection(&job, &inputs, Vec::new(), &Progress::new()).unwrap();
         assert_eq!(bp.labels, s.point_labels);
         let cloud = crate::io::ply::read_ply_path(&out.join("csail-bp.ply")).unwrap();
         assert_eq!(cloud.labels.as_deref(), Some(&s.point_labels[..]));
@@ -477,17 +515,14 @@ mod tests {
         );
 
         let out2 = dir.path().join("csail-colmap");
-        let (labels, summary2) = run_overlay_classification(
-            "csail-colmap",
-            &s.reconstruction,
-            Path::new("model"),
-            ColorClassifier::Cosine,
-            &s.table,
-            &out2,
-            Vec::new(),
-            &Progress::new(),
-        )
-        .unwrap();
+        let job = MethodJob {
+            method: "csail-colmap",
+            out_dir: &out2,
+            ..job
+        };
+        let (labels, summary2) =
+            run_overlay_classification(&job, ColorClassifier::Cosine, Vec::new(), &Progress::new())
+                .unwrap();
         assert_eq!(labels.len(), s.point_labels.len());
         assert_eq!(summary2.settings["classifier"]["kind"], "cosine");
         assert!(out2.join("csail-colmap.ply").is_file());

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::{
-    run_backprojection, run_overlay_classification, Approach, Method, MethodError, MethodSummary,
-    SegmenterRole,
+    run_backprojection, run_overlay_classification, Approach, BackprojectionInputs, Method,
+    MethodError, MethodJob, MethodSummary, SegmenterRole,
 };
 use indexmap::IndexMap;
 
@@ -465,20 +465,21 @@ pub fn run_method_with_provenance(
                     filter_from_keywords(&keywords, frames.as_ref(), &rec, mode, method.name())?
                 }
             };
-            let (result, summary) = run_backprojection(
-                method.name(),
-                &rec,
-                &model_dir,
-                &maps,
-                probabilities.as_ref(),
-                &masks,
-                &filter,
-                &options.backproject,
-                &table,
-                &out_dir,
-                timings,
-                progress,
-            )?;
+            let job = MethodJob {
+                method: method.name(),
+                reconstruction: &rec,
+                model_dir: &model_dir,
+                table: &table,
+                out_dir: &out_dir,
+            };
+            let inputs = BackprojectionInputs {
+                maps: &maps,
+                probs: probabilities.as_ref(),
+                masks_dir: &masks,
+                filter: &filter,
+                settings: &options.backproject,
+            };
+            let (result, summary) = run_backprojection(&job, &inputs, timings, progress)?;
             let mut image_dirs = vec![tour.frames_dir()];
             image_dirs.extend(tour.config.inputs.frames_dir.clone());
             Ok(MethodRun {
@@ -519,16 +520,15 @@ pub fn run_method_with_provenance(
             let rec = timed(&mut timings, "reading model", || {
                 crate::io::colmap::read_model(&done.model_dir)
             })?;
-            let (_, summary) = run_overlay_classification(
-                method.name(),
-                &rec,
-                &done.model_dir,
-                options.classifier,
-                &table,
-                &out_dir,
-                timings,
-                progress,
-            )?;
+            let job = MethodJob {
+                method: method.name(),
+                reconstruction: &rec,
+                model_dir: &done.model_dir,
+                table: &table,
+                out_dir: &out_dir,
+            };
+            let (_, summary) =
+                run_overlay_classification(&job, options.classifier, timings, progress)?;
             Ok(MethodRun {
                 summary,
                 provenance: None,

@@ -323,7 +323,15 @@ fn run_in(
             timings,
         };
         drop(runner);
-        return finish(work, out_dir, n, &backend, settings, done, log, progress);
+        return finish(
+            Destination { work, out_dir },
+            n,
+            &backend,
+            settings,
+            done,
+            log,
+            progress,
+        );
     }
 
     // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
@@ -499,7 +507,15 @@ fn run_in(
         timings,
     };
     drop(runner);
-    finish(work, out_dir, n, &backend, settings, done, log, progress)
+    finish(
+        Destination { work, out_dir },
+        n,
+        &backend,
+        settings,
+        done,
+        log,
+        progress,
+    )
 }
 
 /// What a run's mapping (or triangulation) left, before it is moved into place.
@@ -519,10 +535,15 @@ struct Finished {
 }
 
 /// Check the chosen model reads back, write reconstruct.json and move `work` to `out_dir`.
-#[allow(clippy::too_many_arguments)]
+/// Where a run stages its files (`work`) and the folder they move to when it succeeds.
+#[derive(Debug, Clone, Copy)]
+struct Destination<'a> {
+    work: &'a Path,
+    out_dir: &'a Path,
+}
+
 fn finish(
-    work: &Path,
-    out_dir: &Path,
+    dest: Destination,
     n: usize,
     backend: &Backend,
     settings: &ColmapSettings,
@@ -530,6 +551,7 @@ fn finish(
     log: std::fs::File,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
+    let Destination { work, out_dir } = dest;
     // The model was read whole and checked when it was picked.
     let best_dir = done.model_dir;
     let (registered_images, points) = (done.registered_images, done.points);

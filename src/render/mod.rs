@@ -1,14 +1,15 @@
-//! The wgpu point-cloud renderer: cameras (pure glam), CPU draw data, GPU pipelines and buffers,
-//! offscreen rendering and read-back, and compositing into another pass. No egui here: the
-//! GUI reaches it through one bridge file in `ui`.
+//! The wgpu point-cloud renderer: cameras (pure glam), the CPU packing of a cloud
+//! (`PackedCloud`), GPU pipelines and buffers (`CloudGpu` per cloud, `ViewResources` per view),
+//! one frame's inputs as data (`Frame`), offscreen rendering and read-back, and compositing into
+//! another pass. No egui here: the GUI reaches it through one bridge file in `ui`.
 
 mod camera;
 mod composite;
-mod draw_data;
 mod errors;
 mod gpu;
 mod headless;
 mod offscreen;
+mod packed;
 mod picking;
 mod renderer;
 mod scene_lines;
@@ -16,7 +17,6 @@ mod target;
 
 pub use camera::{Bounds, CameraView, Intrinsics, NavigationMode, OrbitCamera, UpAxis};
 pub use composite::Compositor;
-pub use draw_data::{CloudDrawData, DEFAULT_LOD_POINTS};
 pub use errors::{check_buffer_size, Binding, GpuErrors, GpuEvent, GpuEventKind};
 pub use gpu::{
     pack_color, pack_labels, ColorMode, Palette, ERROR_CORRECT, ERROR_DIMMED, ERROR_UNLABELLED,
@@ -24,8 +24,9 @@ pub use gpu::{
 };
 pub use headless::{HeadlessGpu, LimitsFn};
 pub use offscreen::OffscreenRenderer;
+pub use packed::{PackedCloud, DEFAULT_LOD_POINTS};
 pub use picking::{pick_point, Pick};
-pub use renderer::{CloudGpu, DrawSettings, LineSetGpu, PointCloudRenderer, ViewResources};
+pub use renderer::{CloudGpu, DrawSettings, Frame, LineSetGpu, PointCloudRenderer, ViewResources};
 pub use scene_lines::{camera_frustums, camera_path};
 pub use target::RenderTarget;
 
@@ -38,8 +39,8 @@ pub enum RenderError {
     RequestDevice(String),
     #[error("reading the rendered image back failed: {0}")]
     Readback(String),
-    #[error("draw data does not match the cloud: {points} points but {colors} colours and {labels} labels")]
-    DrawDataMismatch {
+    #[error("the packed cloud does not match the cloud: {points} points but {colors} colours and {labels} labels")]
+    PackedCloudMismatch {
         points: usize,
         colors: usize,
         labels: usize,

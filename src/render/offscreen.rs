@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use super::camera::CameraView;
 use super::headless::{HeadlessGpu, LimitsFn};
-use super::renderer::{CloudGpu, DrawSettings, LineSetGpu, PointCloudRenderer, ViewResources};
+use super::renderer::{
+    CloudGpu, DrawSettings, Frame, LineSetGpu, PointCloudRenderer, ViewResources,
+};
 use super::RenderError;
 
 /// A headless device with a renderer on it.
@@ -90,10 +92,12 @@ impl OffscreenRenderer {
             &self.gpu.queue,
             &mut encoder,
             view,
-            camera.view_proj(),
-            items,
-            lines,
-            background,
+            &Frame {
+                view_proj: camera.view_proj(),
+                items,
+                lines,
+                background,
+            },
         );
         self.gpu.queue.submit([encoder.finish()]);
     }

@@ -1,5 +1,5 @@
-//! CPU-side preparation of a cloud for the GPU: packed colours, packed prediction/ground-truth
-//! labels and the LOD order (a random sample in random order, so its first k entries are a
+//! CPU-side packing of a cloud for the GPU (`PackedCloud`): packed colours, packed
+//! prediction/ground-truth labels and the LOD order (a random sample in random order, so its first k entries are a
 //! uniform subsample). No wgpu here, so it can be benchmarked and tested without a device.
 
 use rand::{Rng, SeedableRng};
@@ -15,7 +15,7 @@ pub const DEFAULT_LOD_POINTS: usize = 1 << 20;
 /// Everything per point that the GPU needs besides the positions (which are uploaded straight
 /// from the cloud).
 #[derive(Debug, Clone, PartialEq)]
-pub struct CloudDrawData {
+pub struct PackedCloud {
     /// rgba8 per point (see `pack_color`).
     pub colors: Vec<u32>,
     /// prediction | ground truth << 16 per point (see `pack_labels`).
@@ -24,7 +24,7 @@ pub struct CloudDrawData {
     pub lod_order: Vec<u32>,
 }
 
-impl CloudDrawData {
+impl PackedCloud {
     /// Pack `cloud`'s colours, its labels (as the prediction) and `ground_truth` (one per point,
     /// or none), and draw a LOD order of up to `lod_points` points with `seed`.
     pub fn build(
@@ -32,7 +32,7 @@ impl CloudDrawData {
         ground_truth: Option<&[u32]>,
         lod_points: usize,
         seed: u64,
-    ) -> CloudDrawData {
+    ) -> PackedCloud {
         let n = cloud.len();
         let prediction = cloud.labels.as_deref().filter(|l| l.len() == n);
         let ground_truth = ground_truth.filter(|l| l.len() == n);
@@ -44,7 +44,7 @@ impl CloudDrawData {
             },
             || lod_order(n, lod_points, seed),
         );
-        CloudDrawData {
+        PackedCloud {
             colors,
             labels,
             lod_order,
@@ -184,7 +184,7 @@ mod tests {
             cloud.colors.push([i, 10 + i, 20 + i]);
         }
         cloud.labels = Some(vec![1, 2, 3]);
-        let d = CloudDrawData::build(&cloud, Some(&[4, 5, 6]), 10, 1);
+        let d = PackedCloud::build(&cloud, Some(&[4, 5, 6]), 10, 1);
         assert_eq!(d.colors[2], pack_color([2, 12, 22]));
         assert_eq!(
             d.labels,
@@ -192,7 +192,7 @@ mod tests {
         );
         assert_eq!(d.lod_order.len(), 3);
         // a wrong-length ground truth is ignored rather than read out of bounds
-        let d = CloudDrawData::build(&cloud, Some(&[4]), 10, 1);
+        let d = PackedCloud::build(&cloud, Some(&[4]), 10, 1);
         assert_eq!(d.labels[0], pack_labels(1, 0));
     }
 }

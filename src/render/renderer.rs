@@ -1,6 +1,7 @@
 //! The long-lived point renderer (pipelines, bind group layouts), per-cloud GPU data (positions,
-//! colours, labels, LOD order: uploaded once, in chunks), per-view draw data (uniform slots,
-//! palette, own colour + depth target) and line sets for camera frustums and paths.
+//! colours, labels, LOD order: uploaded once, in chunks), per-view GPU resources
+//! (`ViewResources`: uniform slots, palette, own colour + depth target), line sets for camera
+//! frustums and paths, and the `Frame` a render call draws.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -8,9 +9,9 @@ use std::sync::Arc;
 use glam::Mat4;
 use wgpu::util::DeviceExt;
 
-use super::draw_data::CloudDrawData;
 use super::errors::{check_buffer_size, max_storage_bytes, Binding, GpuErrors, GpuEvent};
 use super::gpu::{ColorMode, DrawUniforms, LineUniforms, LineVertex, Palette};
+use super::packed::PackedCloud;
 use super::target::{RenderTarget, COLOR_FORMAT, DEPTH_FORMAT};
 use super::RenderError;
 use crate::scene::PointCloud;
@@ -27,6 +28,21 @@ static NEXT_GENERATION: AtomicU64 = AtomicU64::new(1);
 
 pub const POINTS_WGSL: &str = include_str!("../../shaders/points.wgsl");
 pub const LINES_WGSL: &str = include_str!("../../shaders/lines.wgsl");
+
+/// One frame's inputs as data (rerun's `DrawInstruction`s): the camera, the clouds with their
+/// settings, the line sets and the clear colour. The app's paint callback and the offscreen
+/// renderer build one and hand it to [`PointCloudRenderer::render`].
+#[derive(Clone, Copy)]
+pub struct Frame<'a> {
+    /// World to clip space.
+    pub view_proj: Mat4,
+    /// The clouds to draw, each with its settings, in order (one uniform slot each).
+    pub items: &'a [(&'a CloudGpu, DrawSettings)],
+    /// The line sets drawn after the clouds.
+    pub lines: &'a [&'a LineSetGpu],
+    /// The clear colour (linear RGBA).
+    pub background: [f32; 4],
+}
 
 /// Pipelines and layouts; create once per device and colour format.
 pub struct PointCloudRenderer {
@@ -152,7 +168,7 @@ impl Default for DrawSettings {
     }
 }
 
-/// Per-view draw data: the view's own target, its uniform slots (one per layer drawn) and its
+/// Per-view GPU resources: the view's own target, its uniform slots (one per layer drawn) and its
 /// label palette. One per viewport, so several viewports can render in one submission.
 pub struct ViewResources {
     pub target: RenderTarget,
@@ -338,7 +354,7 @@ impl PointCloudRenderer {
         self.chunk_points
     }
 
-    /// Per-view draw data with a target of `width` x `height` pixels.
+    /// Per-view GPU resources with a target of `width` x `height` pixels.
     pub fn create_view(
         &self,
         device: &wgpu::Device,
@@ -435,11 +451,11 @@ impl PointCloudRenderer {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         cloud: &PointCloud,
-        draw: &CloudDrawData,
+        draw: &PackedCloud,
     ) -> Result<CloudGpu, RenderError> {
         let n = cloud.len();
         if draw.colors.len() != n || draw.labels.len() != n {
-            return Err(RenderError::DrawDataMismatch {
+            return Err(RenderError::PackedCloudMismatch {
                 points: n,
                 colors: draw.colors.len(),
                 labels: draw.labels.len(),
@@ -538,20 +554,22 @@ impl PointCloudRenderer {
         cloud.generation == self.generation
     }
 
-    /// Record the frame into `encoder`: clear `view`'s target to `background`, draw each
-    /// (cloud, settings) with `view_proj`, then the line sets, all depth-tested.
-    #[allow(clippy::too_many_arguments)]
+    /// Record `frame` into `encoder`: clear `view`'s target to the frame's background, draw
+    /// each (cloud, settings) with its `view_proj`, then the line sets, all depth-tested.
     pub fn render(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         view: &mut ViewResources,
-        view_proj: Mat4,
-        items: &[(&CloudGpu, DrawSettings)],
-        lines: &[&LineSetGpu],
-        background: [f32; 4],
+        frame: &Frame,
     ) {
+        let Frame {
+            view_proj,
+            items,
+            lines,
+            background,
+        } = *frame;
         // Clouds of another renderer (a lost device's) would be a validation error: skip them.
         let stale = items.iter().filter(|(c, _)| !self.owns(c)).count();
         if stale > 0 {

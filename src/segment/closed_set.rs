@@ -9,8 +9,8 @@ use ort::value::{TensorElementType, TensorRef, ValueType};
 
 use super::description::{load_description, InputDtype, LoadedDescription, OutputKind};
 use super::preprocess::{
-    fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence, Layout,
-    ScoreGrid,
+    fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence,
+    InputToFrame, Layout, ScoreGrid,
 };
 use super::probmap::{mirror_tensor, probability_planes, ProbabilityMap, DEFAULT_MAX_SIDE};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
@@ -364,7 +364,18 @@ impl ClosedSetSegmenter {
                     probability_planes(&self.table),
                     DEFAULT_MAX_SIDE,
                 );
-                let up = upsample_argmax(grid, w, h, placement, fw, fh, Confidence::Softmax, None);
+                let up = upsample_argmax(
+                    grid,
+                    InputToFrame {
+                        input_w: w,
+                        input_h: h,
+                        placement,
+                        frame_w: fw,
+                        frame_h: fh,
+                    },
+                    Confidence::Softmax,
+                    None,
+                );
                 Ok(ModelAnswer {
                     class: up.class,
                     confidence: up.confidence,
@@ -390,7 +401,18 @@ impl ClosedSetSegmenter {
                         "class map holds class {bad}, but classes.count is {count}"
                     )));
                 }
-                let up = upsample_nearest(&classes, gw, gh, w, h, placement, fw, fh);
+                let up = upsample_nearest(
+                    &classes,
+                    gw,
+                    gh,
+                    InputToFrame {
+                        input_w: w,
+                        input_h: h,
+                        placement,
+                        frame_w: fw,
+                        frame_h: fh,
+                    },
+                );
                 let n = up.len();
                 Ok(ModelAnswer {
                     class: up,

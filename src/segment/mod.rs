@@ -31,7 +31,7 @@ use crate::scene::LabelImage;
 
 pub use runner::{
     list_frames, load_keywords, mask_path, masks_dir, segment_folder, segment_folder_only,
-    segment_frames, FrameInput, MaskSet, RunSummary,
+    segment_frames, FolderInputs, FrameInput, MaskSet, RunSummary,
 };
 
 /// Everything that can go wrong while segmenting, loading models or masks.

@@ -11,7 +11,9 @@ use ort::value::TensorRef;
 use super::bpe::ClipTokenizer;
 use super::clip::{ensemble, patch_similarities, ClipDescription, PatchHead};
 use super::closed_set::{list_outlets, open_session};
-use super::preprocess::{fit_frame, to_f32_tensor, upsample_argmax, Confidence, Layout, ScoreGrid};
+use super::preprocess::{
+    fit_frame, to_f32_tensor, upsample_argmax, Confidence, InputToFrame, Layout, ScoreGrid,
+};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
 use crate::labels::LabelTable;
 use crate::scene::LabelImage;
@@ -285,16 +287,14 @@ impl Segmenter for OpenVocabSegmenter {
             layout: Layout::NHWC,
         };
         let threshold = self.description.prompt.threshold;
-        let up = upsample_argmax(
-            grid_scores,
-            size,
-            size,
+        let fit = InputToFrame {
+            input_w: size,
+            input_h: size,
             placement,
-            w as usize,
-            h as usize,
-            Confidence::Score,
-            Some(threshold),
-        );
+            frame_w: w as usize,
+            frame_h: h as usize,
+        };
+        let up = upsample_argmax(grid_scores, fit, Confidence::Score, Some(threshold));
         let finals = vocabulary.resolved_labels(&self.table);
         let mut source = Vec::with_capacity(n);
         let mut labels = Vec::with_capacity(n);

@@ -35,6 +35,17 @@ pub struct Placement {
     pub height: f64,
 }
 
+/// How a model input maps back onto its frame: the input's size, where the frame lies in it
+/// and the frame's size (what the upsamplers need to go from model output to frame pixels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputToFrame {
+    pub input_w: usize,
+    pub input_h: usize,
+    pub placement: Placement,
+    pub frame_w: usize,
+    pub frame_h: usize,
+}
+
 /// The frame resized (and padded) to the model input: RGB bytes, row-major HWC.
 #[derive(Debug, Clone)]
 pub struct FittedInput {
@@ -383,17 +394,19 @@ fn cell_stats(scores: &[f32], softmax: bool) -> CellStats {
 /// cells around a pixel share their argmax, that class is the argmax of any convex blend of them
 /// (exact shortcut, and its softmax probability is the blend of the cells' own); only the other
 /// pixels blend all channels of their four cells.
-#[allow(clippy::too_many_arguments)]
 pub fn upsample_argmax(
     grid: ScoreGrid<'_>,
-    input_w: usize,
-    input_h: usize,
-    placement: Placement,
-    frame_w: usize,
-    frame_h: usize,
+    fit: InputToFrame,
     confidence: Confidence,
     min_score: Option<f32>,
 ) -> UpsampledArgmax {
+    let InputToFrame {
+        input_w,
+        input_h,
+        placement,
+        frame_w,
+        frame_h,
+    } = fit;
     let cells = grid.width * grid.height;
     let ch = grid.channels;
     if cells == 0 || ch == 0 || grid.data.len() < cells * ch {
@@ -504,18 +517,20 @@ pub fn upsample_argmax(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 /// Nearest-neighbour upsampling of a class map (`width x height`, row-major) to frame size.
 pub fn upsample_nearest(
     classes: &[u16],
     width: usize,
     height: usize,
-    input_w: usize,
-    input_h: usize,
-    placement: Placement,
-    frame_w: usize,
-    frame_h: usize,
+    fit: InputToFrame,
 ) -> Vec<u16> {
+    let InputToFrame {
+        input_w,
+        input_h,
+        placement,
+        frame_w,
+        frame_h,
+    } = fit;
     let index =
         |frame_size: usize, grid: usize, input: usize, start: f64, extent: f64| -> Vec<usize> {
             let r = grid as f64 / input as f64;
@@ -599,7 +614,18 @@ mod tests {
             width: 3.0,
             height: 2.0,
         };
-        let out = upsample_argmax(grid, 3, 2, pl, 13, 7, Confidence::Softmax, None);
+        let out = upsample_argmax(
+            grid,
+            InputToFrame {
+                input_w: 3,
+                input_h: 2,
+                placement: pl,
+                frame_w: 13,
+                frame_h: 7,
+            },
+            Confidence::Softmax,
+            None,
+        );
         for y in 0..7 {
             for x in 0..13 {
                 let u = (((x as f64 + 0.5) * 3.0 / 13.0) - 0.5).clamp(0.0, 2.0);
@@ -635,7 +661,18 @@ mod tests {
             layout: Layout::NCHW,
         };
         assert_eq!(
-            upsample_argmax(g2, 3, 2, pl, 13, 7, Confidence::Softmax, None),
+            upsample_argmax(
+                g2,
+                InputToFrame {
+                    input_w: 3,
+                    input_h: 2,
+                    placement: pl,
+                    frame_w: 13,
+                    frame_h: 7
+                },
+                Confidence::Softmax,
+                None
+            ),
             out
         );
     }
@@ -649,7 +686,18 @@ mod tests {
             width: 2.0,
             height: 2.0,
         };
-        let out = upsample_nearest(&classes, 2, 2, 2, 2, pl, 4, 2);
+        let out = upsample_nearest(
+            &classes,
+            2,
+            2,
+            InputToFrame {
+                input_w: 2,
+                input_h: 2,
+                placement: pl,
+                frame_w: 4,
+                frame_h: 2,
+            },
+        );
         assert_eq!(out, vec![1, 1, 2, 2, 3, 3, 4, 4]);
     }
 

@@ -291,24 +291,39 @@ pub fn segment_folder(
     progress: &Progress,
     overlays: bool,
 ) -> Result<RunSummary, SegmentError> {
-    segment_folder_only(
-        segmenter, frames_dir, None, keywords, out, table, progress, overlays,
-    )
+    let inputs = FolderInputs {
+        frames_dir,
+        only: None,
+        keywords,
+    };
+    segment_folder_only(segmenter, &inputs, out, table, progress, overlays)
+}
+
+/// The frames [`segment_folder_only`] segments: a folder, optionally only some of its files,
+/// and the keywords.json whose per-frame keywords become each frame's vocabulary.
+#[derive(Debug, Clone, Copy)]
+pub struct FolderInputs<'a> {
+    pub frames_dir: &'a Path,
+    /// File names to segment; `None`: every frame of the folder.
+    pub only: Option<&'a std::collections::BTreeSet<String>>,
+    pub keywords: Option<&'a Path>,
 }
 
 /// [`segment_folder`] over only the frames whose file names are in `only` (e.g. the images of
 /// a COLMAP model that uses a subset of the folder); `None`: every frame.
-#[allow(clippy::too_many_arguments)]
 pub fn segment_folder_only(
     segmenter: &mut dyn Segmenter,
-    frames_dir: &Path,
-    only: Option<&std::collections::BTreeSet<String>>,
-    keywords: Option<&Path>,
+    inputs: &FolderInputs,
     out: &Path,
     table: &LabelTable,
     progress: &Progress,
     overlays: bool,
 ) -> Result<RunSummary, SegmentError> {
+    let FolderInputs {
+        frames_dir,
+        only,
+        keywords,
+    } = *inputs;
     let vocab = match keywords {
         Some(k) => load_keywords(k)?,
         None => BTreeMap::new(),

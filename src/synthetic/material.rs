@@ -8,7 +8,7 @@ use glam::{Vec2, Vec3A};
 use super::decor;
 use super::texture::{
     fabric, fbm, keep, plaster, rgb, skirting, tiles, value_noise, wallpaper, wood, Pattern,
-    Surface,
+    Surface, WallpaperLook,
 };
 
 /// The albedo (0..1) of surface `s` at face coordinates `uv`, footprint `fw` metres per pixel.
@@ -33,7 +33,18 @@ pub fn albedo(s: &Surface, uv: Vec2, fw: f32) -> Vec3A {
             if uv.y < 0.1 && s.rect[1] <= 0.0 {
                 skirting(uv, fw, s.seed)
             } else {
-                wallpaper(uv, fw, s.seed, s.base, accent, accent2, cell, stripes)
+                wallpaper(
+                    uv,
+                    fw,
+                    s.seed,
+                    s.base,
+                    WallpaperLook {
+                        accent,
+                        accent2,
+                        cell,
+                        stripes,
+                    },
+                )
             }
         }
         Pattern::Tiles {
@@ -41,9 +52,18 @@ pub fn albedo(s: &Surface, uv: Vec2, fw: f32) -> Vec3A {
             height,
             above,
         } => match above {
-            Some((a, b)) if uv.y >= height => {
-                wallpaper(uv, fw, s.seed ^ 0x55, s.base, a, b, 0.3, false)
-            }
+            Some((a, b)) if uv.y >= height => wallpaper(
+                uv,
+                fw,
+                s.seed ^ 0x55,
+                s.base,
+                WallpaperLook {
+                    accent: a,
+                    accent2: b,
+                    cell: 0.3,
+                    stripes: false,
+                },
+            ),
             _ if uv.y < 0.1 => skirting(uv, fw, s.seed),
             _ => tiles(uv, fw, s.seed, s.base, size),
         },

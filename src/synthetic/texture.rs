@@ -213,7 +213,6 @@ pub(super) fn wood(
     col
 }
 
-#[allow(clippy::too_many_arguments)]
 pub(super) fn fabric(
     uv: Vec2,
     fw: f32,
@@ -285,17 +284,23 @@ pub(super) fn motif(p: Vec2, kind: u32, r: f32) -> f32 {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-pub(super) fn wallpaper(
-    uv: Vec2,
-    fw: f32,
-    seed: u32,
-    base: Vec3A,
-    accent: Vec3A,
-    accent2: Vec3A,
-    cell: f32,
-    stripes: bool,
-) -> Vec3A {
+/// How a wallpaper looks besides its paper colour: motif colours, motif cell size (metres) and
+/// whether it has faint stripes (the fields of [`Pattern::Wallpaper`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct WallpaperLook {
+    pub accent: Vec3A,
+    pub accent2: Vec3A,
+    pub cell: f32,
+    pub stripes: bool,
+}
+
+pub(super) fn wallpaper(uv: Vec2, fw: f32, seed: u32, base: Vec3A, look: WallpaperLook) -> Vec3A {
+    let WallpaperLook {
+        accent,
+        accent2,
+        cell,
+        stripes,
+    } = look;
     let mut col = base;
     if stripes {
         // Faint vertical stripes of seeded widths.

@@ -194,10 +194,12 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
             queue,
             encoder,
             &mut slot.view,
-            self.view_proj,
-            &items,
-            &line_sets,
-            self.background,
+            &crate::render::Frame {
+                view_proj: self.view_proj,
+                items: &items,
+                lines: &line_sets,
+                background: self.background,
+            },
         );
         Vec::new()
     }

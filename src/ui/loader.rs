@@ -17,7 +17,7 @@ use crate::progress::Progress;
 use crate::render::LineSetGpu;
 use crate::render::{camera_frustums, camera_path};
 use crate::render::{Bounds, CloudGpu, PointCloudRenderer, UpAxis};
-use crate::render::{CloudDrawData, DEFAULT_LOD_POINTS};
+use crate::render::{PackedCloud, DEFAULT_LOD_POINTS};
 use crate::scene::{PointCloud, Reconstruction};
 use crate::ui::labelling::SaveTarget;
 
@@ -435,7 +435,7 @@ fn finish(
     };
     progress.stage("preparing draw data");
     progress.set_fraction(0.3);
-    let draw = CloudDrawData::build(&cloud, ground_truth.as_deref(), DEFAULT_LOD_POINTS, 7);
+    let draw = PackedCloud::build(&cloud, ground_truth.as_deref(), DEFAULT_LOD_POINTS, 7);
     progress.check().map_err(|e| e.to_string())?;
     progress.stage("uploading to the GPU");
     progress.set_fraction(0.6);

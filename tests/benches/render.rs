@@ -1,25 +1,25 @@
-//! Renderer benchmarks: building the GPU draw data (packed colours, labels, LOD order) of a
-//! 10M-point cloud on the CPU (target < 100 ms), then ms/frame of 1M and 10M point clouds
+//! Renderer benchmarks: packing a 10M-point cloud for the GPU (`PackedCloud`: colours, labels,
+//! LOD order) on the CPU (target < 100 ms), then ms/frame of 1M and 10M point clouds
 //! offscreen on whatever adapter wgpu finds (lavapipe in CI: WGPU_BACKEND=vulkan);
-//! RENDER_BENCH_FRAMES=N frames per cloud (default 5, 0 = draw data only).
+//! RENDER_BENCH_FRAMES=N frames per cloud (default 5, 0 = the packing only).
 
 use criterion::{criterion_group, Criterion};
 
 #[path = "cpu_time.rs"]
 mod cpu_time;
 use tourlabel::demo::generated_cloud;
-use tourlabel::render::{CloudDrawData, DEFAULT_LOD_POINTS};
+use tourlabel::render::{PackedCloud, DEFAULT_LOD_POINTS};
 
 fn draw_data(c: &mut Criterion) {
     let cloud = generated_cloud(10_000_000, 2);
     let mut group = c.benchmark_group("draw_data");
     group.sample_size(10);
     group.bench_function("build_10M", |b| {
-        b.iter(|| CloudDrawData::build(&cloud, None, DEFAULT_LOD_POINTS, 3))
+        b.iter(|| PackedCloud::build(&cloud, None, DEFAULT_LOD_POINTS, 3))
     });
     group.finish();
     cpu_time::report_cpu("draw data 10M", 5, || {
-        CloudDrawData::build(&cloud, None, DEFAULT_LOD_POINTS, 3)
+        PackedCloud::build(&cloud, None, DEFAULT_LOD_POINTS, 3)
             .lod_order
             .len()
     });

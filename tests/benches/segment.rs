@@ -17,7 +17,8 @@ use ort::value::TensorRef;
 use tourlabel::labels::LabelTable;
 use tourlabel::segment::closed_set::{open_session, ClosedSetSegmenter};
 use tourlabel::segment::preprocess::{
-    fit_frame, to_f32_tensor, upsample_argmax, Confidence, Layout, ResizePolicy, ScoreGrid,
+    fit_frame, to_f32_tensor, upsample_argmax, Confidence, InputToFrame, Layout, ResizePolicy,
+    ScoreGrid,
 };
 use tourlabel::segment::{Frame, Segmenter, Vocabulary};
 
@@ -103,18 +104,16 @@ fn bench(c: &mut Criterion) {
             channels: 151,
             layout: Layout::NHWC,
         };
-        upsample_argmax(
-            grid,
-            513,
-            513,
-            fitted.placement,
-            fw,
-            fh,
-            Confidence::Softmax,
-            None,
-        )
-        .class
-        .len()
+        let fit = InputToFrame {
+            input_w: 513,
+            input_h: 513,
+            placement: fitted.placement,
+            frame_w: fw,
+            frame_h: fh,
+        };
+        upsample_argmax(grid, fit, Confidence::Softmax, None)
+            .class
+            .len()
     };
     g.bench_function("upsample_argmax_513x513x151_to_1558x1039", |b| {
         b.iter(&upsample)

@@ -7,7 +7,7 @@ use glam::{DQuat, DVec3, Vec2, Vec3};
 use tourlabel::labels::LabelTable;
 use tourlabel::render::OffscreenRenderer;
 use tourlabel::render::{
-    Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, OrbitCamera, Palette, UpAxis,
+    Bounds, CameraView, ColorMode, DrawSettings, OrbitCamera, PackedCloud, Palette, UpAxis,
 };
 use tourlabel::scene::{Camera, CameraId, Image, ImageId, PointCloud};
 
@@ -102,7 +102,7 @@ fn label_colours_land_where_the_camera_projects_the_clusters() {
     let off = offscreen();
     let table = LabelTable::builtin();
     let (cloud, gt, centres) = cluster_scene();
-    let draw = CloudDrawData::build(&cloud, Some(&gt), 1000, 1);
+    let draw = PackedCloud::build(&cloud, Some(&gt), 1000, 1);
     let gpu_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -208,7 +208,7 @@ fn error_view_shows_background_left_alone_as_correct() {
     let preds = [0, bg, 1, 0, bg, 1];
     cloud.labels = Some((0..300).map(|i| preds[i / 50]).collect());
     let gt = vec![bg; 300];
-    let draw = CloudDrawData::build(&cloud, Some(&gt), 1000, 1);
+    let draw = PackedCloud::build(&cloud, Some(&gt), 1000, 1);
     let gpu_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -280,7 +280,7 @@ fn colmap_camera_render_puts_points_where_the_pinhole_model_says() {
         cloud.positions.push(p.as_vec3().to_array());
         cloud.colors.push(c);
     }
-    let draw = CloudDrawData::build(&cloud, None, 10, 1);
+    let draw = PackedCloud::build(&cloud, None, 10, 1);
     let gpu_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -366,7 +366,7 @@ fn a_near_point_hides_a_far_one_whatever_the_draw_order() {
                 &off.gpu.device,
                 &off.gpu.queue,
                 c,
-                &CloudDrawData::build(c, None, 1, 1),
+                &PackedCloud::build(c, None, 1, 1),
             )
             .expect("upload")
     };
@@ -416,7 +416,7 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         }
     }
     cloud.labels = Some((0..1600).map(|i| 1 + (i % 3)).collect());
-    let draw = CloudDrawData::build(&cloud, None, 1600, 5);
+    let draw = PackedCloud::build(&cloud, None, 1600, 5);
     let whole = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -474,10 +474,12 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         &off.gpu.queue,
         &mut encoder,
         &mut target2,
-        view.view_proj(),
-        &[(&chunked, all)],
-        &[],
-        BACKGROUND,
+        &tourlabel::render::Frame {
+            view_proj: view.view_proj(),
+            items: &[(&chunked, all)],
+            lines: &[],
+            background: BACKGROUND,
+        },
     );
     off.gpu.queue.submit([encoder.finish()]);
     let chunked_img = off.gpu.read_rgba(&target2.target).expect("read");
@@ -495,10 +497,12 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         &off.gpu.queue,
         &mut encoder,
         &mut target2,
-        view.view_proj(),
-        &[(&chunked, label_mode)],
-        &[],
-        BACKGROUND,
+        &tourlabel::render::Frame {
+            view_proj: view.view_proj(),
+            items: &[(&chunked, label_mode)],
+            lines: &[],
+            background: BACKGROUND,
+        },
     );
     off.gpu.queue.submit([encoder.finish()]);
     let img = off.gpu.read_rgba(&target2.target).expect("read");

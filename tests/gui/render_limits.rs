@@ -9,7 +9,7 @@ use tourlabel::render::pack_labels;
 use tourlabel::render::OffscreenRenderer;
 use tourlabel::render::{check_buffer_size, Binding};
 use tourlabel::render::{
-    Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, GpuEventKind, OrbitCamera, Palette,
+    Bounds, CameraView, ColorMode, DrawSettings, GpuEventKind, OrbitCamera, PackedCloud, Palette,
     RenderError, UpAxis,
 };
 use tourlabel::scene::PointCloud;
@@ -75,7 +75,7 @@ fn render(
     view: &CameraView,
     paint: Option<(usize, usize)>,
 ) -> (Vec<u8>, usize) {
-    let draw = CloudDrawData::build(cloud, None, 0, 1);
+    let draw = PackedCloud::build(cloud, None, 0, 1);
     let gpu = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, cloud, &draw)
@@ -194,7 +194,7 @@ fn a_destroyed_device_is_recorded_as_lost_and_recreated() {
     let view = camera(&cloud, 160, 120);
     let (before, chunks) = render(&off, &cloud, &view, None);
     assert!(chunks > 1);
-    let draw = CloudDrawData::build(&cloud, None, 0, 1);
+    let draw = PackedCloud::build(&cloud, None, 0, 1);
     let old_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
