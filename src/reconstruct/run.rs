@@ -141,15 +141,11 @@ fn reconstruct_in(
     ));
     std::fs::create_dir_all(work.join("sparse")).map_err(io_err(&work))?;
     let failed_log = parent.join(format!("{out_name}.failed.log"));
-    let result = run_in(
-        &images_dir,
-        &frames,
-        &work,
+    let dest = Destination {
+        work: &work,
         out_dir,
-        settings,
-        known_poses,
-        progress,
-    );
+    };
+    let result = run_in(&images_dir, &frames, dest, settings, known_poses, progress);
     match &result {
         Ok(_) => {
             let _ = std::fs::remove_file(&failed_log);
@@ -175,12 +171,12 @@ fn reconstruct_in(
 fn run_in(
     images_dir: &Path,
     frames: &[String],
-    work: &Path,
-    out_dir: &Path,
+    dest: Destination,
     settings: &ColmapSettings,
     known_poses: Option<&Path>,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
+    let work = dest.work;
     let n = frames.len();
     let log_path = work.join("colmap.log");
     let mut log = std::fs::File::create(&log_path).map_err(io_err(&log_path))?;
@@ -323,15 +319,7 @@ fn run_in(
             timings,
         };
         drop(runner);
-        return finish(
-            Destination { work, out_dir },
-            n,
-            &backend,
-            settings,
-            done,
-            log,
-            progress,
-        );
+        return finish(dest, n, &backend, settings, done, log, progress);
     }
 
     // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
@@ -507,15 +495,7 @@ fn run_in(
         timings,
     };
     drop(runner);
-    finish(
-        Destination { work, out_dir },
-        n,
-        &backend,
-        settings,
-        done,
-        log,
-        progress,
-    )
+    finish(dest, n, &backend, settings, done, log, progress)
 }
 
 /// What a run's mapping (or triangulation) left, before it is moved into place.

@@ -8,11 +8,9 @@ use ort::session::Session;
 use ort::value::{TensorElementType, TensorRef, ValueType};
 
 use super::description::{load_description, InputDtype, LoadedDescription, OutputKind};
-use super::preprocess::{
-    fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence,
-    InputToFrame, Layout, ScoreGrid,
-};
+use super::preprocess::{fit_frame, to_f32_tensor, to_u8_tensor, Layout};
 use super::probmap::{mirror_tensor, probability_planes, ProbabilityMap, DEFAULT_MAX_SIDE};
+use super::upsample::{upsample_argmax, upsample_nearest, Confidence, InputToFrame, ScoreGrid};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
 use crate::labels::{LabelTable, UNLABELED};
 use crate::scene::LabelImage;

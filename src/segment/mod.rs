@@ -14,6 +14,7 @@ pub mod preprocess;
 pub mod probmap;
 mod runner;
 pub mod runtime;
+pub mod upsample;
 
 #[cfg(feature = "onnx")]
 pub mod closed_set;

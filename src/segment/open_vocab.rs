@@ -11,9 +11,8 @@ use ort::value::TensorRef;
 use super::bpe::ClipTokenizer;
 use super::clip::{ensemble, patch_similarities, ClipDescription, PatchHead};
 use super::closed_set::{list_outlets, open_session};
-use super::preprocess::{
-    fit_frame, to_f32_tensor, upsample_argmax, Confidence, InputToFrame, Layout, ScoreGrid,
-};
+use super::preprocess::{fit_frame, to_f32_tensor, Layout};
+use super::upsample::{upsample_argmax, Confidence, InputToFrame, ScoreGrid};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
 use crate::labels::LabelTable;
 use crate::scene::LabelImage;

@@ -6,7 +6,8 @@
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use super::preprocess::{Layout, Placement, ScoreGrid};
+use super::preprocess::{Layout, Placement};
+use super::upsample::ScoreGrid;
 use crate::labels::{LabelId, UNLABELED};
 use crate::scene::LabelImage;
 

@@ -16,10 +16,8 @@ use cpu_time::report_cpu;
 use ort::value::TensorRef;
 use tourlabel::labels::LabelTable;
 use tourlabel::segment::closed_set::{open_session, ClosedSetSegmenter};
-use tourlabel::segment::preprocess::{
-    fit_frame, to_f32_tensor, upsample_argmax, Confidence, InputToFrame, Layout, ResizePolicy,
-    ScoreGrid,
-};
+use tourlabel::segment::preprocess::{fit_frame, to_f32_tensor, Layout, ResizePolicy};
+use tourlabel::segment::upsample::{upsample_argmax, Confidence, InputToFrame, ScoreGrid};
 use tourlabel::segment::{Frame, Segmenter, Vocabulary};
 
 /// One session run of the ADE20K model on `input` (NHWC 513x513); the logits when asked.
