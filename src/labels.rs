@@ -25,24 +25,39 @@ pub const BUILTIN_TOML: &str = include_str!("../assets/labels.toml");
 #[derive(Debug, thiserror::Error)]
 pub enum LabelTableError {
     #[error("cannot read label table {path}: {source}")]
+    /// The table file could not be read.
     Read {
+        /// The table file.
         path: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
     #[error("label table {path}: {source}")]
+    /// The table file is not valid TOML for a label table.
     Parse {
+        /// The table file.
         path: PathBuf,
+        /// The TOML error.
         source: Box<toml::de::Error>,
     },
     #[error("label table {path}: {reason}")]
-    Invalid { path: PathBuf, reason: String },
+    /// The table parses but breaks a rule (duplicate id, unknown final label, ...).
+    Invalid {
+        /// The table file.
+        path: PathBuf,
+        /// The rule broken.
+        reason: String,
+    },
 }
 
 /// One final label.
 #[derive(Debug, Clone, PartialEq, Eq, Deserialize, serde::Serialize)]
 pub struct FinalLabel {
+    /// The id written in label files (1..; 0 is unlabeled).
     pub id: LabelId,
+    /// The name shown and matched against keywords.
     pub name: String,
+    /// The sRGB colour of the label in views and label maps.
     pub color: [u8; 3],
     /// The background label (at most one per table): painted or mapped on points known to be
     /// none of the object labels. Never predicted by a segmenter and never a class in mIoU.
@@ -53,6 +68,7 @@ pub struct FinalLabel {
 /// One ADE20K class (index 1..=150 in objectInfo150 order).
 #[derive(Debug, Clone, PartialEq, Eq, Deserialize, serde::Serialize)]
 pub struct AdeClass {
+    /// The class index, 1..=150.
     pub index: u32,
     /// WordNet names; the first is the class name.
     pub names: Vec<String>,
@@ -62,6 +78,7 @@ pub struct AdeClass {
 }
 
 impl AdeClass {
+    /// The class name (its first WordNet name).
     pub fn name(&self) -> &str {
         self.names.first().map(String::as_str).unwrap_or("")
     }
@@ -235,6 +252,7 @@ impl LabelTable {
             .chain(self.background.and_then(|b| self.label(b)))
     }
 
+    /// The final label of `id`, if the table has it.
     pub fn label(&self, id: LabelId) -> Option<&FinalLabel> {
         self.labels.iter().find(|l| l.id == id)
     }
@@ -272,6 +290,7 @@ impl LabelTable {
         &self.ade20k
     }
 
+    /// The ADE20K class of `index` (1..=150), if the table has it.
     pub fn ade_class(&self, index: u32) -> Option<&AdeClass> {
         self.ade20k.iter().find(|c| c.index == index)
     }

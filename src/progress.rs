@@ -25,6 +25,7 @@ pub struct Progress {
 pub struct Cancelled;
 
 impl Progress {
+    /// A fresh handle: no stage, fraction 0, not cancelled.
     pub fn new() -> Self {
         Self::default()
     }
@@ -37,6 +38,7 @@ impl Progress {
         self.set_fraction(0.0);
     }
 
+    /// Set the fraction done (0..=1) of the current stage.
     pub fn set_fraction(&self, fraction: f64) {
         let f = fraction.clamp(0.0, 1.0);
         self.shared
@@ -53,10 +55,12 @@ impl Progress {
         });
     }
 
+    /// The fraction done of the current stage, 0..=1.
     pub fn fraction(&self) -> f64 {
         f64::from_bits(self.shared.fraction_bits.load(Ordering::Relaxed))
     }
 
+    /// The current stage's text.
     pub fn stage_text(&self) -> String {
         self.shared
             .stage
@@ -65,10 +69,12 @@ impl Progress {
             .unwrap_or_default()
     }
 
+    /// Ask the worker to stop: its next [`Progress::check`] returns [`Cancelled`].
     pub fn cancel(&self) {
         self.shared.cancelled.store(true, Ordering::Relaxed);
     }
 
+    /// Whether cancellation was requested.
     pub fn is_cancelled(&self) -> bool {
         self.shared.cancelled.load(Ordering::Relaxed)
     }

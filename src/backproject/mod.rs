@@ -51,12 +51,31 @@ use crate::segment::probmap::ProbabilityMap;
 #[derive(Debug, thiserror::Error)]
 pub enum BackprojectError {
     #[error("cannot read label map {path}: {reason}")]
-    ReadMap { path: PathBuf, reason: String },
+    /// A label map could not be read or decoded.
+    ReadMap {
+        /// The map.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
     #[error("label map {path} is {found}, expected an 8-bit grey PNG of final label ids")]
-    MapFormat { path: PathBuf, found: String },
+    /// A label map is not an 8-bit grey PNG.
+    MapFormat {
+        /// The map.
+        path: PathBuf,
+        /// What the file is instead.
+        found: String,
+    },
     #[error("no label map in {dir} matches any of the model's {images} images (expected <frame stem>.png)")]
-    NoMaps { dir: PathBuf, images: usize },
+    /// No label map in the folder belongs to an image of the model.
+    NoMaps {
+        /// The folder of label maps.
+        dir: PathBuf,
+        /// The model's number of images.
+        images: usize,
+    },
     #[error(transparent)]
+    /// A probability map could not be read.
     ProbabilityMap(#[from] crate::segment::probmap::ProbMapError),
 }
 
@@ -118,6 +137,7 @@ pub enum VoteMode {
 }
 
 impl VoteMode {
+    /// Parse `argmax` or `probability` (the CLI's and tour.toml's spelling).
     pub fn parse(text: &str) -> Result<Self, String> {
         match text {
             "argmax" => Ok(VoteMode::Argmax),
@@ -126,6 +146,7 @@ impl VoteMode {
         }
     }
 
+    /// The spelling [`VoteMode::parse`] reads.
     pub fn name(self) -> &'static str {
         match self {
             VoteMode::Argmax => "argmax",
@@ -140,15 +161,18 @@ impl VoteMode {
 pub struct Smoothing {
     /// Nearest neighbours averaged (0 = off).
     pub neighbours: usize,
+    /// Share of the neighbours' mean in the blend (0 = own votes only, 1 = neighbours only).
     pub weight: f32,
 }
 
 impl Smoothing {
+    /// No smoothing.
     pub const OFF: Smoothing = Smoothing {
         neighbours: 0,
         weight: 0.0,
     };
 
+    /// Whether smoothing changes anything (some neighbours, some weight).
     pub fn is_on(&self) -> bool {
         self.neighbours > 0 && self.weight > 0.0
     }
@@ -170,6 +194,7 @@ pub struct BackprojectSettings {
     pub min_votes: u32,
     /// Label 0 in a map is a vote for unlabeled (true) or no information (false).
     pub count_unlabeled: bool,
+    /// How observations vote: the map's label (argmax) or the segmenter's probabilities.
     pub vote: VoteMode,
     /// Probability votes: weight of the unlabeled mass (background, unmapped classes) against
     /// the labels' (1). Below 1 a label that is likely but not most likely can win.
@@ -177,6 +202,7 @@ pub struct BackprojectSettings {
     /// Probability votes: the winning label's mean weighted score per observation must reach
     /// this, else the point stays unlabeled.
     pub min_score: f32,
+    /// 3D smoothing of the votes over nearest points (off by default).
     pub smoothing: Smoothing,
 }
 
@@ -241,16 +267,22 @@ pub struct PointVotes {
     pub scores: Vec<(LabelId, f32)>,
     /// Observations that voted.
     pub used: u32,
+    /// Observations whose label the subtitle filter does not allow.
     pub dropped_filtered: u32,
+    /// Observations whose keypoint falls outside its label map.
     pub dropped_out_of_bounds: u32,
+    /// Observations of label 0 not counted (`count_unlabeled` off).
     pub dropped_unlabeled: u32,
+    /// Observations in images without a label map.
     pub dropped_missing_map: u32,
+    /// Track entries naming a missing image or keypoint.
     pub dropped_bad_track: u32,
     /// The winning label had a tie (broken towards the smallest id).
     pub tied: bool,
 }
 
 impl PointVotes {
+    /// All observations that did not vote.
     pub fn dropped(&self) -> u32 {
         self.dropped_filtered
             + self.dropped_out_of_bounds
@@ -302,8 +334,11 @@ impl PointVotes {
 /// What one observation of a point saw (for the UI's per-observation list).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ObservationRecord {
+    /// The image of the observation.
     pub image_id: ImageId,
+    /// Its file name.
     pub image_name: String,
+    /// The keypoint's index in the image.
     pub point2d_idx: u32,
     /// Keypoint in image pixels (COLMAP convention), when the keypoint exists.
     pub xy: Option<[f64; 2]>,

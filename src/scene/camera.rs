@@ -8,20 +8,32 @@ use super::CameraId;
 /// Every camera model COLMAP knows, with COLMAP's numeric ids.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum CameraModel {
+    /// f, cx, cy.
     SimplePinhole,
+    /// fx, fy, cx, cy.
     Pinhole,
+    /// f, cx, cy, k.
     SimpleRadial,
+    /// f, cx, cy, k1, k2.
     Radial,
+    /// fx, fy, cx, cy, k1, k2, p1, p2.
     OpenCv,
+    /// fx, fy, cx, cy, k1, k2, k3, k4.
     OpenCvFisheye,
+    /// fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6.
     FullOpenCv,
+    /// fx, fy, cx, cy, omega.
     Fov,
+    /// f, cx, cy, k.
     SimpleRadialFisheye,
+    /// f, cx, cy, k1, k2.
     RadialFisheye,
+    /// fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, sx1, sy1.
     ThinPrismFisheye,
 }
 
 impl CameraModel {
+    /// Every model, in COLMAP's id order.
     pub const ALL: [CameraModel; 11] = [
         CameraModel::SimplePinhole,
         CameraModel::Pinhole,
@@ -53,6 +65,7 @@ impl CameraModel {
         }
     }
 
+    /// The model of a COLMAP model id, if tourlabel knows it.
     pub fn from_id(id: i32) -> Option<Self> {
         Self::ALL.into_iter().find(|m| m.id() == id)
     }
@@ -74,6 +87,7 @@ impl CameraModel {
         }
     }
 
+    /// The model of a COLMAP model name (`PINHOLE`, ...), if tourlabel knows it.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|m| m.name() == name)
     }
@@ -100,10 +114,15 @@ impl CameraModel {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CameraError {
     #[error("camera {camera}: model {model} takes {expected} parameters, got {got}")]
+    /// The camera stores a different number of parameters than its model takes.
     ParamCount {
+        /// The camera id.
         camera: u32,
+        /// The model name.
         model: &'static str,
+        /// Parameters the model takes.
         expected: usize,
+        /// Parameters the camera has.
         got: usize,
     },
 }
@@ -111,10 +130,15 @@ pub enum CameraError {
 /// A camera: model, image size in pixels and the model's parameters in COLMAP order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
+    /// COLMAP camera id.
     pub id: CameraId,
+    /// The camera model, which fixes the meaning of `params`.
     pub model: CameraModel,
+    /// Image width in pixels.
     pub width: u64,
+    /// Image height in pixels.
     pub height: u64,
+    /// The model's parameters in COLMAP's order (see [`CameraModel`]).
     pub params: Vec<f64>,
 }
 
