@@ -38,7 +38,8 @@ pub enum CloudError {
 }
 
 /// A cloud file opened: positions relative to `origin` (f64, zero unless the file's
-/// coordinates are large), labels as the file stores them (see [`LabelMapping`]).
+/// coordinates are large), labels as the file stores them (see
+/// [`LabelMapping`](crate::io::label_meaning::LabelMapping)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OpenedCloud {
     pub cloud: PointCloud,
