@@ -141,15 +141,11 @@ fn reconstruct_in(
     ));
     std::fs::create_dir_all(work.join("sparse")).map_err(io_err(&work))?;
     let failed_log = parent.join(format!("{out_name}.failed.log"));
-    let result = run_in(
-        &images_dir,
-        &frames,
-        &work,
+    let dest = Destination {
+        work: &work,
         out_dir,
-        settings,
-        known_poses,
-        progress,
-    );
+    };
+    let result = run_in(&images_dir, &frames, dest, settings, known_poses, progress);
     match &result {
         Ok(_) => {
             let _ = std::fs::remove_file(&failed_log);
@@ -175,12 +171,12 @@ fn reconstruct_in(
 fn run_in(
     images_dir: &Path,
     frames: &[String],
-    work: &Path,
-    out_dir: &Path,
+    dest: Destination,
     settings: &ColmapSettings,
     known_poses: Option<&Path>,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
+    let work = dest.work;
     let n = frames.len();
     let log_path = work.join("colmap.log");
     let mut log = std::fs::File::create(&log_path).map_err(io_err(&log_path))?;
@@ -323,7 +319,7 @@ fn run_in(
             timings,
         };
         drop(runner);
-        return finish(work, out_dir, n, &backend, settings, done, log, progress);
+        return finish(dest, n, &backend, settings, done, log, progress);
     }
 
     // 3. mapping; a walk that splits (or finds no start) is matched exhaustively and mapped again
@@ -499,7 +495,7 @@ fn run_in(
         timings,
     };
     drop(runner);
-    finish(work, out_dir, n, &backend, settings, done, log, progress)
+    finish(dest, n, &backend, settings, done, log, progress)
 }
 
 /// What a run's mapping (or triangulation) left, before it is moved into place.
@@ -519,10 +515,15 @@ struct Finished {
 }
 
 /// Check the chosen model reads back, write reconstruct.json and move `work` to `out_dir`.
-#[allow(clippy::too_many_arguments)]
+/// Where a run stages its files (`work`) and the folder they move to when it succeeds.
+#[derive(Debug, Clone, Copy)]
+struct Destination<'a> {
+    work: &'a Path,
+    out_dir: &'a Path,
+}
+
 fn finish(
-    work: &Path,
-    out_dir: &Path,
+    dest: Destination,
     n: usize,
     backend: &Backend,
     settings: &ColmapSettings,
@@ -530,6 +531,7 @@ fn finish(
     log: std::fs::File,
     progress: &Progress,
 ) -> Result<ReconstructOutput, ReconstructError> {
+    let Destination { work, out_dir } = dest;
     // The model was read whole and checked when it was picked.
     let best_dir = done.model_dir;
     let (registered_images, points) = (done.registered_images, done.points);

@@ -8,12 +8,10 @@ use ort::session::Session;
 use ort::value::{TensorElementType, TensorRef, ValueType};
 
 use super::description::{load_or_recognise, InputDtype, LoadedDescription, OutputKind};
-use super::preprocess::{
-    fit_frame, to_f32_tensor, to_u8_tensor, upsample_argmax, upsample_nearest, Confidence, Layout,
-    ScoreGrid,
-};
+use super::preprocess::{fit_frame, to_f32_tensor, to_u8_tensor, Layout};
 use super::probmap::{mirror_tensor, probability_planes, ProbabilityMap, DEFAULT_MAX_SIDE};
 use super::recognise::{ModelSignature, TensorElement, TensorSignature};
+use super::upsample::{upsample_argmax, upsample_nearest, Confidence, InputToFrame, ScoreGrid};
 use super::{Frame, SegmentError, Segmentation, Segmenter, Vocabulary};
 use crate::labels::{LabelTable, UNLABELED};
 use crate::scene::LabelImage;
@@ -400,7 +398,18 @@ impl ClosedSetSegmenter {
                     probability_planes(&self.table),
                     DEFAULT_MAX_SIDE,
                 );
-                let up = upsample_argmax(grid, w, h, placement, fw, fh, Confidence::Softmax, None);
+                let up = upsample_argmax(
+                    grid,
+                    InputToFrame {
+                        input_w: w,
+                        input_h: h,
+                        placement,
+                        frame_w: fw,
+                        frame_h: fh,
+                    },
+                    Confidence::Softmax,
+                    None,
+                );
                 Ok(ModelAnswer {
                     class: up.class,
                     confidence: up.confidence,
@@ -426,7 +435,18 @@ impl ClosedSetSegmenter {
                         "class map holds class {bad}, but classes.count is {count}"
                     )));
                 }
-                let up = upsample_nearest(&classes, gw, gh, w, h, placement, fw, fh);
+                let up = upsample_nearest(
+                    &classes,
+                    gw,
+                    gh,
+                    InputToFrame {
+                        input_w: w,
+                        input_h: h,
+                        placement,
+                        frame_w: fw,
+                        frame_h: fh,
+                    },
+                );
                 let n = up.len();
                 Ok(ModelAnswer {
                     class: up,

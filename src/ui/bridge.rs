@@ -8,8 +8,8 @@ use std::sync::Arc;
 use egui_wgpu::wgpu;
 use glam::Mat4;
 
-use crate::render::composite::Compositor;
-use crate::render::renderer::LineSetGpu;
+use crate::render::Compositor;
+use crate::render::LineSetGpu;
 use crate::render::{
     CloudGpu, DrawSettings, GpuErrors, Palette, PointCloudRenderer, ViewResources,
 };
@@ -194,10 +194,12 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
             queue,
             encoder,
             &mut slot.view,
-            self.view_proj,
-            &items,
-            &line_sets,
-            self.background,
+            &crate::render::Frame {
+                view_proj: self.view_proj,
+                items: &items,
+                lines: &line_sets,
+                background: self.background,
+            },
         );
         Vec::new()
     }

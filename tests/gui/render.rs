@@ -5,9 +5,9 @@
 
 use glam::{DQuat, DVec3, Vec2, Vec3};
 use tourlabel::labels::LabelTable;
-use tourlabel::render::offscreen::OffscreenRenderer;
+use tourlabel::render::OffscreenRenderer;
 use tourlabel::render::{
-    Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, OrbitCamera, Palette, UpAxis,
+    Bounds, CameraView, ColorMode, DrawSettings, OrbitCamera, PackedCloud, Palette, UpAxis,
 };
 use tourlabel::scene::{Camera, CameraId, Image, ImageId, PointCloud};
 
@@ -102,7 +102,7 @@ fn label_colours_land_where_the_camera_projects_the_clusters() {
     let off = offscreen();
     let table = LabelTable::builtin();
     let (cloud, gt, centres) = cluster_scene();
-    let draw = CloudDrawData::build(&cloud, Some(&gt), 1000, 1);
+    let draw = PackedCloud::build(&cloud, Some(&gt), 1000, 1);
     let gpu_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -177,9 +177,9 @@ fn label_colours_land_where_the_camera_projects_the_clusters() {
             "cluster {id} at {p} in ground-truth mode"
         );
         let expected_err = match gt_id {
-            0 => tourlabel::render::gpu::ERROR_UNLABELLED,
-            g if g == id => tourlabel::render::gpu::ERROR_CORRECT,
-            _ => tourlabel::render::gpu::ERROR_WRONG,
+            0 => tourlabel::render::ERROR_UNLABELLED,
+            g if g == id => tourlabel::render::ERROR_CORRECT,
+            _ => tourlabel::render::ERROR_WRONG,
         };
         assert_eq!(
             pixel(&err, 200, p),
@@ -208,7 +208,7 @@ fn error_view_shows_background_left_alone_as_correct() {
     let preds = [0, bg, 1, 0, bg, 1];
     cloud.labels = Some((0..300).map(|i| preds[i / 50]).collect());
     let gt = vec![bg; 300];
-    let draw = CloudDrawData::build(&cloud, Some(&gt), 1000, 1);
+    let draw = PackedCloud::build(&cloud, Some(&gt), 1000, 1);
     let gpu_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -243,9 +243,9 @@ fn error_view_shows_background_left_alone_as_correct() {
     for (c, centre) in centres.iter().enumerate() {
         let p = view.project(*centre).expect("cluster visible").pixel;
         let expected = if preds[c] == 1 {
-            tourlabel::render::gpu::ERROR_WRONG
+            tourlabel::render::ERROR_WRONG
         } else {
-            tourlabel::render::gpu::ERROR_CORRECT
+            tourlabel::render::ERROR_CORRECT
         };
         assert_eq!(
             pixel(&err, 200, p),
@@ -280,7 +280,7 @@ fn colmap_camera_render_puts_points_where_the_pinhole_model_says() {
         cloud.positions.push(p.as_vec3().to_array());
         cloud.colors.push(c);
     }
-    let draw = CloudDrawData::build(&cloud, None, 10, 1);
+    let draw = PackedCloud::build(&cloud, None, 10, 1);
     let gpu_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -366,7 +366,7 @@ fn a_near_point_hides_a_far_one_whatever_the_draw_order() {
                 &off.gpu.device,
                 &off.gpu.queue,
                 c,
-                &CloudDrawData::build(c, None, 1, 1),
+                &PackedCloud::build(c, None, 1, 1),
             )
             .expect("upload")
     };
@@ -416,7 +416,7 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         }
     }
     cloud.labels = Some((0..1600).map(|i| 1 + (i % 3)).collect());
-    let draw = CloudDrawData::build(&cloud, None, 1600, 5);
+    let draw = PackedCloud::build(&cloud, None, 1600, 5);
     let whole = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)
@@ -474,10 +474,12 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         &off.gpu.queue,
         &mut encoder,
         &mut target2,
-        view.view_proj(),
-        &[(&chunked, all)],
-        &[],
-        BACKGROUND,
+        &tourlabel::render::Frame {
+            view_proj: view.view_proj(),
+            items: &[(&chunked, all)],
+            lines: &[],
+            background: BACKGROUND,
+        },
     );
     off.gpu.queue.submit([encoder.finish()]);
     let chunked_img = off.gpu.read_rgba(&target2.target).expect("read");
@@ -487,7 +489,7 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         color_mode: ColorMode::Label,
         ..all
     };
-    let new_labels = vec![tourlabel::render::gpu::pack_labels(9, 0); 700];
+    let new_labels = vec![tourlabel::render::pack_labels(9, 0); 700];
     chunked.write_labels(&off.gpu.queue, 250, &new_labels);
     let mut encoder = off.gpu.device.create_command_encoder(&Default::default());
     small_chunks.render(
@@ -495,10 +497,12 @@ fn lod_draws_a_subsample_and_chunked_clouds_render_like_whole_ones() {
         &off.gpu.queue,
         &mut encoder,
         &mut target2,
-        view.view_proj(),
-        &[(&chunked, label_mode)],
-        &[],
-        BACKGROUND,
+        &tourlabel::render::Frame {
+            view_proj: view.view_proj(),
+            items: &[(&chunked, label_mode)],
+            lines: &[],
+            background: BACKGROUND,
+        },
     );
     off.gpu.queue.submit([encoder.finish()]);
     let img = off.gpu.read_rgba(&target2.target).expect("read");
@@ -519,18 +523,20 @@ fn cli_render_from_a_synthetic_image_matches_its_exact_label_map() {
     let labels = &demo.scene.label_images[image_id];
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("gt.png");
-    let args = tourlabel::cli::render::RenderArgs {
-        path: Some("demo".into()),
-        out: Some(out.clone()),
-        width: labels.width,
-        height: labels.height,
-        color: tourlabel::cli::render::ColorArg::Gt,
-        camera: image.name.clone(),
-        point_size: 6.0,
-        up: None,
-        bench_frames: None,
-    };
-    tourlabel::cli::render::run(&args).expect("render");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_tourlabel"))
+        .args(["render", "demo", "--color", "gt", "--point-size", "6"])
+        .args(["--width", &labels.width.to_string()])
+        .args(["--height", &labels.height.to_string()])
+        .args(["--camera", &image.name])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run tourlabel render");
+    assert!(
+        output.status.success(),
+        "render: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let png = image::open(&out).expect("PNG written").to_rgba8();
     if let Ok(d) = std::env::var("RENDER_TEST_KEEP") {
         png.save(std::path::Path::new(&d).join("gt.png")).ok();

@@ -5,11 +5,11 @@
 #![cfg(feature = "render")]
 
 use tourlabel::labels::LabelTable;
-use tourlabel::render::errors::{check_buffer_size, Binding};
-use tourlabel::render::gpu::pack_labels;
-use tourlabel::render::offscreen::OffscreenRenderer;
+use tourlabel::render::pack_labels;
+use tourlabel::render::OffscreenRenderer;
+use tourlabel::render::{check_buffer_size, Binding};
 use tourlabel::render::{
-    Bounds, CameraView, CloudDrawData, ColorMode, DrawSettings, GpuEventKind, OrbitCamera, Palette,
+    Bounds, CameraView, ColorMode, DrawSettings, GpuEventKind, OrbitCamera, PackedCloud, Palette,
     RenderError, UpAxis,
 };
 use tourlabel::scene::PointCloud;
@@ -29,7 +29,7 @@ fn lowered(adapter: wgpu::Limits) -> wgpu::Limits {
     }
 }
 
-fn offscreen(limits: tourlabel::render::headless::LimitsFn) -> OffscreenRenderer {
+fn offscreen(limits: tourlabel::render::LimitsFn) -> OffscreenRenderer {
     OffscreenRenderer::with_limits(limits)
         .expect("a wgpu adapter is required (install mesa-vulkan-drivers, set WGPU_BACKEND=vulkan)")
 }
@@ -75,7 +75,7 @@ fn render(
     view: &CameraView,
     paint: Option<(usize, usize)>,
 ) -> (Vec<u8>, usize) {
-    let draw = CloudDrawData::build(cloud, None, 0, 1);
+    let draw = PackedCloud::build(cloud, None, 0, 1);
     let gpu = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, cloud, &draw)
@@ -194,7 +194,7 @@ fn a_destroyed_device_is_recorded_as_lost_and_recreated() {
     let view = camera(&cloud, 160, 120);
     let (before, chunks) = render(&off, &cloud, &view, None);
     assert!(chunks > 1);
-    let draw = CloudDrawData::build(&cloud, None, 0, 1);
+    let draw = PackedCloud::build(&cloud, None, 0, 1);
     let old_cloud = off
         .renderer
         .upload_cloud(&off.gpu.device, &off.gpu.queue, &cloud, &draw)

@@ -94,7 +94,7 @@ fn layer_charts(
     ui: &mut egui::Ui,
     name: &str,
     scores: &crate::eval::Scores,
-    m: &crate::eval::confusion::ConfusionMatrix,
+    m: &crate::eval::ConfusionMatrix,
     colours: &LabelColours<'_>,
 ) {
     ui.label(format!(
@@ -115,8 +115,8 @@ fn layer_charts(
     ui.label("Confusion matrix (rows: ground truth, columns: prediction; shade = row share)");
     confusion_heatmap(ui, m, colours);
     if ui.button("Copy scores as Markdown").clicked() {
-        let report = crate::eval::report::EvalReport::new(
-            crate::eval::report::EvalMode::Standard,
+        let report = crate::eval::EvalReport::new(
+            crate::eval::EvalMode::Standard,
             format!("{name} prediction"),
             format!("{name} ground truth"),
             scores.clone(),
@@ -253,7 +253,7 @@ fn iou_bars(ui: &mut egui::Ui, scores: &crate::eval::Scores, colours: &LabelColo
 /// (column names upright above their colour chips); hovering a cell gives its count.
 fn confusion_heatmap(
     ui: &mut egui::Ui,
-    m: &crate::eval::confusion::ConfusionMatrix,
+    m: &crate::eval::ConfusionMatrix,
     colours: &LabelColours<'_>,
 ) {
     let n = m.num_labels();
