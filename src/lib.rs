@@ -22,6 +22,7 @@ pub mod progress;
 pub mod reconstruct;
 pub mod scene;
 pub mod segment;
+pub mod session;
 #[cfg(feature = "speech")]
 pub mod speech;
 pub mod subtitles;

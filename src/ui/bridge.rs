@@ -14,9 +14,7 @@ use crate::render::{
     CloudGpu, DrawSettings, GpuErrors, Palette, PointCloudRenderer, ViewResources,
 };
 
-/// Identifies a loaded layer across the UI and its GPU data.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct LayerId(pub u64);
+pub use crate::session::LayerId;
 
 /// Identifies a viewport (side-by-side views each have their own target).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -178,7 +178,7 @@ impl TourlabelApp {
             Some(LabelMapping::Asprs) => LabelMapping::Asprs,
             _ => LabelMapping::Final,
         };
-        let ids = LabelMapper::new(mapping, self.table.clone(), None)
+        let ids = LabelMapper::new(mapping, self.session.table.clone(), None)
             .and_then(|m| m.from_final(&gt, out))
             .map_err(|e| e.to_string())?;
         let n = write_labels_into(&src, out, &ids, &crate::progress::Progress::new())
@@ -211,7 +211,7 @@ impl TourlabelApp {
             .ok_or_else(|| format!("{}: holds no labels", path.display()))?;
         let mapping = match self.remembered_choice(path) {
             Some(c) => c.mapping,
-            None => match guess_meaning(path, &ids, &self.table) {
+            None => match guess_meaning(path, &ids, &self.session.table) {
                 MeaningGuess::Sure(m) => m,
                 MeaningGuess::Ask { reason, .. } => {
                     return Err(format!(
@@ -222,7 +222,7 @@ impl TourlabelApp {
                 }
             },
         };
-        LabelMapper::new(mapping, self.table.clone(), None)
+        LabelMapper::new(mapping, self.session.table.clone(), None)
             .and_then(|m| m.for_file(path))
             .and_then(|m| m.to_final(&ids, path))
             .map_err(|e| e.to_string())

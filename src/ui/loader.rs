@@ -17,7 +17,7 @@ use crate::render::renderer::LineSetGpu;
 use crate::render::scene_lines::{camera_frustums, camera_path};
 use crate::render::{Bounds, CloudGpu, PointCloudRenderer, UpAxis};
 use crate::scene::{PointCloud, Reconstruction};
-use crate::ui::labelling::SaveTarget;
+use crate::session::SaveTarget;
 
 /// What to load.
 #[derive(Debug, Clone, PartialEq)]

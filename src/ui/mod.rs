@@ -5,7 +5,6 @@
 pub mod app;
 pub mod bridge;
 pub mod label_meaning;
-pub mod labelling;
 pub mod loader;
 pub mod paint;
 pub mod panels;

@@ -219,18 +219,18 @@ impl super::TourlabelApp {
     pub(crate) fn ensure_superpoints(&mut self) {
         if let Some(l) = self.selected_layer_mut() {
             let (cloud, file) = (l.cloud.clone(), l.cloud_file());
-            l.segments.ensure(&cloud, file);
+            l.view.segments.ensure(&cloud, file);
         }
     }
 
     /// Collect finished superpoint and plane jobs; rewrite colours where the superpoint colours
     /// were switched.
     pub(crate) fn poll_segments(&mut self) {
-        for l in &mut self.layers {
-            l.segments.poll();
-            if std::mem::take(&mut l.segments.colors_dirty) {
-                let colors = if l.segments.show_colors {
-                    l.segments.segment_colors()
+        for l in &mut self.session.layers {
+            l.view.segments.poll();
+            if std::mem::take(&mut l.view.segments.colors_dirty) {
+                let colors = if l.view.segments.show_colors {
+                    l.view.segments.segment_colors()
                 } else {
                     None
                 };
@@ -251,14 +251,14 @@ impl super::TourlabelApp {
         let up = self.camera.up.vector().to_array();
         let label = self.tools.label;
         let protect = self.tools.settings.protect_labelled;
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let Some(layer) = self.selected_layer_mut() else {
             ui.label("Select a layer.");
             return;
         };
         let mut start = false;
         let mut apply_plane = None;
-        let seg = &mut layer.segments;
+        let seg = &mut layer.view.segments;
         if let Some(p) = seg.computing() {
             ui.horizontal(|ui| {
                 // A fixed width: a bar that fills the row would push Cancel out and widen the panel.

@@ -32,7 +32,7 @@ impl TourlabelApp {
             return;
         }
         self.viewports.count = count;
-        let layer = self.selected;
+        let layer = self.session.selected;
         let has_pred = self.selected_layer().is_some_and(|l| l.has_prediction());
         let modes = if has_pred {
             [
@@ -97,17 +97,17 @@ impl TourlabelApp {
         } else {
             self.viewports.panes[k]
         };
-        self.layers
+        self.session.layers
             .iter()
             .filter(|l| match pane.layer {
                 Some(id) => l.id == id,
-                None => l.visible,
+                None => l.view.visible,
             })
             .map(|l| {
                 let mode = pane
                     .color_mode
                     .filter(|m| l.color_modes().contains(m))
-                    .unwrap_or(l.color_mode);
+                    .unwrap_or(l.view.color_mode);
                 (l.id, mode)
             })
             .collect()
@@ -237,7 +237,7 @@ impl TourlabelApp {
 
         // Painting: only on the selected layer, in a pane that draws it.
         let painted_here = self
-            .selected
+            .session.selected
             .filter(|id| drawn.iter().any(|(l, _)| l == id));
         let hovered_here = response.hovered() || self.tools.busy_in(k);
         if self.tools.is_painting_tool() && hovered_here {
@@ -271,7 +271,7 @@ impl TourlabelApp {
             })
             .collect();
         let line_layers = if self.settings.show_cameras {
-            self.layers
+            self.session.layers
                 .iter()
                 .filter(|l| l.reconstruction.is_some() && drawn.iter().any(|(id, _)| *id == l.id))
                 .map(|l| l.id)
@@ -282,7 +282,7 @@ impl TourlabelApp {
         let hidden: Vec<u32> = self
             .selected_layer()
             .map(|l| {
-                (0..=self.table.max_id())
+                (0..=self.session.table.max_id())
                     .filter(|&id| !l.labels.visibility.is_visible(id))
                     .collect()
             })
@@ -293,12 +293,12 @@ impl TourlabelApp {
             size_px,
             layers,
             line_layers,
-            palette: Palette::from_table(&self.table, &hidden),
+            palette: Palette::from_table(&self.session.table, &hidden),
             background: [0.06, 0.06, 0.08, 1.0],
         };
         let painter = ui.painter_at(rect);
         painter.add(egui_wgpu::Callback::new_paint_callback(rect, callback));
-        if self.layers.is_empty() {
+        if self.session.layers.is_empty() {
             painter.text(
                 rect.center(),
                 egui::Align2::CENTER_CENTER,
@@ -315,7 +315,7 @@ impl TourlabelApp {
             self.draw_selection_overlay(&painter, rect, ppp, &view);
         }
         if response.hovered() || self.tools.busy_in(k) {
-            let colour = self.table.color(self.tools.label);
+            let colour = self.session.table.color(self.tools.label);
             let colour = match self.tools.settings.action {
                 ToolAction::Paint => super::app::color32(colour),
                 ToolAction::Erase => Color32::WHITE,
@@ -338,8 +338,8 @@ impl TourlabelApp {
                 .as_ref()
                 .filter(|_| response.clicked())
                 .and_then(|h| {
-                    let layer = self.layers.iter().find(|l| l.id == h.layer)?;
-                    Some((layer.source.clone(), h.pick.index))
+                    let layer = self.session.layers.iter().find(|l| l.id == h.layer)?;
+                    Some((layer.view.source.clone(), h.pick.index))
                 })
         {
             self.pipeline.point_clicked(&source, index);
@@ -364,7 +364,7 @@ impl TourlabelApp {
         point_size: f32,
         painted_here: Option<LayerId>,
     ) {
-        let layer = painted_here.and_then(|id| self.layers.iter().find(|l| l.id == id));
+        let layer = painted_here.and_then(|id| self.session.layers.iter().find(|l| l.id == id));
         let mask = || layer.and_then(|l| l.labels.point_mask());
         let target = layer.map(|l| PaintTarget {
             layer_key: l.id.0,
@@ -395,14 +395,14 @@ impl TourlabelApp {
         commands: Vec<PaintCommand>,
         remove_from_selection: bool,
     ) {
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let settings = self.tools.settings.clone();
         let label = self.tools.label;
         let scene_radius = self.scene_bounds().map_or(1.0, |b| b.radius());
-        let Some(id) = self.selected else {
+        let Some(id) = self.session.selected else {
             return;
         };
-        let Some(layer) = self.layers.iter_mut().find(|l| l.id == id) else {
+        let Some(layer) = self.session.layers.iter_mut().find(|l| l.id == id) else {
             return;
         };
         let mut problems = Vec::new();
@@ -462,7 +462,7 @@ impl TourlabelApp {
                 problems.push(format!("{}: {e}", layer.name));
             }
         }
-        self.messages.extend(problems);
+        self.session.messages.extend(problems);
     }
 
     /// Dots over the selected and region-grown points of the selected layer.
@@ -500,7 +500,7 @@ impl TourlabelApp {
             }
         };
         dots(&layer.labels.selection, Color32::from_rgb(255, 230, 80));
-        if let Some(preview) = layer.segments.preview_points(self.tools.hover_point) {
+        if let Some(preview) = layer.view.segments.preview_points(self.tools.hover_point) {
             dots(&preview, Color32::from_rgb(255, 255, 255));
         }
         if let Some(g) = &layer.labels.grow_preview {
@@ -515,10 +515,10 @@ impl TourlabelApp {
             egui::vec2(rect.width() - 8.0, 22.0),
         );
         let names: Vec<(LayerId, String)> =
-            self.layers.iter().map(|l| (l.id, l.name.clone())).collect();
+            self.session.layers.iter().map(|l| (l.id, l.name.clone())).collect();
         let modes: Vec<ColorMode> = self.viewports.panes[k]
             .layer
-            .and_then(|id| self.layers.iter().find(|l| l.id == id))
+            .and_then(|id| self.session.layers.iter().find(|l| l.id == id))
             .map(|l| l.color_modes())
             .unwrap_or_else(|| ColorMode::ALL.to_vec());
         let pane = &mut self.viewports.panes[k];
@@ -578,7 +578,7 @@ impl TourlabelApp {
         }
         self.last_hover_query = Some(key);
         self.hover = self
-            .layers
+            .session.layers
             .iter()
             .filter(|l| drawn.iter().any(|(id, _)| *id == l.id))
             .filter_map(|l| {
@@ -595,7 +595,7 @@ impl TourlabelApp {
     }
 
     fn hover_tooltip(&self, ui: &mut egui::Ui, h: &HoverInfo) {
-        let Some(layer) = self.layers.iter().find(|l| l.id == h.layer) else {
+        let Some(layer) = self.session.layers.iter().find(|l| l.id == h.layer) else {
             return;
         };
         let i = h.pick.index;
@@ -612,10 +612,10 @@ impl TourlabelApp {
             ui.label(format!("rgb {} {} {}", c[0], c[1], c[2]));
         });
         if let Some(l) = layer.labels.layers.prediction().and_then(|v| v.get(i)) {
-            ui.label(format!("predicted: {}", self.table.name(*l)));
+            ui.label(format!("predicted: {}", self.session.table.name(*l)));
         }
         if let Some(l) = layer.labels.layers.ground_truth().get(i) {
-            ui.label(format!("ground truth: {}", self.table.name(*l)));
+            ui.label(format!("ground truth: {}", self.session.table.name(*l)));
         }
     }
 }
@@ -630,16 +630,16 @@ fn segment_points(
     settings: &super::paint::ToolSettings,
     scene_radius: f32,
 ) -> Result<Vec<u32>, String> {
-    let (Some(sp), Some(members)) = (layer.segments.superpoints.clone(), layer.segments.members())
+    let (Some(sp), Some(members)) = (layer.view.segments.superpoints.clone(), layer.view.segments.members())
     else {
         let (cloud, file) = (layer.cloud.clone(), layer.cloud_file());
-        layer.segments.ensure(&cloud, file);
+        layer.view.segments.ensure(&cloud, file);
         return Err(format!(
             "{}: the superpoints are still being computed; the segment tool paints once they are ready",
             layer.name
         ));
     };
-    let level = layer.segments.level;
+    let level = layer.view.segments.level;
     let mut segments: Vec<u32> = points
         .iter()
         .filter_map(|&p| sp.segment_of(level, p as usize))

@@ -52,12 +52,12 @@ fn view_pixels(img: &image::RgbaImage) -> Vec<[u8; 3]> {
 #[test]
 fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
     let mut harness = demo_harness();
-    assert_eq!(harness.state().layers.len(), 1, "the demo layer is loaded");
+    assert_eq!(harness.state().session.layers.len(), 1, "the demo layer is loaded");
     assert!(
         harness.query_all_by_label("demo room (synthetic)").count() >= 1,
         "the layers panel lists the demo"
     );
-    let layer = &harness.state().layers[0];
+    let layer = &harness.state().session.layers[0];
     assert!(
         layer.iou().is_some(),
         "the demo has prediction and ground truth, so an IoU table"
@@ -183,7 +183,7 @@ fn mouse_drag_rotates_wheel_zooms_and_r_resets_the_camera() {
 }
 
 fn gt_count(harness: &Harness<'static, TourlabelApp>, label: u32) -> u64 {
-    harness.state().layers[0].labels.layers.count(label)
+    harness.state().session.layers[0].labels.layers.count(label)
 }
 
 #[test]
@@ -210,14 +210,14 @@ fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
     }
     harness.run_steps(2);
     assert_eq!(
-        harness.state().layers[0].color_mode,
+        harness.state().session.layers[0].view.color_mode,
         ColorMode::Overlay,
         "painting shows the ground truth over the RGB"
     );
     let before_counts: Vec<u64> = (0..=table.max_id())
         .map(|l| gt_count(&harness, l))
         .collect();
-    let before_scores = harness.state().layers[0].labels.scores.clone().unwrap();
+    let before_scores = harness.state().session.layers[0].labels.scores.clone().unwrap();
     let before_img = harness.render().expect("render");
     let before_px = count_colour(&view_pixels(&before_img), colour);
 
@@ -242,7 +242,7 @@ fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
         before_counts.iter().sum::<u64>(),
         "painting moves points between labels"
     );
-    let layer = &harness.state().layers[0];
+    let layer = &harness.state().session.layers[0];
     assert_eq!(
         layer.labels.history.entries().len(),
         1,
@@ -276,7 +276,7 @@ fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
         .collect();
     assert_eq!(restored, before_counts, "Ctrl+Z restores every count");
     assert_eq!(
-        harness.state().layers[0].labels.scores.clone().unwrap(),
+        harness.state().session.layers[0].labels.scores.clone().unwrap(),
         before_scores,
         "and the IoU"
     );
@@ -372,7 +372,7 @@ fn autosaved_edits_of_a_ply_are_offered_for_recovery() {
 
     let open = |path: &std::path::Path| loaded_harness(vec![LoadSource::Path(path.to_path_buf())]);
     let mut first = open(&ply);
-    let n = first.state().layers[0].cloud.len();
+    let n = first.state().session.layers[0].cloud.len();
     let indices: Vec<u32> = (0..n as u32).step_by(7).collect();
     first.state_mut().tools.label = 3;
     first.state_mut().apply_paint_commands(
@@ -384,7 +384,7 @@ fn autosaved_edits_of_a_ply_are_offered_for_recovery() {
     );
     first.run_steps(2);
     assert_eq!(
-        first.state().layers[0].labels.layers.count(3),
+        first.state().session.layers[0].labels.layers.count(3),
         indices.len() as u64
     );
     // The session "crashes": no save, the app is dropped after the journal flush interval.
@@ -393,13 +393,13 @@ fn autosaved_edits_of_a_ply_are_offered_for_recovery() {
 
     let mut second = open(&ply);
     assert!(
-        second.state().layers[0].labels.recovery.is_some(),
+        second.state().session.layers[0].labels.recovery.is_some(),
         "the journal's edits are offered"
     );
     assert!(second.query_all_by_label_contains("Recover").count() >= 1);
     second.get_by_label("Recover them").click();
     second.run_steps(3);
-    let layer = &second.state().layers[0];
+    let layer = &second.state().session.layers[0];
     assert_eq!(
         layer.labels.layers.count(3),
         indices.len() as u64,
@@ -436,7 +436,7 @@ fn gpu_errors_are_shown_and_a_lost_device_keeps_the_painted_labels() {
         std::thread::sleep(Duration::from_millis(50));
         harness.step();
     }
-    let n = harness.state().layers[0].cloud.len();
+    let n = harness.state().session.layers[0].cloud.len();
     let indices: Vec<u32> = (0..n as u32).step_by(5).collect();
     harness.state_mut().tools.label = 3;
     harness.state_mut().apply_paint_commands(
@@ -457,12 +457,12 @@ fn gpu_errors_are_shown_and_a_lost_device_keeps_the_painted_labels() {
     });
     harness.run_steps(2);
     let shown = |h: &Harness<'static, TourlabelApp>, what: &str| {
-        h.state().messages.iter().any(|m| m.contains(what))
+        h.state().session.messages.iter().any(|m| m.contains(what))
     };
     assert!(
         shown(&harness, "GPU validation error"),
         "{:?}",
-        harness.state().messages
+        harness.state().session.messages
     );
     assert!(
         harness
@@ -479,7 +479,7 @@ fn gpu_errors_are_shown_and_a_lost_device_keeps_the_painted_labels() {
     assert!(
         shown(&harness, "device was lost"),
         "{:?}",
-        harness.state().messages
+        harness.state().session.messages
     );
     // the session ends without Drop (no flush on exit): the edits are in the journal already
     std::mem::forget(harness);
@@ -492,13 +492,13 @@ fn gpu_errors_are_shown_and_a_lost_device_keeps_the_painted_labels() {
     }
     second.run_steps(2);
     assert!(
-        second.state().layers[0].labels.recovery.is_some(),
+        second.state().session.layers[0].labels.recovery.is_some(),
         "edits offered"
     );
     second.get_by_label("Recover them").click();
     second.run_steps(3);
     assert_eq!(
-        second.state().layers[0].labels.layers.count(3),
+        second.state().session.layers[0].labels.layers.count(3),
         indices.len() as u64,
         "every edit painted before the loss is back"
     );
@@ -588,7 +588,7 @@ fn a_rectangle_over_an_isolated_label_repaints_only_that_label() {
     // Isolate "bed" with the palette's "only" button of its row.
     {
         let app = harness.state_mut();
-        let layer = &mut app.layers[0];
+        let layer = &mut app.session.layers[0];
         let mut v = layer.labels.visibility.clone();
         v.isolate(&[bed], table.max_id());
         layer.labels.set_visibility(v);
@@ -621,7 +621,7 @@ fn a_rectangle_over_an_isolated_label_repaints_only_that_label() {
         }
     }
     assert_eq!(
-        harness.state().layers[0].labels.history.entries()[0].name,
+        harness.state().session.layers[0].labels.history.entries()[0].name,
         "rectangle"
     );
 }
@@ -640,7 +640,7 @@ fn region_grow_previews_then_applies_from_the_panel() {
     harness.step();
     harness.drop_at(c);
     harness.run_steps(2);
-    let preview = harness.state().layers[0]
+    let preview = harness.state().session.layers[0]
         .labels
         .grow_preview
         .clone()
@@ -651,13 +651,13 @@ fn region_grow_previews_then_applies_from_the_panel() {
         preview.len()
     );
     assert_eq!(gt_count(&harness, 9), {
-        let l = &harness.state().layers[0].labels.layers;
+        let l = &harness.state().session.layers[0].labels.layers;
         l.count(9)
     });
     let before = gt_count(&harness, 9);
     let already = preview
         .iter()
-        .filter(|&&i| harness.state().layers[0].labels.layers.ground_truth()[i as usize] == 9)
+        .filter(|&&i| harness.state().session.layers[0].labels.layers.ground_truth()[i as usize] == 9)
         .count() as u64;
     harness.get_by_label("Apply as painting").click();
     harness.run_steps(2);
@@ -665,7 +665,7 @@ fn region_grow_previews_then_applies_from_the_panel() {
         gt_count(&harness, 9),
         before + preview.len() as u64 - already
     );
-    assert!(harness.state().layers[0].labels.grow_preview.is_none());
+    assert!(harness.state().session.layers[0].labels.grow_preview.is_none());
 }
 
 #[test]
@@ -705,7 +705,7 @@ fn background_has_its_key_and_the_iou_panel_toggles_unpainted_as_background() {
             .count()
             >= 1
     );
-    let layer = &harness.state().layers[0];
+    let layer = &harness.state().session.layers[0];
     let scores = layer.labels.scores.clone().unwrap();
     assert!(scores.class(BACKGROUND).is_none() && scores.classes.len() == 11);
     let gt = layer.labels.layers.ground_truth().to_vec();
@@ -721,10 +721,10 @@ fn background_has_its_key_and_the_iou_panel_toggles_unpainted_as_background() {
     harness.get_by_label("unpainted = background").click();
     harness.run_steps(2);
     let rules = IouRules::default().with_unpainted(Unpainted::Background);
-    assert_eq!(harness.state().iou_rules, rules);
+    assert_eq!(harness.state().session.iou_rules(), rules);
     let table = tourlabel::labels::LabelTable::builtin();
     let expected = standard_iou_rules(&gt, &pred, &table, rules).unwrap();
-    let live = harness.state().layers[0].labels.scores.clone().unwrap();
+    let live = harness.state().session.layers[0].labels.scores.clone().unwrap();
     assert_eq!(live, expected);
     assert!(live.miou < scores.miou, "labels on the walls now count");
     assert_eq!(live.miou_scannet, scores.miou_scannet);

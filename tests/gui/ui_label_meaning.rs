@@ -49,7 +49,7 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
         !app.label_questions.is_empty()
     });
     assert!(
-        h.state().layers.is_empty(),
+        h.state().session.layers.is_empty(),
         "nothing opens before the answer"
     );
     assert_eq!(h.state().label_questions[0].mapping, LabelMapping::Nyu40);
@@ -78,11 +78,11 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
     assert!(p.problem.is_none(), "a new choice clears the old problem");
     h.get_by_label("Open").click();
     common::ui::step_until(&mut h, "the layer", Duration::from_secs(60), |app| {
-        !app.is_loading() && app.layers.len() == 1
+        !app.is_loading() && app.session.layers.len() == 1
     });
     let table = LabelTable::builtin();
     let want: Vec<u32> = ids.iter().map(|&i| table.nyu40_to_final(i)).collect();
-    let layer = &h.state().layers[0];
+    let layer = &h.state().session.layers[0];
     assert_eq!(layer.labels.layers.ground_truth(), &want[..]);
     assert!(layer.labels.layers.prediction().is_none());
     let settings = h.state().settings.clone();
@@ -96,11 +96,11 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
         &mut again,
         "the layer again",
         Duration::from_secs(60),
-        |app| !app.is_loading() && app.layers.len() == 1,
+        |app| !app.is_loading() && app.session.layers.len() == 1,
     );
     assert!(again.state().label_questions.is_empty());
     assert_eq!(
-        again.state().layers[0].labels.layers.ground_truth(),
+        again.state().session.layers[0].labels.layers.ground_truth(),
         &want[..]
     );
 }
@@ -126,18 +126,18 @@ fn final_ids_open_without_a_question_and_without_labels_drops_them() {
         &mut h,
         "one layer and one question",
         Duration::from_secs(60),
-        |app| !app.is_loading() && app.layers.len() == 1 && app.label_questions.len() == 1,
+        |app| !app.is_loading() && app.session.layers.len() == 1 && app.label_questions.len() == 1,
     );
     assert_eq!(
-        h.state().layers[0].cloud.labels.as_deref(),
+        h.state().session.layers[0].cloud.labels.as_deref(),
         Some(&[0, 3, 12][..])
     );
     h.get_by_label_contains("ids go up to 30");
     h.get_by_label("Open without labels").click();
     common::ui::step_until(&mut h, "the second layer", Duration::from_secs(60), |app| {
-        !app.is_loading() && app.layers.len() == 2
+        !app.is_loading() && app.session.layers.len() == 2
     });
-    assert!(h.state().layers[1].cloud.labels.is_none());
+    assert!(h.state().session.layers[1].cloud.labels.is_none());
     assert!(
         h.state().settings.label_meanings.is_empty(),
         "no answer to remember"
@@ -180,11 +180,11 @@ fn labels_go_back_into_a_las_file_in_the_ids_it_was_read_with() {
     h.run_steps(2);
     h.get_by_label("Open").click();
     common::ui::step_until(&mut h, "the layer", Duration::from_secs(60), |app| {
-        !app.is_loading() && app.layers.len() == 1
+        !app.is_loading() && app.session.layers.len() == 1
     });
     let table = LabelTable::builtin();
     let asprs = LabelMapper::new(LabelMapping::Asprs, table.clone(), None).unwrap();
-    let gt = h.state().layers[0].labels.layers.ground_truth().to_vec();
+    let gt = h.state().session.layers[0].labels.layers.ground_truth().to_vec();
     assert_eq!(gt, asprs.to_final(&classes, &las).unwrap());
     // Labels > Export ground truth > into the cloud file: ASPRS classes again, remembered
     let out = dir.path().join("tile.labelled.las");
@@ -205,6 +205,6 @@ fn labels_go_back_into_a_las_file_in_the_ids_it_was_read_with() {
     h.state_mut()
         .file_chosen(DialogPurpose::ImportPrediction, out, &ctx);
     h.run_steps(2);
-    let layer = &h.state().layers[0];
+    let layer = &h.state().session.layers[0];
     assert_eq!(layer.labels.layers.prediction(), Some(&gt[..]));
 }

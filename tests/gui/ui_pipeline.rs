@@ -72,7 +72,7 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     let mut h = harness(vec![LoadSource::Path(dir.clone())]);
     h.run_steps(2);
     assert!(h.state().pipeline.open, "the pipeline window is open");
-    assert!(h.state().layers.is_empty() && h.state().jobs.is_empty());
+    assert!(h.state().session.layers.is_empty() && h.state().jobs.is_empty());
     h.get_by_label("Run all steps").click();
     h.run_steps(1);
     step_until(&mut h, "tour steps", Duration::from_secs(60), |a| {
@@ -352,15 +352,15 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
         |a| {
             !a.pipeline.is_busy()
                 && a.jobs.is_empty()
-                && a.layers.iter().any(|l| l.source == source)
+                && a.session.layers.iter().any(|l| l.view.source == source)
         },
     );
     no_errors(&h);
     let layer = h
         .state()
-        .layers
+        .session.layers
         .iter()
-        .find(|l| l.source == source)
+        .find(|l| l.view.source == source)
         .unwrap();
     assert_eq!(layer.cloud.labels.as_deref(), Some(&s.point_labels[..]));
 

@@ -37,7 +37,7 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
     harness.state_mut().set_tool(Tool::Segment);
     harness.state_mut().tools.label = 9;
     step_until(&mut harness, "the superpoints are computed", |app| {
-        app.layers[0].segments.superpoints.is_some()
+        app.session.layers[0].view.segments.superpoints.is_some()
     });
     assert!(
         harness
@@ -57,7 +57,7 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
         .hover_point
         .expect("a point under the mouse");
     let segment = {
-        let seg = &harness.state().layers[0].segments;
+        let seg = &harness.state().session.layers[0].view.segments;
         seg.preview_points(Some(hovered))
             .expect("the hovered segment is previewed")
     };
@@ -66,18 +66,18 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
         "a segment, not a point: {}",
         segment.len()
     );
-    let layers = &harness.state().layers[0].labels.layers;
+    let layers = &harness.state().session.layers[0].labels.layers;
     let already = segment
         .iter()
         .filter(|&&i| layers.ground_truth()[i as usize] == 9)
         .count() as u64;
     let before = layers.count(9);
-    let entries_before = harness.state().layers[0].labels.history.entries().len();
+    let entries_before = harness.state().session.layers[0].labels.history.entries().len();
     harness.drag_at(view_centre());
     harness.step();
     harness.drop_at(view_centre());
     harness.run_steps(2);
-    let after = harness.state().layers[0].labels.layers.count(9);
+    let after = harness.state().session.layers[0].labels.layers.count(9);
     assert_eq!(
         after,
         before + segment.len() as u64 - already,
@@ -85,16 +85,16 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
     );
     for &i in &segment {
         assert_eq!(
-            harness.state().layers[0].labels.layers.ground_truth()[i as usize],
+            harness.state().session.layers[0].labels.layers.ground_truth()[i as usize],
             9
         );
     }
-    let entries = harness.state().layers[0].labels.history.entries();
+    let entries = harness.state().session.layers[0].labels.history.entries();
     assert_eq!(entries.len(), entries_before + 1, "one undo step");
     assert_eq!(entries.last().map(|e| e.name.as_str()), Some("segment"));
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     harness.run_steps(2);
-    let history: Vec<(String, usize, bool)> = harness.state().layers[0]
+    let history: Vec<(String, usize, bool)> = harness.state().session.layers[0]
         .labels
         .history
         .entries()
@@ -102,22 +102,22 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
         .map(|e| (e.name.clone(), e.point_count, e.applied))
         .collect();
     assert_eq!(
-        harness.state().layers[0].labels.layers.count(9),
+        harness.state().session.layers[0].labels.layers.count(9),
         before,
         "Ctrl+Z restores; history {history:?}"
     );
 
     // a coarser level has fewer, larger segments
-    let sp = harness.state().layers[0]
-        .segments
+    let sp = harness.state().session.layers[0]
+        .view.segments
         .superpoints
         .clone()
         .expect("computed");
     assert!(sp.segment_count(2) < sp.segment_count(0));
-    harness.state_mut().layers[0].segments.set_level(2);
+    harness.state_mut().session.layers[0].view.segments.set_level(2);
     harness.run_steps(1);
-    let coarse = harness.state().layers[0]
-        .segments
+    let coarse = harness.state().session.layers[0]
+        .view.segments
         .preview_points(Some(hovered))
         .expect("segment");
     assert!(coarse.len() >= segment.len());
@@ -133,10 +133,10 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     harness.get_by_label("Find planes").click();
     harness.run_steps(1);
     step_until(&mut harness, "planes are found", |app| {
-        app.layers[0].segments.planes.is_some()
+        app.session.layers[0].view.segments.planes.is_some()
     });
-    let planes = harness.state().layers[0]
-        .segments
+    let planes = harness.state().session.layers[0]
+        .view.segments
         .planes
         .clone()
         .expect("planes");
@@ -156,15 +156,15 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     let row_node = harness.get_by_label_contains(&row);
     row_node.hover();
     harness.run_steps(2);
-    let preview = harness.state().layers[0]
-        .segments
+    let preview = harness.state().session.layers[0]
+        .view.segments
         .preview_points(None)
         .expect("the hovered plane is previewed");
     assert_eq!(
         preview, planes[k].points,
         "the preview is the hovered plane's points"
     );
-    let before = harness.state().layers[0]
+    let before = harness.state().session.layers[0]
         .labels
         .layers
         .ground_truth()
@@ -178,7 +178,7 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     assert_eq!(label_buttons.len(), planes.len(), "one button per plane");
     label_buttons[k].click();
     harness.run_steps(2);
-    let gt = harness.state().layers[0]
+    let gt = harness.state().session.layers[0]
         .labels
         .layers
         .ground_truth()
@@ -190,13 +190,13 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
             .all(|&i| gt[i as usize] == tourlabel::labels::BACKGROUND),
         "every floor point is background now"
     );
-    let entries = harness.state().layers[0].labels.history.entries();
+    let entries = harness.state().session.layers[0].labels.history.entries();
     assert!(entries.last().is_some_and(|e| e.name.starts_with("plane")));
     // one click is one undo step
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     harness.run_steps(2);
     assert_eq!(
-        harness.state().layers[0].labels.layers.ground_truth(),
+        harness.state().session.layers[0].labels.layers.ground_truth(),
         &before[..]
     );
 }
@@ -207,13 +207,13 @@ fn accept_prediction_for_the_active_label_from_the_labels_menu() {
     let chair = 4;
     harness.state_mut().tools.label = chair;
     harness.run_steps(1);
-    let prediction = harness.state().layers[0]
+    let prediction = harness.state().session.layers[0]
         .labels
         .layers
         .prediction()
         .expect("the demo has a prediction")
         .to_vec();
-    let before = harness.state().layers[0]
+    let before = harness.state().session.layers[0]
         .labels
         .layers
         .ground_truth()
@@ -233,7 +233,7 @@ fn accept_prediction_for_the_active_label_from_the_labels_menu() {
     harness.run_steps(2);
     harness.get_by_label("for the active label").click();
     harness.run_steps(2);
-    let after = harness.state().layers[0]
+    let after = harness.state().session.layers[0]
         .labels
         .layers
         .ground_truth()
@@ -249,7 +249,7 @@ fn accept_prediction_for_the_active_label_from_the_labels_menu() {
         }
     }
     assert_ne!(after, before, "something changed");
-    let entries = harness.state().layers[0].labels.history.entries();
+    let entries = harness.state().session.layers[0].labels.history.entries();
     assert_eq!(
         entries.last().map(|e| e.name.as_str()),
         Some("accept prediction (class)")
@@ -285,20 +285,20 @@ fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
         egui::vec2(1000.0, 900.0),
     );
     step_until(&mut harness, "the tour's clouds load", |app| {
-        !app.is_loading() && app.layers.len() >= 2
+        !app.is_loading() && app.session.layers.len() >= 2
     });
     let names: Vec<String> = harness
         .state()
-        .layers
+        .session.layers
         .iter()
         .map(|l| l.name.clone())
         .collect();
     assert_eq!(names.len(), 2, "{names:?}");
     let sources: Vec<LoadSource> = harness
         .state()
-        .layers
+        .session.layers
         .iter()
-        .map(|l| l.source.clone())
+        .map(|l| l.view.source.clone())
         .collect();
     assert!(
         sources.contains(&LoadSource::Path(tour_dir.join("colmap/original"))),
@@ -310,9 +310,9 @@ fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
     );
     let original = harness
         .state()
-        .layers
+        .session.layers
         .iter()
-        .find(|l| l.source == LoadSource::Path(tour_dir.join("colmap/original")))
+        .find(|l| l.view.source == LoadSource::Path(tour_dir.join("colmap/original")))
         .expect("the original model");
     assert_eq!(original.cloud.len(), scene.reconstruction.points3d.len());
 
@@ -322,7 +322,7 @@ fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
     step_until(
         &mut harness,
         "the tour's clouds load beside the demo",
-        |app| !app.is_loading() && app.layers.len() >= 3,
+        |app| !app.is_loading() && app.session.layers.len() >= 3,
     );
-    assert_eq!(harness.state().layers.len(), 3);
+    assert_eq!(harness.state().session.layers.len(), 3);
 }

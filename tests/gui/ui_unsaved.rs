@@ -25,7 +25,7 @@ fn loaded(sources: Vec<LoadSource>) -> Harness<'static, TourlabelApp> {
 
 /// One rectangle-like edit of the selected layer: every `step`-th point gets `label`.
 fn paint(h: &mut Harness<'static, TourlabelApp>, label: u32, step: usize) {
-    let n = h.state().layers[0].cloud.len() as u32;
+    let n = h.state().session.layers[0].cloud.len() as u32;
     let indices: Vec<u32> = (0..n).step_by(step).collect();
     h.state_mut().tools.label = label;
     h.state_mut().apply_paint_commands(
@@ -84,7 +84,7 @@ fn the_title_and_the_layer_count_edits_and_undo_back_to_the_start_is_saved() {
     assert!(!shows(&h, "unsaved;"), "nothing is unsaved yet");
 
     paint(&mut h, 3, 7);
-    assert_eq!(h.state().layers[0].labels.unsaved_edits(), 1);
+    assert_eq!(h.state().session.layers[0].labels.unsaved_edits(), 1);
     assert!(shows(&h, "1 edit unsaved"), "singular: 1 edit");
     assert!(!shows(&h, "1 edits"));
     paint(&mut h, 4, 11);
@@ -112,7 +112,7 @@ fn the_title_and_the_layer_count_edits_and_undo_back_to_the_start_is_saved() {
         commands(&h)
     );
     h.run_steps(1);
-    assert_eq!(h.state().layers[0].labels.unsaved_edits(), 0);
+    assert_eq!(h.state().session.layers[0].labels.unsaved_edits(), 0);
     assert!(!shows(&h, "unsaved;"), "undone back to the start: 0");
     assert_eq!(h.query_all_by_label("*").count(), 0, "and no *");
     // With nothing unsaved, Quit does not ask.
@@ -164,7 +164,7 @@ fn quit_with_unsaved_edits_asks_cancel_keeps_them_and_discard_quits() {
     );
     assert!(!h.state().is_quitting(), "and keeps the app");
     assert_eq!(
-        h.state().layers[0].labels.unsaved_edits(),
+        h.state().session.layers[0].labels.unsaved_edits(),
         2,
         "and the edits"
     );
@@ -255,10 +255,10 @@ fn closing_a_layer_with_unsaved_edits_asks_and_save_saves_its_sidecar() {
     h.get_by_label("close").click();
     h.run_steps(2);
     assert!(shows(&h, "Close a layer with unsaved edits?"));
-    assert_eq!(h.state().layers.len(), 1, "the layer stays while asking");
+    assert_eq!(h.state().session.layers.len(), 1, "the layer stays while asking");
     h.get_by_label("Cancel").click();
     h.run_steps(2);
-    assert_eq!(h.state().layers.len(), 1, "Cancel keeps it");
+    assert_eq!(h.state().session.layers.len(), 1, "Cancel keeps it");
     assert!(!sidecar.exists());
 
     h.get_by_label("close").click();
@@ -266,12 +266,12 @@ fn closing_a_layer_with_unsaved_edits_asks_and_save_saves_its_sidecar() {
     h.get_by_label("Save").click();
     h.run_steps(2);
     assert!(sidecar.is_file(), "Save wrote the sidecar");
-    assert!(h.state().layers.is_empty(), "and closed the layer");
+    assert!(h.state().session.layers.is_empty(), "and closed the layer");
     assert!(!h.state().is_quitting(), "closing a layer is not quitting");
 
     // The saved labels open again, with nothing unsaved.
     let again = loaded(vec![LoadSource::Path(ply.clone())]);
-    let l = &again.state().layers[0].labels;
+    let l = &again.state().session.layers[0].labels;
     assert!(l.recovery.is_none(), "nothing left to recover");
     assert!(l.layers.count(3) > 0 && !l.has_unsaved_edits());
     std::fs::remove_dir_all(&dir).ok();
@@ -284,12 +284,12 @@ fn discarding_a_layers_edits_closes_it_and_they_are_not_offered_again() {
     let sidecar = tourlabel::io::label_files::sidecar_path(&ply);
     let mut h = loaded(vec![LoadSource::Path(ply.clone())]);
     paint(&mut h, 3, 7);
-    let journal = h.state().layers[0]
+    let journal = h.state().session.layers[0]
         .labels
         .journal_file()
         .expect("the edit started the journal")
         .to_path_buf();
-    let id = h.state().layers[0].id;
+    let id = h.state().session.layers[0].id;
     h.state_mut().request_close_layer(id);
     h.run_steps(2);
     assert!(shows(&h, "Close a layer with unsaved edits?"));
@@ -302,7 +302,7 @@ fn discarding_a_layers_edits_closes_it_and_they_are_not_offered_again() {
     );
     h.get_by_label("Discard").click();
     h.run_steps(2);
-    assert!(h.state().layers.is_empty(), "Discard closes the layer");
+    assert!(h.state().session.layers.is_empty(), "Discard closes the layer");
     assert!(!sidecar.exists(), "nothing saved");
     let mut discarded = journal.as_os_str().to_owned();
     discarded.push(".discarded");
@@ -312,7 +312,7 @@ fn discarding_a_layers_edits_closes_it_and_they_are_not_offered_again() {
     );
     let again = loaded(vec![LoadSource::Path(ply)]);
     assert!(
-        again.state().layers[0].labels.recovery.is_none(),
+        again.state().session.layers[0].labels.recovery.is_none(),
         "discarded edits are not offered for recovery"
     );
     std::fs::remove_dir_all(&dir).ok();

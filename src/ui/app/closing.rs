@@ -50,7 +50,7 @@ pub fn edits_text(n: usize) -> String {
 impl TourlabelApp {
     /// Layers with edits that are not saved, in panel order.
     pub fn unsaved_layers(&self) -> Vec<LayerId> {
-        self.layers
+        self.session.layers
             .iter()
             .filter(|l| l.labels.has_unsaved_edits())
             .map(|l| l.id)
@@ -159,23 +159,23 @@ impl TourlabelApp {
             }
             CloseAnswer::Discard => {
                 for id in &layers {
-                    let Some(l) = self.layers.iter_mut().find(|l| l.id == *id) else {
+                    let Some(l) = self.session.layers.iter_mut().find(|l| l.id == *id) else {
                         continue;
                     };
                     // The edits stay in the renamed journal; a failed rename only means the
                     // next session offers them again, so say so and go on.
                     if let Err(e) = l.labels.discard_edits() {
                         let name = l.name.clone();
-                        self.messages.push(format!("{name}: {e}"));
+                        self.session.messages.push(format!("{name}: {e}"));
                     }
                 }
                 self.finish(q.scope, ctx);
             }
             CloseAnswer::Save => {
-                let table = self.table.clone();
+                let table = self.session.table.clone();
                 let mut problems = Vec::new();
                 for id in &layers {
-                    let Some(l) = self.layers.iter_mut().find(|l| l.id == *id) else {
+                    let Some(l) = self.session.layers.iter_mut().find(|l| l.id == *id) else {
                         continue;
                     };
                     if l.labels.save.sidecar.is_none() {
@@ -193,7 +193,7 @@ impl TourlabelApp {
                                 l.name,
                                 path.display()
                             );
-                            self.messages.push(text);
+                            self.session.messages.push(text);
                         }
                         Err(e) => problems.push(format!("saving {} failed: {e}", l.name)),
                     }
@@ -201,7 +201,7 @@ impl TourlabelApp {
                 if problems.is_empty() {
                     self.finish(q.scope, ctx);
                 } else {
-                    self.messages.extend(problems.iter().cloned());
+                    self.session.messages.extend(problems.iter().cloned());
                     if let Some(q) = &mut self.close_question {
                         q.problem = Some(problems.join("\n"));
                     }
@@ -225,7 +225,7 @@ impl TourlabelApp {
         if let Some(q) = &self.close_question {
             let scope = q.scope;
             let gone =
-                matches!(scope, CloseScope::Layer(id) if !self.layers.iter().any(|l| l.id == id));
+                matches!(scope, CloseScope::Layer(id) if !self.session.layers.iter().any(|l| l.id == id));
             if gone {
                 self.close_question = None;
             } else if self.close_question_layers().is_empty() {

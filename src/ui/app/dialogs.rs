@@ -4,13 +4,14 @@
 use std::path::PathBuf;
 use std::sync::mpsc::channel;
 
-use super::{label_counts, TourlabelApp};
+use super::TourlabelApp;
+use crate::session::label_counts;
 use crate::io::label_files::{
     import_labels, table_rows, write_csv_labels, write_kitti_labels, write_label_counts,
     write_label_table, write_labelled_ply,
 };
 use crate::render::ColorMode;
-use crate::ui::labelling::LabellingError;
+use crate::session::LabellingError;
 use crate::ui::loader::LoadSource;
 
 /// What a file dialog that is open was opened for.
@@ -141,13 +142,13 @@ impl TourlabelApp {
             self.evaluate_tour(path, ctx);
             return;
         }
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         if purpose == DialogPurpose::ExportIntoCloud {
             let result = self.export_into_cloud(&path);
             if result.is_ok() {
                 self.labels_kept_by_export();
             }
-            self.messages.push(result.unwrap_or_else(|e| e));
+            self.session.messages.push(result.unwrap_or_else(|e| e));
             return;
         }
         // Labels of cloud files (PLY, LAS/LAZ, PCD, E57) are read with what their ids mean
@@ -161,7 +162,7 @@ impl TourlabelApp {
             match self.cloud_file_labels(&path) {
                 Ok(l) => Some(l),
                 Err(e) => {
-                    self.messages.push(e);
+                    self.session.messages.push(e);
                     return;
                 }
             }
@@ -218,7 +219,7 @@ impl TourlabelApp {
             }
         };
         if purpose == DialogPurpose::ImportPrediction && result.is_ok() {
-            layer.color_mode = ColorMode::Label;
+            layer.view.color_mode = ColorMode::Label;
         }
         let keeps_labels = matches!(
             purpose,
@@ -229,11 +230,11 @@ impl TourlabelApp {
         }
         let failed = result.is_err();
         if let Some(text) = self.report("labels", result) {
-            self.messages.push(text);
+            self.session.messages.push(text);
         }
         // An export asked for from the unsaved-edits question says there why it failed.
         if failed && keeps_labels {
-            let last = self.messages.last().cloned();
+            let last = self.session.messages.last().cloned();
             if let Some(q) = &mut self.close_question {
                 q.problem = last;
             }

@@ -19,17 +19,15 @@ pub use closing::{edits_text, CloseAnswer, CloseQuestion, CloseScope};
 pub use dialogs::DialogPurpose;
 pub use table1::Table1View;
 
-use super::bridge::{LayerId, ViewerGpu};
-use super::labelling::{LabellingError, LayerLabels};
+use super::bridge::ViewerGpu;
 use super::loader::{choice_key, FileLabelChoice, GpuTarget, JobPoll, LoadJob, LoadSource, Loaded};
 use super::paint::{PaintTools, ToolSettings};
 use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
 use super::viewports::Viewports;
-use crate::annotate::RegionGrower;
 use crate::labels::{LabelId, LabelTable};
 use crate::render::picking::Pick;
 use crate::render::{Bounds, ColorMode, NavigationMode, OrbitCamera, PointCloudRenderer};
-use crate::scene::{PointCloud, Reconstruction};
+use crate::session::{LabellingError, LayerId, NewLayer};
 
 /// Key under which settings are kept in eframe storage.
 const SETTINGS_KEY: &str = "tourlabel-viewer";
@@ -113,64 +111,30 @@ impl ViewerSettings {
     }
 }
 
-/// One loaded cloud with its label layers.
-pub struct Layer {
-    pub id: LayerId,
-    pub name: String,
+/// What the viewer keeps beside each layer of the session: where it came from, whether and how
+/// it is drawn, and its superpoint and plane jobs.
+pub struct LayerView {
     pub source: LoadSource,
     pub visible: bool,
     pub color_mode: ColorMode,
-    pub cloud: Arc<PointCloud>,
-    pub labels: LayerLabels,
-    /// Per-label point counts of the prediction (index = label id).
-    pub prediction_counts: Vec<usize>,
-    pub reconstruction: Option<Arc<Reconstruction>>,
     pub bounds: Option<Bounds>,
-    /// KD-tree for region grow, built on first use.
-    pub(crate) grower: Option<Arc<RegionGrower>>,
     /// Superpoints (segment tool) and planes, computed on demand.
     pub segments: super::superpoints::LayerSegments,
 }
 
+/// One loaded cloud with its labels and its view.
+pub type Layer = crate::session::Layer<LayerView>;
+
+/// The labelling session the app draws.
+pub type Session = crate::session::Session<LayerView>;
+
 impl Layer {
     /// The cloud's file, when it came from one (the superpoint cache goes beside it).
     pub fn cloud_file(&self) -> Option<PathBuf> {
-        match &self.source {
+        match &self.view.source {
             LoadSource::Path(p) if p.is_file() => Some(p.clone()),
             _ => None,
         }
-    }
-
-    /// Region grow from `seed` (the neighbour grid is built on first use and kept); a cloud
-    /// without colours grows by distance only.
-    pub(crate) fn grow_region(
-        &mut self,
-        seed: u32,
-        params: &crate::annotate::GrowParams,
-        mask: Option<&[bool]>,
-    ) -> Result<Vec<u32>, String> {
-        if self.grower.is_none() {
-            let g = RegionGrower::new(&self.cloud.positions)
-                .map_err(|e| format!("region grow: {e}"))?;
-            self.grower = Some(Arc::new(g));
-        }
-        let Some(grower) = &self.grower else {
-            return Ok(Vec::new());
-        };
-        let gray;
-        let colors: &[[u8; 3]] = if self.cloud.colors.len() == self.cloud.len() {
-            &self.cloud.colors
-        } else {
-            gray = vec![[128, 128, 128]; self.cloud.len()];
-            &gray
-        };
-        grower
-            .grow(&self.cloud.positions, colors, seed, params, mask)
-            .map_err(|e| format!("region grow: {e}"))
-    }
-
-    pub fn has_prediction(&self) -> bool {
-        self.labels.layers.prediction().is_some()
     }
 
     /// Colour modes this layer can show.
@@ -185,28 +149,6 @@ impl Layer {
             m.push(ColorMode::Error);
         }
         m
-    }
-
-    /// Per-class standard IoU of prediction vs ground truth (index = label id), live.
-    pub fn iou(&self) -> Option<Vec<Option<f64>>> {
-        let scores = self.labels.scores.as_ref()?;
-        let top = scores.classes.iter().map(|c| c.id).max().unwrap_or(0) as usize;
-        let mut v = vec![None; top + 1];
-        for c in &scores.classes {
-            v[c.id as usize] = c.iou;
-        }
-        Some(v)
-    }
-
-    /// Ground-truth points per label id (index = label id).
-    pub fn ground_truth_counts(&self) -> Vec<u64> {
-        let counts = self.labels.layers.counts();
-        let top = counts.iter().map(|c| c.0).max().unwrap_or(0) as usize;
-        let mut v = vec![0; top + 1];
-        for (l, c) in counts {
-            v[l as usize] = c;
-        }
-        v
     }
 }
 
@@ -229,24 +171,19 @@ pub enum AcceptKind {
 pub struct TourlabelApp {
     pub(crate) render_state: egui_wgpu::RenderState,
     pub(crate) renderer: Arc<PointCloudRenderer>,
-    pub layers: Vec<Layer>,
-    pub selected: Option<LayerId>,
+    /// The layers, their labels, the label table and IoU rules, the messages.
+    pub session: Session,
     pub camera: OrbitCamera,
-    pub table: LabelTable,
     pub settings: ViewerSettings,
     pub tools: PaintTools,
     pub viewports: Viewports,
     /// Error view: the class whose errors are highlighted (clicked in the IoU panel).
     pub highlight: Option<LabelId>,
-    /// Rules of the live IoU of every layer and of Table 1 (toggled in the IoU panel).
-    pub iou_rules: crate::eval::IouRules,
     pub jobs: Vec<LoadJob>,
-    pub messages: Vec<String>,
     pub hover: Option<HoverInfo>,
     pub palette_search: String,
     pub show_evaluation: bool,
     pub table1: Option<Table1View>,
-    next_id: u64,
     pub(crate) moving_until: f64,
     fitted_once: bool,
     dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
@@ -264,17 +201,6 @@ pub struct TourlabelApp {
 
 /// The key that picks the background label for painting (digits pick the object labels).
 pub const BACKGROUND_KEY: egui::Key = egui::Key::Backtick;
-
-/// Label counts per id up to `max_id`.
-pub(crate) fn label_counts(labels: Option<&[LabelId]>, max_id: LabelId) -> Vec<usize> {
-    let mut c = vec![0usize; max_id as usize + 1];
-    for &l in labels.unwrap_or(&[]) {
-        if let Some(n) = c.get_mut(l as usize) {
-            *n += 1;
-        }
-    }
-    c
-}
 
 pub(crate) fn color32(c: [u8; 3]) -> Color32 {
     Color32::from_rgb(c[0], c[1], c[2])
@@ -315,25 +241,20 @@ impl TourlabelApp {
         let mut app = TourlabelApp {
             render_state,
             renderer,
-            layers: Vec::new(),
-            selected: None,
+            session: Session::new(table),
             camera: OrbitCamera {
                 mode: settings.navigation,
                 ..OrbitCamera::default()
             },
-            table,
             settings,
             tools,
             viewports: Viewports::default(),
             highlight: None,
-            iou_rules: crate::eval::IouRules::default(),
             jobs: Vec::new(),
-            messages: Vec::new(),
             hover: None,
             palette_search: String::new(),
             show_evaluation: false,
             table1: None,
-            next_id: 1,
             moving_until: 0.0,
             fitted_once: false,
             dialog: None,
@@ -433,7 +354,7 @@ impl TourlabelApp {
                     .push(super::label_meaning::PendingQuestion::new(*question)),
                 JobPoll::Failed(e) => {
                     if !job.progress.is_cancelled() {
-                        self.messages.push(e);
+                        self.session.messages.push(e);
                     }
                 }
             }
@@ -442,8 +363,6 @@ impl TourlabelApp {
     }
 
     fn add_layer(&mut self, loaded: Loaded) {
-        let id = LayerId(self.next_id);
-        self.next_id += 1;
         let Loaded {
             source,
             cloud,
@@ -457,50 +376,32 @@ impl TourlabelApp {
             lines,
         } = loaded;
         let name = source.name();
-        let mut labels = match LayerLabels::new(
-            cloud.len(),
+        let has_prediction = cloud.labels.is_some();
+        let new = NewLayer {
+            name: name.clone(),
+            cloud,
             ground_truth,
-            cloud.labels.clone(),
             save,
-            &self.table,
-        ) {
-            Ok(l) => l,
-            Err(e) => {
-                self.messages.push(format!("{name}: {e}"));
-                return;
-            }
+            reconstruction,
         };
-        if labels.rules() != self.iou_rules {
-            labels.set_rules(self.iou_rules, &self.table);
-        }
-        ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
-        if let Some(n) = note {
-            self.messages.push(format!("{name}: {n}"));
-        }
-        let prediction_counts = label_counts(cloud.labels.as_deref(), self.table.max_id());
-        let color_mode = if cloud.labels.is_some() {
-            ColorMode::Label
-        } else if labels.has_ground_truth() {
-            ColorMode::Overlay
-        } else {
-            ColorMode::Rgb
-        };
-        self.layers.push(Layer {
-            id,
-            name,
+        let Some(id) = self.session.add_layer(new, |labels| LayerView {
             source,
             visible: true,
-            color_mode,
-            cloud,
-            labels,
-            prediction_counts,
-            reconstruction,
+            color_mode: if has_prediction {
+                ColorMode::Label
+            } else if labels.has_ground_truth() {
+                ColorMode::Overlay
+            } else {
+                ColorMode::Rgb
+            },
             bounds,
-            grower: None,
             segments: Default::default(),
-        });
-        if self.selected.is_none() {
-            self.selected = Some(id);
+        }) else {
+            return;
+        };
+        ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
+        if let Some(n) = note {
+            self.session.messages.push(format!("{name}: {n}"));
         }
         if !self.fitted_once {
             self.camera.set_up(up);
@@ -510,26 +411,18 @@ impl TourlabelApp {
     }
 
     pub(crate) fn remove_layer(&mut self, id: LayerId) {
-        if let Some(l) = self.layers.iter().find(|l| l.id == id) {
-            if let Err(e) = l.labels.flush_journal() {
-                self.messages.push(format!("{}: {e}", l.name));
-            }
-        }
+        self.session.remove_layer(id);
         ViewerGpu::remove_layer(&self.render_state, id);
-        self.layers.retain(|l| l.id != id);
-        if self.selected == Some(id) {
-            self.selected = self.layers.first().map(|l| l.id);
-        }
         self.hover = None;
         self.tools.invalidate();
     }
 
     /// Bounds of every visible layer.
     pub fn scene_bounds(&self) -> Option<Bounds> {
-        self.layers
+        self.session.layers
             .iter()
-            .filter(|l| l.visible)
-            .filter_map(|l| l.bounds)
+            .filter(|l| l.view.visible)
+            .filter_map(|l| l.view.bounds)
             .reduce(Bounds::union)
     }
 
@@ -543,78 +436,48 @@ impl TourlabelApp {
     }
 
     pub fn selected_layer(&self) -> Option<&Layer> {
-        self.selected
-            .and_then(|id| self.layers.iter().find(|l| l.id == id))
+        self.session.selected_layer()
     }
 
     pub fn selected_layer_mut(&mut self) -> Option<&mut Layer> {
-        let id = self.selected?;
-        self.layers.iter_mut().find(|l| l.id == id)
+        self.session.selected_layer_mut()
     }
 
     /// Set the colour mode of every layer that supports it (tests, keyboard shortcuts).
     pub fn set_color_mode_all(&mut self, mode: ColorMode) {
-        for l in &mut self.layers {
+        for l in &mut self.session.layers {
             if l.color_modes().contains(&mode) {
-                l.color_mode = mode;
+                l.view.color_mode = mode;
             }
         }
     }
 
     /// Report the result of a labelling command in the messages list.
     pub(crate) fn report<T>(&mut self, what: &str, r: Result<T, LabellingError>) -> Option<T> {
-        match r {
-            Ok(v) => Some(v),
-            Err(e) => {
-                self.messages.push(format!("{what}: {e}"));
-                None
-            }
-        }
+        self.session.report(what, r)
     }
 
     /// Undo the last edit of the selected layer.
     pub fn undo(&mut self) {
-        let table = self.table.clone();
-        if let Some(l) = self.selected_layer_mut() {
-            l.labels.undo(&table);
-        }
+        self.session.undo();
         self.tools.invalidate();
     }
 
     /// Redo the last undone edit of the selected layer.
     pub fn redo(&mut self) {
-        let table = self.table.clone();
-        if let Some(l) = self.selected_layer_mut() {
-            l.labels.redo(&table);
-        }
+        self.session.redo();
         self.tools.invalidate();
     }
 
     /// Save the selected layer's ground truth to its sidecar.
     pub fn save_selected(&mut self) {
-        let table = self.table.clone();
-        let Some(l) = self.selected_layer_mut() else {
-            return;
-        };
-        let name = l.name.clone();
-        let r = l.labels.save(&table);
-        if let Some(path) = self.report(&format!("saving {name}"), r) {
-            self.messages.push(format!(
-                "saved the ground truth of {name} to {}",
-                path.display()
-            ));
-        }
+        self.session.save_selected();
     }
 
     /// Copy the selected layer's prediction into its ground truth.
     pub fn copy_prediction(&mut self) {
-        let table = self.table.clone();
-        let protect = self.tools.settings.protect_labelled;
-        let Some(l) = self.selected_layer_mut() else {
-            return;
-        };
-        let r = l.labels.copy_prediction(protect, &table);
-        self.report("copy prediction", r);
+        self.session
+            .copy_prediction(self.tools.settings.protect_labelled);
     }
 
     /// Accept the selected layer's prediction into its ground truth for one class (the active
@@ -622,52 +485,56 @@ impl TourlabelApp {
     /// needed).
     pub fn accept_prediction(&mut self, kind: AcceptKind) {
         use crate::annotate::AcceptScope;
-        let table = self.table.clone();
         let protect = self.tools.settings.protect_labelled;
         let label = self.tools.label;
         if kind == AcceptKind::AgreesWithSegment
             && self
                 .selected_layer()
-                .is_some_and(|l| l.segments.superpoints.is_none())
+                .is_some_and(|l| l.view.segments.superpoints.is_none())
         {
             self.ensure_superpoints();
-            self.messages.push(
+            self.session.messages.push(
                 "accept prediction: computing the superpoints first; choose it again when they are ready"
                     .into(),
             );
             return;
         }
-        let Some(l) = self.selected_layer_mut() else {
+        let Some(l) = self.selected_layer() else {
             return;
         };
-        let segments;
         let selection = l.labels.selection.clone();
+        let segments = match kind {
+            AcceptKind::AgreesWithSegment => l
+                .view
+                .segments
+                .superpoints
+                .as_ref()
+                .map(|sp| sp.segments_at(l.view.segments.level))
+                .unwrap_or_default(),
+            _ => Vec::new(),
+        };
         let scope = match kind {
             AcceptKind::Class => AcceptScope::Class(label),
             AcceptKind::Selection => AcceptScope::Selection(&selection),
-            AcceptKind::AgreesWithSegment => {
-                segments = l
-                    .segments
-                    .superpoints
-                    .as_ref()
-                    .map(|sp| sp.segments_at(l.segments.level))
-                    .unwrap_or_default();
-                AcceptScope::AgreesWithSegment(&segments)
-            }
+            AcceptKind::AgreesWithSegment => AcceptScope::AgreesWithSegment(&segments),
         };
-        let r = l.labels.accept_prediction(scope, protect, &table);
-        if let Some(0) = self.report("accept prediction", r) {
-            self.messages.push(
-                "accept prediction: no point changed (nothing predicted there, or all protected)"
-                    .into(),
-            );
-        }
+        self.session.accept_prediction(scope, protect);
     }
 
     /// Upload the labels changed since the last frame to the GPU.
     pub(crate) fn upload_label_changes(&mut self) {
-        for layer in &mut self.layers {
-            for (first, values) in layer.labels.take_gpu_updates() {
+        for layer in &mut self.session.layers {
+            let runs = layer.labels.take_changed_runs();
+            if runs.is_empty() {
+                continue;
+            }
+            let gt = layer.labels.layers.ground_truth();
+            let pred = layer.labels.layers.prediction();
+            for run in runs {
+                let first = run.start;
+                let values: Vec<u32> = run
+                    .map(|i| crate::render::gpu::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
+                    .collect();
                 ViewerGpu::write_labels(&self.render_state, layer.id, first, &values);
             }
         }
@@ -681,14 +548,14 @@ impl TourlabelApp {
         let lost = events
             .iter()
             .any(|e| e.kind == crate::render::GpuEventKind::DeviceLost);
-        self.messages.extend(events.iter().map(|e| e.to_string()));
+        self.session.messages.extend(events.iter().map(|e| e.to_string()));
         if dropped > 0 {
-            self.messages
+            self.session.messages
                 .push(format!("{dropped} more GPU errors (see the log)"));
         }
         if lost {
             self.flush_journals();
-            self.messages.push(
+            self.session.messages.push(
                 "The GPU device was lost, so the view cannot draw any more. Every label edit is \
                  in the autosave journal: save, then restart tourlabel to go on."
                     .into(),
@@ -755,9 +622,9 @@ impl TourlabelApp {
             let PipelineEvent::OpenLayer(path) = event;
             let source = LoadSource::Path(path);
             let old: Vec<LayerId> = self
-                .layers
+                .session.layers
                 .iter()
-                .filter(|l| l.source == source)
+                .filter(|l| l.view.source == source)
                 .map(|l| l.id)
                 .collect();
             old.into_iter().for_each(|id| self.remove_layer(id));
@@ -781,8 +648,8 @@ impl TourlabelApp {
         }
         if tool != super::paint::Tool::Navigate {
             if let Some(l) = self.selected_layer_mut() {
-                if matches!(l.color_mode, ColorMode::Rgb | ColorMode::Label) {
-                    l.color_mode = ColorMode::Overlay;
+                if matches!(l.view.color_mode, ColorMode::Rgb | ColorMode::Label) {
+                    l.view.color_mode = ColorMode::Overlay;
                 }
             }
         }
@@ -790,13 +657,7 @@ impl TourlabelApp {
 
     /// Flush every journal (quitting).
     pub fn flush_journals(&mut self) {
-        let mut problems = Vec::new();
-        for l in &self.layers {
-            if let Err(e) = l.labels.flush_journal() {
-                problems.push(format!("{}: {e}", l.name));
-            }
-        }
-        self.messages.extend(problems);
+        self.session.flush_journals();
     }
 }
 
@@ -824,11 +685,6 @@ mod tests {
         assert_eq!(thousands(0), "0");
         assert_eq!(thousands(1234567), "1 234 567");
         assert_eq!(thousands(100), "100");
-    }
-
-    #[test]
-    fn label_counts_ignore_unknown_ids() {
-        assert_eq!(label_counts(Some(&[0, 2, 2, 9]), 3), vec![1, 0, 2, 0]);
     }
 
     #[test]

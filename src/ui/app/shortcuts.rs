@@ -57,12 +57,12 @@ impl TourlabelApp {
         }
         let (digit, tool, radius, background) = keys;
         if let Some(d) = digit {
-            let objects: Vec<LabelId> = self.table.scored_labels().map(|l| l.id).collect();
+            let objects: Vec<LabelId> = self.session.table.scored_labels().map(|l| l.id).collect();
             if let Some(&id) = objects.get(d) {
                 self.tools.label = id;
             }
         }
-        if let Some(b) = self.table.background().filter(|_| background) {
+        if let Some(b) = self.session.table.background().filter(|_| background) {
             self.tools.label = b;
         }
         if let Some(t) = tool {

@@ -28,7 +28,7 @@ impl TourlabelApp {
         let dir = tour.clone();
         let ctx = ctx.clone();
         let options = crate::eval::tour::TourEvalOptions {
-            rules: self.iou_rules,
+            rules: self.session.iou_rules(),
             ..Default::default()
         };
         std::thread::spawn(move || {

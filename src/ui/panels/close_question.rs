@@ -14,7 +14,7 @@ impl TourlabelApp {
         let rows: Vec<_> = self
             .close_question_layers()
             .into_iter()
-            .filter_map(|id| self.layers.iter().find(|l| l.id == id))
+            .filter_map(|id| self.session.layers.iter().find(|l| l.id == id))
             .map(|l| {
                 (
                     l.id,
@@ -102,7 +102,7 @@ impl TourlabelApp {
             answer = Some(CloseAnswer::Cancel);
         }
         if let Some(id) = export {
-            self.selected = Some(id);
+            self.session.selected = Some(id);
             self.open_dialog(DialogPurpose::ExportPly, false);
         }
         if let Some(a) = answer {

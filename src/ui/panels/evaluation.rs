@@ -12,7 +12,7 @@ impl TourlabelApp {
             return;
         }
         let mut open = true;
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let layer = self.selected_layer().map(|l| {
             (
                 l.name.clone(),

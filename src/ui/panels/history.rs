@@ -7,7 +7,7 @@ use crate::ui::app::{thousands, TourlabelApp};
 impl TourlabelApp {
     pub(crate) fn history_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("History");
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let Some(layer) = self.selected_layer_mut() else {
             ui.label("Select a layer.");
             return;

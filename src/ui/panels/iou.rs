@@ -29,7 +29,7 @@ impl TourlabelApp {
             ))
             .small(),
         );
-        let mut unpainted_background = self.iou_rules.unpainted == Unpainted::Background;
+        let mut unpainted_background = self.session.iou_rules().unpainted == Unpainted::Background;
         let toggled = ui
             .checkbox(&mut unpainted_background, "unpainted = background")
             .on_hover_text(
@@ -56,7 +56,7 @@ impl TourlabelApp {
             .num_columns(3)
             .show(ui, |ui| {
                 for c in &scores.classes {
-                    chip(ui, self.table.color(c.id), 12.0);
+                    chip(ui, self.session.table.color(c.id), 12.0);
                     let name = if self.highlight == Some(c.id) {
                         RichText::new(&c.name).strong().underline()
                     } else {
@@ -104,7 +104,7 @@ impl TourlabelApp {
             } else {
                 Unpainted::Ignore
             };
-            self.set_iou_rules(self.iou_rules.with_unpainted(unpainted));
+            self.set_iou_rules(self.session.iou_rules().with_unpainted(unpainted));
         }
         ui.horizontal(|ui| {
             if self.highlight.is_some() && ui.button("clear highlight").clicked() {
@@ -118,11 +118,7 @@ impl TourlabelApp {
 
     /// Score the live IoU of every layer (and Table 1) with these rules.
     pub fn set_iou_rules(&mut self, rules: crate::eval::IouRules) {
-        self.iou_rules = rules;
-        let table = self.table.clone();
-        for l in &mut self.layers {
-            l.labels.set_rules(rules, &table);
-        }
+        self.session.set_iou_rules(rules);
     }
 
     /// Highlight one class's TP / FP / FN in the error view (`None`: all classes).
@@ -131,7 +127,7 @@ impl TourlabelApp {
         if class.is_some() {
             if let Some(l) = self.selected_layer_mut() {
                 if l.has_prediction() {
-                    l.color_mode = crate::render::ColorMode::Error;
+                    l.view.color_mode = crate::render::ColorMode::Error;
                 }
             }
         }

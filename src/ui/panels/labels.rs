@@ -10,14 +10,14 @@ use crate::ui::app::{thousands, TourlabelApp};
 impl TourlabelApp {
     pub(crate) fn labels_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("Labels");
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let active = self.tools.label;
         let search = self.palette_search.to_lowercase();
-        let Some(id) = self.selected else {
+        let Some(id) = self.session.selected else {
             ui.label("Select a layer.");
             return;
         };
-        let Some(layer) = self.layers.iter().find(|l| l.id == id) else {
+        let Some(layer) = self.session.layers.iter().find(|l| l.id == id) else {
             return;
         };
         ui.label(RichText::new(&layer.name).weak());
@@ -116,7 +116,7 @@ impl TourlabelApp {
             self.tools.label = id;
         }
         let changed = self
-            .layers
+            .session.layers
             .iter_mut()
             .find(|l| l.id == id)
             .map(|l| {

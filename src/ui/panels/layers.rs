@@ -11,18 +11,18 @@ impl TourlabelApp {
     pub(crate) fn layers_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("Layers");
         let mut remove = None;
-        for layer in &mut self.layers {
+        for layer in &mut self.session.layers {
             ui.group(|ui| {
                 ui.horizontal(|ui| {
-                    ui.checkbox(&mut layer.visible, "").on_hover_text("visible");
+                    ui.checkbox(&mut layer.view.visible, "").on_hover_text("visible");
                     if ui
                         .selectable_label(
-                            self.selected == Some(layer.id),
+                            self.session.selected == Some(layer.id),
                             RichText::new(&layer.name).strong(),
                         )
                         .clicked()
                     {
-                        self.selected = Some(layer.id);
+                        self.session.selected = Some(layer.id);
                     }
                     if layer.labels.has_unsaved_edits() {
                         ui.label(RichText::new("*").strong().color(UNSAVED))
@@ -46,10 +46,10 @@ impl TourlabelApp {
                 }
                 let modes = layer.color_modes();
                 egui::ComboBox::new(("colour", layer.id.0), "colours")
-                    .selected_text(layer.color_mode.name())
+                    .selected_text(layer.view.color_mode.name())
                     .show_ui(ui, |ui| {
                         for m in modes {
-                            ui.selectable_value(&mut layer.color_mode, m, m.name());
+                            ui.selectable_value(&mut layer.view.color_mode, m, m.name());
                         }
                     });
                 let l = &layer.labels;
@@ -79,7 +79,7 @@ impl TourlabelApp {
             // Asks first when the layer has unsaved edits.
             self.request_close_layer(id);
         }
-        if self.layers.is_empty() && self.jobs.is_empty() {
+        if self.session.layers.is_empty() && self.jobs.is_empty() {
             ui.label(
                 "No clouds loaded. File > Open, or drop PLY files or COLMAP model folders here.",
             );
@@ -103,9 +103,9 @@ impl TourlabelApp {
         for i in cancel {
             self.jobs[i].progress.cancel();
         }
-        if !self.messages.is_empty() {
+        if !self.session.messages.is_empty() {
             ui.separator();
-            for m in self.messages.iter().rev().take(6) {
+            for m in self.session.messages.iter().rev().take(6) {
                 ui.label(
                     RichText::new(m)
                         .small()
@@ -113,7 +113,7 @@ impl TourlabelApp {
                 );
             }
             if ui.small_button("dismiss").clicked() {
-                self.messages.clear();
+                self.session.messages.clear();
             }
         }
     }

@@ -41,7 +41,7 @@ impl TourlabelApp {
                 }
             });
             ui.menu_button("Labels", |ui| {
-                let has_layer = self.selected.is_some();
+                let has_layer = self.session.selected.is_some();
                 if ui
                     .add_enabled(has_layer, egui::Button::new("Save ground truth (Ctrl+S)"))
                     .clicked()

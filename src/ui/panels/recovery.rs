@@ -6,9 +6,9 @@ use crate::ui::app::TourlabelApp;
 
 impl TourlabelApp {
     pub(crate) fn recovery_window(&mut self, ctx: &egui::Context) {
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let mut results = Vec::new();
-        for layer in &mut self.layers {
+        for layer in &mut self.session.layers {
             // Not the offer itself: it holds the replayed labels of the whole cloud.
             let Some((journal, edits, warning)) = layer
                 .labels

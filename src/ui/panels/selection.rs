@@ -5,7 +5,7 @@ use crate::ui::app::{thousands, TourlabelApp};
 
 impl TourlabelApp {
     pub(super) fn selection_panel(&mut self, ui: &mut egui::Ui) {
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let label = self.tools.label;
         let fill = crate::annotate::PaintOptions {
             protect_labelled: self.tools.settings.protect_labelled,

@@ -1,12 +1,12 @@
 //! The labels of one layer while the user edits them: ground truth and prediction layers, the
 //! undo history, live IoU kept by the incremental confusion matrix, the selection, the autosave
-//! journal and sidecar saving, and the list of points whose GPU labels must be rewritten.
+//! journal with its recovery offer, sidecar saving, and the runs of points whose drawn labels
+//! must be rewritten. No window here: the app and the tests drive it alike.
 
 use std::path::{Path, PathBuf};
 
 use crate::annotate::{AnnotateError, Change, History, LabelLayers, LabelVisibility, PaintOptions};
-use crate::eval::confusion::{IncrementalConfusion, LabelChange};
-use crate::eval::iou::{IouRules, Scores};
+use crate::eval::{ConfusionMatrix, IncrementalConfusion, IouRules, LabelChange, Scores};
 use crate::io::label_files::{
     journal_has_recoverable_edits, journal_path, read_journal, recover_onto, save_labels,
     table_rows, JournalWriter, LabelFileError,
@@ -56,7 +56,7 @@ pub struct SaveTarget {
 }
 
 /// One layer's editable labels.
-pub struct LayerLabels {
+pub struct LayerEdits {
     pub layers: LabelLayers,
     pub history: History,
     pub visibility: LabelVisibility,
@@ -81,9 +81,9 @@ pub struct LayerLabels {
     num_labels: usize,
 }
 
-impl std::fmt::Debug for LayerLabels {
+impl std::fmt::Debug for LayerEdits {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LayerLabels")
+        f.debug_struct("LayerEdits")
             .field("points", &self.layers.len())
             .field("ops", &self.history.operations().len())
             .field("save", &self.save)
@@ -141,7 +141,7 @@ fn after_change(
     dirty.extend_from_slice(change.indices);
 }
 
-impl LayerLabels {
+impl LayerEdits {
     /// Labels of an `n`-point layer: ground truth (all unlabeled when `None`) and prediction.
     pub fn new(
         n: usize,
@@ -149,7 +149,7 @@ impl LayerLabels {
         prediction: Option<Vec<LabelId>>,
         save: SaveTarget,
         table: &LabelTable,
-    ) -> Result<LayerLabels, LabellingError> {
+    ) -> Result<LayerEdits, LabellingError> {
         let mut layers = match ground_truth {
             Some(gt) if gt.len() == n => LabelLayers::from_ground_truth(gt)?,
             Some(gt) => {
@@ -163,7 +163,7 @@ impl LayerLabels {
         };
         layers.set_prediction(prediction)?;
         let num_labels = table.max_id() as usize + 1;
-        let mut me = LayerLabels {
+        let mut me = LayerEdits {
             layers,
             history: History::new(),
             visibility: LabelVisibility::all_visible(),
@@ -218,7 +218,7 @@ impl LayerLabels {
     }
 
     /// The live confusion matrix, when there is a prediction.
-    pub fn confusion(&self) -> Option<&crate::eval::confusion::ConfusionMatrix> {
+    pub fn confusion(&self) -> Option<&ConfusionMatrix> {
         self.live.as_ref().map(|l| l.matrix())
     }
 
@@ -272,7 +272,7 @@ impl LayerLabels {
         let Some(offer) = self.recovery.take() else {
             return Ok(());
         };
-        let LayerLabels {
+        let LayerEdits {
             layers,
             history,
             live,
@@ -345,7 +345,7 @@ impl LayerLabels {
             return Ok(0);
         }
         self.ensure_journal();
-        let LayerLabels {
+        let LayerEdits {
             layers,
             history,
             journal,
@@ -604,17 +604,16 @@ impl LayerLabels {
             .then(|| self.visibility.point_mask(self.layers.ground_truth()))
     }
 
-    /// Packed GPU labels of every point changed since the last call, as `(first, values)`
-    /// runs (nearby changes share a run, so a stroke is a few writes).
-    pub fn take_gpu_updates(&mut self) -> Vec<(usize, Vec<u32>)> {
+    /// The points whose labels changed since the last call, as runs of indices (nearby changes
+    /// share a run, so a stroke is a few writes); the viewer packs and uploads each run.
+    pub fn take_changed_runs(&mut self) -> Vec<std::ops::Range<usize>> {
         if self.dirty.is_empty() {
             return Vec::new();
         }
         let mut dirty = std::mem::take(&mut self.dirty);
         dirty.sort_unstable();
         dirty.dedup();
-        let gt = self.layers.ground_truth();
-        let pred = self.layers.prediction();
+        let n = self.layers.len();
         let mut runs = Vec::new();
         let mut k = 0;
         while k < dirty.len() {
@@ -625,10 +624,10 @@ impl LayerLabels {
                 last = dirty[k] as usize;
             }
             k += 1;
-            let values = (first..=last.min(gt.len().saturating_sub(1)))
-                .map(|i| crate::render::gpu::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
-                .collect();
-            runs.push((first, values));
+            let end = (last + 1).min(n);
+            if first < end {
+                runs.push(first..end);
+            }
         }
         runs
     }
@@ -649,7 +648,7 @@ mod tests {
         let t = table();
         let pred = vec![1, 1, 2, 2, 3, 0];
         let mut l =
-            LayerLabels::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
+            LayerEdits::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
         assert_eq!(
             l.paint(&[0, 1, 2], 1, PaintOptions::default(), "b", &t)
                 .unwrap(),
@@ -671,7 +670,7 @@ mod tests {
         // a method that calls every point bed; ground truth: two beds, the rest unpainted
         let pred = vec![1; 6];
         let mut l =
-            LayerLabels::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
+            LayerEdits::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
         l.paint(&[0, 1], 1, PaintOptions::default(), "bed", &t)
             .unwrap();
         assert_eq!(l.scores.as_ref().unwrap().miou, Some(1.0));
@@ -701,7 +700,7 @@ mod tests {
     #[test]
     fn selection_merges_and_removes() {
         let t = table();
-        let mut l = LayerLabels::new(10, None, None, SaveTarget::default(), &t).unwrap();
+        let mut l = LayerEdits::new(10, None, None, SaveTarget::default(), &t).unwrap();
         l.select(&[5, 1, 3], false);
         l.select(&[3, 4, 9], false);
         assert_eq!(l.selection, vec![1, 3, 4, 5, 9]);
@@ -710,19 +709,18 @@ mod tests {
     }
 
     #[test]
-    fn gpu_updates_cover_every_changed_point() {
+    fn changed_runs_cover_every_changed_point() {
         let t = table();
-        let mut l = LayerLabels::new(5000, None, None, SaveTarget::default(), &t).unwrap();
+        let mut l = LayerEdits::new(5000, None, None, SaveTarget::default(), &t).unwrap();
         l.paint(&[3, 4000, 10], 2, PaintOptions::default(), "b", &t)
             .unwrap();
-        let runs = l.take_gpu_updates();
+        let runs = l.take_changed_runs();
         assert_eq!(runs.len(), 2, "3 and 10 share a run, 4000 has its own");
-        let covered: Vec<usize> = runs.iter().flat_map(|(f, v)| *f..*f + v.len()).collect();
         for i in [3, 10, 4000] {
-            assert!(covered.contains(&i));
+            assert!(runs.iter().any(|r| r.contains(&i)));
         }
-        assert_eq!(runs[1].1[0], crate::render::gpu::pack_labels(0, 2));
-        assert!(l.take_gpu_updates().is_empty());
+        assert_eq!(runs[1], 4000..4001);
+        assert!(l.take_changed_runs().is_empty());
     }
 
     #[test]
@@ -736,13 +734,13 @@ mod tests {
             generation: 0,
             point_ids: None,
         };
-        let mut l = LayerLabels::new(8, None, None, save.clone(), &t).unwrap();
+        let mut l = LayerEdits::new(8, None, None, save.clone(), &t).unwrap();
         l.paint(&[1, 2], 3, PaintOptions::default(), "brush", &t)
             .unwrap();
         l.flush_journal().unwrap();
         drop(l);
         // A new session on the same (never saved) cloud finds the edits.
-        let mut again = LayerLabels::new(8, None, None, save, &t).unwrap();
+        let mut again = LayerEdits::new(8, None, None, save, &t).unwrap();
         let offer = again.recovery.clone().expect("recovery offered");
         assert_eq!(offer.edits, 1);
         assert!(again.edits_blocked());
@@ -763,7 +761,7 @@ mod tests {
     #[test]
     fn a_brush_stroke_counts_as_one_unsaved_edit() {
         let t = table();
-        let mut l = LayerLabels::new(10, None, None, SaveTarget::default(), &t).unwrap();
+        let mut l = LayerEdits::new(10, None, None, SaveTarget::default(), &t).unwrap();
         let brush = PaintOptions {
             protect_labelled: false,
             continue_stroke: true,
@@ -798,7 +796,7 @@ mod tests {
             generation: 0,
             point_ids: None,
         };
-        let mut l = LayerLabels::new(6, None, None, save, &t).unwrap();
+        let mut l = LayerEdits::new(6, None, None, save, &t).unwrap();
         let opts = PaintOptions::default();
         l.paint(&[0], 2, opts, "a", &t).unwrap();
         l.paint(&[1], 2, opts, "b", &t).unwrap();
