@@ -2,6 +2,8 @@
 //! names and synonyms and their mapping onto final labels, NYU40 -> final, and keyword synonyms.
 //! Loaded from `assets/labels.toml` (built in) or a user-edited copy. One label may be marked
 //! `background` (known to be none of the object labels): paintable, never predicted, never scored.
+//! Also the record of a ground-truth change ([`Change`]), shared by the undo history, live IoU
+//! and the autosave journal, so the journal (io) need not import the labelling code (annotate).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -396,6 +398,61 @@ impl LabelTable {
             "# tourlabel label table of this tour (edited in the app; see assets/labels.toml for\n\
              # the documented built-in table). Keep label ids stable.\n\n{body}"
         ))
+    }
+}
+
+// ---- changes of ground-truth labels -------------------------------------------------------
+
+/// New labels of an operation: one label for all points (paint, erase, fill) or one per point
+/// (copy prediction, import).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum NewLabels {
+    Uniform(LabelId),
+    PerPoint(Vec<LabelId>),
+}
+
+/// Borrowed labels of a change: one for all points or one per point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LabelValues<'a> {
+    Uniform(LabelId),
+    PerPoint(&'a [LabelId]),
+}
+
+impl LabelValues<'_> {
+    /// Label of the `k`-th changed point.
+    #[inline]
+    pub fn get(&self, k: usize) -> LabelId {
+        match self {
+            LabelValues::Uniform(l) => *l,
+            LabelValues::PerPoint(v) => v[k],
+        }
+    }
+}
+
+/// Points whose ground-truth label changed: `indices[k]` went from `old.get(k)` to `new.get(k)`.
+/// Each index appears at most once in a change, and every entry really changed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Change<'a> {
+    pub indices: &'a [u32],
+    pub old: LabelValues<'a>,
+    pub new: LabelValues<'a>,
+}
+
+impl Change<'_> {
+    pub fn len(&self) -> usize {
+        self.indices.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.indices.is_empty()
+    }
+
+    /// (point index, old label, new label) in replay order.
+    pub fn iter(&self) -> impl Iterator<Item = (u32, LabelId, LabelId)> + '_ {
+        self.indices
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| (i, self.old.get(k), self.new.get(k)))
     }
 }
 

@@ -7,7 +7,7 @@ use std::time::SystemTime;
 
 use super::layers::LabelLayers;
 use super::AnnotateError;
-use crate::labels::{LabelId, UNLABELED};
+use crate::labels::{Change, LabelId, LabelValues, NewLabels, UNLABELED};
 
 /// Selections at least this large are sorted before painting.
 const SORT_THRESHOLD: usize = 4096;
@@ -35,59 +35,6 @@ fn radix_sorted(v: &[u32]) -> Vec<u32> {
         std::mem::swap(&mut a, &mut b);
     }
     a
-}
-
-/// New labels of an operation: one label for all points (paint, erase, fill) or one per point
-/// (copy prediction, import).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum NewLabels {
-    Uniform(LabelId),
-    PerPoint(Vec<LabelId>),
-}
-
-/// Borrowed labels of a change: one for all points or one per point.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LabelValues<'a> {
-    Uniform(LabelId),
-    PerPoint(&'a [LabelId]),
-}
-
-impl LabelValues<'_> {
-    /// Label of the `k`-th changed point.
-    #[inline]
-    pub fn get(&self, k: usize) -> LabelId {
-        match self {
-            LabelValues::Uniform(l) => *l,
-            LabelValues::PerPoint(v) => v[k],
-        }
-    }
-}
-
-/// Points whose ground-truth label changed: `indices[k]` went from `old.get(k)` to `new.get(k)`.
-/// Each index appears at most once in a change, and every entry really changed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Change<'a> {
-    pub indices: &'a [u32],
-    pub old: LabelValues<'a>,
-    pub new: LabelValues<'a>,
-}
-
-impl Change<'_> {
-    pub fn len(&self) -> usize {
-        self.indices.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.indices.is_empty()
-    }
-
-    /// (point index, old label, new label) in replay order.
-    pub fn iter(&self) -> impl Iterator<Item = (u32, LabelId, LabelId)> + '_ {
-        self.indices
-            .iter()
-            .enumerate()
-            .map(|(k, &i)| (i, self.old.get(k), self.new.get(k)))
-    }
 }
 
 /// One recorded edit.

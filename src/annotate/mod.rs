@@ -13,7 +13,9 @@ pub mod superpoints;
 
 pub use accept::AcceptScope;
 pub use grow::{GrowParams, RegionGrower};
-pub use history::{Change, History, HistoryEntry, LabelValues, NewLabels, Operation, PaintOptions};
+pub use history::{History, HistoryEntry, Operation, PaintOptions};
+// The change records live in `labels` (the journal in `io` uses them too); kept here as well.
+pub use crate::labels::{Change, LabelValues, NewLabels};
 pub use layers::{LabelLayers, LabelVisibility, MAX_LABEL_ID};
 pub use select::{
     DepthRange, ProjectedView, ProjectionOptions, SelectMode, Shape, StrokeSelection,

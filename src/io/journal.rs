@@ -15,13 +15,12 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use crate::annotate::{Change, LabelValues, NewLabels};
 use crate::io::atomic::write_bytes_atomic;
 use crate::io::label_common::{
     corrupt, crc32, io_err, put_u32s, read_file, LabelFileError, Reader,
 };
 use crate::io::sidecar::{new_generation, read_sidecar, write_sidecar, LabelSidecar};
-use crate::labels::{FinalLabel, LabelId};
+use crate::labels::{Change, FinalLabel, LabelId, LabelValues, NewLabels};
 use crate::scene::Point3DId;
 
 const JOURNAL_MAGIC: &[u8; 8] = b"TLJOURNL";

@@ -4,12 +4,13 @@
 
 pub mod app;
 pub mod bridge;
-pub mod label_meaning;
+pub mod format;
+pub mod layer_view;
 pub mod loader;
 pub mod paint;
 pub mod panels;
 pub mod pipeline;
-pub mod superpoints;
+pub mod segment_jobs;
 pub mod view;
 pub mod viewports;
 

@@ -60,7 +60,7 @@ impl TourlabelApp {
             };
         }
         for c in &mut self.viewports.cameras {
-            *c = self.camera;
+            *c = self.viewports.camera;
         }
     }
 
@@ -68,7 +68,7 @@ impl TourlabelApp {
     pub fn set_cameras_linked(&mut self, linked: bool) {
         if !linked && self.viewports.linked {
             for c in &mut self.viewports.cameras {
-                *c = self.camera;
+                *c = self.viewports.camera;
             }
         }
         self.viewports.linked = linked;
@@ -76,7 +76,7 @@ impl TourlabelApp {
 
     fn camera_of(&self, k: usize) -> OrbitCamera {
         if self.viewports.linked || k == 0 {
-            self.camera
+            self.viewports.camera
         } else {
             self.viewports.cameras[k]
         }
@@ -84,7 +84,7 @@ impl TourlabelApp {
 
     fn camera_of_mut(&mut self, k: usize) -> &mut OrbitCamera {
         if self.viewports.linked || k == 0 {
-            &mut self.camera
+            &mut self.viewports.camera
         } else {
             &mut self.viewports.cameras[k]
         }
@@ -218,9 +218,9 @@ impl TourlabelApp {
         }
         let now = ui.input(|i| i.time);
         if self.handle_camera_input(k, ui, &response, rect) {
-            self.moving_until = now + MOTION_SECONDS;
+            self.viewports.moving_until = now + MOTION_SECONDS;
         }
-        let moving = now < self.moving_until;
+        let moving = now < self.viewports.moving_until;
         if moving {
             ui.ctx().request_repaint();
         }
@@ -255,7 +255,7 @@ impl TourlabelApp {
         }
 
         let max_points = moving.then_some(self.settings.motion_points);
-        let highlight = self.highlight.unwrap_or(0);
+        let highlight = self.viewports.highlight.unwrap_or(0);
         let layers: Vec<(LayerId, DrawSettings)> = drawn
             .iter()
             .map(|&(id, color_mode)| {
@@ -317,7 +317,7 @@ impl TourlabelApp {
         if response.hovered() || self.tools.busy_in(k) {
             let colour = self.session.table.color(self.tools.label);
             let colour = match self.tools.settings.action {
-                ToolAction::Paint => super::app::color32(colour),
+                ToolAction::Paint => super::format::color32(colour),
                 ToolAction::Erase => Color32::WHITE,
                 ToolAction::Select => Color32::from_rgb(255, 230, 80),
             };
@@ -330,11 +330,11 @@ impl TourlabelApp {
         if !self.tools.is_painting_tool() || !response.hovered() {
             self.update_hover(ui, &response, rect, &view, point_size, moving, &drawn);
         } else {
-            self.hover = None;
+            self.viewports.hover = None;
         }
         // pipeline panels: a click (no drag) on a point shows its vote provenance
         if let Some((source, index)) =
-            self.hover
+            self.viewports.hover
                 .as_ref()
                 .filter(|_| response.clicked())
                 .and_then(|h| {
@@ -342,10 +342,10 @@ impl TourlabelApp {
                     Some((layer.view.source.clone(), h.pick.index))
                 })
         {
-            self.pipeline.point_clicked(&source, index);
+            self.panels.pipeline.point_clicked(&source, index);
         }
         if response.hovered() {
-            if let Some(h) = self.hover.clone() {
+            if let Some(h) = self.viewports.hover.clone() {
                 response.on_hover_ui_at_pointer(|ui| self.hover_tooltip(ui, &h));
             }
         }
@@ -566,18 +566,18 @@ impl TourlabelApp {
             .hover_pos()
             .filter(|_| !moving && !response.dragged())
         else {
-            self.hover = None;
-            self.last_hover_query = None;
+            self.viewports.hover = None;
+            self.viewports.last_hover_query = None;
             return;
         };
         let ppp = ui.ctx().pixels_per_point();
         let cursor = GVec2::new((pos.x - rect.left()) * ppp, (pos.y - rect.top()) * ppp);
         let key = (cursor, view.view_proj());
-        if self.last_hover_query == Some(key) {
+        if self.viewports.last_hover_query == Some(key) {
             return;
         }
-        self.last_hover_query = Some(key);
-        self.hover = self
+        self.viewports.last_hover_query = Some(key);
+        self.viewports.hover = self
             .session.layers
             .iter()
             .filter(|l| drawn.iter().any(|(id, _)| *id == l.id))
@@ -608,7 +608,7 @@ impl TourlabelApp {
         ui.label(format!("xyz {:.3}, {:.3}, {:.3}", p[0], p[1], p[2]));
         ui.horizontal(|ui| {
             let (rect, _) = ui.allocate_exact_size(egui::Vec2::splat(12.0), Sense::hover());
-            ui.painter().rect_filled(rect, 2.0, super::app::color32(c));
+            ui.painter().rect_filled(rect, 2.0, super::format::color32(c));
             ui.label(format!("rgb {} {} {}", c[0], c[1], c[2]));
         });
         if let Some(l) = layer.labels.layers.prediction().and_then(|v| v.get(i)) {

@@ -1,11 +1,22 @@
-//! The viewport layout of the central view: how many viewports (1, 2 or 4), whether their
-//! cameras are linked, what each shows, and how the view's rect is split. App state, so the app
-//! holds it without depending on the view that draws it.
+//! The state of the central view: how many viewports (1, 2 or 4), whether their cameras are
+//! linked, what each shows, how the view's rect is split, and what they share (the main camera,
+//! the hover, the highlighted class). App state, so the app holds it without the view code.
 
 use egui::Rect;
+use glam::Vec2 as GVec2;
 
-use super::bridge::LayerId;
+use crate::labels::LabelId;
+use crate::render::picking::Pick;
 use crate::render::{ColorMode, OrbitCamera};
+use crate::session::LayerId;
+
+/// What the hover tooltip shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HoverInfo {
+    pub layer: LayerId,
+    pub pick: Pick,
+}
+
 
 /// What one viewport shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -26,6 +37,18 @@ pub struct Viewports {
     /// Cameras of viewports 1.. when unlinked (index = viewport).
     pub cameras: Vec<OrbitCamera>,
     pub panes: Vec<Pane>,
+    /// The main camera (every viewport's when linked).
+    pub camera: OrbitCamera,
+    /// The point under the pointer, for the tooltip.
+    pub hover: Option<HoverInfo>,
+    /// Error view: the class whose errors are highlighted (clicked in the IoU panel).
+    pub highlight: Option<LabelId>,
+    /// Time until which the camera counts as moving (fewer points are drawn).
+    pub(crate) moving_until: f64,
+    /// The camera was fitted to the first layer.
+    pub(crate) fitted_once: bool,
+    /// Pointer position and view of the last hover pick (not picked again while unchanged).
+    pub(crate) last_hover_query: Option<(GVec2, glam::Mat4)>,
 }
 
 impl Default for Viewports {
@@ -35,6 +58,12 @@ impl Default for Viewports {
             linked: true,
             cameras: vec![OrbitCamera::default(); 4],
             panes: vec![Pane::default(); 4],
+            camera: OrbitCamera::default(),
+            hover: None,
+            highlight: None,
+            moving_until: 0.0,
+            fitted_once: false,
+            last_hover_query: None,
         }
     }
 }

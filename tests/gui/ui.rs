@@ -143,10 +143,10 @@ fn drag(
 #[test]
 fn mouse_drag_rotates_wheel_zooms_and_r_resets_the_camera() {
     let mut harness = demo_harness();
-    let start = harness.state().camera;
+    let start = harness.state().viewports.camera;
     let c = view_centre();
     drag(&mut harness, c, c + egui::vec2(80.0, 0.0), 8);
-    let rotated = harness.state().camera;
+    let rotated = harness.state().viewports.camera;
     assert!(
         (rotated.yaw - start.yaw).abs() > 0.05,
         "dragging rotates: yaw {} -> {}",
@@ -164,7 +164,7 @@ fn mouse_drag_rotates_wheel_zooms_and_r_resets_the_camera() {
         modifiers: egui::Modifiers::NONE,
     });
     harness.run_steps(20);
-    let zoomed = harness.state().camera;
+    let zoomed = harness.state().viewports.camera;
     assert!(
         zoomed.distance < rotated.distance * 0.9,
         "the wheel zooms in: {} -> {}",
@@ -174,7 +174,7 @@ fn mouse_drag_rotates_wheel_zooms_and_r_resets_the_camera() {
 
     harness.key_press(egui::Key::R);
     harness.run_steps(2);
-    let reset = harness.state().camera;
+    let reset = harness.state().viewports.camera;
     assert!(
         (reset.yaw - start.yaw).abs() < 1e-5,
         "R goes back to the fitted view"

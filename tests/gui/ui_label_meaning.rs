@@ -46,13 +46,13 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
     let size = egui::vec2(1000.0, 800.0);
     let mut h = common::ui::app_harness_with(ViewerSettings::default(), vec![source.clone()], size);
     common::ui::step_until(&mut h, "the question", Duration::from_secs(60), |app| {
-        !app.label_questions.is_empty()
+        !app.panels.label_question.pending.is_empty()
     });
     assert!(
         h.state().session.layers.is_empty(),
         "nothing opens before the answer"
     );
-    assert_eq!(h.state().label_questions[0].mapping, LabelMapping::Nyu40);
+    assert_eq!(h.state().panels.label_question.pending[0].mapping, LabelMapping::Nyu40);
     h.get_by_label_contains("file name says").hover();
     if let Ok(img) = h.render() {
         let _ = img.save(std::env::temp_dir().join("tourlabel-ui-label-meaning.png"));
@@ -62,7 +62,7 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
     h.run_steps(2);
     h.get_by_label("Open").click();
     h.run_steps(2);
-    assert_eq!(h.state().label_questions.len(), 1);
+    assert_eq!(h.state().panels.label_question.pending.len(), 1);
     h.get_by_label_contains("are not tourlabel label ids");
     // NYU40 as the ground truth
     h.get_by_label("NYU40 class ids (ScanNet, 0-40)  (likeliest)")
@@ -70,7 +70,7 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
     h.run_steps(2);
     h.get_by_label("Ground truth").click();
     h.run_steps(2);
-    let p = &h.state().label_questions[0];
+    let p = &h.state().panels.label_question.pending[0];
     assert_eq!(
         (p.mapping, p.layer),
         (LabelMapping::Nyu40, FileLabelsAs::GroundTruth)
@@ -98,7 +98,7 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
         Duration::from_secs(60),
         |app| !app.is_loading() && app.session.layers.len() == 1,
     );
-    assert!(again.state().label_questions.is_empty());
+    assert!(again.state().panels.label_question.pending.is_empty());
     assert_eq!(
         again.state().session.layers[0].labels.layers.ground_truth(),
         &want[..]
@@ -126,7 +126,7 @@ fn final_ids_open_without_a_question_and_without_labels_drops_them() {
         &mut h,
         "one layer and one question",
         Duration::from_secs(60),
-        |app| !app.is_loading() && app.session.layers.len() == 1 && app.label_questions.len() == 1,
+        |app| !app.is_loading() && app.session.layers.len() == 1 && app.panels.label_question.pending.len() == 1,
     );
     assert_eq!(
         h.state().session.layers[0].cloud.labels.as_deref(),
@@ -173,9 +173,9 @@ fn labels_go_back_into_a_las_file_in_the_ids_it_was_read_with() {
         egui::vec2(1000.0, 800.0),
     );
     common::ui::step_until(&mut h, "the question", Duration::from_secs(60), |app| {
-        !app.label_questions.is_empty()
+        !app.panels.label_question.pending.is_empty()
     });
-    assert_eq!(h.state().label_questions[0].mapping, LabelMapping::Asprs);
+    assert_eq!(h.state().panels.label_question.pending[0].mapping, LabelMapping::Asprs);
     h.get_by_label("Ground truth").click();
     h.run_steps(2);
     h.get_by_label("Open").click();

@@ -30,12 +30,12 @@ fn harness(sources: Vec<LoadSource>) -> Harness<'static, TourlabelApp> {
 fn no_errors(h: &Harness<'static, TourlabelApp>) {
     assert!(
         h.state()
-            .pipeline
+            .panels.pipeline
             .messages
             .iter()
             .all(|m| !m.contains("failed") && !m.contains("cannot") && !m.contains("error")),
         "panel messages: {:?}",
-        h.state().pipeline.messages
+        h.state().panels.pipeline.messages
     );
 }
 
@@ -71,12 +71,12 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     // a tour folder given to the app (as `tourlabel view TOUR`) opens in the pipeline panel
     let mut h = harness(vec![LoadSource::Path(dir.clone())]);
     h.run_steps(2);
-    assert!(h.state().pipeline.open, "the pipeline window is open");
-    assert!(h.state().session.layers.is_empty() && h.state().jobs.is_empty());
+    assert!(h.state().panels.pipeline.open, "the pipeline window is open");
+    assert!(h.state().session.layers.is_empty() && h.state().loads.jobs.is_empty());
     h.get_by_label("Run all steps").click();
     h.run_steps(1);
     step_until(&mut h, "tour steps", Duration::from_secs(60), |a| {
-        !a.pipeline.is_busy()
+        !a.panels.pipeline.is_busy()
     });
     no_errors(&h);
     let tour = Tour::open(&dir).unwrap();
@@ -100,7 +100,7 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     // a thumbnail click shows the frame large with its keywords (cue 1 is within 2 s of 1.0 s)
     let second = &frames.frames[1];
     step_until(&mut h, "thumbnails", Duration::from_secs(20), |a| {
-        !a.pipeline.images.is_loading()
+        !a.panels.pipeline.images.is_loading()
     });
     h.get_by_label(&format!(
         "frame {} ({:.1} s)",
@@ -109,14 +109,14 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     .click();
     h.run_steps(2);
     step_until(&mut h, "large frame", Duration::from_secs(20), |a| {
-        !a.pipeline.images.is_loading()
+        !a.panels.pipeline.images.is_loading()
     });
     h.get_by_label_contains(&format!(
         "Frame {} at {:.2} s",
         second.number, second.timestamp
     ));
     h.get_by_label("Keywords:");
-    assert_eq!(h.state().pipeline.tour_tab.selected_frame, Some(1));
+    assert_eq!(h.state().panels.pipeline.tour_tab.selected_frame, Some(1));
     assert!(
         h.query_all_by_label("chair -> chair").count() >= 2,
         "the frame's keyword chips are shown besides the timeline's"
@@ -124,10 +124,10 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     save_screenshot(&mut h, "tourlabel_pipeline_tour.png");
 
     // the mapping table: map ADE20K "plant" onto painting, save, and the keywords step re-runs
-    let mut edited = h.state().pipeline.data.as_ref().unwrap().table.clone();
+    let mut edited = h.state().panels.pipeline.data.as_ref().unwrap().table.clone();
     let plant = edited.ade_class_by_name("plant").unwrap().index;
     edited.set_ade_final(plant, Some(9)).unwrap();
-    h.state_mut().pipeline.tour_tab.table_edit = Some(edited.clone());
+    h.state_mut().panels.pipeline.tour_tab.table_edit = Some(edited.clone());
     h.run_steps(1);
     h.get_by_label("Save mapping and re-run Keywords")
         .scroll_to_me();
@@ -139,12 +139,12 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
         &mut h,
         "keywords after the edit",
         Duration::from_secs(60),
-        |a| !a.pipeline.is_busy(),
+        |a| !a.panels.pipeline.is_busy(),
     );
     no_errors(&h);
     let saved = tourlabel::labels::LabelTable::load(&tour.labels_toml()).unwrap();
     assert_eq!(saved, edited, "the tour's labels.toml holds the edit");
-    assert_eq!(h.state().pipeline.data.as_ref().unwrap().table, edited);
+    assert_eq!(h.state().panels.pipeline.data.as_ref().unwrap().table, edited);
     assert!(h.query_all_by_label("plant -> painting").count() >= 1);
     assert_eq!(h.query_all_by_label("plant (unmapped)").count(), 0);
 
@@ -153,7 +153,7 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
         use tourlabel::keywords::{
             AdeRef, EmbeddingMatch, FoundBy, LabelRef, MappedBy, VocabularyEntry,
         };
-        let data = h.state_mut().pipeline.data.as_mut().unwrap();
+        let data = h.state_mut().panels.pipeline.data.as_mut().unwrap();
         let kw = data.keywords.as_mut().unwrap();
         let mut k = kw.vocabulary.keywords[0].keyword.clone();
         let blanket = AdeRef {
@@ -179,21 +179,21 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
             cue_count: 1,
         });
     }
-    h.state_mut().pipeline.tour_tab.table_edit = None;
+    h.state_mut().panels.pipeline.tour_tab.table_edit = None;
     h.run_steps(2);
     h.get_by_label("by embedding 0.70");
     h.get_by_label("Accept").scroll_to_me();
     h.run_steps(3);
     h.get_by_label("Accept").click();
     h.run_steps(3);
-    let staged = h.state().pipeline.tour_tab.table_edit.clone().unwrap();
+    let staged = h.state().panels.pipeline.tour_tab.table_edit.clone().unwrap();
     assert_eq!(
         staged.keyword_synonyms().get("coverlet"),
         Some(&vec!["blanket".to_string()])
     );
     h.get_by_label("edited (unsaved)");
     assert!(h.query_all_by_label_contains("by table").count() >= 1);
-    h.state_mut().pipeline.tour_tab.table_edit = None;
+    h.state_mut().panels.pipeline.tour_tab.table_edit = None;
     h.run_steps(1);
 
     // Segmentation: import masks made here, with known pixel counts per label
@@ -222,7 +222,7 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     h.get_by_label("Segmentation").click();
     h.run_steps(2);
     {
-        let s = &mut h.state_mut().pipeline.segmentation;
+        let s = &mut h.state_mut().panels.pipeline.segmentation;
         s.pick = SegmenterPick::Import;
         s.import_dir = masks_in.display().to_string();
         s.overlays = false;
@@ -231,11 +231,11 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     h.get_by_label("Segment all frames").click();
     h.run_steps(1);
     step_until(&mut h, "segmentation", Duration::from_secs(60), |a| {
-        !a.pipeline.is_busy()
+        !a.panels.pipeline.is_busy()
     });
     no_errors(&h);
     assert_eq!(
-        h.state().pipeline.segmentation.view.as_deref(),
+        h.state().panels.pipeline.segmentation.view.as_deref(),
         Some("import-masks-in")
     );
     for (page, counts) in expected.iter().enumerate() {
@@ -243,10 +243,10 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
             h.get_by_label("Next >").click();
             h.run_steps(2);
         }
-        assert_eq!(h.state().pipeline.segmentation.page, page);
+        assert_eq!(h.state().panels.pipeline.segmentation.page, page);
         let shown = h
             .state()
-            .pipeline
+            .panels.pipeline
             .segmentation
             .histogram()
             .unwrap()
@@ -314,33 +314,33 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
     h.get_by_label("paper rules").click();
     h.run_steps(1);
     assert_eq!(
-        h.state().pipeline.methods.backproject,
+        h.state().panels.pipeline.methods.backproject,
         tourlabel::backproject::BackprojectSettings::paper()
     );
     assert_eq!(
-        h.state().pipeline.methods.selected,
+        h.state().panels.pipeline.methods.selected,
         [false, true, false, false],
         "csail-bp is the default"
     );
     // The -colmap methods' pose source: tour.toml's until one is picked.
-    assert_eq!(h.state().pipeline.methods.overlay_poses, None);
+    assert_eq!(h.state().panels.pipeline.methods.overlay_poses, None);
     h.get_by_label("original frames' poses").click();
     h.run_steps(1);
     assert_eq!(
-        h.state().pipeline.methods.overlay_poses,
+        h.state().panels.pipeline.methods.overlay_poses,
         Some(tourlabel::reconstruct::OverlayPoses::Original)
     );
     h.get_by_label("as tour.toml").click();
     h.run_steps(1);
-    assert_eq!(h.state().pipeline.methods.overlay_poses, None);
+    assert_eq!(h.state().panels.pipeline.methods.overlay_poses, None);
     // The points the -bp methods vote on: tour.toml's choice until one is picked.
-    assert_eq!(h.state().pipeline.methods.dense, None);
+    assert_eq!(h.state().panels.pipeline.methods.dense, None);
     h.get_by_label("dense cloud").click();
     h.run_steps(1);
-    assert_eq!(h.state().pipeline.methods.dense, Some(true));
+    assert_eq!(h.state().panels.pipeline.methods.dense, Some(true));
     h.get_by_label("as tour.toml's [settings.dense]").click();
     h.run_steps(1);
-    assert_eq!(h.state().pipeline.methods.dense, None);
+    assert_eq!(h.state().panels.pipeline.methods.dense, None);
     h.get_by_label("Run methods").click();
     h.run_steps(1);
     let ply = dir.join("results/csail-bp/csail-bp.ply");
@@ -350,8 +350,8 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
         "csail-bp and its layer",
         Duration::from_secs(60),
         |a| {
-            !a.pipeline.is_busy()
-                && a.jobs.is_empty()
+            !a.panels.pipeline.is_busy()
+                && a.loads.jobs.is_empty()
                 && a.session.layers.iter().any(|l| l.view.source == source)
         },
     );
@@ -372,15 +372,15 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
         .enumerate()
         .max_by_key(|(_, p)| p.track.len())
         .unwrap();
-    h.state_mut().pipeline.point_clicked(&source, index);
+    h.state_mut().panels.pipeline.point_clicked(&source, index);
     h.run_steps(1);
     assert_eq!(
-        h.state().pipeline.tab,
+        h.state().panels.pipeline.tab,
         tourlabel::ui::pipeline::PipelineTab::Methods
     );
     let n = point.track.len();
     step_until(&mut h, "observation crops", Duration::from_secs(20), |a| {
-        a.pipeline
+        a.panels.pipeline
             .methods
             .point
             .as_ref()
@@ -399,14 +399,14 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
         n,
         "oracle masks: all vote"
     );
-    let p = h.state().pipeline.methods.point.as_ref().unwrap();
+    let p = h.state().panels.pipeline.methods.point.as_ref().unwrap();
     assert_eq!(p.label, s.point_labels[index]);
     assert!(p.observations.iter().all(|o| o.label == Some(p.label)));
     save_screenshot(&mut h, "tourlabel_pipeline_methods.png");
 
     // the app's hook: with the window closed, a click (no drag) on a point of the layer in the
     // 3D view opens the window on that point's provenance
-    h.state_mut().pipeline.open = false;
+    h.state_mut().panels.pipeline.open = false;
     h.run_steps(2);
     let mut hit = None;
     'search: for fy in [0.5, 0.4, 0.6, 0.3, 0.7] {
@@ -414,7 +414,7 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
             let pos = egui::pos2(250.0 + fx * 780.0, 40.0 + fy * 850.0);
             h.hover_at(pos);
             h.run_steps(2);
-            if let Some(hover) = &h.state().hover {
+            if let Some(hover) = &h.state().viewports.hover {
                 hit = Some((pos, hover.pick.index));
                 break 'search;
             }
@@ -430,8 +430,8 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
         });
     }
     h.run_steps(2);
-    assert!(h.state().pipeline.open, "the click opened the window");
-    let p = h.state().pipeline.methods.point.as_ref().unwrap();
+    assert!(h.state().panels.pipeline.open, "the click opened the window");
+    let p = h.state().panels.pipeline.methods.point.as_ref().unwrap();
     assert_eq!(p.point_index, index);
     let track = &s.reconstruction.points3d[index].track;
     assert_eq!(p.observations.len(), track.len());
@@ -450,12 +450,12 @@ fn closed_set_segmentation_from_the_tab() {
     h.get_by_label("Frames").click();
     h.run_steps(1);
     step_until(&mut h, "frames", Duration::from_secs(30), |a| {
-        !a.pipeline.is_busy()
+        !a.panels.pipeline.is_busy()
     });
     h.get_by_label("Segmentation").click();
     h.run_steps(2);
     let model = common::shared("models/ade20k-deeplabv3-mnv2/model.onnx");
-    h.state_mut().pipeline.segmentation.model = model.display().to_string();
+    h.state_mut().panels.pipeline.segmentation.model = model.display().to_string();
     h.run_steps(1);
     h.get_by_label("Segment all frames").click();
     h.run_steps(1);
@@ -463,11 +463,11 @@ fn closed_set_segmentation_from_the_tab() {
         &mut h,
         "closed-set segmentation",
         Duration::from_secs(90),
-        |a| !a.pipeline.is_busy(),
+        |a| !a.panels.pipeline.is_busy(),
     );
     no_errors(&h);
     assert_eq!(
-        h.state().pipeline.segmentation.view.as_deref(),
+        h.state().panels.pipeline.segmentation.view.as_deref(),
         Some("csail")
     );
     let tour = Tour::open(&dir).unwrap();
@@ -487,7 +487,7 @@ fn closed_set_segmentation_from_the_tab() {
     let expected: Vec<(u32, usize)> = counts.into_iter().collect();
     let shown = h
         .state()
-        .pipeline
+        .panels.pipeline
         .segmentation
         .histogram()
         .unwrap()
@@ -524,11 +524,11 @@ fn transcribe_button_turns_speech_into_keywords() {
     h.get_by_label("Transcribe").click();
     h.run_steps(1);
     assert!(
-        h.state().pipeline.is_busy(),
+        h.state().panels.pipeline.is_busy(),
         "transcription runs in the background"
     );
     step_until(&mut h, "transcribe", Duration::from_secs(180), |a| {
-        !a.pipeline.is_busy()
+        !a.panels.pipeline.is_busy()
     });
     no_errors(&h);
     let tour = Tour::open(&dir).unwrap();

@@ -128,7 +128,7 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     let mut harness = demo();
     harness
         .state_mut()
-        .camera
+        .viewports.camera
         .set_up(tourlabel::render::UpAxis::PosZ);
     harness.get_by_label("Find planes").click();
     harness.run_steps(1);
@@ -318,7 +318,7 @@ fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
 
     // the same through the pipeline window's own Tour > Open tour folder... (on the demo)
     let mut harness = demo();
-    harness.state_mut().pipeline.open_tour(&tour_dir);
+    harness.state_mut().panels.pipeline.open_tour(&tour_dir);
     step_until(
         &mut harness,
         "the tour's clouds load beside the demo",

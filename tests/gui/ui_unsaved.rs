@@ -117,7 +117,7 @@ fn the_title_and_the_layer_count_edits_and_undo_back_to_the_start_is_saved() {
     assert_eq!(h.query_all_by_label("*").count(), 0, "and no *");
     // With nothing unsaved, Quit does not ask.
     click_window_close(&mut h);
-    assert!(h.state().close_question.is_none());
+    assert!(h.state().panels.close_question.is_none());
     assert!(!sent(&h, &ViewportCommand::CancelClose));
 
     // Redo counts again.
@@ -159,7 +159,7 @@ fn quit_with_unsaved_edits_asks_cancel_keeps_them_and_discard_quits() {
     h.get_by_label("Cancel").click();
     h.run_steps(2);
     assert!(
-        h.state().close_question.is_none(),
+        h.state().panels.close_question.is_none(),
         "Cancel closes the question"
     );
     assert!(!h.state().is_quitting(), "and keeps the app");
@@ -189,7 +189,7 @@ fn quit_with_unsaved_edits_asks_cancel_keeps_them_and_discard_quits() {
         "Discard closes the window"
     );
     assert!(h.state().is_quitting());
-    assert!(h.state().close_question.is_none());
+    assert!(h.state().panels.close_question.is_none());
 }
 
 #[test]

@@ -74,7 +74,7 @@ impl TourlabelApp {
     /// The layers the open question is about (those of its scope that still have unsaved
     /// edits).
     pub fn close_question_layers(&self) -> Vec<LayerId> {
-        let Some(q) = &self.close_question else {
+        let Some(q) = &self.panels.close_question else {
             return Vec::new();
         };
         let unsaved = self.unsaved_layers();
@@ -105,14 +105,14 @@ impl TourlabelApp {
     fn ask(&mut self, scope: CloseScope) {
         // A second request (the close button clicked again) keeps the question that is open.
         if self
-            .close_question
+            .panels.close_question
             .as_ref()
             .is_some_and(|q| q.scope == scope)
         {
             return;
         }
         self.tools.cancel();
-        self.close_question = Some(CloseQuestion {
+        self.panels.close_question = Some(CloseQuestion {
             scope,
             problem: None,
         });
@@ -121,13 +121,13 @@ impl TourlabelApp {
     /// The window's close button (or the OS closing the window): with unsaved edits the close
     /// is cancelled and the question asked; a close the user has already confirmed goes on.
     pub(crate) fn handle_close_request(&mut self, ctx: &egui::Context) {
-        if !ctx.input(|i| i.viewport().close_requested()) || self.quit_confirmed {
+        if !ctx.input(|i| i.viewport().close_requested()) || self.window.quit_confirmed {
             return;
         }
         if self.unsaved_layers().is_empty() {
             // Closing now: eframe then calls `on_exit`, which flushes the journals.
             self.flush_journals();
-            self.quit_confirmed = true;
+            self.window.quit_confirmed = true;
         } else {
             ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
             self.ask(CloseScope::Quit);
@@ -137,25 +137,25 @@ impl TourlabelApp {
     /// Close the window now (every journal flushed first).
     fn quit(&mut self, ctx: &egui::Context) {
         self.flush_journals();
-        self.close_question = None;
-        self.quit_confirmed = true;
+        self.panels.close_question = None;
+        self.window.quit_confirmed = true;
         ctx.send_viewport_cmd(egui::ViewportCommand::Close);
     }
 
     /// True once the app has decided to close (its close command is sent).
     pub fn is_quitting(&self) -> bool {
-        self.quit_confirmed
+        self.window.quit_confirmed
     }
 
     /// Answer the open question (the question's buttons; tests call it directly too).
     pub fn answer_close_question(&mut self, answer: CloseAnswer, ctx: &egui::Context) {
-        let Some(q) = self.close_question.clone() else {
+        let Some(q) = self.panels.close_question.clone() else {
             return;
         };
         let layers = self.close_question_layers();
         match answer {
             CloseAnswer::Cancel => {
-                self.close_question = None;
+                self.panels.close_question = None;
             }
             CloseAnswer::Discard => {
                 for id in &layers {
@@ -202,7 +202,7 @@ impl TourlabelApp {
                     self.finish(q.scope, ctx);
                 } else {
                     self.session.messages.extend(problems.iter().cloned());
-                    if let Some(q) = &mut self.close_question {
+                    if let Some(q) = &mut self.panels.close_question {
                         q.problem = Some(problems.join("\n"));
                     }
                 }
@@ -212,7 +212,7 @@ impl TourlabelApp {
 
     /// Go on with what the question was asked for.
     fn finish(&mut self, scope: CloseScope, ctx: &egui::Context) {
-        self.close_question = None;
+        self.panels.close_question = None;
         match scope {
             CloseScope::Quit => self.quit(ctx),
             CloseScope::Layer(id) => self.remove_layer(id),
@@ -222,12 +222,12 @@ impl TourlabelApp {
     /// Each frame while the question is open: once nothing it lists is unsaved any more (the
     /// labels were exported, or the edits undone elsewhere), go on as asked.
     pub(crate) fn close_question_settled(&mut self, ctx: &egui::Context) {
-        if let Some(q) = &self.close_question {
+        if let Some(q) = &self.panels.close_question {
             let scope = q.scope;
             let gone =
                 matches!(scope, CloseScope::Layer(id) if !self.session.layers.iter().any(|l| l.id == id));
             if gone {
-                self.close_question = None;
+                self.panels.close_question = None;
             } else if self.close_question_layers().is_empty() {
                 self.finish(scope, ctx);
             }
@@ -237,9 +237,9 @@ impl TourlabelApp {
     /// Send the window title when it changed.
     pub(crate) fn update_title(&mut self, ctx: &egui::Context) {
         let title = self.window_title();
-        if title != self.sent_title {
+        if title != self.window.sent_title {
             ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
-            self.sent_title = title;
+            self.window.sent_title = title;
         }
     }
 }

@@ -110,23 +110,23 @@ impl TourlabelApp {
             };
             let _ = tx.send(picked.unwrap_or_default());
         });
-        self.dialog = Some((purpose, rx));
+        self.loads.dialog = Some((purpose, rx));
     }
 
     pub(crate) fn dialog_open(&self) -> bool {
-        self.dialog.is_some()
+        self.loads.dialog.is_some()
     }
 
     /// Handle a finished file dialog.
     pub(crate) fn poll_dialog(&mut self, ctx: &egui::Context) {
-        let Some((purpose, rx)) = &self.dialog else {
+        let Some((purpose, rx)) = &self.loads.dialog else {
             return;
         };
         let Ok(paths) = rx.try_recv() else {
             return;
         };
         let purpose = *purpose;
-        self.dialog = None;
+        self.loads.dialog = None;
         for p in paths {
             self.file_chosen(purpose, p, ctx);
         }
@@ -235,7 +235,7 @@ impl TourlabelApp {
         // An export asked for from the unsaved-edits question says there why it failed.
         if failed && keeps_labels {
             let last = self.session.messages.last().cloned();
-            if let Some(q) = &mut self.close_question {
+            if let Some(q) = &mut self.panels.close_question {
                 q.problem = last;
             }
         }

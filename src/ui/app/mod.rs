@@ -7,11 +7,12 @@ use std::path::PathBuf;
 use std::sync::mpsc::Receiver;
 use std::sync::Arc;
 
-use egui::Color32;
-use glam::Vec2 as GVec2;
 
 mod closing;
 mod dialogs;
+mod events;
+mod label_questions;
+mod segments;
 mod shortcuts;
 mod table1;
 
@@ -22,11 +23,11 @@ pub use table1::Table1View;
 use super::bridge::ViewerGpu;
 use super::loader::{choice_key, FileLabelChoice, GpuTarget, JobPoll, LoadJob, LoadSource, Loaded};
 use super::paint::{PaintTools, ToolSettings};
-use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
+use super::panels::{PendingQuestion, Panels};
+use super::pipeline::PipelineEvent; // pipeline panels
 use super::viewports::Viewports;
-use crate::labels::{LabelId, LabelTable};
-use crate::render::picking::Pick;
-use crate::render::{Bounds, ColorMode, NavigationMode, OrbitCamera, PointCloudRenderer};
+use crate::labels::LabelTable;
+use crate::render::{Bounds, ColorMode, NavigationMode, PointCloudRenderer};
 use crate::session::{LabellingError, LayerId, NewLayer};
 
 /// Key under which settings are kept in eframe storage.
@@ -111,53 +112,9 @@ impl ViewerSettings {
     }
 }
 
-/// What the viewer keeps beside each layer of the session: where it came from, whether and how
-/// it is drawn, and its superpoint and plane jobs.
-pub struct LayerView {
-    pub source: LoadSource,
-    pub visible: bool,
-    pub color_mode: ColorMode,
-    pub bounds: Option<Bounds>,
-    /// Superpoints (segment tool) and planes, computed on demand.
-    pub segments: super::superpoints::LayerSegments,
-}
+pub use super::layer_view::{Layer, LayerView, Session};
 
-/// One loaded cloud with its labels and its view.
-pub type Layer = crate::session::Layer<LayerView>;
-
-/// The labelling session the app draws.
-pub type Session = crate::session::Session<LayerView>;
-
-impl Layer {
-    /// The cloud's file, when it came from one (the superpoint cache goes beside it).
-    pub fn cloud_file(&self) -> Option<PathBuf> {
-        match &self.view.source {
-            LoadSource::Path(p) if p.is_file() => Some(p.clone()),
-            _ => None,
-        }
-    }
-
-    /// Colour modes this layer can show.
-    pub fn color_modes(&self) -> Vec<ColorMode> {
-        let mut m = vec![ColorMode::Rgb];
-        if self.has_prediction() {
-            m.push(ColorMode::Label);
-        }
-        m.push(ColorMode::GroundTruth);
-        m.push(ColorMode::Overlay);
-        if self.has_prediction() {
-            m.push(ColorMode::Error);
-        }
-        m
-    }
-}
-
-/// What the hover tooltip shows.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HoverInfo {
-    pub layer: LayerId,
-    pub pick: Pick,
-}
+pub use super::viewports::HoverInfo;
 
 /// Which predicted labels "Accept prediction" takes (see `annotate::AcceptScope`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -169,30 +126,38 @@ pub enum AcceptKind {
 
 /// The app state.
 pub struct TourlabelApp {
-    pub(crate) render_state: egui_wgpu::RenderState,
-    pub(crate) renderer: Arc<PointCloudRenderer>,
+    /// The wgpu device, queue and renderer the view draws with.
+    pub(crate) gpu: GpuHandles,
     /// The layers, their labels, the label table and IoU rules, the messages.
     pub session: Session,
-    pub camera: OrbitCamera,
     pub settings: ViewerSettings,
+    /// The painting tool, its settings and its selection caches.
     pub tools: PaintTools,
+    /// The central view: layout, cameras, hover and highlight.
     pub viewports: Viewports,
-    /// Error view: the class whose errors are highlighted (clicked in the IoU panel).
-    pub highlight: Option<LabelId>,
+    /// The panels and windows with state of their own.
+    pub panels: Panels,
+    /// Clouds loading in the background and the open file dialog.
+    pub loads: Loads,
+    /// Quitting and the window title.
+    window: WindowState,
+}
+
+/// The wgpu device, queue and renderer (eframe's, or a test's).
+pub(crate) struct GpuHandles {
+    pub(crate) render_state: egui_wgpu::RenderState,
+    pub(crate) renderer: Arc<PointCloudRenderer>,
+}
+
+/// Work started by the user that answers later: background loads and the file dialog.
+#[derive(Default)]
+pub struct Loads {
     pub jobs: Vec<LoadJob>,
-    pub hover: Option<HoverInfo>,
-    pub palette_search: String,
-    pub show_evaluation: bool,
-    pub table1: Option<Table1View>,
-    pub(crate) moving_until: f64,
-    fitted_once: bool,
-    dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
-    pub(crate) last_hover_query: Option<(GVec2, glam::Mat4)>,
-    pub pipeline: PipelinePanel, // pipeline panels
-    /// Files whose label ids need the user's word before they open, first shown first.
-    pub label_questions: Vec<super::label_meaning::PendingQuestion>,
-    /// The save / discard / cancel question about unsaved edits, while it is open.
-    pub close_question: Option<CloseQuestion>,
+    pub(crate) dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
+}
+
+/// What the app keeps about its window.
+struct WindowState {
     /// The user has decided to quit: the next close request goes through.
     quit_confirmed: bool,
     /// The window title last sent (sent again only when it changes).
@@ -201,22 +166,6 @@ pub struct TourlabelApp {
 
 /// The key that picks the background label for painting (digits pick the object labels).
 pub const BACKGROUND_KEY: egui::Key = egui::Key::Backtick;
-
-pub(crate) fn color32(c: [u8; 3]) -> Color32 {
-    Color32::from_rgb(c[0], c[1], c[2])
-}
-
-pub(crate) fn thousands(n: usize) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, ch) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
-            out.push(' ');
-        }
-        out.push(ch);
-    }
-    out
-}
 
 impl TourlabelApp {
     /// Build the app on an egui_wgpu render state (eframe's, or a test's); `sources` are loaded
@@ -238,32 +187,23 @@ impl TourlabelApp {
         let mut tools = PaintTools::default();
         tools.settings = settings.tools.clone();
         tools.label = first_label;
+        let mut viewports = Viewports::default();
+        viewports.camera.mode = settings.navigation;
         let mut app = TourlabelApp {
-            render_state,
-            renderer,
-            session: Session::new(table),
-            camera: OrbitCamera {
-                mode: settings.navigation,
-                ..OrbitCamera::default()
+            gpu: GpuHandles {
+                render_state,
+                renderer,
             },
+            session: Session::new(table),
             settings,
             tools,
-            viewports: Viewports::default(),
-            highlight: None,
-            jobs: Vec::new(),
-            hover: None,
-            palette_search: String::new(),
-            show_evaluation: false,
-            table1: None,
-            moving_until: 0.0,
-            fitted_once: false,
-            dialog: None,
-            last_hover_query: None,
-            pipeline: PipelinePanel::default(), // pipeline panels
-            label_questions: Vec::new(),
-            close_question: None,
-            quit_confirmed: false,
-            sent_title: "tourlabel".into(),
+            viewports,
+            panels: Panels::default(),
+            loads: Loads::default(),
+            window: WindowState {
+                quit_confirmed: false,
+                sent_title: "tourlabel".into(),
+            },
         };
         let sources = if sources.is_empty() {
             vec![LoadSource::Demo]
@@ -305,7 +245,7 @@ impl TourlabelApp {
             if super::pipeline::is_tour_dir(p) {
                 // The panel opens the tour and asks for its clouds as layers (OpenLayer events,
                 // handled like a method's result), however the tour was opened.
-                self.pipeline.open_tour(p);
+                self.panels.pipeline.open_tour(p);
                 return;
             }
         }
@@ -326,32 +266,34 @@ impl TourlabelApp {
         let job = LoadJob::start(source, remembered, self.gpu_target(), move || {
             ctx.request_repaint()
         });
-        self.jobs.push(job);
+        self.loads.jobs.push(job);
     }
 
     /// Where loads upload their draw data.
     pub(crate) fn gpu_target(&self) -> GpuTarget {
         GpuTarget {
-            renderer: self.renderer.clone(),
-            device: self.render_state.device.clone(),
-            queue: self.render_state.queue.clone(),
+            renderer: self.gpu.renderer.clone(),
+            device: self.gpu.render_state.device.clone(),
+            queue: self.gpu.render_state.queue.clone(),
         }
     }
 
     /// True while any load is running.
     pub fn is_loading(&self) -> bool {
-        !self.jobs.is_empty()
+        !self.loads.jobs.is_empty()
     }
 
     pub(crate) fn poll_jobs(&mut self) {
         let mut still = Vec::new();
-        for job in std::mem::take(&mut self.jobs) {
+        for job in std::mem::take(&mut self.loads.jobs) {
             match job.poll() {
                 JobPoll::Running => still.push(job),
                 JobPoll::Done(loaded) => self.add_layer(*loaded),
                 JobPoll::Ask(question) => self
-                    .label_questions
-                    .push(super::label_meaning::PendingQuestion::new(*question)),
+                    .panels
+                    .label_question
+                    .pending
+                    .push(PendingQuestion::new(*question)),
                 JobPoll::Failed(e) => {
                     if !job.progress.is_cancelled() {
                         self.session.messages.push(e);
@@ -359,7 +301,7 @@ impl TourlabelApp {
                 }
             }
         }
-        self.jobs = still;
+        self.loads.jobs = still;
     }
 
     fn add_layer(&mut self, loaded: Loaded) {
@@ -399,21 +341,21 @@ impl TourlabelApp {
         }) else {
             return;
         };
-        ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
+        ViewerGpu::insert_layer(&self.gpu.render_state, id, gpu, lines);
         if let Some(n) = note {
             self.session.messages.push(format!("{name}: {n}"));
         }
-        if !self.fitted_once {
-            self.camera.set_up(up);
+        if !self.viewports.fitted_once {
+            self.viewports.camera.set_up(up);
             self.fit(4.0 / 3.0);
-            self.fitted_once = true;
+            self.viewports.fitted_once = true;
         }
     }
 
     pub(crate) fn remove_layer(&mut self, id: LayerId) {
         self.session.remove_layer(id);
-        ViewerGpu::remove_layer(&self.render_state, id);
-        self.hover = None;
+        ViewerGpu::remove_layer(&self.gpu.render_state, id);
+        self.viewports.hover = None;
         self.tools.invalidate();
     }
 
@@ -428,7 +370,7 @@ impl TourlabelApp {
 
     pub fn fit(&mut self, aspect: f32) {
         if let Some(b) = self.scene_bounds() {
-            self.camera.fit(b, aspect);
+            self.viewports.camera.fit(b, aspect);
             for v in &mut self.viewports.cameras {
                 v.fit(b, aspect);
             }
@@ -535,7 +477,7 @@ impl TourlabelApp {
                 let values: Vec<u32> = run
                     .map(|i| crate::render::gpu::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
                     .collect();
-                ViewerGpu::write_labels(&self.render_state, layer.id, first, &values);
+                ViewerGpu::write_labels(&self.gpu.render_state, layer.id, first, &values);
             }
         }
     }
@@ -544,7 +486,7 @@ impl TourlabelApp {
     /// journal first so no edit depends on the GPU (eframe owns the device and cannot replace
     /// it: the message asks for a restart, which offers to recover the journalled edits).
     pub(crate) fn poll_gpu_errors(&mut self) {
-        let (events, dropped) = self.renderer.take_gpu_errors();
+        let (events, dropped) = self.gpu.renderer.take_gpu_errors();
         let lost = events
             .iter()
             .any(|e| e.kind == crate::render::GpuEventKind::DeviceLost);
@@ -584,7 +526,7 @@ impl TourlabelApp {
         }
         self.handle_close_request(&ctx);
         // While the unsaved-edits question is open, no shortcut edits or saves behind it.
-        if self.close_question.is_none() {
+        if self.panels.close_question.is_none() {
             self.shortcuts(&ctx);
         }
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
@@ -600,7 +542,8 @@ impl TourlabelApp {
                         ui.separator();
                         self.segments_panel(ui);
                         ui.separator();
-                        self.history_panel(ui);
+                        let events = self.panels.history.show(ui, &self.session);
+                        self.apply(events, &ctx);
                     })
             });
         egui::Panel::right("labels")
@@ -609,16 +552,29 @@ impl TourlabelApp {
                 // Scrolls, so the IoU table and mIoU stay reachable in small windows.
                 egui::ScrollArea::vertical()
                     .id_salt("labels scroll")
-                    .show(ui, |ui| self.labels_panel(ui))
+                    .show(ui, |ui| {
+                        let active = self.tools.label;
+                        let events = self.panels.palette.show(ui, &self.session, active);
+                        self.apply(events, &ctx);
+                        // The selection and IoU of the selected layer sit below its palette.
+                        if self.selected_layer().is_some() {
+                            self.selection_panel(ui);
+                            ui.separator();
+                            let events = self.panels.iou.show(ui, &self.session, self.viewports.highlight);
+                            self.apply(events, &ctx);
+                        }
+                    })
             });
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.views(ui));
-        self.recovery_window(&ctx);
-        self.label_question_window(&ctx);
+        let events = self.panels.recovery.show(&ctx, &self.session);
+        self.apply(events, &ctx);
+        let events = self.panels.label_question.show(&ctx);
+        self.apply(events, &ctx);
         self.evaluation_window(&ctx);
         // pipeline panels: the tour pipeline window; its results open as layers
-        for event in self.pipeline.show(&ctx) {
+        for event in self.panels.pipeline.show(&ctx) {
             let PipelineEvent::OpenLayer(path) = event;
             let source = LoadSource::Path(path);
             let old: Vec<LayerId> = self
@@ -679,13 +635,6 @@ impl eframe::App for TourlabelApp {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn thousands_groups_digits() {
-        assert_eq!(thousands(0), "0");
-        assert_eq!(thousands(1234567), "1 234 567");
-        assert_eq!(thousands(100), "100");
-    }
 
     #[test]
     fn old_settings_without_tools_still_load() {

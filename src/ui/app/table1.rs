@@ -41,28 +41,28 @@ impl TourlabelApp {
             let _ = tx.send(result);
             ctx.request_repaint();
         });
-        self.table1 = Some(Table1View::Running { tour, rx });
-        self.show_evaluation = true;
+        self.panels.table1 = Some(Table1View::Running { tour, rx });
+        self.panels.show_evaluation = true;
     }
 
     /// True while a tour is being scored.
     pub fn table1_running(&self) -> bool {
-        matches!(self.table1, Some(Table1View::Running { .. }))
+        matches!(self.panels.table1, Some(Table1View::Running { .. }))
     }
 
     pub(crate) fn poll_table1(&mut self) {
-        if let Some(Table1View::Running { tour, rx }) = &self.table1 {
+        if let Some(Table1View::Running { tour, rx }) = &self.panels.table1 {
             match rx.try_recv() {
                 Ok(Ok(table)) => {
-                    self.table1 = Some(Table1View::Done {
+                    self.panels.table1 = Some(Table1View::Done {
                         tour: tour.clone(),
                         table,
                     })
                 }
-                Ok(Err(e)) => self.table1 = Some(Table1View::Failed(e)),
+                Ok(Err(e)) => self.panels.table1 = Some(Table1View::Failed(e)),
                 Err(std::sync::mpsc::TryRecvError::Empty) => {}
                 Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                    self.table1 = Some(Table1View::Failed("scoring stopped unexpectedly".into()))
+                    self.panels.table1 = Some(Table1View::Failed("scoring stopped unexpectedly".into()))
                 }
             }
         }

@@ -8,7 +8,7 @@ use crate::ui::app::{edits_text, CloseAnswer, CloseScope, DialogPurpose, Tourlab
 
 impl TourlabelApp {
     pub(crate) fn close_question_window(&mut self, ctx: &egui::Context) {
-        let Some(q) = self.close_question.clone() else {
+        let Some(q) = self.panels.close_question.clone() else {
             return;
         };
         let rows: Vec<_> = self

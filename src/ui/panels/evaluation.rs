@@ -4,11 +4,12 @@
 use egui::{Color32, RichText, Sense, Vec2};
 
 use crate::labels::LabelId;
-use crate::ui::app::{color32, DialogPurpose, TourlabelApp};
+use crate::ui::app::{DialogPurpose, TourlabelApp};
+use crate::ui::format::color32;
 
 impl TourlabelApp {
     pub(crate) fn evaluation_window(&mut self, ctx: &egui::Context) {
-        if !self.show_evaluation {
+        if !self.panels.show_evaluation {
             return;
         }
         let mut open = true;
@@ -46,7 +47,7 @@ impl TourlabelApp {
                     .small(),
                 );
                 score_tour = ui.button("Score a tour folder...").clicked();
-                match &self.table1 {
+                match &self.panels.table1 {
                     None => {}
                     Some(super::app::Table1View::Running { tour, .. }) => {
                         ui.horizontal(|ui| {
@@ -81,7 +82,7 @@ impl TourlabelApp {
         if score_tour {
             self.open_dialog(DialogPurpose::Table1Tour, true);
         }
-        self.show_evaluation = open;
+        self.panels.show_evaluation = open;
     }
 }
 

@@ -2,40 +2,44 @@
 
 use egui::RichText;
 
-use crate::ui::app::{thousands, TourlabelApp};
+use super::UiEvent;
+use crate::ui::app::Session;
+use crate::ui::format::thousands;
 
-impl TourlabelApp {
-    pub(crate) fn history_panel(&mut self, ui: &mut egui::Ui) {
+/// The undo history of the selected layer (no state of its own).
+#[derive(Debug, Default)]
+pub struct HistoryPanel;
+
+impl HistoryPanel {
+    pub fn show(&mut self, ui: &mut egui::Ui, session: &Session) -> Vec<UiEvent> {
+        let mut events = Vec::new();
         ui.heading("History");
-        let table = self.session.table.clone();
-        let Some(layer) = self.selected_layer_mut() else {
+        let Some(layer) = session.selected_layer() else {
             ui.label("Select a layer.");
-            return;
+            return events;
         };
-        let entries = layer.labels.history.entries();
-        let mut go_to = None;
-        let mut undo = false;
-        let mut redo = false;
+        let history = &layer.labels.history;
+        let entries = history.entries();
         ui.horizontal(|ui| {
-            undo = ui
-                .add_enabled(layer.labels.history.can_undo(), egui::Button::new("Undo"))
-                .clicked();
-            redo = ui
-                .add_enabled(layer.labels.history.can_redo(), egui::Button::new("Redo"))
-                .clicked();
-            ui.label(
-                RichText::new(format!(
-                    "{} KiB",
-                    layer.labels.history.memory_bytes() / 1024
-                ))
-                .small(),
-            );
+            if ui
+                .add_enabled(history.can_undo(), egui::Button::new("Undo"))
+                .clicked()
+            {
+                events.push(UiEvent::Undo);
+            }
+            if ui
+                .add_enabled(history.can_redo(), egui::Button::new("Redo"))
+                .clicked()
+            {
+                events.push(UiEvent::Redo);
+            }
+            ui.label(RichText::new(format!("{} KiB", history.memory_bytes() / 1024)).small());
         });
         if ui
             .selectable_label(entries.iter().all(|e| !e.applied), "(start)")
             .clicked()
         {
-            go_to = Some(0);
+            events.push(UiEvent::GoToHistory(0));
         }
         for (k, e) in entries.iter().enumerate().rev().take(50).rev() {
             let text = format!("{} - {} points", e.name, thousands(e.point_count));
@@ -45,20 +49,9 @@ impl TourlabelApp {
                 RichText::new(text).weak().italics()
             };
             if ui.selectable_label(false, text).clicked() {
-                go_to = Some(k + 1);
+                events.push(UiEvent::GoToHistory(k + 1));
             }
         }
-        if undo {
-            layer.labels.undo(&table);
-        }
-        if redo {
-            layer.labels.redo(&table);
-        }
-        if let Some(n) = go_to {
-            layer.labels.go_to(n, &table);
-        }
-        if undo || redo || go_to.is_some() {
-            self.tools.invalidate();
-        }
+        events
     }
 }

@@ -3,20 +3,32 @@
 
 use egui::{Color32, RichText};
 
-use super::chip;
+use super::{chip, UiEvent};
 use crate::eval::Unpainted;
 use crate::labels::LabelId;
-use crate::ui::app::{thousands, TourlabelApp};
+use crate::ui::app::Session;
+use crate::ui::format::thousands;
 
-impl TourlabelApp {
-    pub(super) fn iou_panel(&mut self, ui: &mut egui::Ui) {
+/// The live IoU of the selected layer (no state of its own).
+#[derive(Debug, Default)]
+pub struct IouPanel;
+
+impl IouPanel {
+    /// `highlight` is the class the error view highlights.
+    pub fn show(
+        &mut self,
+        ui: &mut egui::Ui,
+        session: &Session,
+        highlight: Option<LabelId>,
+    ) -> Vec<UiEvent> {
+        let mut events = Vec::new();
         ui.heading("IoU (live)");
-        let Some(layer) = self.selected_layer() else {
-            return;
+        let Some(layer) = session.selected_layer() else {
+            return events;
         };
-        let Some(scores) = layer.labels.scores.clone() else {
+        let Some(scores) = &layer.labels.scores else {
             ui.label("Needs a prediction on this layer (a method's result, or Labels > Import prediction).");
-            return;
+            return events;
         };
         let labelled: u64 = layer.ground_truth_counts().iter().skip(1).sum();
         let n = layer.cloud.len().max(1);
@@ -29,7 +41,7 @@ impl TourlabelApp {
             ))
             .small(),
         );
-        let mut unpainted_background = self.session.iou_rules().unpainted == Unpainted::Background;
+        let mut unpainted_background = session.iou_rules().unpainted == Unpainted::Background;
         let toggled = ui
             .checkbox(&mut unpainted_background, "unpainted = background")
             .on_hover_text(
@@ -56,14 +68,14 @@ impl TourlabelApp {
             .num_columns(3)
             .show(ui, |ui| {
                 for c in &scores.classes {
-                    chip(ui, self.session.table.color(c.id), 12.0);
-                    let name = if self.highlight == Some(c.id) {
+                    chip(ui, session.table.color(c.id), 12.0);
+                    let name = if highlight == Some(c.id) {
                         RichText::new(&c.name).strong().underline()
                     } else {
                         RichText::new(&c.name)
                     };
                     if ui
-                        .selectable_label(self.highlight == Some(c.id), name)
+                        .selectable_label(highlight == Some(c.id), name)
                         .on_hover_text(format!(
                             "TP {} FP {} FN {} - click to highlight its errors",
                             c.tp, c.fp, c.fn_
@@ -96,7 +108,7 @@ impl TourlabelApp {
             None => ui.label("accuracy -"),
         };
         if let Some(c) = clicked {
-            self.highlight_class(Some(c).filter(|&c| self.highlight != Some(c)));
+            events.push(UiEvent::Highlight(Some(c).filter(|&c| highlight != Some(c))));
         }
         if toggled {
             let unpainted = if unpainted_background {
@@ -104,32 +116,18 @@ impl TourlabelApp {
             } else {
                 Unpainted::Ignore
             };
-            self.set_iou_rules(self.session.iou_rules().with_unpainted(unpainted));
+            events.push(UiEvent::SetIouRules(
+                session.iou_rules().with_unpainted(unpainted),
+            ));
         }
         ui.horizontal(|ui| {
-            if self.highlight.is_some() && ui.button("clear highlight").clicked() {
-                self.highlight_class(None);
+            if highlight.is_some() && ui.button("clear highlight").clicked() {
+                events.push(UiEvent::Highlight(None));
             }
             if ui.button("Evaluation...").clicked() {
-                self.show_evaluation = true;
+                events.push(UiEvent::ShowEvaluation);
             }
         });
-    }
-
-    /// Score the live IoU of every layer (and Table 1) with these rules.
-    pub fn set_iou_rules(&mut self, rules: crate::eval::IouRules) {
-        self.session.set_iou_rules(rules);
-    }
-
-    /// Highlight one class's TP / FP / FN in the error view (`None`: all classes).
-    pub fn highlight_class(&mut self, class: Option<LabelId>) {
-        self.highlight = class;
-        if class.is_some() {
-            if let Some(l) = self.selected_layer_mut() {
-                if l.has_prediction() {
-                    l.view.color_mode = crate::render::ColorMode::Error;
-                }
-            }
-        }
+        events
     }
 }

@@ -3,22 +3,28 @@
 
 use egui::RichText;
 
-use super::{chip, key_hint};
-use crate::labels::UNLABELED;
-use crate::ui::app::{thousands, TourlabelApp};
+use super::{chip, key_hint, UiEvent};
+use crate::labels::{LabelId, UNLABELED};
+use crate::ui::app::Session;
+use crate::ui::format::thousands;
 
-impl TourlabelApp {
-    pub(crate) fn labels_panel(&mut self, ui: &mut egui::Ui) {
+/// The label palette of the selected layer, with its search text.
+#[derive(Debug, Default)]
+pub struct LabelPalette {
+    /// Only labels whose name holds this (any case) are listed.
+    pub search: String,
+}
+
+impl LabelPalette {
+    /// `active` is the label the tools paint with.
+    pub fn show(&mut self, ui: &mut egui::Ui, session: &Session, active: LabelId) -> Vec<UiEvent> {
+        let mut events = Vec::new();
         ui.heading("Labels");
-        let table = self.session.table.clone();
-        let active = self.tools.label;
-        let search = self.palette_search.to_lowercase();
-        let Some(id) = self.session.selected else {
+        let table = &session.table;
+        let search = self.search.to_lowercase();
+        let Some(layer) = session.selected_layer() else {
             ui.label("Select a layer.");
-            return;
-        };
-        let Some(layer) = self.session.layers.iter().find(|l| l.id == id) else {
-            return;
+            return events;
         };
         ui.label(RichText::new(&layer.name).weak());
         let gt_counts = layer.ground_truth_counts();
@@ -27,7 +33,7 @@ impl TourlabelApp {
         let mut visibility = layer.labels.visibility.clone();
         ui.horizontal(|ui| {
             let label = ui.label("Search");
-            ui.add(egui::TextEdit::singleline(&mut self.palette_search).desired_width(120.0))
+            ui.add(egui::TextEdit::singleline(&mut self.search).desired_width(120.0))
                 .labelled_by(label.id);
         });
         let mut picked = None;
@@ -113,23 +119,11 @@ impl TourlabelApp {
             visibility.isolate(&[id], table.max_id());
         }
         if let Some(id) = picked {
-            self.tools.label = id;
+            events.push(UiEvent::PickLabel(id));
         }
-        let changed = self
-            .session.layers
-            .iter_mut()
-            .find(|l| l.id == id)
-            .map(|l| {
-                let before = l.labels.visibility_generation;
-                l.labels.set_visibility(visibility);
-                before != l.labels.visibility_generation
-            })
-            .unwrap_or(false);
-        if changed {
-            self.tools.invalidate();
+        if visibility != layer.labels.visibility {
+            events.push(UiEvent::SetVisibility(layer.id, visibility));
         }
-        self.selection_panel(ui);
-        ui.separator();
-        self.iou_panel(ui);
+        events
     }
 }

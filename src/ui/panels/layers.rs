@@ -2,7 +2,8 @@
 
 use egui::{Color32, RichText};
 
-use crate::ui::app::{edits_text, thousands, TourlabelApp};
+use crate::ui::app::{edits_text, TourlabelApp};
+use crate::ui::format::thousands;
 
 /// The colour of unsaved state (the layer's `*` and its count).
 const UNSAVED: Color32 = Color32::from_rgb(230, 170, 90);
@@ -79,13 +80,13 @@ impl TourlabelApp {
             // Asks first when the layer has unsaved edits.
             self.request_close_layer(id);
         }
-        if self.session.layers.is_empty() && self.jobs.is_empty() {
+        if self.session.layers.is_empty() && self.loads.jobs.is_empty() {
             ui.label(
                 "No clouds loaded. File > Open, or drop PLY files or COLMAP model folders here.",
             );
         }
         let mut cancel = Vec::new();
-        for (i, job) in self.jobs.iter().enumerate() {
+        for (i, job) in self.loads.jobs.iter().enumerate() {
             ui.separator();
             ui.label(format!("Loading {}", job.source.name()));
             ui.label(RichText::new(job.progress.stage_text()).small());
@@ -101,7 +102,7 @@ impl TourlabelApp {
             });
         }
         for i in cancel {
-            self.jobs[i].progress.cancel();
+            self.loads.jobs[i].progress.cancel();
         }
         if !self.session.messages.is_empty() {
             ui.separator();

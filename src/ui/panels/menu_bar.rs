@@ -110,7 +110,7 @@ impl TourlabelApp {
                     });
                 });
             });
-            ui.menu_button("Tour", |ui| self.pipeline.menu(ui)); // pipeline panels
+            ui.menu_button("Tour", |ui| self.panels.pipeline.menu(ui)); // pipeline panels
             ui.menu_button("Edit", |ui| {
                 let (can_undo, can_redo) = self.selected_layer().map_or((false, false), |l| {
                     (l.labels.history.can_undo(), l.labels.history.can_redo())
@@ -131,8 +131,8 @@ impl TourlabelApp {
             ui.menu_button("View", |ui| {
                 ui.menu_button("Up axis", |ui| {
                     for up in UpAxis::ALL {
-                        if ui.radio(self.camera.up == up, up.name()).clicked() {
-                            self.camera.set_up(up);
+                        if ui.radio(self.viewports.camera.up == up, up.name()).clicked() {
+                            self.viewports.camera.set_up(up);
                             ui.close();
                         }
                     }
@@ -178,7 +178,7 @@ impl TourlabelApp {
                 .on_hover_text("Back to the last fitted view (R)")
                 .clicked()
             {
-                self.camera.reset();
+                self.viewports.camera.reset();
             }
             ui.add(egui::Slider::new(&mut self.settings.point_size, 1.0..=12.0).text("point size"));
             for n in [1usize, 2, 4] {
@@ -193,7 +193,7 @@ impl TourlabelApp {
                 }
             }
         });
-        self.camera.mode = self.settings.navigation;
+        self.viewports.camera.mode = self.settings.navigation;
         for c in &mut self.viewports.cameras {
             c.mode = self.settings.navigation;
         }

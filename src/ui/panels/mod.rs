@@ -1,23 +1,93 @@
-//! The side panels, menus and windows of the app, one file each, as methods on `TourlabelApp`:
-//! menu bar, layers, painting tools, undo history, label palette, selection actions, live IoU,
-//! journal recovery, the unsaved-edits question and the evaluation window. The small widgets
-//! they share are here.
+//! The side panels, menus and windows of the app, one file each: menu bar, layers, painting
+//! tools, undo history, label palette, selection actions, live IoU, journal recovery, the
+//! unsaved-edits question and the evaluation window. Those that are structs draw the session
+//! and return [`UiEvent`]s, which the app applies in one place; the rest are still methods on
+//! `TourlabelApp`. The small widgets they share are here.
 
 use egui::{Sense, Vec2};
 
 // `app` too: the panels name some app types as `super::app::...`.
-use super::app::{self, color32};
+use super::app;
+use super::format::color32;
+use super::pipeline::PipelinePanel;
+use crate::annotate::LabelVisibility;
+use crate::eval::IouRules;
+use crate::labels::LabelId;
+use crate::session::LayerId;
+use crate::ui::loader::FileLabelChoice;
 
 mod close_question;
 mod evaluation;
 mod history;
 mod iou;
+mod label_question;
 mod labels;
 mod layers;
 mod menu_bar;
 mod recovery;
+mod segments;
 mod selection;
 mod tools;
+
+pub use history::HistoryPanel;
+pub use iou::IouPanel;
+pub use label_question::{LabelQuestionWindow, PendingQuestion};
+pub use labels::LabelPalette;
+pub use recovery::RecoveryWindow;
+
+/// What a panel asks the app to do; the app applies them in one place
+/// (`TourlabelApp::apply`), in the order they came.
+#[derive(Debug, Clone, PartialEq)]
+#[must_use]
+pub enum UiEvent {
+    /// Undo the selected layer's last edit.
+    Undo,
+    /// Redo the selected layer's last undone edit.
+    Redo,
+    /// Undo or redo until this many operations of the selected layer are applied.
+    GoToHistory(usize),
+    /// Take the journal's edits of an earlier session into this layer.
+    AcceptRecovery(LayerId),
+    /// Set this layer's journal of an earlier session aside (`.discarded`).
+    DiscardRecovery(LayerId),
+    /// Paint with this label from now on.
+    PickLabel(LabelId),
+    /// Show and select only these labels of the layer.
+    SetVisibility(LayerId, LabelVisibility),
+    /// Highlight this class's errors in the error view (`None`: all classes).
+    Highlight(Option<LabelId>),
+    /// Score every layer's live IoU with these rules.
+    SetIouRules(IouRules),
+    /// Open the evaluation window.
+    ShowEvaluation,
+    /// Open the first file waiting for the meaning of its label ids: with `choice` (remembered
+    /// for the file when `remember`), or without its labels (`None`).
+    AnswerLabelQuestion {
+        choice: Option<FileLabelChoice>,
+        remember: bool,
+    },
+    /// Do not open the first file waiting for the meaning of its label ids.
+    CancelLabelQuestion,
+}
+
+/// The panels and windows that keep state of their own, owned by the app.
+#[derive(Default)]
+pub struct Panels {
+    pub palette: LabelPalette,
+    pub history: HistoryPanel,
+    pub iou: IouPanel,
+    pub recovery: RecoveryWindow,
+    /// The tour pipeline window.
+    pub pipeline: PipelinePanel,
+    /// Files whose label ids need the user's word before they open.
+    pub label_question: LabelQuestionWindow,
+    /// The save / discard / cancel question about unsaved edits, while it is open.
+    pub close_question: Option<app::CloseQuestion>,
+    /// The evaluation window is open.
+    pub show_evaluation: bool,
+    /// Table 1 of a tour, computed for the evaluation window.
+    pub table1: Option<app::Table1View>,
+}
 
 /// Object labels shown with a number key, in palette order (1-9 then 0); background has its own
 /// key ([`super::app::BACKGROUND_KEY`], shown as "`").

@@ -2,20 +2,18 @@
 
 use egui::RichText;
 
-use crate::ui::app::TourlabelApp;
+use super::UiEvent;
+use crate::ui::app::Session;
 
-impl TourlabelApp {
-    pub(crate) fn recovery_window(&mut self, ctx: &egui::Context) {
-        let table = self.session.table.clone();
-        let mut results = Vec::new();
-        for layer in &mut self.session.layers {
-            // Not the offer itself: it holds the replayed labels of the whole cloud.
-            let Some((journal, edits, warning)) = layer
-                .labels
-                .recovery
-                .as_ref()
-                .map(|o| (o.journal.clone(), o.edits, o.warning.clone()))
-            else {
+/// One window per layer whose journal holds edits of an earlier session (no state of its own).
+#[derive(Debug, Default)]
+pub struct RecoveryWindow;
+
+impl RecoveryWindow {
+    pub fn show(&mut self, ctx: &egui::Context, session: &Session) -> Vec<UiEvent> {
+        let mut events = Vec::new();
+        for layer in &session.layers {
+            let Some(offer) = &layer.labels.recovery else {
                 continue;
             };
             egui::Window::new(format!("Recover unsaved edits of {}", layer.name))
@@ -24,10 +22,10 @@ impl TourlabelApp {
                 .show(ctx, |ui| {
                     ui.label(format!(
                         "The autosave journal {} holds {} edits that were never saved.",
-                        journal.display(),
-                        edits
+                        offer.journal.display(),
+                        offer.edits
                     ));
-                    if let Some(w) = &warning {
+                    if let Some(w) = &offer.warning {
                         ui.label(RichText::new(w).small());
                     }
                     ui.horizontal(|ui| {
@@ -39,20 +37,18 @@ impl TourlabelApp {
                             recover.request_focus();
                         }
                         if recover.clicked() {
-                            results.push(layer.labels.accept_recovery(&table));
+                            events.push(UiEvent::AcceptRecovery(layer.id));
                         }
                         if ui
                             .button("Discard")
                             .on_hover_text("the journal is kept as .discarded")
                             .clicked()
                         {
-                            results.push(layer.labels.discard_recovery());
+                            events.push(UiEvent::DiscardRecovery(layer.id));
                         }
                     });
                 });
         }
-        for r in results {
-            self.report("recovery", r);
-        }
+        events
     }
 }

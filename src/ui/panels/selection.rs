@@ -1,10 +1,11 @@
 //! The selection panel: what is selected and the actions on it.
 
 use crate::labels::UNLABELED;
-use crate::ui::app::{thousands, TourlabelApp};
+use crate::ui::app::TourlabelApp;
+use crate::ui::format::thousands;
 
 impl TourlabelApp {
-    pub(super) fn selection_panel(&mut self, ui: &mut egui::Ui) {
+    pub(crate) fn selection_panel(&mut self, ui: &mut egui::Ui) {
         let table = self.session.table.clone();
         let label = self.tools.label;
         let fill = crate::annotate::PaintOptions {
