@@ -371,8 +371,11 @@ mod tests {
     fn live_confusion_follows_paint_and_the_rules() {
         let mut s = Session::new(LabelTable::builtin());
         let pred = vec![1, 1, 2, 2, 3, 0];
-        s.add_layer(new_layer(6, Some(pred.clone()), SaveTarget::default()), |_| ())
-            .unwrap();
+        s.add_layer(
+            new_layer(6, Some(pred.clone()), SaveTarget::default()),
+            |_| (),
+        )
+        .unwrap();
         paint(&mut s, &[0, 1, 2], 1);
         let l = s.selected_layer().unwrap();
         let full = standard_iou(l.labels.layers.ground_truth(), &pred, &s.table).unwrap();
@@ -406,7 +409,10 @@ mod tests {
         paint(&mut first, &[5], 4);
         first.flush_journals();
         assert!(first.messages.is_empty(), "{:?}", first.messages);
-        assert_eq!(first.selected_layer().unwrap().labels.journal_records(), Some(2));
+        assert_eq!(
+            first.selected_layer().unwrap().labels.journal_records(),
+            Some(2)
+        );
         drop(first);
         // The app ended without saving: the next session offers the edits.
         let mut next = Session::new(LabelTable::builtin());
@@ -418,7 +424,11 @@ mod tests {
         let l = next.selected_layer_mut().unwrap();
         l.labels.accept_recovery(&table).unwrap();
         assert_eq!(l.labels.layers.ground_truth(), &[0, 3, 3, 0, 0, 4, 0, 0]);
-        assert_eq!(l.labels.unsaved_edits(), 0, "recovered edits are saved at once");
+        assert_eq!(
+            l.labels.unsaved_edits(),
+            0,
+            "recovered edits are saved at once"
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 

@@ -3,8 +3,8 @@
 use egui::RichText;
 
 use super::UiEvent;
-use crate::ui::app::Session;
 use crate::ui::format::thousands;
+use crate::ui::layer_view::Session;
 
 /// The undo history of the selected layer (no state of its own).
 #[derive(Debug, Default)]

@@ -6,8 +6,8 @@ use egui::{Color32, RichText};
 use super::{chip, UiEvent};
 use crate::eval::Unpainted;
 use crate::labels::LabelId;
-use crate::ui::app::Session;
 use crate::ui::format::thousands;
+use crate::ui::layer_view::Session;
 
 /// The live IoU of the selected layer (no state of its own).
 #[derive(Debug, Default)]
@@ -108,7 +108,9 @@ impl IouPanel {
             None => ui.label("accuracy -"),
         };
         if let Some(c) = clicked {
-            events.push(UiEvent::Highlight(Some(c).filter(|&c| highlight != Some(c))));
+            events.push(UiEvent::Highlight(
+                Some(c).filter(|&c| highlight != Some(c)),
+            ));
         }
         if toggled {
             let unpainted = if unpainted_background {

@@ -5,8 +5,8 @@ use egui::RichText;
 
 use super::{chip, key_hint, UiEvent};
 use crate::labels::{LabelId, UNLABELED};
-use crate::ui::app::Session;
 use crate::ui::format::thousands;
+use crate::ui::layer_view::Session;
 
 /// The label palette of the selected layer, with its search text.
 #[derive(Debug, Default)]

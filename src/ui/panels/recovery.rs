@@ -3,7 +3,7 @@
 use egui::RichText;
 
 use super::UiEvent;
-use crate::ui::app::Session;
+use crate::ui::layer_view::Session;
 
 /// One window per layer whose journal holds edits of an earlier session (no state of its own).
 #[derive(Debug, Default)]
