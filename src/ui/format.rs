@@ -21,6 +21,15 @@ pub fn thousands(n: usize) -> String {
     out
 }
 
+/// "1 edit", "2 edits".
+pub fn edits_text(n: usize) -> String {
+    if n == 1 {
+        "1 edit".into()
+    } else {
+        format!("{n} edits")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -97,7 +97,8 @@ impl TourlabelApp {
         } else {
             self.viewports.panes[k]
         };
-        self.session.layers
+        self.session
+            .layers
             .iter()
             .filter(|l| match pane.layer {
                 Some(id) => l.id == id,
@@ -237,7 +238,8 @@ impl TourlabelApp {
 
         // Painting: only on the selected layer, in a pane that draws it.
         let painted_here = self
-            .session.selected
+            .session
+            .selected
             .filter(|id| drawn.iter().any(|(l, _)| l == id));
         let hovered_here = response.hovered() || self.tools.busy_in(k);
         if self.tools.is_painting_tool() && hovered_here {
@@ -271,7 +273,8 @@ impl TourlabelApp {
             })
             .collect();
         let line_layers = if self.settings.show_cameras {
-            self.session.layers
+            self.session
+                .layers
                 .iter()
                 .filter(|l| l.reconstruction.is_some() && drawn.iter().any(|(id, _)| *id == l.id))
                 .map(|l| l.id)
@@ -333,14 +336,15 @@ impl TourlabelApp {
             self.viewports.hover = None;
         }
         // pipeline panels: a click (no drag) on a point shows its vote provenance
-        if let Some((source, index)) =
-            self.viewports.hover
-                .as_ref()
-                .filter(|_| response.clicked())
-                .and_then(|h| {
-                    let layer = self.session.layers.iter().find(|l| l.id == h.layer)?;
-                    Some((layer.view.source.clone(), h.pick.index))
-                })
+        if let Some((source, index)) = self
+            .viewports
+            .hover
+            .as_ref()
+            .filter(|_| response.clicked())
+            .and_then(|h| {
+                let layer = self.session.layers.iter().find(|l| l.id == h.layer)?;
+                Some((layer.view.source.clone(), h.pick.index))
+            })
         {
             self.panels.pipeline.point_clicked(&source, index);
         }
@@ -514,8 +518,12 @@ impl TourlabelApp {
             rect.min + egui::vec2(4.0, 4.0),
             egui::vec2(rect.width() - 8.0, 22.0),
         );
-        let names: Vec<(LayerId, String)> =
-            self.session.layers.iter().map(|l| (l.id, l.name.clone())).collect();
+        let names: Vec<(LayerId, String)> = self
+            .session
+            .layers
+            .iter()
+            .map(|l| (l.id, l.name.clone()))
+            .collect();
         let modes: Vec<ColorMode> = self.viewports.panes[k]
             .layer
             .and_then(|id| self.session.layers.iter().find(|l| l.id == id))
@@ -578,7 +586,8 @@ impl TourlabelApp {
         }
         self.viewports.last_hover_query = Some(key);
         self.viewports.hover = self
-            .session.layers
+            .session
+            .layers
             .iter()
             .filter(|l| drawn.iter().any(|(id, _)| *id == l.id))
             .filter_map(|l| {
@@ -608,7 +617,8 @@ impl TourlabelApp {
         ui.label(format!("xyz {:.3}, {:.3}, {:.3}", p[0], p[1], p[2]));
         ui.horizontal(|ui| {
             let (rect, _) = ui.allocate_exact_size(egui::Vec2::splat(12.0), Sense::hover());
-            ui.painter().rect_filled(rect, 2.0, super::format::color32(c));
+            ui.painter()
+                .rect_filled(rect, 2.0, super::format::color32(c));
             ui.label(format!("rgb {} {} {}", c[0], c[1], c[2]));
         });
         if let Some(l) = layer.labels.layers.prediction().and_then(|v| v.get(i)) {
@@ -630,8 +640,10 @@ fn segment_points(
     settings: &super::paint::ToolSettings,
     scene_radius: f32,
 ) -> Result<Vec<u32>, String> {
-    let (Some(sp), Some(members)) = (layer.view.segments.superpoints.clone(), layer.view.segments.members())
-    else {
+    let (Some(sp), Some(members)) = (
+        layer.view.segments.superpoints.clone(),
+        layer.view.segments.members(),
+    ) else {
         let (cloud, file) = (layer.cloud.clone(), layer.cloud_file());
         layer.view.segments.ensure(&cloud, file);
         return Err(format!(

@@ -17,7 +17,6 @@ pub struct HoverInfo {
     pub pick: Pick,
 }
 
-
 /// What one viewport shows.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Pane {

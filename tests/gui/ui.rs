@@ -52,7 +52,11 @@ fn view_pixels(img: &image::RgbaImage) -> Vec<[u8; 3]> {
 #[test]
 fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
     let mut harness = demo_harness();
-    assert_eq!(harness.state().session.layers.len(), 1, "the demo layer is loaded");
+    assert_eq!(
+        harness.state().session.layers.len(),
+        1,
+        "the demo layer is loaded"
+    );
     assert!(
         harness.query_all_by_label("demo room (synthetic)").count() >= 1,
         "the layers panel lists the demo"
@@ -217,7 +221,11 @@ fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
     let before_counts: Vec<u64> = (0..=table.max_id())
         .map(|l| gt_count(&harness, l))
         .collect();
-    let before_scores = harness.state().session.layers[0].labels.scores.clone().unwrap();
+    let before_scores = harness.state().session.layers[0]
+        .labels
+        .scores
+        .clone()
+        .unwrap();
     let before_img = harness.render().expect("render");
     let before_px = count_colour(&view_pixels(&before_img), colour);
 
@@ -276,7 +284,11 @@ fn a_brush_stroke_paints_ground_truth_live_and_ctrl_z_restores_it() {
         .collect();
     assert_eq!(restored, before_counts, "Ctrl+Z restores every count");
     assert_eq!(
-        harness.state().session.layers[0].labels.scores.clone().unwrap(),
+        harness.state().session.layers[0]
+            .labels
+            .scores
+            .clone()
+            .unwrap(),
         before_scores,
         "and the IoU"
     );
@@ -657,7 +669,13 @@ fn region_grow_previews_then_applies_from_the_panel() {
     let before = gt_count(&harness, 9);
     let already = preview
         .iter()
-        .filter(|&&i| harness.state().session.layers[0].labels.layers.ground_truth()[i as usize] == 9)
+        .filter(|&&i| {
+            harness.state().session.layers[0]
+                .labels
+                .layers
+                .ground_truth()[i as usize]
+                == 9
+        })
         .count() as u64;
     harness.get_by_label("Apply as painting").click();
     harness.run_steps(2);
@@ -665,7 +683,10 @@ fn region_grow_previews_then_applies_from_the_panel() {
         gt_count(&harness, 9),
         before + preview.len() as u64 - already
     );
-    assert!(harness.state().session.layers[0].labels.grow_preview.is_none());
+    assert!(harness.state().session.layers[0]
+        .labels
+        .grow_preview
+        .is_none());
 }
 
 #[test]
@@ -724,7 +745,11 @@ fn background_has_its_key_and_the_iou_panel_toggles_unpainted_as_background() {
     assert_eq!(harness.state().session.iou_rules(), rules);
     let table = tourlabel::labels::LabelTable::builtin();
     let expected = standard_iou_rules(&gt, &pred, &table, rules).unwrap();
-    let live = harness.state().session.layers[0].labels.scores.clone().unwrap();
+    let live = harness.state().session.layers[0]
+        .labels
+        .scores
+        .clone()
+        .unwrap();
     assert_eq!(live, expected);
     assert!(live.miou < scores.miou, "labels on the walls now count");
     assert_eq!(live.miou_scannet, scores.miou_scannet);

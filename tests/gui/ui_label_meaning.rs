@@ -52,7 +52,10 @@ fn a_file_that_leaves_doubt_asks_and_the_answer_is_remembered() {
         h.state().session.layers.is_empty(),
         "nothing opens before the answer"
     );
-    assert_eq!(h.state().panels.label_question.pending[0].mapping, LabelMapping::Nyu40);
+    assert_eq!(
+        h.state().panels.label_question.pending[0].mapping,
+        LabelMapping::Nyu40
+    );
     h.get_by_label_contains("file name says").hover();
     if let Ok(img) = h.render() {
         let _ = img.save(std::env::temp_dir().join("tourlabel-ui-label-meaning.png"));
@@ -126,7 +129,11 @@ fn final_ids_open_without_a_question_and_without_labels_drops_them() {
         &mut h,
         "one layer and one question",
         Duration::from_secs(60),
-        |app| !app.is_loading() && app.session.layers.len() == 1 && app.panels.label_question.pending.len() == 1,
+        |app| {
+            !app.is_loading()
+                && app.session.layers.len() == 1
+                && app.panels.label_question.pending.len() == 1
+        },
     );
     assert_eq!(
         h.state().session.layers[0].cloud.labels.as_deref(),
@@ -175,7 +182,10 @@ fn labels_go_back_into_a_las_file_in_the_ids_it_was_read_with() {
     common::ui::step_until(&mut h, "the question", Duration::from_secs(60), |app| {
         !app.panels.label_question.pending.is_empty()
     });
-    assert_eq!(h.state().panels.label_question.pending[0].mapping, LabelMapping::Asprs);
+    assert_eq!(
+        h.state().panels.label_question.pending[0].mapping,
+        LabelMapping::Asprs
+    );
     h.get_by_label("Ground truth").click();
     h.run_steps(2);
     h.get_by_label("Open").click();
@@ -184,7 +194,11 @@ fn labels_go_back_into_a_las_file_in_the_ids_it_was_read_with() {
     });
     let table = LabelTable::builtin();
     let asprs = LabelMapper::new(LabelMapping::Asprs, table.clone(), None).unwrap();
-    let gt = h.state().session.layers[0].labels.layers.ground_truth().to_vec();
+    let gt = h.state().session.layers[0]
+        .labels
+        .layers
+        .ground_truth()
+        .to_vec();
     assert_eq!(gt, asprs.to_final(&classes, &las).unwrap());
     // Labels > Export ground truth > into the cloud file: ASPRS classes again, remembered
     let out = dir.path().join("tile.labelled.las");

@@ -30,7 +30,8 @@ fn harness(sources: Vec<LoadSource>) -> Harness<'static, TourlabelApp> {
 fn no_errors(h: &Harness<'static, TourlabelApp>) {
     assert!(
         h.state()
-            .panels.pipeline
+            .panels
+            .pipeline
             .messages
             .iter()
             .all(|m| !m.contains("failed") && !m.contains("cannot") && !m.contains("error")),
@@ -71,7 +72,10 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     // a tour folder given to the app (as `tourlabel view TOUR`) opens in the pipeline panel
     let mut h = harness(vec![LoadSource::Path(dir.clone())]);
     h.run_steps(2);
-    assert!(h.state().panels.pipeline.open, "the pipeline window is open");
+    assert!(
+        h.state().panels.pipeline.open,
+        "the pipeline window is open"
+    );
     assert!(h.state().session.layers.is_empty() && h.state().loads.jobs.is_empty());
     h.get_by_label("Run all steps").click();
     h.run_steps(1);
@@ -124,7 +128,15 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     save_screenshot(&mut h, "tourlabel_pipeline_tour.png");
 
     // the mapping table: map ADE20K "plant" onto painting, save, and the keywords step re-runs
-    let mut edited = h.state().panels.pipeline.data.as_ref().unwrap().table.clone();
+    let mut edited = h
+        .state()
+        .panels
+        .pipeline
+        .data
+        .as_ref()
+        .unwrap()
+        .table
+        .clone();
     let plant = edited.ade_class_by_name("plant").unwrap().index;
     edited.set_ade_final(plant, Some(9)).unwrap();
     h.state_mut().panels.pipeline.tour_tab.table_edit = Some(edited.clone());
@@ -144,7 +156,10 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     no_errors(&h);
     let saved = tourlabel::labels::LabelTable::load(&tour.labels_toml()).unwrap();
     assert_eq!(saved, edited, "the tour's labels.toml holds the edit");
-    assert_eq!(h.state().panels.pipeline.data.as_ref().unwrap().table, edited);
+    assert_eq!(
+        h.state().panels.pipeline.data.as_ref().unwrap().table,
+        edited
+    );
     assert!(h.query_all_by_label("plant -> painting").count() >= 1);
     assert_eq!(h.query_all_by_label("plant (unmapped)").count(), 0);
 
@@ -186,7 +201,14 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
     h.run_steps(3);
     h.get_by_label("Accept").click();
     h.run_steps(3);
-    let staged = h.state().panels.pipeline.tour_tab.table_edit.clone().unwrap();
+    let staged = h
+        .state()
+        .panels
+        .pipeline
+        .tour_tab
+        .table_edit
+        .clone()
+        .unwrap();
     assert_eq!(
         staged.keyword_synonyms().get("coverlet"),
         Some(&vec!["blanket".to_string()])
@@ -246,7 +268,8 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
         assert_eq!(h.state().panels.pipeline.segmentation.page, page);
         let shown = h
             .state()
-            .panels.pipeline
+            .panels
+            .pipeline
             .segmentation
             .histogram()
             .unwrap()
@@ -358,7 +381,8 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
     no_errors(&h);
     let layer = h
         .state()
-        .session.layers
+        .session
+        .layers
         .iter()
         .find(|l| l.view.source == source)
         .unwrap();
@@ -380,7 +404,8 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
     );
     let n = point.track.len();
     step_until(&mut h, "observation crops", Duration::from_secs(20), |a| {
-        a.panels.pipeline
+        a.panels
+            .pipeline
             .methods
             .point
             .as_ref()
@@ -430,7 +455,10 @@ fn methods_tab_runs_backprojection_and_explains_a_point() {
         });
     }
     h.run_steps(2);
-    assert!(h.state().panels.pipeline.open, "the click opened the window");
+    assert!(
+        h.state().panels.pipeline.open,
+        "the click opened the window"
+    );
     let p = h.state().panels.pipeline.methods.point.as_ref().unwrap();
     assert_eq!(p.point_index, index);
     let track = &s.reconstruction.points3d[index].track;
@@ -487,7 +515,8 @@ fn closed_set_segmentation_from_the_tab() {
     let expected: Vec<(u32, usize)> = counts.into_iter().collect();
     let shown = h
         .state()
-        .panels.pipeline
+        .panels
+        .pipeline
         .segmentation
         .histogram()
         .unwrap()

@@ -72,7 +72,11 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
         .filter(|&&i| layers.ground_truth()[i as usize] == 9)
         .count() as u64;
     let before = layers.count(9);
-    let entries_before = harness.state().session.layers[0].labels.history.entries().len();
+    let entries_before = harness.state().session.layers[0]
+        .labels
+        .history
+        .entries()
+        .len();
     harness.drag_at(view_centre());
     harness.step();
     harness.drop_at(view_centre());
@@ -85,7 +89,10 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
     );
     for &i in &segment {
         assert_eq!(
-            harness.state().session.layers[0].labels.layers.ground_truth()[i as usize],
+            harness.state().session.layers[0]
+                .labels
+                .layers
+                .ground_truth()[i as usize],
             9
         );
     }
@@ -109,15 +116,20 @@ fn hover_highlights_a_superpoint_and_a_click_paints_it_whole_as_one_undo_step() 
 
     // a coarser level has fewer, larger segments
     let sp = harness.state().session.layers[0]
-        .view.segments
+        .view
+        .segments
         .superpoints
         .clone()
         .expect("computed");
     assert!(sp.segment_count(2) < sp.segment_count(0));
-    harness.state_mut().session.layers[0].view.segments.set_level(2);
+    harness.state_mut().session.layers[0]
+        .view
+        .segments
+        .set_level(2);
     harness.run_steps(1);
     let coarse = harness.state().session.layers[0]
-        .view.segments
+        .view
+        .segments
         .preview_points(Some(hovered))
         .expect("segment");
     assert!(coarse.len() >= segment.len());
@@ -128,7 +140,8 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     let mut harness = demo();
     harness
         .state_mut()
-        .viewports.camera
+        .viewports
+        .camera
         .set_up(tourlabel::render::UpAxis::PosZ);
     harness.get_by_label("Find planes").click();
     harness.run_steps(1);
@@ -136,7 +149,8 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
         app.session.layers[0].view.segments.planes.is_some()
     });
     let planes = harness.state().session.layers[0]
-        .view.segments
+        .view
+        .segments
         .planes
         .clone()
         .expect("planes");
@@ -157,7 +171,8 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     row_node.hover();
     harness.run_steps(2);
     let preview = harness.state().session.layers[0]
-        .view.segments
+        .view
+        .segments
         .preview_points(None)
         .expect("the hovered plane is previewed");
     assert_eq!(
@@ -196,7 +211,10 @@ fn find_planes_lists_the_floor_and_labels_it_in_one_click() {
     harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     harness.run_steps(2);
     assert_eq!(
-        harness.state().session.layers[0].labels.layers.ground_truth(),
+        harness.state().session.layers[0]
+            .labels
+            .layers
+            .ground_truth(),
         &before[..]
     );
 }
@@ -289,14 +307,16 @@ fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
     });
     let names: Vec<String> = harness
         .state()
-        .session.layers
+        .session
+        .layers
         .iter()
         .map(|l| l.name.clone())
         .collect();
     assert_eq!(names.len(), 2, "{names:?}");
     let sources: Vec<LoadSource> = harness
         .state()
-        .session.layers
+        .session
+        .layers
         .iter()
         .map(|l| l.view.source.clone())
         .collect();
@@ -310,7 +330,8 @@ fn opening_a_tour_opens_its_reconstruction_and_results_as_layers() {
     );
     let original = harness
         .state()
-        .session.layers
+        .session
+        .layers
         .iter()
         .find(|l| l.view.source == LoadSource::Path(tour_dir.join("colmap/original")))
         .expect("the original model");

@@ -255,7 +255,11 @@ fn closing_a_layer_with_unsaved_edits_asks_and_save_saves_its_sidecar() {
     h.get_by_label("close").click();
     h.run_steps(2);
     assert!(shows(&h, "Close a layer with unsaved edits?"));
-    assert_eq!(h.state().session.layers.len(), 1, "the layer stays while asking");
+    assert_eq!(
+        h.state().session.layers.len(),
+        1,
+        "the layer stays while asking"
+    );
     h.get_by_label("Cancel").click();
     h.run_steps(2);
     assert_eq!(h.state().session.layers.len(), 1, "Cancel keeps it");
@@ -302,7 +306,10 @@ fn discarding_a_layers_edits_closes_it_and_they_are_not_offered_again() {
     );
     h.get_by_label("Discard").click();
     h.run_steps(2);
-    assert!(h.state().session.layers.is_empty(), "Discard closes the layer");
+    assert!(
+        h.state().session.layers.is_empty(),
+        "Discard closes the layer"
+    );
     assert!(!sidecar.exists(), "nothing saved");
     let mut discarded = journal.as_os_str().to_owned();
     discarded.push(".discarded");

@@ -1,7 +1,7 @@
 //! Unsaved work on quitting and on closing a layer: the window title's `*`, and the save /
 //! discard / cancel question that File > Quit, the window's close button and a layer's close
 //! button go through whenever a layer has unsaved edits. The question itself is drawn by
-//! `panels::close_question`.
+//! `panels::close_question` (`CloseQuestionWindow`).
 //!
 //! What Save means: a layer with a sidecar saves it (as Ctrl+S). A layer with no file to save
 //! beside (the demo room) cannot be saved: Save says so in the question and nothing closes; its
@@ -10,47 +10,13 @@
 use super::TourlabelApp;
 use crate::ui::bridge::LayerId;
 
-/// What the unsaved-edits question was asked for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CloseScope {
-    /// Quit the app (File > Quit or the window's close button).
-    Quit,
-    /// Close one layer.
-    Layer(LayerId),
-}
-
-/// The open unsaved-edits question.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CloseQuestion {
-    pub scope: CloseScope,
-    /// Why the last Save did not go through (shown in the question).
-    pub problem: Option<String>,
-}
-
-/// The user's answer to the question.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CloseAnswer {
-    /// Save every layer the question lists, then go on (stays when a save fails).
-    Save,
-    /// Drop the unsaved edits and go on.
-    Discard,
-    /// Keep everything open.
-    Cancel,
-}
-
-/// "1 edit", "2 edits".
-pub fn edits_text(n: usize) -> String {
-    if n == 1 {
-        "1 edit".into()
-    } else {
-        format!("{n} edits")
-    }
-}
+pub use crate::ui::panels::{CloseAnswer, CloseQuestion, CloseScope};
 
 impl TourlabelApp {
     /// Layers with edits that are not saved, in panel order.
     pub fn unsaved_layers(&self) -> Vec<LayerId> {
-        self.session.layers
+        self.session
+            .layers
             .iter()
             .filter(|l| l.labels.has_unsaved_edits())
             .map(|l| l.id)
@@ -105,7 +71,8 @@ impl TourlabelApp {
     fn ask(&mut self, scope: CloseScope) {
         // A second request (the close button clicked again) keeps the question that is open.
         if self
-            .panels.close_question
+            .panels
+            .close_question
             .as_ref()
             .is_some_and(|q| q.scope == scope)
         {
@@ -224,8 +191,7 @@ impl TourlabelApp {
     pub(crate) fn close_question_settled(&mut self, ctx: &egui::Context) {
         if let Some(q) = &self.panels.close_question {
             let scope = q.scope;
-            let gone =
-                matches!(scope, CloseScope::Layer(id) if !self.session.layers.iter().any(|l| l.id == id));
+            let gone = matches!(scope, CloseScope::Layer(id) if !self.session.layers.iter().any(|l| l.id == id));
             if gone {
                 self.panels.close_question = None;
             } else if self.close_question_layers().is_empty() {

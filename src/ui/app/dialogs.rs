@@ -5,12 +5,12 @@ use std::path::PathBuf;
 use std::sync::mpsc::channel;
 
 use super::TourlabelApp;
-use crate::session::label_counts;
 use crate::io::label_files::{
     import_labels, table_rows, write_csv_labels, write_kitti_labels, write_label_counts,
     write_label_table, write_labelled_ply,
 };
 use crate::render::ColorMode;
+use crate::session::label_counts;
 use crate::session::LabellingError;
 use crate::ui::loader::LoadSource;
 

@@ -1,8 +1,9 @@
 //! The one place where the panels' events change the app: each [`UiEvent`] becomes a session
 //! command, a tool or view change, and the tools' caches are dropped where labels changed.
 
-use super::TourlabelApp;
-use crate::labels::LabelId;
+use super::{DialogPurpose, TourlabelApp};
+use crate::annotate::PaintOptions;
+use crate::labels::{LabelId, UNLABELED};
 use crate::ui::panels::UiEvent;
 
 impl TourlabelApp {
@@ -50,7 +51,51 @@ impl TourlabelApp {
             }
             UiEvent::Highlight(class) => self.highlight_class(class),
             UiEvent::SetIouRules(rules) => self.set_iou_rules(rules),
-            UiEvent::ShowEvaluation => self.panels.show_evaluation = true,
+            UiEvent::ShowEvaluation => self.panels.evaluation.open = true,
+            UiEvent::ExportToKeep(id) => {
+                self.session.selected = Some(id);
+                self.open_dialog(DialogPurpose::ExportPly, false);
+            }
+            UiEvent::AnswerClose(answer) => self.answer_close_question(answer, ctx),
+            UiEvent::ChooseTourToScore => self.open_dialog(DialogPurpose::Table1Tour, true),
+            UiEvent::SetLayerVisible(id, visible) => {
+                if let Some(l) = self.session.layer_mut(id) {
+                    l.view.visible = visible;
+                }
+            }
+            UiEvent::SelectLayer(id) => self.session.selected = Some(id),
+            UiEvent::CloseLayer(id) => self.request_close_layer(id),
+            UiEvent::SetColorMode(id, mode) => {
+                if let Some(l) = self.session.layer_mut(id) {
+                    l.view.color_mode = mode;
+                }
+            }
+            UiEvent::CancelLoad(i) => {
+                if let Some(job) = self.loads.jobs.get(i) {
+                    job.progress.cancel();
+                }
+            }
+            UiEvent::DismissMessages => self.session.messages.clear(),
+            UiEvent::SetTool(tool) => self.set_tool(tool),
+            UiEvent::FillSelection | UiEvent::EraseSelection | UiEvent::ApplyGrowPreview => {
+                self.paint_selection(&event);
+            }
+            UiEvent::ClearSelection => {
+                if let Some(l) = self.session.selected_layer_mut() {
+                    l.labels.selection.clear();
+                }
+            }
+            UiEvent::SelectGrowPreview => {
+                if let Some(l) = self.session.selected_layer_mut() {
+                    let region = l.labels.grow_preview.take().unwrap_or_default();
+                    l.labels.select(&region, false);
+                }
+            }
+            UiEvent::DiscardGrowPreview => {
+                if let Some(l) = self.session.selected_layer_mut() {
+                    l.labels.grow_preview = None;
+                }
+            }
             UiEvent::AnswerLabelQuestion { choice, remember } => {
                 self.answer_label_question(choice, remember, ctx);
             }
@@ -60,6 +105,41 @@ impl TourlabelApp {
                 }
             }
         }
+    }
+
+    /// Fill or erase the selection, or apply the region-grow preview, of the selected layer.
+    fn paint_selection(&mut self, event: &UiEvent) {
+        let table = self.session.table.clone();
+        let fill = PaintOptions {
+            protect_labelled: self.tools.settings.protect_labelled,
+            continue_stroke: false,
+        };
+        let label = self.tools.label;
+        let Some(layer) = self.session.selected_layer_mut() else {
+            return;
+        };
+        let labels = &mut layer.labels;
+        let r = match event {
+            UiEvent::FillSelection => {
+                let sel = std::mem::take(&mut labels.selection);
+                labels.paint(&sel, label, fill, "fill selection", &table)
+            }
+            UiEvent::EraseSelection => {
+                let sel = std::mem::take(&mut labels.selection);
+                labels.paint(
+                    &sel,
+                    UNLABELED,
+                    Default::default(),
+                    "erase selection",
+                    &table,
+                )
+            }
+            _ => {
+                let region = labels.grow_preview.take().unwrap_or_default();
+                labels.paint(&region, label, fill, "region grow", &table)
+            }
+        };
+        self.session.report("fill", r);
     }
 
     /// Score the live IoU of every layer (and Table 1) with these rules.

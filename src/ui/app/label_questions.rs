@@ -19,7 +19,10 @@ impl TourlabelApp {
             return false;
         }
         if let Some(c) = choice {
-            if let Err(e) = self.panels.label_question.pending[0].question.check(c.mapping) {
+            if let Err(e) = self.panels.label_question.pending[0]
+                .question
+                .check(c.mapping)
+            {
                 self.panels.label_question.pending[0].problem = Some(e);
                 return false;
             }

@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use std::sync::mpsc::Receiver;
 use std::sync::Arc;
 
-
 mod closing;
 mod dialogs;
 mod events;
@@ -16,14 +15,15 @@ mod segments;
 mod shortcuts;
 mod table1;
 
-pub use closing::{edits_text, CloseAnswer, CloseQuestion, CloseScope};
+pub use super::format::edits_text;
+pub use super::panels::Table1View;
+pub use closing::{CloseAnswer, CloseQuestion, CloseScope};
 pub use dialogs::DialogPurpose;
-pub use table1::Table1View;
 
 use super::bridge::ViewerGpu;
 use super::loader::{choice_key, FileLabelChoice, GpuTarget, JobPoll, LoadJob, LoadSource, Loaded};
 use super::paint::{PaintTools, ToolSettings};
-use super::panels::{PendingQuestion, Panels};
+use super::panels::{Panels, PendingQuestion};
 use super::pipeline::PipelineEvent; // pipeline panels
 use super::viewports::Viewports;
 use crate::labels::LabelTable;
@@ -361,7 +361,8 @@ impl TourlabelApp {
 
     /// Bounds of every visible layer.
     pub fn scene_bounds(&self) -> Option<Bounds> {
-        self.session.layers
+        self.session
+            .layers
             .iter()
             .filter(|l| l.view.visible)
             .filter_map(|l| l.view.bounds)
@@ -490,9 +491,12 @@ impl TourlabelApp {
         let lost = events
             .iter()
             .any(|e| e.kind == crate::render::GpuEventKind::DeviceLost);
-        self.session.messages.extend(events.iter().map(|e| e.to_string()));
+        self.session
+            .messages
+            .extend(events.iter().map(|e| e.to_string()));
         if dropped > 0 {
-            self.session.messages
+            self.session
+                .messages
                 .push(format!("{dropped} more GPU errors (see the log)"));
         }
         if lost {
@@ -536,9 +540,11 @@ impl TourlabelApp {
                 egui::ScrollArea::vertical()
                     .id_salt("layers scroll")
                     .show(ui, |ui| {
-                        self.layers_panel(ui);
+                        let events = self.panels.layers.show(ui, &self.session, &self.loads.jobs);
+                        self.apply(events, &ctx);
                         ui.separator();
-                        self.tools_panel(ui);
+                        let events = self.panels.tools.show(ui, &mut self.tools.settings);
+                        self.apply(events, &ctx);
                         ui.separator();
                         self.segments_panel(ui);
                         ui.separator();
@@ -558,9 +564,15 @@ impl TourlabelApp {
                         self.apply(events, &ctx);
                         // The selection and IoU of the selected layer sit below its palette.
                         if self.selected_layer().is_some() {
-                            self.selection_panel(ui);
+                            let (label, table) = (self.tools.label, &self.session.table);
+                            let label_name = table.name(label);
+                            let events = self.panels.selection.show(ui, &self.session, &label_name);
+                            self.apply(events, &ctx);
                             ui.separator();
-                            let events = self.panels.iou.show(ui, &self.session, self.viewports.highlight);
+                            let events =
+                                self.panels
+                                    .iou
+                                    .show(ui, &self.session, self.viewports.highlight);
                             self.apply(events, &ctx);
                         }
                     })
@@ -572,13 +584,15 @@ impl TourlabelApp {
         self.apply(events, &ctx);
         let events = self.panels.label_question.show(&ctx);
         self.apply(events, &ctx);
-        self.evaluation_window(&ctx);
+        let events = self.panels.evaluation.show(&ctx, &self.session);
+        self.apply(events, &ctx);
         // pipeline panels: the tour pipeline window; its results open as layers
         for event in self.panels.pipeline.show(&ctx) {
             let PipelineEvent::OpenLayer(path) = event;
             let source = LoadSource::Path(path);
             let old: Vec<LayerId> = self
-                .session.layers
+                .session
+                .layers
                 .iter()
                 .filter(|l| l.view.source == source)
                 .map(|l| l.id)
@@ -586,7 +600,14 @@ impl TourlabelApp {
             old.into_iter().for_each(|id| self.remove_layer(id));
             self.open(source, &ctx);
         }
-        self.close_question_window(&ctx);
+        if let Some(q) = &self.panels.close_question {
+            let layers = self.close_question_layers();
+            let events = self
+                .panels
+                .close_question_window
+                .show(&ctx, &self.session, q, &layers);
+            self.apply(events, &ctx);
+        }
         self.close_question_settled(&ctx);
         self.update_title(&ctx);
         self.upload_label_changes();

@@ -2,23 +2,11 @@
 //! window showing the table when it is done.
 
 use std::path::PathBuf;
-use std::sync::mpsc::{channel, Receiver};
+use std::sync::mpsc::channel;
 
 use super::TourlabelApp;
 use crate::labels::LabelTable;
-
-/// Table 1 of a tour in the evaluation window.
-pub enum Table1View {
-    Running {
-        tour: PathBuf,
-        rx: Receiver<Result<crate::eval::Table1, String>>,
-    },
-    Done {
-        tour: PathBuf,
-        table: crate::eval::Table1,
-    },
-    Failed(String),
-}
+use crate::ui::panels::Table1View;
 
 impl TourlabelApp {
     /// Score a tour's four methods (Table 1) on a background thread; the evaluation window
@@ -41,28 +29,32 @@ impl TourlabelApp {
             let _ = tx.send(result);
             ctx.request_repaint();
         });
-        self.panels.table1 = Some(Table1View::Running { tour, rx });
-        self.panels.show_evaluation = true;
+        self.panels.evaluation.table1 = Some(Table1View::Running { tour, rx });
+        self.panels.evaluation.open = true;
     }
 
     /// True while a tour is being scored.
     pub fn table1_running(&self) -> bool {
-        matches!(self.panels.table1, Some(Table1View::Running { .. }))
+        matches!(
+            self.panels.evaluation.table1,
+            Some(Table1View::Running { .. })
+        )
     }
 
     pub(crate) fn poll_table1(&mut self) {
-        if let Some(Table1View::Running { tour, rx }) = &self.panels.table1 {
+        if let Some(Table1View::Running { tour, rx }) = &self.panels.evaluation.table1 {
             match rx.try_recv() {
                 Ok(Ok(table)) => {
-                    self.panels.table1 = Some(Table1View::Done {
+                    self.panels.evaluation.table1 = Some(Table1View::Done {
                         tour: tour.clone(),
                         table,
                     })
                 }
-                Ok(Err(e)) => self.panels.table1 = Some(Table1View::Failed(e)),
+                Ok(Err(e)) => self.panels.evaluation.table1 = Some(Table1View::Failed(e)),
                 Err(std::sync::mpsc::TryRecvError::Empty) => {}
                 Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                    self.panels.table1 = Some(Table1View::Failed("scoring stopped unexpectedly".into()))
+                    self.panels.evaluation.table1 =
+                        Some(Table1View::Failed("scoring stopped unexpectedly".into()));
                 }
             }
         }

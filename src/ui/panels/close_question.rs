@@ -4,17 +4,57 @@
 
 use egui::{Color32, RichText};
 
-use crate::ui::app::{edits_text, CloseAnswer, CloseScope, DialogPurpose, TourlabelApp};
+use super::UiEvent;
+use crate::session::LayerId;
+use crate::ui::format::edits_text;
+use crate::ui::layer_view::Session;
 
-impl TourlabelApp {
-    pub(crate) fn close_question_window(&mut self, ctx: &egui::Context) {
-        let Some(q) = self.panels.close_question.clone() else {
-            return;
-        };
-        let rows: Vec<_> = self
-            .close_question_layers()
-            .into_iter()
-            .filter_map(|id| self.session.layers.iter().find(|l| l.id == id))
+/// What the unsaved-edits question was asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloseScope {
+    /// Quit the app (File > Quit or the window's close button).
+    Quit,
+    /// Close one layer.
+    Layer(LayerId),
+}
+
+/// The open unsaved-edits question.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CloseQuestion {
+    pub scope: CloseScope,
+    /// Why the last Save did not go through (shown in the question).
+    pub problem: Option<String>,
+}
+
+/// The user's answer to the question.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloseAnswer {
+    /// Save every layer the question lists, then go on (stays when a save fails).
+    Save,
+    /// Drop the unsaved edits and go on.
+    Discard,
+    /// Keep everything open.
+    Cancel,
+}
+
+/// The unsaved-edits question (no state of its own: the question is the app's, as the closing
+/// flow in `app::closing` opens and settles it).
+#[derive(Debug, Default)]
+pub struct CloseQuestionWindow;
+
+impl CloseQuestionWindow {
+    /// `layers` are the layers the question lists (unsaved, in its scope).
+    pub fn show(
+        &mut self,
+        ctx: &egui::Context,
+        session: &Session,
+        q: &CloseQuestion,
+        layers: &[LayerId],
+    ) -> Vec<UiEvent> {
+        let mut events = Vec::new();
+        let rows: Vec<_> = layers
+            .iter()
+            .filter_map(|&id| session.layer(id))
             .map(|l| {
                 (
                     l.id,
@@ -25,7 +65,7 @@ impl TourlabelApp {
             })
             .collect();
         if rows.is_empty() {
-            return;
+            return events;
         }
         let (heading, go_on) = match q.scope {
             CloseScope::Quit => ("Quit with unsaved edits?", "quitting"),
@@ -102,12 +142,12 @@ impl TourlabelApp {
             answer = Some(CloseAnswer::Cancel);
         }
         if let Some(id) = export {
-            self.session.selected = Some(id);
-            self.open_dialog(DialogPurpose::ExportPly, false);
+            events.push(UiEvent::ExportToKeep(id));
         }
         if let Some(a) = answer {
             ctx.data_mut(|d| d.remove::<bool>(egui::Id::unique("unsaved edits question focus")));
-            self.answer_close_question(a, ctx);
+            events.push(UiEvent::AnswerClose(a));
         }
+        events
     }
 }

@@ -3,18 +3,44 @@
 
 use egui::{Color32, RichText, Sense, Vec2};
 
-use crate::labels::LabelId;
-use crate::ui::app::{DialogPurpose, TourlabelApp};
-use crate::ui::format::color32;
+use std::path::PathBuf;
+use std::sync::mpsc::Receiver;
 
-impl TourlabelApp {
-    pub(crate) fn evaluation_window(&mut self, ctx: &egui::Context) {
-        if !self.panels.show_evaluation {
-            return;
+use super::UiEvent;
+use crate::labels::LabelId;
+use crate::ui::format::color32;
+use crate::ui::layer_view::Session;
+
+/// Table 1 of a tour in the evaluation window.
+pub enum Table1View {
+    Running {
+        tour: PathBuf,
+        rx: Receiver<Result<crate::eval::Table1, String>>,
+    },
+    Done {
+        tour: PathBuf,
+        table: crate::eval::Table1,
+    },
+    Failed(String),
+}
+
+/// The evaluation window: whether it is open, and the Table 1 it shows.
+#[derive(Default)]
+pub struct EvaluationWindow {
+    pub open: bool,
+    /// Table 1 of a tour, scored on a background thread by the app.
+    pub table1: Option<Table1View>,
+}
+
+impl EvaluationWindow {
+    pub fn show(&mut self, ctx: &egui::Context, session: &Session) -> Vec<UiEvent> {
+        let mut events = Vec::new();
+        if !self.open {
+            return events;
         }
         let mut open = true;
-        let table = self.session.table.clone();
-        let layer = self.selected_layer().map(|l| {
+        let table = &session.table;
+        let layer = session.selected_layer().map(|l| {
             (
                 l.name.clone(),
                 l.labels.scores.clone(),
@@ -30,7 +56,7 @@ impl TourlabelApp {
                 match layer {
                     Some((name, Some(scores), Some(m))) => {
                         ui.heading(format!("{name}: prediction vs ground truth"));
-                        layer_charts(ui, &name, &scores, &m, &table);
+                        layer_charts(ui, &name, &scores, &m, table);
                     }
                     _ => {
                         ui.label("The selected layer needs a prediction and a ground truth.");
@@ -47,18 +73,18 @@ impl TourlabelApp {
                     .small(),
                 );
                 score_tour = ui.button("Score a tour folder...").clicked();
-                match &self.panels.table1 {
+                match &self.table1 {
                     None => {}
-                    Some(super::app::Table1View::Running { tour, .. }) => {
+                    Some(Table1View::Running { tour, .. }) => {
                         ui.horizontal(|ui| {
                             ui.spinner();
                             ui.label(format!("scoring {}", tour.display()));
                         });
                     }
-                    Some(super::app::Table1View::Failed(e)) => {
+                    Some(Table1View::Failed(e)) => {
                         ui.colored_label(Color32::from_rgb(230, 90, 80), e);
                     }
-                    Some(super::app::Table1View::Done { tour, table: t1 }) => {
+                    Some(Table1View::Done { tour, table: t1 }) => {
                         table1_grid(ui, t1);
                         if let Some(r) = t1.rows.iter().find_map(|r| r.report.as_ref()) {
                             ui.label(RichText::new(r.rule_line()).small());
@@ -80,9 +106,10 @@ impl TourlabelApp {
                 }
             });
         if score_tour {
-            self.open_dialog(DialogPurpose::Table1Tour, true);
+            events.push(UiEvent::ChooseTourToScore);
         }
-        self.panels.show_evaluation = open;
+        self.open = open;
+        events
     }
 }
 

@@ -2,28 +2,41 @@
 
 use egui::{Color32, RichText};
 
-use crate::ui::app::{edits_text, TourlabelApp};
-use crate::ui::format::thousands;
+use super::UiEvent;
+use crate::ui::format::{edits_text, thousands};
+use crate::ui::layer_view::Session;
+use crate::ui::loader::LoadJob;
 
 /// The colour of unsaved state (the layer's `*` and its count).
 const UNSAVED: Color32 = Color32::from_rgb(230, 170, 90);
 
-impl TourlabelApp {
-    pub(crate) fn layers_panel(&mut self, ui: &mut egui::Ui) {
+/// Every open layer, the loads in progress and the messages (no state of its own).
+#[derive(Debug, Default)]
+pub struct LayersPanel;
+
+impl LayersPanel {
+    pub fn show(&mut self, ui: &mut egui::Ui, session: &Session, jobs: &[LoadJob]) -> Vec<UiEvent> {
+        let mut events = Vec::new();
         ui.heading("Layers");
-        let mut remove = None;
-        for layer in &mut self.session.layers {
+        for layer in &session.layers {
             ui.group(|ui| {
                 ui.horizontal(|ui| {
-                    ui.checkbox(&mut layer.view.visible, "").on_hover_text("visible");
+                    let mut visible = layer.view.visible;
+                    if ui
+                        .checkbox(&mut visible, "")
+                        .on_hover_text("visible")
+                        .changed()
+                    {
+                        events.push(UiEvent::SetLayerVisible(layer.id, visible));
+                    }
                     if ui
                         .selectable_label(
-                            self.session.selected == Some(layer.id),
+                            session.selected == Some(layer.id),
                             RichText::new(&layer.name).strong(),
                         )
                         .clicked()
                     {
-                        self.session.selected = Some(layer.id);
+                        events.push(UiEvent::SelectLayer(layer.id));
                     }
                     if layer.labels.has_unsaved_edits() {
                         ui.label(RichText::new("*").strong().color(UNSAVED))
@@ -34,7 +47,8 @@ impl TourlabelApp {
                         .on_hover_text("close layer")
                         .clicked()
                     {
-                        remove = Some(layer.id);
+                        // The app asks first when the layer has unsaved edits.
+                        events.push(UiEvent::CloseLayer(layer.id));
                     }
                 });
                 ui.label(format!("{} points", thousands(layer.cloud.len())));
@@ -46,13 +60,17 @@ impl TourlabelApp {
                     ));
                 }
                 let modes = layer.color_modes();
+                let mut mode = layer.view.color_mode;
                 egui::ComboBox::new(("colour", layer.id.0), "colours")
-                    .selected_text(layer.view.color_mode.name())
+                    .selected_text(mode.name())
                     .show_ui(ui, |ui| {
                         for m in modes {
-                            ui.selectable_value(&mut layer.view.color_mode, m, m.name());
+                            ui.selectable_value(&mut mode, m, m.name());
                         }
                     });
+                if mode != layer.view.color_mode {
+                    events.push(UiEvent::SetColorMode(layer.id, mode));
+                }
                 let l = &layer.labels;
                 let n = l.unsaved_edits();
                 let status = match (&l.save.sidecar, n) {
@@ -76,17 +94,12 @@ impl TourlabelApp {
                 }
             });
         }
-        if let Some(id) = remove {
-            // Asks first when the layer has unsaved edits.
-            self.request_close_layer(id);
-        }
-        if self.session.layers.is_empty() && self.loads.jobs.is_empty() {
+        if session.layers.is_empty() && jobs.is_empty() {
             ui.label(
                 "No clouds loaded. File > Open, or drop PLY files or COLMAP model folders here.",
             );
         }
-        let mut cancel = Vec::new();
-        for (i, job) in self.loads.jobs.iter().enumerate() {
+        for (i, job) in jobs.iter().enumerate() {
             ui.separator();
             ui.label(format!("Loading {}", job.source.name()));
             ui.label(RichText::new(job.progress.stage_text()).small());
@@ -97,16 +110,13 @@ impl TourlabelApp {
                         .show_percentage(),
                 );
                 if ui.button("Cancel").clicked() {
-                    cancel.push(i);
+                    events.push(UiEvent::CancelLoad(i));
                 }
             });
         }
-        for i in cancel {
-            self.loads.jobs[i].progress.cancel();
-        }
-        if !self.session.messages.is_empty() {
+        if !session.messages.is_empty() {
             ui.separator();
-            for m in self.session.messages.iter().rev().take(6) {
+            for m in session.messages.iter().rev().take(6) {
                 ui.label(
                     RichText::new(m)
                         .small()
@@ -114,8 +124,9 @@ impl TourlabelApp {
                 );
             }
             if ui.small_button("dismiss").clicked() {
-                self.session.messages.clear();
+                events.push(UiEvent::DismissMessages);
             }
         }
+        events
     }
 }

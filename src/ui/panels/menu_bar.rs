@@ -131,7 +131,10 @@ impl TourlabelApp {
             ui.menu_button("View", |ui| {
                 ui.menu_button("Up axis", |ui| {
                     for up in UpAxis::ALL {
-                        if ui.radio(self.viewports.camera.up == up, up.name()).clicked() {
+                        if ui
+                            .radio(self.viewports.camera.up == up, up.name())
+                            .clicked()
+                        {
                             self.viewports.camera.set_up(up);
                             ui.close();
                         }

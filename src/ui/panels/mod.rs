@@ -6,15 +6,15 @@
 
 use egui::{Sense, Vec2};
 
-// `app` too: the panels name some app types as `super::app::...`.
-use super::app;
 use super::format::color32;
 use super::pipeline::PipelinePanel;
 use crate::annotate::LabelVisibility;
 use crate::eval::IouRules;
 use crate::labels::LabelId;
+use crate::render::ColorMode;
 use crate::session::LayerId;
 use crate::ui::loader::FileLabelChoice;
+use crate::ui::paint::Tool;
 
 mod close_question;
 mod evaluation;
@@ -29,11 +29,16 @@ mod segments;
 mod selection;
 mod tools;
 
+pub use close_question::{CloseAnswer, CloseQuestion, CloseQuestionWindow, CloseScope};
+pub use evaluation::{EvaluationWindow, Table1View};
 pub use history::HistoryPanel;
 pub use iou::IouPanel;
 pub use label_question::{LabelQuestionWindow, PendingQuestion};
 pub use labels::LabelPalette;
+pub use layers::LayersPanel;
 pub use recovery::RecoveryWindow;
+pub use selection::SelectionPanel;
+pub use tools::ToolsPanel;
 
 /// What a panel asks the app to do; the app applies them in one place
 /// (`TourlabelApp::apply`), in the order they came.
@@ -60,6 +65,34 @@ pub enum UiEvent {
     SetIouRules(IouRules),
     /// Open the evaluation window.
     ShowEvaluation,
+    /// Ask for a tour folder to score as Table 1.
+    ChooseTourToScore,
+    /// Show or hide a layer in the views.
+    SetLayerVisible(LayerId, bool),
+    /// Edit this layer from now on.
+    SelectLayer(LayerId),
+    /// Close this layer (asking first when it has unsaved edits).
+    CloseLayer(LayerId),
+    /// Draw this layer in this colour mode.
+    SetColorMode(LayerId, ColorMode),
+    /// Cancel the background load at this index.
+    CancelLoad(usize),
+    /// Clear the messages list.
+    DismissMessages,
+    /// Switch to this painting tool.
+    SetTool(Tool),
+    /// Paint the selection with the active label (and clear it).
+    FillSelection,
+    /// Erase the selection's labels (and clear it).
+    EraseSelection,
+    /// Select nothing.
+    ClearSelection,
+    /// Paint the region-grow preview with the active label.
+    ApplyGrowPreview,
+    /// Add the region-grow preview to the selection.
+    SelectGrowPreview,
+    /// Drop the region-grow preview.
+    DiscardGrowPreview,
     /// Open the first file waiting for the meaning of its label ids: with `choice` (remembered
     /// for the file when `remember`), or without its labels (`None`).
     AnswerLabelQuestion {
@@ -68,11 +101,18 @@ pub enum UiEvent {
     },
     /// Do not open the first file waiting for the meaning of its label ids.
     CancelLabelQuestion,
+    /// Select this layer and export it, so that its unsaved labels are kept.
+    ExportToKeep(LayerId),
+    /// The answer to the unsaved-edits question.
+    AnswerClose(CloseAnswer),
 }
 
 /// The panels and windows that keep state of their own, owned by the app.
 #[derive(Default)]
 pub struct Panels {
+    pub layers: LayersPanel,
+    pub tools: ToolsPanel,
+    pub selection: SelectionPanel,
     pub palette: LabelPalette,
     pub history: HistoryPanel,
     pub iou: IouPanel,
@@ -82,11 +122,9 @@ pub struct Panels {
     /// Files whose label ids need the user's word before they open.
     pub label_question: LabelQuestionWindow,
     /// The save / discard / cancel question about unsaved edits, while it is open.
-    pub close_question: Option<app::CloseQuestion>,
-    /// The evaluation window is open.
-    pub show_evaluation: bool,
-    /// Table 1 of a tour, computed for the evaluation window.
-    pub table1: Option<app::Table1View>,
+    pub close_question: Option<CloseQuestion>,
+    pub close_question_window: CloseQuestionWindow,
+    pub evaluation: EvaluationWindow,
 }
 
 /// Object labels shown with a number key, in palette order (1-9 then 0); background has its own

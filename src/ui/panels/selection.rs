@@ -1,22 +1,21 @@
-//! The selection panel: what is selected and the actions on it.
+//! The selection panel: what is selected and the actions on it, and the region-grow preview
+//! waiting to be applied.
 
-use crate::labels::UNLABELED;
-use crate::ui::app::TourlabelApp;
+use super::UiEvent;
 use crate::ui::format::thousands;
+use crate::ui::layer_view::Session;
 
-impl TourlabelApp {
-    pub(crate) fn selection_panel(&mut self, ui: &mut egui::Ui) {
-        let table = self.session.table.clone();
-        let label = self.tools.label;
-        let fill = crate::annotate::PaintOptions {
-            protect_labelled: self.tools.settings.protect_labelled,
-            continue_stroke: false,
+/// The selection and region-grow preview of the selected layer (no state of its own).
+#[derive(Debug, Default)]
+pub struct SelectionPanel;
+
+impl SelectionPanel {
+    /// `label_name` is the name of the label the tools paint with.
+    pub fn show(&mut self, ui: &mut egui::Ui, session: &Session, label_name: &str) -> Vec<UiEvent> {
+        let mut events = Vec::new();
+        let Some(layer) = session.selected_layer() else {
+            return events;
         };
-        let label_name = table.name(label);
-        let Some(layer) = self.selected_layer_mut() else {
-            return;
-        };
-        let mut result = None;
         if !layer.labels.selection.is_empty() {
             ui.separator();
             ui.label(format!(
@@ -25,25 +24,13 @@ impl TourlabelApp {
             ));
             ui.horizontal(|ui| {
                 if ui.button(format!("Fill with {label_name}")).clicked() {
-                    let sel = std::mem::take(&mut layer.labels.selection);
-                    result = Some(
-                        layer
-                            .labels
-                            .paint(&sel, label, fill, "fill selection", &table),
-                    );
+                    events.push(UiEvent::FillSelection);
                 }
                 if ui.button("Erase").clicked() {
-                    let sel = std::mem::take(&mut layer.labels.selection);
-                    result = Some(layer.labels.paint(
-                        &sel,
-                        UNLABELED,
-                        Default::default(),
-                        "erase selection",
-                        &table,
-                    ));
+                    events.push(UiEvent::EraseSelection);
                 }
                 if ui.button("Clear").clicked() {
-                    layer.labels.selection.clear();
+                    events.push(UiEvent::ClearSelection);
                 }
             });
         }
@@ -53,24 +40,16 @@ impl TourlabelApp {
             ui.label(format!("region grow: {} points", thousands(n)));
             ui.horizontal(|ui| {
                 if ui.button(format!("Apply as {label_name}")).clicked() {
-                    let region = layer.labels.grow_preview.take().unwrap_or_default();
-                    result = Some(
-                        layer
-                            .labels
-                            .paint(&region, label, fill, "region grow", &table),
-                    );
+                    events.push(UiEvent::ApplyGrowPreview);
                 }
                 if ui.button("Select").clicked() {
-                    let region = layer.labels.grow_preview.take().unwrap_or_default();
-                    layer.labels.select(&region, false);
+                    events.push(UiEvent::SelectGrowPreview);
                 }
                 if ui.button("Discard").clicked() {
-                    layer.labels.grow_preview = None;
+                    events.push(UiEvent::DiscardGrowPreview);
                 }
             });
         }
-        if let Some(r) = result {
-            self.report("fill", r);
-        }
+        events
     }
 }

@@ -2,23 +2,25 @@
 
 use egui::RichText;
 
-use crate::ui::app::TourlabelApp;
-use crate::ui::paint::{Tool, ToolAction};
+use super::UiEvent;
+use crate::ui::paint::{Tool, ToolAction, ToolSettings};
 
-impl TourlabelApp {
-    pub(crate) fn tools_panel(&mut self, ui: &mut egui::Ui) {
+/// The painting tool and its settings (no state of its own: it edits the settings it is given,
+/// and a change of tool, which has consequences, is an event).
+#[derive(Debug, Default)]
+pub struct ToolsPanel;
+
+impl ToolsPanel {
+    pub fn show(&mut self, ui: &mut egui::Ui, s: &mut ToolSettings) -> Vec<UiEvent> {
+        let mut events = Vec::new();
         ui.heading("Tools");
-        let mut tool = self.tools.settings.tool;
+        let mut tool = s.tool;
         ui.horizontal_wrapped(|ui| {
             for t in Tool::ALL {
                 ui.selectable_value(&mut tool, t, t.name())
                     .on_hover_text(format!("key {}", t.key().name()));
             }
         });
-        if tool != self.tools.settings.tool {
-            self.set_tool(tool);
-        }
-        let s = &mut self.tools.settings;
         ui.horizontal(|ui| {
             for a in ToolAction::ALL {
                 ui.selectable_value(&mut s.action, a, a.name());
@@ -84,5 +86,11 @@ impl TourlabelApp {
             .on_hover_text("Only the nearest surface under the shape; off: every point through it");
         ui.checkbox(&mut s.protect_labelled, "Protect labelled")
             .on_hover_text("Do not overwrite points that already have another label");
+        // The app switches the tool after this frame (the rows below the buttons follow the
+        // new tool from the next frame, which egui draws at once after the click).
+        if tool != s.tool {
+            events.push(UiEvent::SetTool(tool));
+        }
+        events
     }
 }
