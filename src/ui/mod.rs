@@ -11,6 +11,7 @@ pub mod paint;
 pub mod panels;
 pub mod pipeline;
 pub mod segment_jobs;
+pub mod settings;
 pub mod view;
 pub mod viewports;
 

@@ -4,32 +4,14 @@
 use std::path::PathBuf;
 use std::sync::mpsc::channel;
 
-use super::TourlabelApp;
+use super::{DialogPurpose, TourlabelApp};
 use crate::io::label_files::{
     import_labels, table_rows, write_csv_labels, write_kitti_labels, write_label_counts,
     write_label_table, write_labelled_ply,
 };
 use crate::render::ColorMode;
-use crate::session::label_counts;
-use crate::session::LabellingError;
+use crate::session::{label_counts, LabellingError};
 use crate::ui::loader::LoadSource;
-
-/// What a file dialog that is open was opened for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DialogPurpose {
-    Open,
-    ImportGroundTruth,
-    ImportPrediction,
-    ExportPly,
-    ExportKitti,
-    ExportCsv,
-    ExportTable,
-    ExportCounts,
-    /// The ground truth written into the layer's own cloud file (LAS/LAZ, PCD, PLY).
-    ExportIntoCloud,
-    /// A tour folder to score (Table 1).
-    Table1Tour,
-}
 
 impl TourlabelApp {
     /// The selected layer's ground truth was just exported: a layer with no sidecar (the demo)

@@ -96,6 +96,46 @@ impl TourlabelApp {
                     l.labels.grow_preview = None;
                 }
             }
+            UiEvent::SetSegmentLevel(level) => {
+                if let Some(l) = self.session.selected_layer_mut() {
+                    l.view.segments.set_level(level);
+                }
+            }
+            UiEvent::ShowSegmentColors(show) => {
+                if let Some(l) = self.session.selected_layer_mut() {
+                    l.view.segments.show_colors = show;
+                    l.view.segments.colors_dirty = true;
+                }
+            }
+            UiEvent::ComputeSuperpoints => self.ensure_superpoints(),
+            UiEvent::FindPlanes => {
+                let up = self.viewports.camera.up.vector().to_array();
+                if let Some(l) = self.session.selected_layer_mut() {
+                    let cloud = l.cloud.clone();
+                    l.view.segments.detect_planes(&cloud, up);
+                }
+            }
+            UiEvent::HoverPlane(plane) => {
+                if let Some(l) = self.session.selected_layer_mut() {
+                    l.view.segments.hovered_plane = plane;
+                }
+            }
+            UiEvent::PaintPlane(k) => self.paint_plane(k),
+            UiEvent::OpenDialog { purpose, folder } => self.open_dialog(purpose, folder),
+            UiEvent::Open(source) => self.open(source, ctx),
+            UiEvent::Quit => self.request_quit(ctx),
+            UiEvent::Save => self.save_selected(),
+            UiEvent::CopyPrediction => self.copy_prediction(),
+            UiEvent::AcceptPrediction(kind) => self.accept_prediction(kind),
+            UiEvent::SetUpAxis(up) => self.viewports.camera.set_up(up),
+            UiEvent::SetNavigation(mode) => self.settings.navigation = mode,
+            UiEvent::ShowCameras(show) => self.settings.show_cameras = show,
+            UiEvent::SetMotionPoints(n) => self.settings.motion_points = n,
+            UiEvent::SetPointSize(size) => self.settings.point_size = size,
+            UiEvent::SetViewportCount(n) => self.set_viewport_count(n),
+            UiEvent::LinkCameras(linked) => self.set_cameras_linked(linked),
+            UiEvent::Fit => self.fit(4.0 / 3.0),
+            UiEvent::ResetCamera => self.viewports.camera.reset(),
             UiEvent::AnswerLabelQuestion { choice, remember } => {
                 self.answer_label_question(choice, remember, ctx);
             }
@@ -140,6 +180,35 @@ impl TourlabelApp {
             }
         };
         self.session.report("fill", r);
+    }
+
+    /// Paint plane `k` of the selected layer with the active label (visible labels only).
+    fn paint_plane(&mut self, k: usize) {
+        let table = self.session.table.clone();
+        let label = self.tools.label;
+        let options = PaintOptions {
+            protect_labelled: self.tools.settings.protect_labelled,
+            continue_stroke: false,
+        };
+        let Some(layer) = self.session.selected_layer_mut() else {
+            return;
+        };
+        let points = layer
+            .view
+            .segments
+            .planes
+            .as_ref()
+            .and_then(|p| p.get(k))
+            .map(|p| p.points.clone())
+            .unwrap_or_default();
+        let mask = layer.labels.point_mask();
+        let points: Vec<u32> = match &mask {
+            Some(m) => points.into_iter().filter(|&i| m[i as usize]).collect(),
+            None => points,
+        };
+        let name = format!("plane {}", k + 1);
+        let r = layer.labels.paint(&points, label, options, &name, &table);
+        self.session.report("plane", r);
     }
 
     /// Score the live IoU of every layer (and Table 1) with these rules.

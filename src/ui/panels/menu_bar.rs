@@ -1,34 +1,75 @@
 //! The menu bar: File (open, save, import / export labels), View (viewports, navigation, up axis,
 //! colour modes) and the other menus.
 
+use super::UiEvent;
 use crate::render::{NavigationMode, UpAxis};
-use crate::ui::app::{AcceptKind, DialogPurpose, TourlabelApp};
+use crate::ui::settings::ViewerSettings;
+use crate::ui::layer_view::Session;
 use crate::ui::loader::LoadSource;
+use crate::ui::pipeline::PipelinePanel;
+use crate::ui::viewports::Viewports;
 
-impl TourlabelApp {
-    pub(crate) fn menu_bar(&mut self, ui: &mut egui::Ui) {
-        let ctx = ui.ctx().clone();
+/// What a file dialog that is open was opened for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DialogPurpose {
+    Open,
+    ImportGroundTruth,
+    ImportPrediction,
+    ExportPly,
+    ExportKitti,
+    ExportCsv,
+    ExportTable,
+    ExportCounts,
+    /// The ground truth written into the layer's own cloud file (LAS/LAZ, PCD, PLY).
+    ExportIntoCloud,
+    /// A tour folder to score (Table 1).
+    Table1Tour,
+}
+
+/// Which predicted labels "Accept prediction" takes (see `annotate::AcceptScope`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AcceptKind {
+    Class,
+    Selection,
+    AgreesWithSegment,
+}
+
+/// The menu bar (no state of its own; the Tour menu is the pipeline panel's).
+#[derive(Debug, Default)]
+pub struct MenuBar;
+
+impl MenuBar {
+    pub fn show(
+        &mut self,
+        ui: &mut egui::Ui,
+        session: &Session,
+        settings: &ViewerSettings,
+        viewports: &Viewports,
+        pipeline: &mut PipelinePanel,
+    ) -> Vec<UiEvent> {
+        let mut events = Vec::new();
+        let ev = &mut events;
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
                 if ui.button("Open PLY...").clicked() {
-                    self.open_dialog(DialogPurpose::Open, false);
+                    ev.push(UiEvent::OpenDialog { purpose: DialogPurpose::Open, folder: false });
                     ui.close();
                 }
                 if ui.button("Open COLMAP model folder...").clicked() {
-                    self.open_dialog(DialogPurpose::Open, true);
+                    ev.push(UiEvent::OpenDialog { purpose: DialogPurpose::Open, folder: true });
                     ui.close();
                 }
                 if ui.button("Open demo room").clicked() {
-                    self.open(LoadSource::Demo, &ctx);
+                    ev.push(UiEvent::Open(LoadSource::Demo));
                     ui.close();
                 }
                 ui.menu_button("Recent", |ui| {
-                    if self.settings.recent.is_empty() {
+                    if settings.recent.is_empty() {
                         ui.label("(none yet)");
                     }
-                    for p in self.settings.recent.clone() {
+                    for p in &settings.recent {
                         if ui.button(p.display().to_string()).clicked() {
-                            self.open(LoadSource::Path(p), &ctx);
+                            ev.push(UiEvent::Open(LoadSource::Path(p.clone())));
                             ui.close();
                         }
                     }
@@ -36,17 +77,17 @@ impl TourlabelApp {
                 ui.separator();
                 if ui.button("Quit").clicked() {
                     // Asks first when a layer has unsaved edits.
-                    self.request_quit(&ctx);
+                    ev.push(UiEvent::Quit);
                     ui.close();
                 }
             });
             ui.menu_button("Labels", |ui| {
-                let has_layer = self.session.selected.is_some();
+                let has_layer = session.selected.is_some();
                 if ui
                     .add_enabled(has_layer, egui::Button::new("Save ground truth (Ctrl+S)"))
                     .clicked()
                 {
-                    self.save_selected();
+                    ev.push(UiEvent::Save);
                     ui.close();
                 }
                 ui.separator();
@@ -56,7 +97,7 @@ impl TourlabelApp {
                 ];
                 for (purpose, text) in items {
                     if ui.add_enabled(has_layer, egui::Button::new(text)).clicked() {
-                        self.open_dialog(purpose, false);
+                        ev.push(UiEvent::OpenDialog { purpose: purpose, folder: false });
                         ui.close();
                     }
                 }
@@ -74,13 +115,13 @@ impl TourlabelApp {
                     ];
                     for (purpose, text) in items {
                         if ui.add_enabled(has_layer, egui::Button::new(text)).clicked() {
-                            self.open_dialog(purpose, false);
+                            ev.push(UiEvent::OpenDialog { purpose: purpose, folder: false });
                             ui.close();
                         }
                     }
                 });
                 ui.separator();
-                let has_pred = self.selected_layer().is_some_and(|l| l.has_prediction());
+                let has_pred = session.selected_layer().is_some_and(|l| l.has_prediction());
                 if ui
                     .add_enabled(
                         has_pred,
@@ -88,7 +129,7 @@ impl TourlabelApp {
                     )
                     .clicked()
                 {
-                    self.copy_prediction();
+                    ev.push(UiEvent::CopyPrediction);
                     ui.close();
                 }
                 ui.add_enabled_ui(has_pred, |ui| {
@@ -103,70 +144,88 @@ impl TourlabelApp {
                         ];
                         for (kind, text) in items {
                             if ui.button(text).clicked() {
-                                self.accept_prediction(kind);
+                                ev.push(UiEvent::AcceptPrediction(kind));
                                 ui.close();
                             }
                         }
                     });
                 });
             });
-            ui.menu_button("Tour", |ui| self.panels.pipeline.menu(ui)); // pipeline panels
+            ui.menu_button("Tour", |ui| pipeline.menu(ui)); // pipeline panels
             ui.menu_button("Edit", |ui| {
-                let (can_undo, can_redo) = self.selected_layer().map_or((false, false), |l| {
+                let (can_undo, can_redo) = session.selected_layer().map_or((false, false), |l| {
                     (l.labels.history.can_undo(), l.labels.history.can_redo())
                 });
                 if ui
                     .add_enabled(can_undo, egui::Button::new("Undo (Ctrl+Z)"))
                     .clicked()
                 {
-                    self.undo();
+                    ev.push(UiEvent::Undo);
                 }
                 if ui
                     .add_enabled(can_redo, egui::Button::new("Redo (Ctrl+Shift+Z)"))
                     .clicked()
                 {
-                    self.redo();
+                    ev.push(UiEvent::Redo);
                 }
             });
             ui.menu_button("View", |ui| {
                 ui.menu_button("Up axis", |ui| {
                     for up in UpAxis::ALL {
                         if ui
-                            .radio(self.viewports.camera.up == up, up.name())
+                            .radio(viewports.camera.up == up, up.name())
                             .clicked()
                         {
-                            self.viewports.camera.set_up(up);
+                            ev.push(UiEvent::SetUpAxis(up));
                             ui.close();
                         }
                     }
                 });
                 ui.separator();
+                let mut navigation = settings.navigation;
                 ui.radio_value(
-                    &mut self.settings.navigation,
+                    &mut navigation,
                     NavigationMode::Orbit,
                     "Orbit (drag rotates, right-drag pans)",
                 );
                 ui.radio_value(
-                    &mut self.settings.navigation,
+                    &mut navigation,
                     NavigationMode::Fly,
                     "Fly (WASD, Q/E down/up, drag looks)",
                 );
-                ui.checkbox(&mut self.settings.show_cameras, "Camera frustums and path");
+                if navigation != settings.navigation {
+                    ev.push(UiEvent::SetNavigation(navigation));
+                }
+                let mut show_cameras = settings.show_cameras;
+                if ui
+                    .checkbox(&mut show_cameras, "Camera frustums and path")
+                    .changed()
+                {
+                    ev.push(UiEvent::ShowCameras(show_cameras));
+                }
+                let mut motion_points = settings.motion_points;
                 ui.add(
-                    egui::Slider::new(&mut self.settings.motion_points, 10_000..=2_000_000)
+                    egui::Slider::new(&mut motion_points, 10_000..=2_000_000)
                         .logarithmic(true)
                         .text("points while moving"),
                 );
+                if motion_points != settings.motion_points {
+                    ev.push(UiEvent::SetMotionPoints(motion_points));
+                }
                 ui.separator();
                 ui.label("Viewports");
-                let mut count = self.viewports.count;
+                let mut count = viewports.count;
                 for n in [1, 2, 4] {
                     ui.radio_value(&mut count, n, format!("{n} side by side"));
                 }
-                self.set_viewport_count(count);
-                let mut linked = self.viewports.linked;
+                if count != viewports.count {
+                    ev.push(UiEvent::SetViewportCount(count));
+                }
+                let mut linked = viewports.linked;
                 ui.checkbox(&mut linked, "Link viewport cameras");
-                self.set_cameras_linked(linked);
+                if linked != viewports.linked {
+                    ev.push(UiEvent::LinkCameras(linked));
+                }
             });
             ui.separator();
             if ui
@@ -174,31 +233,32 @@ impl TourlabelApp {
                 .on_hover_text("Show the whole scene (F)")
                 .clicked()
             {
-                self.fit(4.0 / 3.0);
+                ev.push(UiEvent::Fit);
             }
             if ui
                 .button("Reset")
                 .on_hover_text("Back to the last fitted view (R)")
                 .clicked()
             {
-                self.viewports.camera.reset();
+                ev.push(UiEvent::ResetCamera);
             }
-            ui.add(egui::Slider::new(&mut self.settings.point_size, 1.0..=12.0).text("point size"));
+            let mut point_size = settings.point_size;
+            ui.add(egui::Slider::new(&mut point_size, 1.0..=12.0).text("point size"));
+            if point_size != settings.point_size {
+                ev.push(UiEvent::SetPointSize(point_size));
+            }
             for n in [1usize, 2, 4] {
                 if ui
                     .selectable_label(
-                        self.viewports.count == n,
+                        viewports.count == n,
                         format!("{n} view{}", if n > 1 { "s" } else { "" }),
                     )
                     .clicked()
                 {
-                    self.set_viewport_count(n);
+                    ev.push(UiEvent::SetViewportCount(n));
                 }
             }
         });
-        self.viewports.camera.mode = self.settings.navigation;
-        for c in &mut self.viewports.cameras {
-            c.mode = self.settings.navigation;
-        }
+        events
     }
 }

@@ -11,7 +11,8 @@ use super::pipeline::PipelinePanel;
 use crate::annotate::LabelVisibility;
 use crate::eval::IouRules;
 use crate::labels::LabelId;
-use crate::render::ColorMode;
+use crate::render::{ColorMode, NavigationMode, UpAxis};
+use crate::ui::loader::LoadSource;
 use crate::session::LayerId;
 use crate::ui::loader::FileLabelChoice;
 use crate::ui::paint::Tool;
@@ -35,8 +36,10 @@ pub use history::HistoryPanel;
 pub use iou::IouPanel;
 pub use label_question::{LabelQuestionWindow, PendingQuestion};
 pub use labels::LabelPalette;
+pub use menu_bar::{AcceptKind, DialogPurpose, MenuBar};
 pub use layers::LayersPanel;
 pub use recovery::RecoveryWindow;
+pub use segments::SegmentsPanel;
 pub use selection::SelectionPanel;
 pub use tools::ToolsPanel;
 
@@ -93,6 +96,51 @@ pub enum UiEvent {
     SelectGrowPreview,
     /// Drop the region-grow preview.
     DiscardGrowPreview,
+    /// Show the selected layer's superpoints at this level (0: finest).
+    SetSegmentLevel(usize),
+    /// Colour the selected layer by its superpoints (or back by its own colours).
+    ShowSegmentColors(bool),
+    /// Compute the selected layer's superpoints (unless done or running).
+    ComputeSuperpoints,
+    /// Find the selected layer's planes.
+    FindPlanes,
+    /// Preview this plane of the selected layer in the view (`None`: no plane).
+    HoverPlane(Option<usize>),
+    /// Paint this plane of the selected layer with the active label.
+    PaintPlane(usize),
+    /// Open a file dialog for this purpose (`folder`: pick a folder).
+    OpenDialog {
+        purpose: DialogPurpose,
+        folder: bool,
+    },
+    /// Start loading this source.
+    Open(LoadSource),
+    /// File > Quit (asking first when a layer has unsaved edits).
+    Quit,
+    /// Save the selected layer's ground truth.
+    Save,
+    /// Copy the selected layer's prediction into its ground truth.
+    CopyPrediction,
+    /// Accept the selected layer's prediction where `AcceptKind` says.
+    AcceptPrediction(AcceptKind),
+    /// Turn the main camera to this up axis.
+    SetUpAxis(UpAxis),
+    /// Navigate the views this way.
+    SetNavigation(NavigationMode),
+    /// Draw the camera frustums and path.
+    ShowCameras(bool),
+    /// Points drawn per layer while the camera moves.
+    SetMotionPoints(usize),
+    /// Draw points this large.
+    SetPointSize(f32),
+    /// Show 1, 2 or 4 viewports.
+    SetViewportCount(usize),
+    /// Link (or unlink) the viewports' cameras.
+    LinkCameras(bool),
+    /// Show the whole scene.
+    Fit,
+    /// Back to the last fitted view.
+    ResetCamera,
     /// Open the first file waiting for the meaning of its label ids: with `choice` (remembered
     /// for the file when `remember`), or without its labels (`None`).
     AnswerLabelQuestion {
@@ -110,9 +158,11 @@ pub enum UiEvent {
 /// The panels and windows that keep state of their own, owned by the app.
 #[derive(Default)]
 pub struct Panels {
+    pub menu_bar: MenuBar,
     pub layers: LayersPanel,
     pub tools: ToolsPanel,
     pub selection: SelectionPanel,
+    pub segments: SegmentsPanel,
     pub palette: LabelPalette,
     pub history: HistoryPanel,
     pub iou: IouPanel,

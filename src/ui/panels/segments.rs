@@ -1,25 +1,29 @@
 //! The superpoints and planes panel of the selected layer: compute, level, colours, the planes
 //! list and painting a plane with the active label.
 
-use crate::ui::app::TourlabelApp;
-use crate::ui::format::thousands;
+use egui::RichText;
 
-impl TourlabelApp {
-    /// The superpoints and planes of the selected layer: compute, level, colours, planes list.
-    pub(crate) fn segments_panel(&mut self, ui: &mut egui::Ui) {
-        use egui::RichText;
+use super::UiEvent;
+use crate::labels::LabelId;
+use crate::ui::format::thousands;
+use crate::ui::layer_view::Session;
+
+/// The superpoints and planes of the selected layer (no state of its own; a running job's
+/// Cancel goes straight to its shared progress flag).
+#[derive(Debug, Default)]
+pub struct SegmentsPanel;
+
+impl SegmentsPanel {
+    /// `label` is the label the tools paint with.
+    pub fn show(&mut self, ui: &mut egui::Ui, session: &Session, label: LabelId) -> Vec<UiEvent> {
+        let mut events = Vec::new();
         ui.heading("Superpoints & planes");
-        let up = self.viewports.camera.up.vector().to_array();
-        let label = self.tools.label;
-        let protect = self.tools.settings.protect_labelled;
-        let table = self.session.table.clone();
-        let Some(layer) = self.selected_layer_mut() else {
+        let table = &session.table;
+        let Some(layer) = session.selected_layer() else {
             ui.label("Select a layer.");
-            return;
+            return events;
         };
-        let mut start = false;
-        let mut apply_plane = None;
-        let seg = &mut layer.view.segments;
+        let seg = &layer.view.segments;
         if let Some(p) = seg.computing() {
             ui.horizontal(|ui| {
                 // A fixed width: a bar that fills the row would push Cancel out and widen the panel.
@@ -39,7 +43,9 @@ impl TourlabelApp {
                 egui::Slider::new(&mut level, 0..=sp.levels().saturating_sub(1))
                     .text("level (coarser ->)"),
             );
-            seg.set_level(level);
+            if level != seg.level {
+                events.push(UiEvent::SetSegmentLevel(level));
+            }
             ui.label(
                 RichText::new(format!(
                     "{} segments at this level",
@@ -47,18 +53,16 @@ impl TourlabelApp {
                 ))
                 .small(),
             );
-            if ui
-                .checkbox(&mut seg.show_colors, "Show superpoints")
-                .changed()
-            {
-                seg.colors_dirty = true;
+            let mut show = seg.show_colors;
+            if ui.checkbox(&mut show, "Show superpoints").changed() {
+                events.push(UiEvent::ShowSegmentColors(show));
             }
         } else if ui
             .button("Compute superpoints")
             .on_hover_text("Over-segment the cloud for the segment tool (key S)")
             .clicked()
         {
-            start = true;
+            events.push(UiEvent::ComputeSuperpoints);
         }
         if let Some(s) = &seg.status {
             ui.label(RichText::new(s).small());
@@ -81,10 +85,9 @@ impl TourlabelApp {
             .on_hover_text("Floor, walls, ceiling, table tops (RANSAC), largest first")
             .clicked()
         {
-            let cloud = layer.cloud.clone();
-            seg.detect_planes(&cloud, up);
+            events.push(UiEvent::FindPlanes);
         }
-        seg.hovered_plane = None;
+        let mut hovered = None;
         if let Some(planes) = &seg.planes {
             let name = table.name(label);
             for (k, plane) in planes.iter().enumerate() {
@@ -100,11 +103,11 @@ impl TourlabelApp {
                         .on_hover_text("Paint every point of this plane with the active label")
                         .clicked()
                     {
-                        apply_plane = Some(k);
+                        events.push(UiEvent::PaintPlane(k));
                     }
                 });
                 if row.response.contains_pointer() {
-                    seg.hovered_plane = Some(k);
+                    hovered = Some(k);
                 }
             }
         }
@@ -115,30 +118,9 @@ impl TourlabelApp {
                     .color(egui::Color32::from_rgb(230, 170, 90)),
             );
         }
-        if let Some(k) = apply_plane {
-            let points = seg
-                .planes
-                .as_ref()
-                .and_then(|p| p.get(k))
-                .map(|p| p.points.clone())
-                .unwrap_or_default();
-            let options = crate::annotate::PaintOptions {
-                protect_labelled: protect,
-                continue_stroke: false,
-            };
-            let mask = layer.labels.point_mask();
-            let points: Vec<u32> = match &mask {
-                Some(m) => points.into_iter().filter(|&i| m[i as usize]).collect(),
-                None => points,
-            };
-            let r =
-                layer
-                    .labels
-                    .paint(&points, label, options, &format!("plane {}", k + 1), &table);
-            self.report("plane", r);
+        if hovered != seg.hovered_plane {
+            events.push(UiEvent::HoverPlane(hovered));
         }
-        if start {
-            self.ensure_superpoints();
-        }
+        events
     }
 }
