@@ -441,4 +441,66 @@ mod tests {
         assert!(s.layers.is_empty());
         assert_eq!(s.messages.len(), 1, "{:?}", s.messages);
     }
+
+    #[test]
+    fn save_accept_and_rules_reach_every_layer() {
+        let dir = std::env::temp_dir().join(format!("tl-session-save-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let sidecar = dir.join("cloud.ply.labels");
+        let save = SaveTarget {
+            sidecar: Some(sidecar.clone()),
+            generation: 0,
+            point_ids: None,
+        };
+        let mut s = Session::new(LabelTable::builtin());
+        let first = s
+            .add_layer(new_layer(4, Some(vec![2, 2, 3, 0]), save), |_| ())
+            .unwrap();
+        let second = s
+            .add_layer(
+                new_layer(3, Some(vec![1, 1, 1]), SaveTarget::default()),
+                |_| (),
+            )
+            .unwrap();
+        assert_eq!(
+            s.selected,
+            Some(first),
+            "adding a layer keeps the selection"
+        );
+        // Accept the prediction for one class: only its points change, as one operation.
+        s.accept_prediction(AcceptScope::Class(2), false);
+        let l = s.selected_layer().unwrap();
+        assert_eq!(l.labels.layers.ground_truth(), &[2, 2, 0, 0]);
+        assert_eq!(l.labels.history.entries().len(), 1);
+        s.save_selected();
+        assert!(sidecar.is_file(), "{:?}", s.messages);
+        assert!(s
+            .messages
+            .last()
+            .unwrap()
+            .starts_with("saved the ground truth of room"));
+        assert_eq!(s.selected_layer().unwrap().labels.unsaved_edits(), 0);
+        // The rules apply to every layer, the ones added later too.
+        let rules = IouRules::default().with_unpainted(crate::eval::Unpainted::Background);
+        s.set_iou_rules(rules);
+        assert!(s.layers.iter().all(|l| l.labels.rules() == rules));
+        s.add_layer(
+            new_layer(2, Some(vec![1, 1]), SaveTarget::default()),
+            |_| (),
+        )
+        .unwrap();
+        assert_eq!(s.layers[2].labels.rules(), rules);
+        // A layer without a sidecar cannot be saved: a message, nothing else.
+        s.selected = Some(second);
+        s.copy_prediction(false);
+        let before = s.messages.len();
+        s.save_selected();
+        assert_eq!(s.messages.len(), before + 1);
+        assert!(
+            s.messages.last().unwrap().contains("Export"),
+            "{:?}",
+            s.messages
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -17,8 +17,8 @@ mod table1;
 
 pub use super::format::edits_text;
 pub use super::panels::Table1View;
-pub use closing::{CloseAnswer, CloseQuestion, CloseScope};
 pub use super::panels::{AcceptKind, DialogPurpose};
+pub use closing::{CloseAnswer, CloseQuestion, CloseScope};
 
 use super::bridge::ViewerGpu;
 use super::loader::{choice_key, GpuTarget, JobPoll, LoadJob, LoadSource, Loaded};

@@ -3,10 +3,10 @@
 
 use super::UiEvent;
 use crate::render::{NavigationMode, UpAxis};
-use crate::ui::settings::ViewerSettings;
 use crate::ui::layer_view::Session;
 use crate::ui::loader::LoadSource;
 use crate::ui::pipeline::PipelinePanel;
+use crate::ui::settings::ViewerSettings;
 use crate::ui::viewports::Viewports;
 
 /// What a file dialog that is open was opened for.
@@ -52,11 +52,17 @@ impl MenuBar {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
                 if ui.button("Open PLY...").clicked() {
-                    ev.push(UiEvent::OpenDialog { purpose: DialogPurpose::Open, folder: false });
+                    ev.push(UiEvent::OpenDialog {
+                        purpose: DialogPurpose::Open,
+                        folder: false,
+                    });
                     ui.close();
                 }
                 if ui.button("Open COLMAP model folder...").clicked() {
-                    ev.push(UiEvent::OpenDialog { purpose: DialogPurpose::Open, folder: true });
+                    ev.push(UiEvent::OpenDialog {
+                        purpose: DialogPurpose::Open,
+                        folder: true,
+                    });
                     ui.close();
                 }
                 if ui.button("Open demo room").clicked() {
@@ -97,7 +103,10 @@ impl MenuBar {
                 ];
                 for (purpose, text) in items {
                     if ui.add_enabled(has_layer, egui::Button::new(text)).clicked() {
-                        ev.push(UiEvent::OpenDialog { purpose: purpose, folder: false });
+                        ev.push(UiEvent::OpenDialog {
+                            purpose,
+                            folder: false,
+                        });
                         ui.close();
                     }
                 }
@@ -115,7 +124,10 @@ impl MenuBar {
                     ];
                     for (purpose, text) in items {
                         if ui.add_enabled(has_layer, egui::Button::new(text)).clicked() {
-                            ev.push(UiEvent::OpenDialog { purpose: purpose, folder: false });
+                            ev.push(UiEvent::OpenDialog {
+                                purpose,
+                                folder: false,
+                            });
                             ui.close();
                         }
                     }
@@ -172,10 +184,7 @@ impl MenuBar {
             ui.menu_button("View", |ui| {
                 ui.menu_button("Up axis", |ui| {
                     for up in UpAxis::ALL {
-                        if ui
-                            .radio(viewports.camera.up == up, up.name())
-                            .clicked()
-                        {
+                        if ui.radio(viewports.camera.up == up, up.name()).clicked() {
                             ev.push(UiEvent::SetUpAxis(up));
                             ui.close();
                         }
