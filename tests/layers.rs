@@ -14,23 +14,7 @@ use std::path::{Path, PathBuf};
 
 /// Imports on branches still being redesigned elsewhere (issue 25): each is `(from, to)`,
 /// module prefixes. Remove an entry when its cycle is gone, so it can't come back.
-const KNOWN: &[(&str, &str, &str)] = &[
-    (
-        "io::journal",
-        "annotate",
-        "the journal's change records move out of annotate (issue 25, the session branch)",
-    ),
-    (
-        "ui::label_meaning",
-        "ui::app",
-        "panels as structs (issue 25, the session branch)",
-    ),
-    (
-        "ui::superpoints",
-        "ui::app",
-        "panels as structs (issue 25, the session branch)",
-    ),
-];
+const KNOWN: &[(&str, &str, &str)] = &[];
 
 /// Top-level modules `io` may import: the model it reads and writes and plain helpers.
 const IO_MAY_IMPORT: &[&str] = &["io", "scene", "labels", "progress", "text"];

@@ -197,7 +197,7 @@ pub fn save_png(path: &Path, img: &RgbImage) -> Result<(), EvalError> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::eval::iou::Scores;
+    use crate::eval::Scores;
 
     #[test]
     fn heatmap_shades_rows_and_bars_have_heights() {

@@ -333,7 +333,7 @@ impl Table1 {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::eval::iou::standard_iou;
+    use crate::eval::standard_iou;
     use crate::labels::LabelTable;
 
     #[test]

@@ -19,7 +19,7 @@ use crate::render::{camera_frustums, camera_path};
 use crate::render::{Bounds, CloudGpu, PointCloudRenderer, UpAxis};
 use crate::render::{PackedCloud, DEFAULT_LOD_POINTS};
 use crate::scene::{PointCloud, Reconstruction};
-use crate::ui::labelling::SaveTarget;
+use crate::session::SaveTarget;
 
 /// What to load.
 #[derive(Debug, Clone, PartialEq)]

@@ -4,13 +4,14 @@
 
 pub mod app;
 pub mod bridge;
-pub mod label_meaning;
-pub mod labelling;
+pub mod format;
+pub mod layer_view;
 pub mod loader;
 pub mod paint;
 pub mod panels;
 pub mod pipeline;
-pub mod superpoints;
+pub mod segment_jobs;
+pub mod settings;
 pub mod view;
 pub mod viewports;
 

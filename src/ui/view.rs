@@ -32,7 +32,7 @@ impl TourlabelApp {
             return;
         }
         self.viewports.count = count;
-        let layer = self.selected;
+        let layer = self.session.selected;
         let has_pred = self.selected_layer().is_some_and(|l| l.has_prediction());
         let modes = if has_pred {
             [
@@ -60,7 +60,7 @@ impl TourlabelApp {
             };
         }
         for c in &mut self.viewports.cameras {
-            *c = self.camera;
+            *c = self.viewports.camera;
         }
     }
 
@@ -68,7 +68,7 @@ impl TourlabelApp {
     pub fn set_cameras_linked(&mut self, linked: bool) {
         if !linked && self.viewports.linked {
             for c in &mut self.viewports.cameras {
-                *c = self.camera;
+                *c = self.viewports.camera;
             }
         }
         self.viewports.linked = linked;
@@ -76,7 +76,7 @@ impl TourlabelApp {
 
     fn camera_of(&self, k: usize) -> OrbitCamera {
         if self.viewports.linked || k == 0 {
-            self.camera
+            self.viewports.camera
         } else {
             self.viewports.cameras[k]
         }
@@ -84,7 +84,7 @@ impl TourlabelApp {
 
     fn camera_of_mut(&mut self, k: usize) -> &mut OrbitCamera {
         if self.viewports.linked || k == 0 {
-            &mut self.camera
+            &mut self.viewports.camera
         } else {
             &mut self.viewports.cameras[k]
         }
@@ -97,17 +97,18 @@ impl TourlabelApp {
         } else {
             self.viewports.panes[k]
         };
-        self.layers
+        self.session
+            .layers
             .iter()
             .filter(|l| match pane.layer {
                 Some(id) => l.id == id,
-                None => l.visible,
+                None => l.view.visible,
             })
             .map(|l| {
                 let mode = pane
                     .color_mode
                     .filter(|m| l.color_modes().contains(m))
-                    .unwrap_or(l.color_mode);
+                    .unwrap_or(l.view.color_mode);
                 (l.id, mode)
             })
             .collect()
@@ -218,9 +219,9 @@ impl TourlabelApp {
         }
         let now = ui.input(|i| i.time);
         if self.handle_camera_input(k, ui, &response, rect) {
-            self.moving_until = now + MOTION_SECONDS;
+            self.viewports.moving_until = now + MOTION_SECONDS;
         }
-        let moving = now < self.moving_until;
+        let moving = now < self.viewports.moving_until;
         if moving {
             ui.ctx().request_repaint();
         }
@@ -237,6 +238,7 @@ impl TourlabelApp {
 
         // Painting: only on the selected layer, in a pane that draws it.
         let painted_here = self
+            .session
             .selected
             .filter(|id| drawn.iter().any(|(l, _)| l == id));
         let hovered_here = response.hovered() || self.tools.busy_in(k);
@@ -255,7 +257,7 @@ impl TourlabelApp {
         }
 
         let max_points = moving.then_some(self.settings.motion_points);
-        let highlight = self.highlight.unwrap_or(0);
+        let highlight = self.viewports.highlight.unwrap_or(0);
         let layers: Vec<(LayerId, DrawSettings)> = drawn
             .iter()
             .map(|&(id, color_mode)| {
@@ -271,7 +273,8 @@ impl TourlabelApp {
             })
             .collect();
         let line_layers = if self.settings.show_cameras {
-            self.layers
+            self.session
+                .layers
                 .iter()
                 .filter(|l| l.reconstruction.is_some() && drawn.iter().any(|(id, _)| *id == l.id))
                 .map(|l| l.id)
@@ -282,7 +285,7 @@ impl TourlabelApp {
         let hidden: Vec<u32> = self
             .selected_layer()
             .map(|l| {
-                (0..=self.table.max_id())
+                (0..=self.session.table.max_id())
                     .filter(|&id| !l.labels.visibility.is_visible(id))
                     .collect()
             })
@@ -293,12 +296,16 @@ impl TourlabelApp {
             size_px,
             layers,
             line_layers,
-            palette: Palette::from_scheme(&self.table, self.settings.label_colours, &hidden),
+            palette: Palette::from_scheme(
+                &self.session.table,
+                self.settings.label_colours,
+                &hidden,
+            ),
             background: [0.06, 0.06, 0.08, 1.0],
         };
         let painter = ui.painter_at(rect);
         painter.add(egui_wgpu::Callback::new_paint_callback(rect, callback));
-        if self.layers.is_empty() {
+        if self.session.layers.is_empty() {
             painter.text(
                 rect.center(),
                 egui::Align2::CENTER_CENTER,
@@ -317,7 +324,7 @@ impl TourlabelApp {
         if response.hovered() || self.tools.busy_in(k) {
             let colour = self.label_color(self.tools.label);
             let colour = match self.tools.settings.action {
-                ToolAction::Paint => super::app::color32(colour),
+                ToolAction::Paint => super::format::color32(colour),
                 ToolAction::Erase => Color32::WHITE,
                 ToolAction::Select => Color32::from_rgb(255, 230, 80),
             };
@@ -330,22 +337,23 @@ impl TourlabelApp {
         if !self.tools.is_painting_tool() || !response.hovered() {
             self.update_hover(ui, &response, rect, &view, point_size, moving, &drawn);
         } else {
-            self.hover = None;
+            self.viewports.hover = None;
         }
         // pipeline panels: a click (no drag) on a point shows its vote provenance
-        if let Some((source, index)) =
-            self.hover
-                .as_ref()
-                .filter(|_| response.clicked())
-                .and_then(|h| {
-                    let layer = self.layers.iter().find(|l| l.id == h.layer)?;
-                    Some((layer.source.clone(), h.pick.index))
-                })
+        if let Some((source, index)) = self
+            .viewports
+            .hover
+            .as_ref()
+            .filter(|_| response.clicked())
+            .and_then(|h| {
+                let layer = self.session.layers.iter().find(|l| l.id == h.layer)?;
+                Some((layer.view.source.clone(), h.pick.index))
+            })
         {
-            self.pipeline.point_clicked(&source, index);
+            self.panels.pipeline.point_clicked(&source, index);
         }
         if response.hovered() {
-            if let Some(h) = self.hover.clone() {
+            if let Some(h) = self.viewports.hover.clone() {
                 response.on_hover_ui_at_pointer(|ui| self.hover_tooltip(ui, &h));
             }
         }
@@ -364,7 +372,7 @@ impl TourlabelApp {
         point_size: f32,
         painted_here: Option<LayerId>,
     ) {
-        let layer = painted_here.and_then(|id| self.layers.iter().find(|l| l.id == id));
+        let layer = painted_here.and_then(|id| self.session.layers.iter().find(|l| l.id == id));
         let mask = || layer.and_then(|l| l.labels.point_mask());
         let target = layer.map(|l| PaintTarget {
             layer_key: l.id.0,
@@ -395,14 +403,14 @@ impl TourlabelApp {
         commands: Vec<PaintCommand>,
         remove_from_selection: bool,
     ) {
-        let table = self.table.clone();
+        let table = self.session.table.clone();
         let settings = self.tools.settings.clone();
         let label = self.tools.label;
         let scene_radius = self.scene_bounds().map_or(1.0, |b| b.radius());
-        let Some(id) = self.selected else {
+        let Some(id) = self.session.selected else {
             return;
         };
-        let Some(layer) = self.layers.iter_mut().find(|l| l.id == id) else {
+        let Some(layer) = self.session.layers.iter_mut().find(|l| l.id == id) else {
             return;
         };
         let mut problems = Vec::new();
@@ -462,7 +470,7 @@ impl TourlabelApp {
                 problems.push(format!("{}: {e}", layer.name));
             }
         }
-        self.messages.extend(problems);
+        self.session.messages.extend(problems);
     }
 
     /// Dots over the selected and region-grown points of the selected layer.
@@ -500,7 +508,7 @@ impl TourlabelApp {
             }
         };
         dots(&layer.labels.selection, Color32::from_rgb(255, 230, 80));
-        if let Some(preview) = layer.segments.preview_points(self.tools.hover_point) {
+        if let Some(preview) = layer.view.segments.preview_points(self.tools.hover_point) {
             dots(&preview, Color32::from_rgb(255, 255, 255));
         }
         if let Some(g) = &layer.labels.grow_preview {
@@ -514,11 +522,15 @@ impl TourlabelApp {
             rect.min + egui::vec2(4.0, 4.0),
             egui::vec2(rect.width() - 8.0, 22.0),
         );
-        let names: Vec<(LayerId, String)> =
-            self.layers.iter().map(|l| (l.id, l.name.clone())).collect();
+        let names: Vec<(LayerId, String)> = self
+            .session
+            .layers
+            .iter()
+            .map(|l| (l.id, l.name.clone()))
+            .collect();
         let modes: Vec<ColorMode> = self.viewports.panes[k]
             .layer
-            .and_then(|id| self.layers.iter().find(|l| l.id == id))
+            .and_then(|id| self.session.layers.iter().find(|l| l.id == id))
             .map(|l| l.color_modes())
             .unwrap_or_else(|| ColorMode::ALL.to_vec());
         let pane = &mut self.viewports.panes[k];
@@ -566,18 +578,19 @@ impl TourlabelApp {
             .hover_pos()
             .filter(|_| !moving && !response.dragged())
         else {
-            self.hover = None;
-            self.last_hover_query = None;
+            self.viewports.hover = None;
+            self.viewports.last_hover_query = None;
             return;
         };
         let ppp = ui.ctx().pixels_per_point();
         let cursor = GVec2::new((pos.x - rect.left()) * ppp, (pos.y - rect.top()) * ppp);
         let key = (cursor, view.view_proj());
-        if self.last_hover_query == Some(key) {
+        if self.viewports.last_hover_query == Some(key) {
             return;
         }
-        self.last_hover_query = Some(key);
-        self.hover = self
+        self.viewports.last_hover_query = Some(key);
+        self.viewports.hover = self
+            .session
             .layers
             .iter()
             .filter(|l| drawn.iter().any(|(id, _)| *id == l.id))
@@ -595,7 +608,7 @@ impl TourlabelApp {
     }
 
     fn hover_tooltip(&self, ui: &mut egui::Ui, h: &HoverInfo) {
-        let Some(layer) = self.layers.iter().find(|l| l.id == h.layer) else {
+        let Some(layer) = self.session.layers.iter().find(|l| l.id == h.layer) else {
             return;
         };
         let i = h.pick.index;
@@ -608,14 +621,15 @@ impl TourlabelApp {
         ui.label(format!("xyz {:.3}, {:.3}, {:.3}", p[0], p[1], p[2]));
         ui.horizontal(|ui| {
             let (rect, _) = ui.allocate_exact_size(egui::Vec2::splat(12.0), Sense::hover());
-            ui.painter().rect_filled(rect, 2.0, super::app::color32(c));
+            ui.painter()
+                .rect_filled(rect, 2.0, super::format::color32(c));
             ui.label(format!("rgb {} {} {}", c[0], c[1], c[2]));
         });
         if let Some(l) = layer.labels.layers.prediction().and_then(|v| v.get(i)) {
-            ui.label(format!("predicted: {}", self.table.name(*l)));
+            ui.label(format!("predicted: {}", self.session.table.name(*l)));
         }
         if let Some(l) = layer.labels.layers.ground_truth().get(i) {
-            ui.label(format!("ground truth: {}", self.table.name(*l)));
+            ui.label(format!("ground truth: {}", self.session.table.name(*l)));
         }
     }
 }
@@ -630,16 +644,18 @@ fn segment_points(
     settings: &super::paint::ToolSettings,
     scene_radius: f32,
 ) -> Result<Vec<u32>, String> {
-    let (Some(sp), Some(members)) = (layer.segments.superpoints.clone(), layer.segments.members())
-    else {
+    let (Some(sp), Some(members)) = (
+        layer.view.segments.superpoints.clone(),
+        layer.view.segments.members(),
+    ) else {
         let (cloud, file) = (layer.cloud.clone(), layer.cloud_file());
-        layer.segments.ensure(&cloud, file);
+        layer.view.segments.ensure(&cloud, file);
         return Err(format!(
             "{}: the superpoints are still being computed; the segment tool paints once they are ready",
             layer.name
         ));
     };
-    let level = layer.segments.level;
+    let level = layer.view.segments.level;
     let mut segments: Vec<u32> = points
         .iter()
         .filter_map(|&p| sp.segment_of(level, p as usize))

@@ -42,7 +42,7 @@ fn the_view_draws_the_colour_blind_safe_scheme_and_the_menu_switches_to_the_tabl
     let mut harness = demo();
     let table = LabelTable::builtin();
     let chair = 4;
-    harness.state_mut().layers[0].color_mode = ColorMode::Label;
+    harness.state_mut().session.layers[0].view.color_mode = ColorMode::Label;
     harness.run_steps(3);
     assert_eq!(
         harness.state().settings.label_colours,
@@ -86,7 +86,7 @@ fn the_view_draws_the_colour_blind_safe_scheme_and_the_menu_switches_to_the_tabl
 #[test]
 fn the_evaluation_window_draws_every_class_bar_and_matrix_column() {
     let mut harness = demo();
-    harness.state_mut().show_evaluation = true;
+    harness.state_mut().panels.evaluation.open = true;
     harness.run_steps(4);
     assert!(harness.query_by_label("Evaluation").is_some());
     let img = keep(&mut harness, "colours-evaluation.png");

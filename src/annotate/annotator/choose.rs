@@ -12,7 +12,7 @@ use super::{
     is_accept, AnnotatorSettings, Candidate, Fixed, Hand, Paint, Seen, StepCost, Toolset,
     ACCEPT_AGREE, ACCEPT_CLASS,
 };
-use crate::annotate::select::{ProjectedView, SelectMode, Shape, StrokeSelection};
+use crate::annotate::{ProjectedView, SelectMode, Shape, StrokeSelection};
 use crate::labels::{LabelId, UNLABELED};
 
 /// Per group (a segment, a plane, a predicted class): what the annotator saw of its points.

@@ -5,7 +5,7 @@
 use glam::{Mat4, Vec3};
 
 use super::AnnotatorSettings;
-use crate::annotate::select::{ProjectedView, ProjectionOptions};
+use crate::annotate::{ProjectedView, ProjectionOptions};
 
 /// A perspective camera.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,7 +1,7 @@
 //! Unsaved work on quitting and on closing a layer: the window title's `*`, and the save /
 //! discard / cancel question that File > Quit, the window's close button and a layer's close
 //! button go through whenever a layer has unsaved edits. The question itself is drawn by
-//! `panels::close_question`.
+//! `panels::close_question` (`CloseQuestionWindow`).
 //!
 //! What Save means: a layer with a sidecar saves it (as Ctrl+S). A layer with no file to save
 //! beside (the demo room) cannot be saved: Save says so in the question and nothing closes; its
@@ -10,47 +10,13 @@
 use super::TourlabelApp;
 use crate::ui::bridge::LayerId;
 
-/// What the unsaved-edits question was asked for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CloseScope {
-    /// Quit the app (File > Quit or the window's close button).
-    Quit,
-    /// Close one layer.
-    Layer(LayerId),
-}
-
-/// The open unsaved-edits question.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CloseQuestion {
-    pub scope: CloseScope,
-    /// Why the last Save did not go through (shown in the question).
-    pub problem: Option<String>,
-}
-
-/// The user's answer to the question.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CloseAnswer {
-    /// Save every layer the question lists, then go on (stays when a save fails).
-    Save,
-    /// Drop the unsaved edits and go on.
-    Discard,
-    /// Keep everything open.
-    Cancel,
-}
-
-/// "1 edit", "2 edits".
-pub fn edits_text(n: usize) -> String {
-    if n == 1 {
-        "1 edit".into()
-    } else {
-        format!("{n} edits")
-    }
-}
+pub use crate::ui::panels::{CloseAnswer, CloseQuestion, CloseScope};
 
 impl TourlabelApp {
     /// Layers with edits that are not saved, in panel order.
     pub fn unsaved_layers(&self) -> Vec<LayerId> {
-        self.layers
+        self.session
+            .layers
             .iter()
             .filter(|l| l.labels.has_unsaved_edits())
             .map(|l| l.id)
@@ -74,7 +40,7 @@ impl TourlabelApp {
     /// The layers the open question is about (those of its scope that still have unsaved
     /// edits).
     pub fn close_question_layers(&self) -> Vec<LayerId> {
-        let Some(q) = &self.close_question else {
+        let Some(q) = &self.panels.close_question else {
             return Vec::new();
         };
         let unsaved = self.unsaved_layers();
@@ -105,6 +71,7 @@ impl TourlabelApp {
     fn ask(&mut self, scope: CloseScope) {
         // A second request (the close button clicked again) keeps the question that is open.
         if self
+            .panels
             .close_question
             .as_ref()
             .is_some_and(|q| q.scope == scope)
@@ -112,7 +79,7 @@ impl TourlabelApp {
             return;
         }
         self.tools.cancel();
-        self.close_question = Some(CloseQuestion {
+        self.panels.close_question = Some(CloseQuestion {
             scope,
             problem: None,
         });
@@ -121,13 +88,13 @@ impl TourlabelApp {
     /// The window's close button (or the OS closing the window): with unsaved edits the close
     /// is cancelled and the question asked; a close the user has already confirmed goes on.
     pub(crate) fn handle_close_request(&mut self, ctx: &egui::Context) {
-        if !ctx.input(|i| i.viewport().close_requested()) || self.quit_confirmed {
+        if !ctx.input(|i| i.viewport().close_requested()) || self.window.quit_confirmed {
             return;
         }
         if self.unsaved_layers().is_empty() {
             // Closing now: eframe then calls `on_exit`, which flushes the journals.
             self.flush_journals();
-            self.quit_confirmed = true;
+            self.window.quit_confirmed = true;
         } else {
             ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
             self.ask(CloseScope::Quit);
@@ -137,45 +104,45 @@ impl TourlabelApp {
     /// Close the window now (every journal flushed first).
     fn quit(&mut self, ctx: &egui::Context) {
         self.flush_journals();
-        self.close_question = None;
-        self.quit_confirmed = true;
+        self.panels.close_question = None;
+        self.window.quit_confirmed = true;
         ctx.send_viewport_cmd(egui::ViewportCommand::Close);
     }
 
     /// True once the app has decided to close (its close command is sent).
     pub fn is_quitting(&self) -> bool {
-        self.quit_confirmed
+        self.window.quit_confirmed
     }
 
     /// Answer the open question (the question's buttons; tests call it directly too).
     pub fn answer_close_question(&mut self, answer: CloseAnswer, ctx: &egui::Context) {
-        let Some(q) = self.close_question.clone() else {
+        let Some(q) = self.panels.close_question.clone() else {
             return;
         };
         let layers = self.close_question_layers();
         match answer {
             CloseAnswer::Cancel => {
-                self.close_question = None;
+                self.panels.close_question = None;
             }
             CloseAnswer::Discard => {
                 for id in &layers {
-                    let Some(l) = self.layers.iter_mut().find(|l| l.id == *id) else {
+                    let Some(l) = self.session.layers.iter_mut().find(|l| l.id == *id) else {
                         continue;
                     };
                     // The edits stay in the renamed journal; a failed rename only means the
                     // next session offers them again, so say so and go on.
                     if let Err(e) = l.labels.discard_edits() {
                         let name = l.name.clone();
-                        self.messages.push(format!("{name}: {e}"));
+                        self.session.messages.push(format!("{name}: {e}"));
                     }
                 }
                 self.finish(q.scope, ctx);
             }
             CloseAnswer::Save => {
-                let table = self.table.clone();
+                let table = self.session.table.clone();
                 let mut problems = Vec::new();
                 for id in &layers {
-                    let Some(l) = self.layers.iter_mut().find(|l| l.id == *id) else {
+                    let Some(l) = self.session.layers.iter_mut().find(|l| l.id == *id) else {
                         continue;
                     };
                     if l.labels.save.sidecar.is_none() {
@@ -193,7 +160,7 @@ impl TourlabelApp {
                                 l.name,
                                 path.display()
                             );
-                            self.messages.push(text);
+                            self.session.messages.push(text);
                         }
                         Err(e) => problems.push(format!("saving {} failed: {e}", l.name)),
                     }
@@ -201,8 +168,8 @@ impl TourlabelApp {
                 if problems.is_empty() {
                     self.finish(q.scope, ctx);
                 } else {
-                    self.messages.extend(problems.iter().cloned());
-                    if let Some(q) = &mut self.close_question {
+                    self.session.messages.extend(problems.iter().cloned());
+                    if let Some(q) = &mut self.panels.close_question {
                         q.problem = Some(problems.join("\n"));
                     }
                 }
@@ -212,7 +179,7 @@ impl TourlabelApp {
 
     /// Go on with what the question was asked for.
     fn finish(&mut self, scope: CloseScope, ctx: &egui::Context) {
-        self.close_question = None;
+        self.panels.close_question = None;
         match scope {
             CloseScope::Quit => self.quit(ctx),
             CloseScope::Layer(id) => self.remove_layer(id),
@@ -222,12 +189,11 @@ impl TourlabelApp {
     /// Each frame while the question is open: once nothing it lists is unsaved any more (the
     /// labels were exported, or the edits undone elsewhere), go on as asked.
     pub(crate) fn close_question_settled(&mut self, ctx: &egui::Context) {
-        if let Some(q) = &self.close_question {
+        if let Some(q) = &self.panels.close_question {
             let scope = q.scope;
-            let gone =
-                matches!(scope, CloseScope::Layer(id) if !self.layers.iter().any(|l| l.id == id));
+            let gone = matches!(scope, CloseScope::Layer(id) if !self.session.layers.iter().any(|l| l.id == id));
             if gone {
-                self.close_question = None;
+                self.panels.close_question = None;
             } else if self.close_question_layers().is_empty() {
                 self.finish(scope, ctx);
             }
@@ -237,9 +203,9 @@ impl TourlabelApp {
     /// Send the window title when it changed.
     pub(crate) fn update_title(&mut self, ctx: &egui::Context) {
         let title = self.window_title();
-        if title != self.sent_title {
+        if title != self.window.sent_title {
             ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
-            self.sent_title = title;
+            self.window.sent_title = title;
         }
     }
 }

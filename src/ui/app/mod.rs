@@ -7,258 +7,70 @@ use std::path::PathBuf;
 use std::sync::mpsc::Receiver;
 use std::sync::Arc;
 
-use egui::Color32;
-use glam::Vec2 as GVec2;
-
 mod closing;
 mod dialogs;
+mod events;
+mod label_questions;
+mod segments;
 mod shortcuts;
 mod table1;
 
-pub use closing::{edits_text, CloseAnswer, CloseQuestion, CloseScope};
-pub use dialogs::DialogPurpose;
-pub use table1::Table1View;
+pub use super::format::edits_text;
+pub use super::panels::Table1View;
+pub use super::panels::{AcceptKind, DialogPurpose};
+pub use closing::{CloseAnswer, CloseQuestion, CloseScope};
 
-use super::bridge::{LayerId, ViewerGpu};
-use super::labelling::{LabellingError, LayerLabels};
-use super::loader::{choice_key, FileLabelChoice, GpuTarget, JobPoll, LoadJob, LoadSource, Loaded};
-use super::paint::{PaintTools, ToolSettings};
-use super::pipeline::{PipelineEvent, PipelinePanel}; // pipeline panels
+use super::bridge::ViewerGpu;
+use super::loader::{choice_key, GpuTarget, JobPoll, LoadJob, LoadSource, Loaded};
+use super::paint::PaintTools;
+use super::panels::{Panels, PendingQuestion};
+use super::pipeline::PipelineEvent; // pipeline panels
 use super::viewports::Viewports;
-use crate::annotate::RegionGrower;
-use crate::labels::{LabelId, LabelTable};
-use crate::render::Pick;
-use crate::render::{Bounds, ColorMode, NavigationMode, OrbitCamera, PointCloudRenderer};
-use crate::scene::{PointCloud, Reconstruction};
+use crate::labels::LabelTable;
+use crate::render::{Bounds, ColorMode, PointCloudRenderer};
+use crate::session::{LabellingError, LayerId, NewLayer};
 
-/// Key under which settings are kept in eframe storage.
-const SETTINGS_KEY: &str = "tourlabel-viewer";
-const MAX_RECENT: usize = 10;
+pub use super::settings::ViewerSettings;
+use super::settings::{MAX_RECENT, SETTINGS_KEY};
 
-/// Settings that survive restarts (eframe storage; egui keeps panel sizes, eframe the window).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
-pub struct ViewerSettings {
-    pub recent: Vec<PathBuf>,
-    pub point_size: f32,
-    pub show_cameras: bool,
-    pub navigation: NavigationMode,
-    /// Points drawn per layer while the camera moves.
-    pub motion_points: usize,
-    pub tools: ToolSettings,
-    /// What each file's own label ids mean and which layer they open as, as the user answered
-    /// when the file left doubt (key: the canonical path).
-    pub label_meanings: std::collections::BTreeMap<String, FileLabelChoice>,
-    /// How labels are coloured in the views and legends (View > Label colours).
-    pub label_colours: crate::labels::ColourScheme,
-}
+pub use super::layer_view::{Layer, LayerView, Session};
 
-impl Default for ViewerSettings {
-    fn default() -> Self {
-        ViewerSettings {
-            recent: Vec::new(),
-            point_size: 3.0,
-            show_cameras: true,
-            navigation: NavigationMode::Orbit,
-            motion_points: 150_000,
-            tools: ToolSettings::default(),
-            label_meanings: Default::default(),
-            label_colours: Default::default(),
-        }
-    }
-}
-
-impl ViewerSettings {
-    /// The settings saved in eframe storage, brought into the ranges the controls allow (a
-    /// hand-edited or damaged file can hold a NaN or a negative size); `None` when nothing is
-    /// stored or it does not parse.
-    pub fn load(storage: &dyn eframe::Storage) -> Option<ViewerSettings> {
-        let mut s = eframe::get_value::<ViewerSettings>(storage, SETTINGS_KEY)?;
-        let clamp = |v: f32, lo: f32, hi: f32, default: f32| {
-            if v.is_finite() {
-                v.clamp(lo, hi)
-            } else {
-                default
-            }
-        };
-        let tools = ToolSettings::default();
-        s.point_size = clamp(s.point_size, 1.0, 12.0, 3.0);
-        s.motion_points = s.motion_points.clamp(10_000, 2_000_000);
-        s.recent.truncate(MAX_RECENT);
-        let t = &mut s.tools;
-        t.brush_radius = clamp(t.brush_radius, 2.0, 400.0, tools.brush_radius);
-        t.grow_radius_relative = clamp(
-            t.grow_radius_relative,
-            0.001,
-            0.1,
-            tools.grow_radius_relative,
-        );
-        t.grow_max_color_distance = clamp(
-            t.grow_max_color_distance,
-            0.0,
-            200.0,
-            tools.grow_max_color_distance,
-        );
-        t.grow_max_count = t.grow_max_count.clamp(100, 10_000_000);
-        Some(s)
-    }
-
-    /// Every value within the range its control allows (what [`ViewerSettings::load`] returns).
-    pub fn is_usable(&self) -> bool {
-        let t = &self.tools;
-        (1.0..=12.0).contains(&self.point_size)
-            && (10_000..=2_000_000).contains(&self.motion_points)
-            && self.recent.len() <= MAX_RECENT
-            && (2.0..=400.0).contains(&t.brush_radius)
-            && (0.001..=0.1).contains(&t.grow_radius_relative)
-            && (0.0..=200.0).contains(&t.grow_max_color_distance)
-            && (100..=10_000_000).contains(&t.grow_max_count)
-    }
-}
-
-/// One loaded cloud with its label layers.
-pub struct Layer {
-    pub id: LayerId,
-    pub name: String,
-    pub source: LoadSource,
-    pub visible: bool,
-    pub color_mode: ColorMode,
-    pub cloud: Arc<PointCloud>,
-    pub labels: LayerLabels,
-    /// Per-label point counts of the prediction (index = label id).
-    pub prediction_counts: Vec<usize>,
-    pub reconstruction: Option<Arc<Reconstruction>>,
-    pub bounds: Option<Bounds>,
-    /// KD-tree for region grow, built on first use.
-    pub(crate) grower: Option<Arc<RegionGrower>>,
-    /// Superpoints (segment tool) and planes, computed on demand.
-    pub segments: super::superpoints::LayerSegments,
-}
-
-impl Layer {
-    /// The cloud's file, when it came from one (the superpoint cache goes beside it).
-    pub fn cloud_file(&self) -> Option<PathBuf> {
-        match &self.source {
-            LoadSource::Path(p) if p.is_file() => Some(p.clone()),
-            _ => None,
-        }
-    }
-
-    /// Region grow from `seed` (the neighbour grid is built on first use and kept); a cloud
-    /// without colours grows by distance only.
-    pub(crate) fn grow_region(
-        &mut self,
-        seed: u32,
-        params: &crate::annotate::GrowParams,
-        mask: Option<&[bool]>,
-    ) -> Result<Vec<u32>, String> {
-        if self.grower.is_none() {
-            let g = RegionGrower::new(&self.cloud.positions)
-                .map_err(|e| format!("region grow: {e}"))?;
-            self.grower = Some(Arc::new(g));
-        }
-        let Some(grower) = &self.grower else {
-            return Ok(Vec::new());
-        };
-        let gray;
-        let colors: &[[u8; 3]] = if self.cloud.colors.len() == self.cloud.len() {
-            &self.cloud.colors
-        } else {
-            gray = vec![[128, 128, 128]; self.cloud.len()];
-            &gray
-        };
-        grower
-            .grow(&self.cloud.positions, colors, seed, params, mask)
-            .map_err(|e| format!("region grow: {e}"))
-    }
-
-    pub fn has_prediction(&self) -> bool {
-        self.labels.layers.prediction().is_some()
-    }
-
-    /// Colour modes this layer can show.
-    pub fn color_modes(&self) -> Vec<ColorMode> {
-        let mut m = vec![ColorMode::Rgb];
-        if self.has_prediction() {
-            m.push(ColorMode::Label);
-        }
-        m.push(ColorMode::GroundTruth);
-        m.push(ColorMode::Overlay);
-        if self.has_prediction() {
-            m.push(ColorMode::Error);
-        }
-        m
-    }
-
-    /// Per-class standard IoU of prediction vs ground truth (index = label id), live.
-    pub fn iou(&self) -> Option<Vec<Option<f64>>> {
-        let scores = self.labels.scores.as_ref()?;
-        let top = scores.classes.iter().map(|c| c.id).max().unwrap_or(0) as usize;
-        let mut v = vec![None; top + 1];
-        for c in &scores.classes {
-            v[c.id as usize] = c.iou;
-        }
-        Some(v)
-    }
-
-    /// Ground-truth points per label id (index = label id).
-    pub fn ground_truth_counts(&self) -> Vec<u64> {
-        let counts = self.labels.layers.counts();
-        let top = counts.iter().map(|c| c.0).max().unwrap_or(0) as usize;
-        let mut v = vec![0; top + 1];
-        for (l, c) in counts {
-            v[l as usize] = c;
-        }
-        v
-    }
-}
-
-/// What the hover tooltip shows.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HoverInfo {
-    pub layer: LayerId,
-    pub pick: Pick,
-}
-
-/// Which predicted labels "Accept prediction" takes (see `annotate::AcceptScope`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AcceptKind {
-    Class,
-    Selection,
-    AgreesWithSegment,
-}
+pub use super::viewports::HoverInfo;
 
 /// The app state.
 pub struct TourlabelApp {
+    /// The wgpu device, queue and renderer the view draws with.
+    pub(crate) gpu: GpuHandles,
+    /// The layers, their labels, the label table and IoU rules, the messages.
+    pub session: Session,
+    pub settings: ViewerSettings,
+    /// The painting tool, its settings and its selection caches.
+    pub tools: PaintTools,
+    /// The central view: layout, cameras, hover and highlight.
+    pub viewports: Viewports,
+    /// The panels and windows with state of their own.
+    pub panels: Panels,
+    /// Clouds loading in the background and the open file dialog.
+    pub loads: Loads,
+    /// Quitting and the window title.
+    window: WindowState,
+}
+
+/// The wgpu device, queue and renderer (eframe's, or a test's).
+pub(crate) struct GpuHandles {
     pub(crate) render_state: egui_wgpu::RenderState,
     pub(crate) renderer: Arc<PointCloudRenderer>,
-    pub layers: Vec<Layer>,
-    pub selected: Option<LayerId>,
-    pub camera: OrbitCamera,
-    pub table: LabelTable,
-    pub settings: ViewerSettings,
-    pub tools: PaintTools,
-    pub viewports: Viewports,
-    /// Error view: the class whose errors are highlighted (clicked in the IoU panel).
-    pub highlight: Option<LabelId>,
-    /// Rules of the live IoU of every layer and of Table 1 (toggled in the IoU panel).
-    pub iou_rules: crate::eval::IouRules,
+}
+
+/// Work started by the user that answers later: background loads and the file dialog.
+#[derive(Default)]
+pub struct Loads {
     pub jobs: Vec<LoadJob>,
-    pub messages: Vec<String>,
-    pub hover: Option<HoverInfo>,
-    pub palette_search: String,
-    pub show_evaluation: bool,
-    pub table1: Option<Table1View>,
-    next_id: u64,
-    pub(crate) moving_until: f64,
-    fitted_once: bool,
-    dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
-    pub(crate) last_hover_query: Option<(GVec2, glam::Mat4)>,
-    pub pipeline: PipelinePanel, // pipeline panels
-    /// Files whose label ids need the user's word before they open, first shown first.
-    pub label_questions: Vec<super::label_meaning::PendingQuestion>,
-    /// The save / discard / cancel question about unsaved edits, while it is open.
-    pub close_question: Option<CloseQuestion>,
+    pub(crate) dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
+}
+
+/// What the app keeps about its window.
+struct WindowState {
     /// The user has decided to quit: the next close request goes through.
     quit_confirmed: bool,
     /// The window title last sent (sent again only when it changes).
@@ -267,33 +79,6 @@ pub struct TourlabelApp {
 
 /// The key that picks the background label for painting (digits pick the object labels).
 pub const BACKGROUND_KEY: egui::Key = egui::Key::Backtick;
-
-/// Label counts per id up to `max_id`.
-pub(crate) fn label_counts(labels: Option<&[LabelId]>, max_id: LabelId) -> Vec<usize> {
-    let mut c = vec![0usize; max_id as usize + 1];
-    for &l in labels.unwrap_or(&[]) {
-        if let Some(n) = c.get_mut(l as usize) {
-            *n += 1;
-        }
-    }
-    c
-}
-
-pub(crate) fn color32(c: [u8; 3]) -> Color32 {
-    Color32::from_rgb(c[0], c[1], c[2])
-}
-
-pub(crate) fn thousands(n: usize) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, ch) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
-            out.push(' ');
-        }
-        out.push(ch);
-    }
-    out
-}
 
 impl TourlabelApp {
     /// Build the app on an egui_wgpu render state (eframe's, or a test's); `sources` are loaded
@@ -315,37 +100,23 @@ impl TourlabelApp {
         let mut tools = PaintTools::default();
         tools.settings = settings.tools.clone();
         tools.label = first_label;
+        let mut viewports = Viewports::default();
+        viewports.camera.mode = settings.navigation;
         let mut app = TourlabelApp {
-            render_state,
-            renderer,
-            layers: Vec::new(),
-            selected: None,
-            camera: OrbitCamera {
-                mode: settings.navigation,
-                ..OrbitCamera::default()
+            gpu: GpuHandles {
+                render_state,
+                renderer,
             },
-            table,
+            session: Session::new(table),
             settings,
             tools,
-            viewports: Viewports::default(),
-            highlight: None,
-            iou_rules: crate::eval::IouRules::default(),
-            jobs: Vec::new(),
-            messages: Vec::new(),
-            hover: None,
-            palette_search: String::new(),
-            show_evaluation: false,
-            table1: None,
-            next_id: 1,
-            moving_until: 0.0,
-            fitted_once: false,
-            dialog: None,
-            last_hover_query: None,
-            pipeline: PipelinePanel::default(), // pipeline panels
-            label_questions: Vec::new(),
-            close_question: None,
-            quit_confirmed: false,
-            sent_title: "tourlabel".into(),
+            viewports,
+            panels: Panels::default(),
+            loads: Loads::default(),
+            window: WindowState {
+                quit_confirmed: false,
+                sent_title: "tourlabel".into(),
+            },
         };
         let sources = if sources.is_empty() {
             vec![LoadSource::Demo]
@@ -387,7 +158,7 @@ impl TourlabelApp {
             if super::pipeline::is_tour_dir(p) {
                 // The panel opens the tour and asks for its clouds as layers (OpenLayer events,
                 // handled like a method's result), however the tour was opened.
-                self.pipeline.open_tour(p);
+                self.panels.pipeline.open_tour(p);
                 return;
             }
         }
@@ -408,45 +179,45 @@ impl TourlabelApp {
         let job = LoadJob::start(source, remembered, self.gpu_target(), move || {
             ctx.request_repaint()
         });
-        self.jobs.push(job);
+        self.loads.jobs.push(job);
     }
 
     /// Where loads upload their draw data.
     pub(crate) fn gpu_target(&self) -> GpuTarget {
         GpuTarget {
-            renderer: self.renderer.clone(),
-            device: self.render_state.device.clone(),
-            queue: self.render_state.queue.clone(),
+            renderer: self.gpu.renderer.clone(),
+            device: self.gpu.render_state.device.clone(),
+            queue: self.gpu.render_state.queue.clone(),
         }
     }
 
     /// True while any load is running.
     pub fn is_loading(&self) -> bool {
-        !self.jobs.is_empty()
+        !self.loads.jobs.is_empty()
     }
 
     pub(crate) fn poll_jobs(&mut self) {
         let mut still = Vec::new();
-        for job in std::mem::take(&mut self.jobs) {
+        for job in std::mem::take(&mut self.loads.jobs) {
             match job.poll() {
                 JobPoll::Running => still.push(job),
                 JobPoll::Done(loaded) => self.add_layer(*loaded),
                 JobPoll::Ask(question) => self
-                    .label_questions
-                    .push(super::label_meaning::PendingQuestion::new(*question)),
+                    .panels
+                    .label_question
+                    .pending
+                    .push(PendingQuestion::new(*question)),
                 JobPoll::Failed(e) => {
                     if !job.progress.is_cancelled() {
-                        self.messages.push(e);
+                        self.session.messages.push(e);
                     }
                 }
             }
         }
-        self.jobs = still;
+        self.loads.jobs = still;
     }
 
     fn add_layer(&mut self, loaded: Loaded) {
-        let id = LayerId(self.next_id);
-        self.next_id += 1;
         let Loaded {
             source,
             cloud,
@@ -460,85 +231,60 @@ impl TourlabelApp {
             lines,
         } = loaded;
         let name = source.name();
-        let mut labels = match LayerLabels::new(
-            cloud.len(),
+        let has_prediction = cloud.labels.is_some();
+        let new = NewLayer {
+            name: name.clone(),
+            cloud,
             ground_truth,
-            cloud.labels.clone(),
             save,
-            &self.table,
-        ) {
-            Ok(l) => l,
-            Err(e) => {
-                self.messages.push(format!("{name}: {e}"));
-                return;
-            }
+            reconstruction,
         };
-        if labels.rules() != self.iou_rules {
-            labels.set_rules(self.iou_rules, &self.table);
-        }
-        ViewerGpu::insert_layer(&self.render_state, id, gpu, lines);
-        if let Some(n) = note {
-            self.messages.push(format!("{name}: {n}"));
-        }
-        let prediction_counts = label_counts(cloud.labels.as_deref(), self.table.max_id());
-        let color_mode = if cloud.labels.is_some() {
-            ColorMode::Label
-        } else if labels.has_ground_truth() {
-            ColorMode::Overlay
-        } else {
-            ColorMode::Rgb
-        };
-        self.layers.push(Layer {
-            id,
-            name,
+        let Some(id) = self.session.add_layer(new, |labels| LayerView {
             source,
             visible: true,
-            color_mode,
-            cloud,
-            labels,
-            prediction_counts,
-            reconstruction,
+            color_mode: if has_prediction {
+                ColorMode::Label
+            } else if labels.has_ground_truth() {
+                ColorMode::Overlay
+            } else {
+                ColorMode::Rgb
+            },
             bounds,
-            grower: None,
             segments: Default::default(),
-        });
-        if self.selected.is_none() {
-            self.selected = Some(id);
+        }) else {
+            return;
+        };
+        ViewerGpu::insert_layer(&self.gpu.render_state, id, gpu, lines);
+        if let Some(n) = note {
+            self.session.messages.push(format!("{name}: {n}"));
         }
-        if !self.fitted_once {
-            self.camera.set_up(up);
+        if !self.viewports.fitted_once {
+            self.viewports.camera.set_up(up);
             self.fit(4.0 / 3.0);
-            self.fitted_once = true;
+            self.viewports.fitted_once = true;
         }
     }
 
     pub(crate) fn remove_layer(&mut self, id: LayerId) {
-        if let Some(l) = self.layers.iter().find(|l| l.id == id) {
-            if let Err(e) = l.labels.flush_journal() {
-                self.messages.push(format!("{}: {e}", l.name));
-            }
-        }
-        ViewerGpu::remove_layer(&self.render_state, id);
-        self.layers.retain(|l| l.id != id);
-        if self.selected == Some(id) {
-            self.selected = self.layers.first().map(|l| l.id);
-        }
-        self.hover = None;
+        self.session.remove_layer(id);
+        ViewerGpu::remove_layer(&self.gpu.render_state, id);
+        self.viewports.hover = None;
         self.tools.invalidate();
     }
 
     /// Bounds of every visible layer.
     pub fn scene_bounds(&self) -> Option<Bounds> {
-        self.layers
+        self.session
+            .layers
             .iter()
-            .filter(|l| l.visible)
-            .filter_map(|l| l.bounds)
+            .filter(|l| l.view.visible)
+            .filter_map(|l| l.view.bounds)
             .reduce(Bounds::union)
     }
 
     pub fn fit(&mut self, aspect: f32) {
         if let Some(b) = self.scene_bounds() {
-            self.camera.fit(b, aspect);
+            self.viewports.camera.fit(b, aspect);
             for v in &mut self.viewports.cameras {
                 v.fit(b, aspect);
             }
@@ -546,83 +292,53 @@ impl TourlabelApp {
     }
 
     pub fn selected_layer(&self) -> Option<&Layer> {
-        self.selected
-            .and_then(|id| self.layers.iter().find(|l| l.id == id))
+        self.session.selected_layer()
     }
 
     pub fn selected_layer_mut(&mut self) -> Option<&mut Layer> {
-        let id = self.selected?;
-        self.layers.iter_mut().find(|l| l.id == id)
+        self.session.selected_layer_mut()
     }
 
     /// Set the colour mode of every layer that supports it (tests, keyboard shortcuts).
     pub fn set_color_mode_all(&mut self, mode: ColorMode) {
-        for l in &mut self.layers {
+        for l in &mut self.session.layers {
             if l.color_modes().contains(&mode) {
-                l.color_mode = mode;
+                l.view.color_mode = mode;
             }
         }
     }
 
     /// Report the result of a labelling command in the messages list.
     pub(crate) fn report<T>(&mut self, what: &str, r: Result<T, LabellingError>) -> Option<T> {
-        match r {
-            Ok(v) => Some(v),
-            Err(e) => {
-                self.messages.push(format!("{what}: {e}"));
-                None
-            }
-        }
+        self.session.report(what, r)
     }
 
     /// Undo the last edit of the selected layer.
     pub fn undo(&mut self) {
-        let table = self.table.clone();
-        if let Some(l) = self.selected_layer_mut() {
-            l.labels.undo(&table);
-        }
+        self.session.undo();
         self.tools.invalidate();
     }
 
     /// Redo the last undone edit of the selected layer.
     pub fn redo(&mut self) {
-        let table = self.table.clone();
-        if let Some(l) = self.selected_layer_mut() {
-            l.labels.redo(&table);
-        }
+        self.session.redo();
         self.tools.invalidate();
     }
 
     /// Save the selected layer's ground truth to its sidecar.
     pub fn save_selected(&mut self) {
-        let table = self.table.clone();
-        let Some(l) = self.selected_layer_mut() else {
-            return;
-        };
-        let name = l.name.clone();
-        let r = l.labels.save(&table);
-        if let Some(path) = self.report(&format!("saving {name}"), r) {
-            self.messages.push(format!(
-                "saved the ground truth of {name} to {}",
-                path.display()
-            ));
-        }
+        self.session.save_selected();
     }
 
     /// Copy the selected layer's prediction into its ground truth.
     /// The colour label `id` draws in, in the scheme View > Label colours chose.
-    pub fn label_color(&self, id: LabelId) -> [u8; 3] {
-        self.settings.label_colours.color(&self.table, id)
+    pub fn label_color(&self, id: crate::labels::LabelId) -> [u8; 3] {
+        self.settings.label_colours.color(&self.session.table, id)
     }
 
     pub fn copy_prediction(&mut self) {
-        let table = self.table.clone();
-        let protect = self.tools.settings.protect_labelled;
-        let Some(l) = self.selected_layer_mut() else {
-            return;
-        };
-        let r = l.labels.copy_prediction(protect, &table);
-        self.report("copy prediction", r);
+        self.session
+            .copy_prediction(self.tools.settings.protect_labelled);
     }
 
     /// Accept the selected layer's prediction into its ground truth for one class (the active
@@ -630,53 +346,57 @@ impl TourlabelApp {
     /// needed).
     pub fn accept_prediction(&mut self, kind: AcceptKind) {
         use crate::annotate::AcceptScope;
-        let table = self.table.clone();
         let protect = self.tools.settings.protect_labelled;
         let label = self.tools.label;
         if kind == AcceptKind::AgreesWithSegment
             && self
                 .selected_layer()
-                .is_some_and(|l| l.segments.superpoints.is_none())
+                .is_some_and(|l| l.view.segments.superpoints.is_none())
         {
             self.ensure_superpoints();
-            self.messages.push(
+            self.session.messages.push(
                 "accept prediction: computing the superpoints first; choose it again when they are ready"
                     .into(),
             );
             return;
         }
-        let Some(l) = self.selected_layer_mut() else {
+        let Some(l) = self.selected_layer() else {
             return;
         };
-        let segments;
         let selection = l.labels.selection.clone();
+        let segments = match kind {
+            AcceptKind::AgreesWithSegment => l
+                .view
+                .segments
+                .superpoints
+                .as_ref()
+                .map(|sp| sp.segments_at(l.view.segments.level))
+                .unwrap_or_default(),
+            _ => Vec::new(),
+        };
         let scope = match kind {
             AcceptKind::Class => AcceptScope::Class(label),
             AcceptKind::Selection => AcceptScope::Selection(&selection),
-            AcceptKind::AgreesWithSegment => {
-                segments = l
-                    .segments
-                    .superpoints
-                    .as_ref()
-                    .map(|sp| sp.segments_at(l.segments.level))
-                    .unwrap_or_default();
-                AcceptScope::AgreesWithSegment(&segments)
-            }
+            AcceptKind::AgreesWithSegment => AcceptScope::AgreesWithSegment(&segments),
         };
-        let r = l.labels.accept_prediction(scope, protect, &table);
-        if let Some(0) = self.report("accept prediction", r) {
-            self.messages.push(
-                "accept prediction: no point changed (nothing predicted there, or all protected)"
-                    .into(),
-            );
-        }
+        self.session.accept_prediction(scope, protect);
     }
 
     /// Upload the labels changed since the last frame to the GPU.
     pub(crate) fn upload_label_changes(&mut self) {
-        for layer in &mut self.layers {
-            for (first, values) in layer.labels.take_gpu_updates() {
-                ViewerGpu::write_labels(&self.render_state, layer.id, first, &values);
+        for layer in &mut self.session.layers {
+            let runs = layer.labels.take_changed_runs();
+            if runs.is_empty() {
+                continue;
+            }
+            let gt = layer.labels.layers.ground_truth();
+            let pred = layer.labels.layers.prediction();
+            for run in runs {
+                let first = run.start;
+                let values: Vec<u32> = run
+                    .map(|i| crate::render::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
+                    .collect();
+                ViewerGpu::write_labels(&self.gpu.render_state, layer.id, first, &values);
             }
         }
     }
@@ -685,18 +405,21 @@ impl TourlabelApp {
     /// journal first so no edit depends on the GPU (eframe owns the device and cannot replace
     /// it: the message asks for a restart, which offers to recover the journalled edits).
     pub(crate) fn poll_gpu_errors(&mut self) {
-        let (events, dropped) = self.renderer.take_gpu_errors();
+        let (events, dropped) = self.gpu.renderer.take_gpu_errors();
         let lost = events
             .iter()
             .any(|e| e.kind == crate::render::GpuEventKind::DeviceLost);
-        self.messages.extend(events.iter().map(|e| e.to_string()));
+        self.session
+            .messages
+            .extend(events.iter().map(|e| e.to_string()));
         if dropped > 0 {
-            self.messages
+            self.session
+                .messages
                 .push(format!("{dropped} more GPU errors (see the log)"));
         }
         if lost {
             self.flush_journals();
-            self.messages.push(
+            self.session.messages.push(
                 "The GPU device was lost, so the view cannot draw any more. Every label edit is \
                  in the autosave journal: save, then restart tourlabel to go on."
                     .into(),
@@ -725,23 +448,42 @@ impl TourlabelApp {
         }
         self.handle_close_request(&ctx);
         // While the unsaved-edits question is open, no shortcut edits or saves behind it.
-        if self.close_question.is_none() {
+        if self.panels.close_question.is_none() {
             self.shortcuts(&ctx);
         }
-        egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
+        egui::Panel::top("menu").show(ui, |ui| {
+            let p = &mut self.panels;
+            let events = p.menu_bar.show(
+                ui,
+                &self.session,
+                &self.settings,
+                &self.viewports,
+                &mut p.pipeline,
+            );
+            self.apply(events, &ctx);
+        });
+        self.viewports.camera.mode = self.settings.navigation;
+        for c in &mut self.viewports.cameras {
+            c.mode = self.settings.navigation;
+        }
         egui::Panel::left("layers")
             .default_size(250.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical()
                     .id_salt("layers scroll")
                     .show(ui, |ui| {
-                        self.layers_panel(ui);
+                        let events = self.panels.layers.show(ui, &self.session, &self.loads.jobs);
+                        self.apply(events, &ctx);
                         ui.separator();
-                        self.tools_panel(ui);
+                        let events = self.panels.tools.show(ui, &mut self.tools.settings);
+                        self.apply(events, &ctx);
                         ui.separator();
-                        self.segments_panel(ui);
+                        let label = self.tools.label;
+                        let events = self.panels.segments.show(ui, &self.session, label);
+                        self.apply(events, &ctx);
                         ui.separator();
-                        self.history_panel(ui);
+                        let events = self.panels.history.show(ui, &self.session);
+                        self.apply(events, &ctx);
                     })
             });
         egui::Panel::right("labels")
@@ -750,28 +492,60 @@ impl TourlabelApp {
                 // Scrolls, so the IoU table and mIoU stay reachable in small windows.
                 egui::ScrollArea::vertical()
                     .id_salt("labels scroll")
-                    .show(ui, |ui| self.labels_panel(ui))
+                    .show(ui, |ui| {
+                        let active = self.tools.label;
+                        let scheme = self.settings.label_colours;
+                        let events = self.panels.palette.show(ui, &self.session, active, scheme);
+                        self.apply(events, &ctx);
+                        // The selection and IoU of the selected layer sit below its palette.
+                        if self.selected_layer().is_some() {
+                            let (label, table) = (self.tools.label, &self.session.table);
+                            let label_name = table.name(label);
+                            let events = self.panels.selection.show(ui, &self.session, &label_name);
+                            self.apply(events, &ctx);
+                            ui.separator();
+                            let events = self.panels.iou.show(
+                                ui,
+                                &self.session,
+                                self.viewports.highlight,
+                                scheme,
+                            );
+                            self.apply(events, &ctx);
+                        }
+                    })
             });
         egui::CentralPanel::default()
             .frame(egui::Frame::NONE)
             .show(ui, |ui| self.views(ui));
-        self.recovery_window(&ctx);
-        self.label_question_window(&ctx);
-        self.evaluation_window(&ctx);
+        let events = self.panels.recovery.show(&ctx, &self.session);
+        self.apply(events, &ctx);
+        let events = self.panels.label_question.show(&ctx);
+        self.apply(events, &ctx);
+        let scheme = self.settings.label_colours;
+        let events = self.panels.evaluation.show(&ctx, &self.session, scheme);
+        self.apply(events, &ctx);
         // pipeline panels: the tour pipeline window; its results open as layers
-        for event in self.pipeline.show(&ctx) {
+        for event in self.panels.pipeline.show(&ctx) {
             let PipelineEvent::OpenLayer(path) = event;
             let source = LoadSource::Path(path);
             let old: Vec<LayerId> = self
+                .session
                 .layers
                 .iter()
-                .filter(|l| l.source == source)
+                .filter(|l| l.view.source == source)
                 .map(|l| l.id)
                 .collect();
             old.into_iter().for_each(|id| self.remove_layer(id));
             self.open(source, &ctx);
         }
-        self.close_question_window(&ctx);
+        if let Some(q) = &self.panels.close_question {
+            let layers = self.close_question_layers();
+            let events = self
+                .panels
+                .close_question_window
+                .show(&ctx, &self.session, q, &layers);
+            self.apply(events, &ctx);
+        }
         self.close_question_settled(&ctx);
         self.update_title(&ctx);
         self.upload_label_changes();
@@ -789,8 +563,8 @@ impl TourlabelApp {
         }
         if tool != super::paint::Tool::Navigate {
             if let Some(l) = self.selected_layer_mut() {
-                if matches!(l.color_mode, ColorMode::Rgb | ColorMode::Label) {
-                    l.color_mode = ColorMode::Overlay;
+                if matches!(l.view.color_mode, ColorMode::Rgb | ColorMode::Label) {
+                    l.view.color_mode = ColorMode::Overlay;
                 }
             }
         }
@@ -798,13 +572,7 @@ impl TourlabelApp {
 
     /// Flush every journal (quitting).
     pub fn flush_journals(&mut self) {
-        let mut problems = Vec::new();
-        for l in &self.layers {
-            if let Err(e) = l.labels.flush_journal() {
-                problems.push(format!("{}: {e}", l.name));
-            }
-        }
-        self.messages.extend(problems);
+        self.session.flush_journals();
     }
 }
 
@@ -820,30 +588,5 @@ impl eframe::App for TourlabelApp {
 
     fn on_exit(&mut self) {
         self.flush_journals();
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn thousands_groups_digits() {
-        assert_eq!(thousands(0), "0");
-        assert_eq!(thousands(1234567), "1 234 567");
-        assert_eq!(thousands(100), "100");
-    }
-
-    #[test]
-    fn label_counts_ignore_unknown_ids() {
-        assert_eq!(label_counts(Some(&[0, 2, 2, 9]), 3), vec![1, 0, 2, 0]);
-    }
-
-    #[test]
-    fn old_settings_without_tools_still_load() {
-        let old = r#"{"recent":[],"point_size":4.0,"show_cameras":false,"navigation":"Orbit","motion_points":1000}"#;
-        let s: ViewerSettings = serde_json::from_str(old).unwrap_or_default();
-        assert_eq!(s.point_size, 4.0);
-        assert_eq!(s.tools, ToolSettings::default());
     }
 }

@@ -1,18 +1,18 @@
 //! The labels of one layer while the user edits them: ground truth and prediction layers, the
 //! undo history, live IoU kept by the incremental confusion matrix, the selection, the autosave
-//! journal and sidecar saving, and the list of points whose GPU labels must be rewritten.
+//! journal with its recovery offer, sidecar saving, and the runs of points whose drawn labels
+//! must be rewritten. No window here: the app and the tests drive it alike.
 
-use std::path::{Path, PathBuf};
+mod saving;
+
+use std::path::PathBuf;
+
+pub use saving::{RecoveryOffer, SaveTarget};
 
 use crate::annotate::{AnnotateError, Change, History, LabelLayers, LabelVisibility, PaintOptions};
-use crate::eval::{IncrementalConfusion, LabelChange};
-use crate::eval::{IouRules, Scores};
-use crate::io::label_files::{
-    journal_has_recoverable_edits, journal_path, read_journal, recover_onto, save_labels,
-    table_rows, JournalWriter, LabelFileError,
-};
+use crate::eval::{ConfusionMatrix, IncrementalConfusion, IouRules, LabelChange, Scores};
+use crate::io::label_files::{JournalWriter, LabelFileError};
 use crate::labels::{LabelId, LabelTable};
-use crate::scene::Point3DId;
 
 /// Errors of editing a layer's labels.
 #[derive(Debug, thiserror::Error)]
@@ -35,28 +35,8 @@ pub enum LabellingError {
     Import(String),
 }
 
-/// Edits found in the journal of an earlier session that ended without saving.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecoveryOffer {
-    pub journal: PathBuf,
-    pub edits: usize,
-    /// Time of the newest edit (unix ms).
-    pub last_unix_ms: Option<u64>,
-    /// The ground truth with the journal replayed.
-    labels: Vec<LabelId>,
-    pub warning: Option<String>,
-}
-
-/// Where and as which save generation the ground truth is saved.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SaveTarget {
-    pub sidecar: Option<PathBuf>,
-    pub generation: u64,
-    pub point_ids: Option<Vec<Point3DId>>,
-}
-
 /// One layer's editable labels.
-pub struct LayerLabels {
+pub struct LayerEdits {
     pub layers: LabelLayers,
     pub history: History,
     pub visibility: LabelVisibility,
@@ -81,9 +61,9 @@ pub struct LayerLabels {
     num_labels: usize,
 }
 
-impl std::fmt::Debug for LayerLabels {
+impl std::fmt::Debug for LayerEdits {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LayerLabels")
+        f.debug_struct("LayerEdits")
             .field("points", &self.layers.len())
             .field("ops", &self.history.operations().len())
             .field("save", &self.save)
@@ -141,7 +121,7 @@ fn after_change(
     dirty.extend_from_slice(change.indices);
 }
 
-impl LayerLabels {
+impl LayerEdits {
     /// Labels of an `n`-point layer: ground truth (all unlabeled when `None`) and prediction.
     pub fn new(
         n: usize,
@@ -149,7 +129,7 @@ impl LayerLabels {
         prediction: Option<Vec<LabelId>>,
         save: SaveTarget,
         table: &LabelTable,
-    ) -> Result<LayerLabels, LabellingError> {
+    ) -> Result<LayerEdits, LabellingError> {
         let mut layers = match ground_truth {
             Some(gt) if gt.len() == n => LabelLayers::from_ground_truth(gt)?,
             Some(gt) => {
@@ -163,7 +143,7 @@ impl LayerLabels {
         };
         layers.set_prediction(prediction)?;
         let num_labels = table.max_id() as usize + 1;
-        let mut me = LayerLabels {
+        let mut me = LayerEdits {
             layers,
             history: History::new(),
             visibility: LabelVisibility::all_visible(),
@@ -218,7 +198,7 @@ impl LayerLabels {
     }
 
     /// The live confusion matrix, when there is a prediction.
-    pub fn confusion(&self) -> Option<&crate::eval::ConfusionMatrix> {
+    pub fn confusion(&self) -> Option<&ConfusionMatrix> {
         self.live.as_ref().map(|l| l.matrix())
     }
 
@@ -236,93 +216,6 @@ impl LayerLabels {
             .counts()
             .iter()
             .any(|&(l, c)| l != crate::labels::UNLABELED && c > 0)
-    }
-
-    /// Look for a journal holding edits newer than the saved labels.
-    fn find_recovery(&mut self) {
-        let Some(sidecar) = &self.save.sidecar else {
-            return;
-        };
-        let journal = journal_path(sidecar);
-        if !journal_has_recoverable_edits(&journal, self.save.generation) {
-            return;
-        }
-        match recover_onto(
-            self.layers.ground_truth().to_vec(),
-            self.save.generation,
-            &journal,
-        ) {
-            Ok((labels, report)) if report.ops_applied > 0 => {
-                self.recovery = Some(RecoveryOffer {
-                    journal,
-                    edits: report.ops_applied,
-                    last_unix_ms: report.last_unix_ms,
-                    labels,
-                    warning: report.warning,
-                });
-            }
-            Ok(_) => {}
-            Err(e) => self.problem = Some(format!("could not read the autosave journal: {e}")),
-        }
-    }
-
-    /// Accept the recovery offer: the replayed labels become one undoable operation and are
-    /// saved at once (so the old journal is no longer needed).
-    pub fn accept_recovery(&mut self, table: &LabelTable) -> Result<(), LabellingError> {
-        let Some(offer) = self.recovery.take() else {
-            return Ok(());
-        };
-        let LayerLabels {
-            layers,
-            history,
-            live,
-            dirty,
-            problem,
-            ..
-        } = self;
-        if let Some(change) = history.replace_all(layers, &offer.labels, "recovered edits")? {
-            let mut no_journal = None;
-            after_change(
-                &change,
-                "recovered edits",
-                &mut no_journal,
-                live,
-                dirty,
-                problem,
-            );
-        }
-        self.refresh_scores(table);
-        self.save(table)?;
-        Ok(())
-    }
-
-    /// Decline the recovery offer: the old journal is kept beside, renamed `.discarded`.
-    pub fn discard_recovery(&mut self) -> Result<(), LabellingError> {
-        if let Some(offer) = self.recovery.take() {
-            let mut to = offer.journal.as_os_str().to_owned();
-            to.push(".discarded");
-            std::fs::rename(&offer.journal, PathBuf::from(to)).map_err(|source| {
-                LabelFileError::Io {
-                    path: offer.journal.clone(),
-                    source,
-                }
-            })?;
-        }
-        Ok(())
-    }
-
-    /// Start the autosave journal before the first edit (not before: the journal of an
-    /// earlier session must survive until the user has answered the recovery offer).
-    fn ensure_journal(&mut self) {
-        if self.journal.is_some() || self.recovery.is_some() {
-            return;
-        }
-        if let Some(sidecar) = &self.save.sidecar {
-            match JournalWriter::create(&journal_path(sidecar), self.save.generation) {
-                Ok(j) => self.journal = Some(j),
-                Err(e) => self.problem = Some(format!("autosave is off: {e}")),
-            }
-        }
     }
 
     /// True while edits must wait for the recovery offer to be answered.
@@ -345,7 +238,7 @@ impl LayerLabels {
             return Ok(0);
         }
         self.ensure_journal();
-        let LayerLabels {
+        let LayerEdits {
             layers,
             history,
             journal,
@@ -485,69 +378,6 @@ impl LayerLabels {
         }
     }
 
-    /// Save the ground truth to the sidecar (atomically) and restart the journal on it.
-    pub fn save(&mut self, table: &LabelTable) -> Result<PathBuf, LabellingError> {
-        // Saving now would start a new save generation, and the journal's edits (of the older
-        // one) would never be offered again: the offer must be answered first.
-        if let Some(offer) = &self.recovery {
-            return Err(LabellingError::RecoveryPending {
-                journal: offer.journal.clone(),
-                edits: offer.edits,
-            });
-        }
-        let path = self.save.sidecar.clone().ok_or(LabellingError::NoSidecar)?;
-        self.ensure_journal();
-        let generation = save_labels(
-            &path,
-            self.layers.ground_truth(),
-            self.save.point_ids.as_deref(),
-            &table_rows(table),
-            self.save.generation,
-            self.journal.as_mut(),
-        )?;
-        self.save.generation = generation;
-        self.history.mark_saved();
-        self.problem = None;
-        Ok(path)
-    }
-
-    /// The user chose to drop this session's unsaved edits (closing without saving): the
-    /// journal that holds them is kept beside, renamed `.discarded` (as the recovery offer's
-    /// Discard does), so the next session does not offer them again. The labels in memory are
-    /// not touched (the layer is about to close).
-    pub fn discard_edits(&mut self) -> Result<(), LabellingError> {
-        let Some(journal) = self.journal.take() else {
-            return Ok(());
-        };
-        let path = journal.path().to_path_buf();
-        // Dropping the writer writes what is queued and stops its flush thread.
-        drop(journal);
-        let mut to = path.as_os_str().to_owned();
-        to.push(".discarded");
-        std::fs::rename(&path, PathBuf::from(to))
-            .map_err(|source| LabelFileError::Io { path, source })?;
-        Ok(())
-    }
-
-    /// Flush the journal now (before quitting).
-    pub fn flush_journal(&self) -> Result<(), LabellingError> {
-        if let Some(j) = &self.journal {
-            j.flush()?;
-        }
-        Ok(())
-    }
-
-    /// Number of edits recorded in this session's journal file (for tests and the status line).
-    pub fn journal_records(&self) -> Option<usize> {
-        let j = self.journal.as_ref()?;
-        read_journal(j.path()).ok().map(|c| c.records.len())
-    }
-
-    /// The journal path, once started.
-    pub fn journal_file(&self) -> Option<&Path> {
-        self.journal.as_ref().map(|j| j.path())
-    }
-
     /// Add (or with `remove`, take away) points from the selection.
     pub fn select(&mut self, indices: &[u32], remove: bool) {
         let mut add: Vec<u32> = indices.to_vec();
@@ -604,17 +434,16 @@ impl LayerLabels {
             .then(|| self.visibility.point_mask(self.layers.ground_truth()))
     }
 
-    /// Packed GPU labels of every point changed since the last call, as `(first, values)`
-    /// runs (nearby changes share a run, so a stroke is a few writes).
-    pub fn take_gpu_updates(&mut self) -> Vec<(usize, Vec<u32>)> {
+    /// The points whose labels changed since the last call, as runs of indices (nearby changes
+    /// share a run, so a stroke is a few writes); the viewer packs and uploads each run.
+    pub fn take_changed_runs(&mut self) -> Vec<std::ops::Range<usize>> {
         if self.dirty.is_empty() {
             return Vec::new();
         }
         let mut dirty = std::mem::take(&mut self.dirty);
         dirty.sort_unstable();
         dirty.dedup();
-        let gt = self.layers.ground_truth();
-        let pred = self.layers.prediction();
+        let n = self.layers.len();
         let mut runs = Vec::new();
         let mut k = 0;
         while k < dirty.len() {
@@ -625,10 +454,10 @@ impl LayerLabels {
                 last = dirty[k] as usize;
             }
             k += 1;
-            let values = (first..=last.min(gt.len().saturating_sub(1)))
-                .map(|i| crate::render::pack_labels(pred.map_or(0, |p| p[i]), gt[i]))
-                .collect();
-            runs.push((first, values));
+            let end = (last + 1).min(n);
+            if first < end {
+                runs.push(first..end);
+            }
         }
         runs
     }
@@ -649,7 +478,7 @@ mod tests {
         let t = table();
         let pred = vec![1, 1, 2, 2, 3, 0];
         let mut l =
-            LayerLabels::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
+            LayerEdits::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
         assert_eq!(
             l.paint(&[0, 1, 2], 1, PaintOptions::default(), "b", &t)
                 .unwrap(),
@@ -671,7 +500,7 @@ mod tests {
         // a method that calls every point bed; ground truth: two beds, the rest unpainted
         let pred = vec![1; 6];
         let mut l =
-            LayerLabels::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
+            LayerEdits::new(6, None, Some(pred.clone()), SaveTarget::default(), &t).unwrap();
         l.paint(&[0, 1], 1, PaintOptions::default(), "bed", &t)
             .unwrap();
         assert_eq!(l.scores.as_ref().unwrap().miou, Some(1.0));
@@ -701,7 +530,7 @@ mod tests {
     #[test]
     fn selection_merges_and_removes() {
         let t = table();
-        let mut l = LayerLabels::new(10, None, None, SaveTarget::default(), &t).unwrap();
+        let mut l = LayerEdits::new(10, None, None, SaveTarget::default(), &t).unwrap();
         l.select(&[5, 1, 3], false);
         l.select(&[3, 4, 9], false);
         assert_eq!(l.selection, vec![1, 3, 4, 5, 9]);
@@ -710,19 +539,18 @@ mod tests {
     }
 
     #[test]
-    fn gpu_updates_cover_every_changed_point() {
+    fn changed_runs_cover_every_changed_point() {
         let t = table();
-        let mut l = LayerLabels::new(5000, None, None, SaveTarget::default(), &t).unwrap();
+        let mut l = LayerEdits::new(5000, None, None, SaveTarget::default(), &t).unwrap();
         l.paint(&[3, 4000, 10], 2, PaintOptions::default(), "b", &t)
             .unwrap();
-        let runs = l.take_gpu_updates();
+        let runs = l.take_changed_runs();
         assert_eq!(runs.len(), 2, "3 and 10 share a run, 4000 has its own");
-        let covered: Vec<usize> = runs.iter().flat_map(|(f, v)| *f..*f + v.len()).collect();
         for i in [3, 10, 4000] {
-            assert!(covered.contains(&i));
+            assert!(runs.iter().any(|r| r.contains(&i)));
         }
-        assert_eq!(runs[1].1[0], crate::render::pack_labels(0, 2));
-        assert!(l.take_gpu_updates().is_empty());
+        assert_eq!(runs[1], 4000..4001);
+        assert!(l.take_changed_runs().is_empty());
     }
 
     #[test]
@@ -736,13 +564,13 @@ mod tests {
             generation: 0,
             point_ids: None,
         };
-        let mut l = LayerLabels::new(8, None, None, save.clone(), &t).unwrap();
+        let mut l = LayerEdits::new(8, None, None, save.clone(), &t).unwrap();
         l.paint(&[1, 2], 3, PaintOptions::default(), "brush", &t)
             .unwrap();
         l.flush_journal().unwrap();
         drop(l);
         // A new session on the same (never saved) cloud finds the edits.
-        let mut again = LayerLabels::new(8, None, None, save, &t).unwrap();
+        let mut again = LayerEdits::new(8, None, None, save, &t).unwrap();
         let offer = again.recovery.clone().expect("recovery offered");
         assert_eq!(offer.edits, 1);
         assert!(again.edits_blocked());
@@ -763,7 +591,7 @@ mod tests {
     #[test]
     fn a_brush_stroke_counts_as_one_unsaved_edit() {
         let t = table();
-        let mut l = LayerLabels::new(10, None, None, SaveTarget::default(), &t).unwrap();
+        let mut l = LayerEdits::new(10, None, None, SaveTarget::default(), &t).unwrap();
         let brush = PaintOptions {
             protect_labelled: false,
             continue_stroke: true,
@@ -798,7 +626,7 @@ mod tests {
             generation: 0,
             point_ids: None,
         };
-        let mut l = LayerLabels::new(6, None, None, save, &t).unwrap();
+        let mut l = LayerEdits::new(6, None, None, save, &t).unwrap();
         let opts = PaintOptions::default();
         l.paint(&[0], 2, opts, "a", &t).unwrap();
         l.paint(&[1], 2, opts, "b", &t).unwrap();
