@@ -76,7 +76,7 @@ fn demo_opens_lists_its_layer_and_colour_modes_change_the_view() {
         .labels()
         .iter()
         .filter(|l| l.id != 0)
-        .map(|l| l.color)
+        .map(|l| tourlabel::labels::ColourScheme::default().color(&table, l.id))
         .collect();
     let count = |pixels: &[[u8; 3]], colours: &[[u8; 3]]| {
         pixels.iter().filter(|p| colours.contains(p)).count()
@@ -333,7 +333,7 @@ fn side_by_side_viewports_show_ground_truth_and_prediction() {
         .labels()
         .iter()
         .filter(|l| l.id != 0)
-        .map(|l| l.color)
+        .map(|l| tourlabel::labels::ColourScheme::default().color(&table, l.id))
         .collect();
     let half = |x0: u32, x1: u32| {
         let mut n = 0;
