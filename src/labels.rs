@@ -429,14 +429,18 @@ impl LabelTable {
 /// (copy prediction, import).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum NewLabels {
+    /// The same label for every point.
     Uniform(LabelId),
+    /// One label per point, in the operation's point order.
     PerPoint(Vec<LabelId>),
 }
 
 /// Borrowed labels of a change: one for all points or one per point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LabelValues<'a> {
+    /// The same label for every point.
     Uniform(LabelId),
+    /// One label per point, in the change's point order.
     PerPoint(&'a [LabelId]),
 }
 
@@ -455,16 +459,21 @@ impl LabelValues<'_> {
 /// Each index appears at most once in a change, and every entry really changed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Change<'a> {
+    /// The changed points.
     pub indices: &'a [u32],
+    /// Their labels before.
     pub old: LabelValues<'a>,
+    /// Their labels after.
     pub new: LabelValues<'a>,
 }
 
 impl Change<'_> {
+    /// Points changed.
     pub fn len(&self) -> usize {
         self.indices.len()
     }
 
+    /// Nothing changed.
     pub fn is_empty(&self) -> bool {
         self.indices.is_empty()
     }

@@ -55,6 +55,7 @@ pub mod posed;
 pub mod reconstruct;
 #[allow(missing_docs)]
 pub mod segment;
+#[allow(missing_docs)]
 pub mod session;
 #[cfg(feature = "speech")]
 #[allow(missing_docs)]

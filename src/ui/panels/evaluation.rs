@@ -309,13 +309,13 @@ fn confusion_heatmap(
     );
     let painter = ui.painter_at(rect);
     let top = rect.top() + header;
-    for gt in 0..n {
+    for (gt, gt_name) in names.iter().enumerate() {
         let row = m.row_sum(gt as LabelId).max(1) as f32;
         let y = top + cell * gt as f32;
         painter.text(
             egui::pos2(rect.left() + label_w - 4.0, y + cell / 2.0),
             egui::Align2::RIGHT_CENTER,
-            &names[gt],
+            gt_name,
             font.clone(),
             text,
         );
