@@ -210,12 +210,10 @@ impl SegmentPooling {
 }
 
 impl Default for SegmentPooling {
-    /// On: level 1, share 0.6 (see [`BackprojectSettings::default`]).
+    /// Off (see [`BackprojectSettings::default`]); `--segment-pool` turns it on at level 1 and
+    /// share 0.6 unless told otherwise.
     fn default() -> Self {
-        SegmentPooling {
-            enabled: true,
-            ..SegmentPooling::OFF
-        }
+        SegmentPooling::OFF
     }
 }
 
@@ -263,10 +261,11 @@ impl Default for BackprojectSettings {
     /// checked on the held-out frames 75-149, see docs/benchmarks.md): probability votes with
     /// the unlabeled mass weighted 0.1 (ADE20K gives most of an object's pixels a large "wall"
     /// or "floor" share, so a label that is merely likely must win over it), smoothing over 32
-    /// neighbours at weight 0.5 (it labels points no frame saw and repairs isolated votes), and
-    /// segment-level votes over the level-1 superpoints where one label holds 60% of a
-    /// segment's votes (`scripts/bench_scannet.py --cross-validate`: chosen on 0-74, +1.4 on
-    /// 75-149; the choice made on 75-149, level 0, gives +1.1 on 0-74).
+    /// neighbours at weight 0.5 (it labels points no frame saw and repairs isolated votes).
+    /// Segment-level votes stay off: they win on ScanNet's mesh vertices in both directions of
+    /// `scripts/bench_scannet.py --cross-validate` but cost accuracy on sparse SfM points
+    /// (test `synth_tour::a_synthetic_tour_video_through_real_colmap_scores_near_exact_with_oracle_masks`),
+    /// which is what a video tour has.
     fn default() -> Self {
         Self {
             vote: VoteMode::Probability,
@@ -275,7 +274,6 @@ impl Default for BackprojectSettings {
                 neighbours: 32,
                 weight: 0.5,
             },
-            segments: SegmentPooling::default(),
             ..Self::paper()
         }
     }

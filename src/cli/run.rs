@@ -48,7 +48,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub smooth_weight: Option<f32>,
     /// Segment-level votes: pool the votes over the model points' superpoints at this level
-    /// (0 = finest; default 1) where one label holds --segment-share of a segment's votes.
+    /// (0 = finest) where one label holds --segment-share of a segment's votes (default: off;
+    /// they help on dense clouds and mesh vertices, not on sparse SfM points).
     #[arg(long)]
     pub segment_pool: Option<usize>,
     /// No segment-level votes.
