@@ -312,7 +312,7 @@ impl TourlabelApp {
                 if self.is_loading() {
                     "Loading..."
                 } else {
-                    "Open a PLY file (File > Open or drag and drop)"
+                    "Open a cloud (PLY, LAS/LAZ, PCD, E57), a COLMAP model or a tour: File > Open, or drop it here"
                 },
                 egui::FontId::proportional(18.0),
                 Color32::GRAY,

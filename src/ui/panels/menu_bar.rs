@@ -51,7 +51,7 @@ impl MenuBar {
         let ev = &mut events;
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
-                if ui.button("Open PLY...").clicked() {
+                if ui.button("Open cloud, model or tour...").clicked() {
                     ev.push(UiEvent::OpenDialog {
                         purpose: DialogPurpose::Open,
                         folder: false,
