@@ -35,7 +35,7 @@ mod smooth;
 
 pub use explain::explain_point;
 pub use maps::{load_label_maps, load_probability_maps, read_label_map, ProbabilityMaps};
-pub use pool::{pool_over_segments, pool_with_segments};
+pub use pool::{pool_over_segments, pool_with_segments, SegmentPooling};
 pub use probability::backproject_probability;
 pub use smooth::smooth_scores;
 
@@ -183,37 +183,6 @@ impl Smoothing {
 impl Default for Smoothing {
     fn default() -> Self {
         Smoothing::OFF
-    }
-}
-
-/// Segment-level votes: the vote shares pooled over the model points' superpoints (at `level`,
-/// 0 = finest) where one label holds at least `min_share` of the segment's mass. In tour.toml:
-/// `[backproject.segments] enabled = false` turns them off.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SegmentPooling {
-    /// Pool at all.
-    pub enabled: bool,
-    /// The superpoint level pooled over (0 = finest; clamped to the levels there are).
-    pub level: usize,
-    /// The share of a segment's vote mass one label needs for the segment to pool (0..1).
-    pub min_share: f32,
-}
-
-impl SegmentPooling {
-    /// No segment-level votes (the paper's rules).
-    pub const OFF: SegmentPooling = SegmentPooling {
-        enabled: false,
-        level: 1,
-        min_share: 0.6,
-    };
-}
-
-impl Default for SegmentPooling {
-    /// Off (see [`BackprojectSettings::default`]); `--segment-pool` turns it on at level 1 and
-    /// share 0.6 unless told otherwise.
-    fn default() -> Self {
-        SegmentPooling::OFF
     }
 }
 

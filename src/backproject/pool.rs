@@ -2,10 +2,41 @@
 //! of the model's points), guarded so a segment that spans two objects is not painted one label:
 //! a segment pools only where one label holds at least `min_share` of its voted mass.
 
-use super::SegmentPooling;
+use super::smooth::centred_positions;
 use crate::annotate::superpoints::{compute, SuperpointSettings};
 use crate::progress::Progress;
 use crate::scene::Reconstruction;
+
+/// Segment-level votes: the vote shares pooled over the model points' superpoints (at `level`,
+/// 0 = finest) where one label holds at least `min_share` of the segment's mass. In tour.toml:
+/// `[backproject.segments] enabled = false` turns them off.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SegmentPooling {
+    /// Pool at all.
+    pub enabled: bool,
+    /// The superpoint level pooled over (0 = finest; clamped to the levels there are).
+    pub level: usize,
+    /// The share of a segment's vote mass one label needs for the segment to pool (0..1).
+    pub min_share: f32,
+}
+
+impl SegmentPooling {
+    /// No segment-level votes (the paper's rules).
+    pub const OFF: SegmentPooling = SegmentPooling {
+        enabled: false,
+        level: 1,
+        min_share: 0.6,
+    };
+}
+
+impl Default for SegmentPooling {
+    /// Off (see [`super::BackprojectSettings::default`]); `--segment-pool` turns it on at level 1 and
+    /// share 0.6 unless told otherwise.
+    fn default() -> Self {
+        SegmentPooling::OFF
+    }
+}
 
 /// `shares` (`planes` values a point, points3D order) pooled over the superpoints at
 /// `pooling.level`: where the segment's summed shares give one label (plane 0, unlabeled, never
@@ -22,16 +53,7 @@ pub fn pool_over_segments(
     if !pooling.enabled || n < 2 || planes == 0 || shares.len() != n * planes {
         return shares.to_vec();
     }
-    let centre = reconstruction
-        .points3d
-        .values()
-        .fold(glam::DVec3::ZERO, |a, p| a + p.xyz)
-        / n as f64;
-    let positions: Vec<[f32; 3]> = reconstruction
-        .points3d
-        .values()
-        .map(|p| (p.xyz - centre).as_vec3().to_array())
-        .collect();
+    let positions = centred_positions(reconstruction);
     let colors: Vec<[u8; 3]> = reconstruction.points3d.values().map(|p| p.rgb).collect();
     let Ok(sp) = compute(
         &positions,

@@ -10,6 +10,22 @@ use rayon::prelude::*;
 use super::Smoothing;
 use crate::scene::Reconstruction;
 
+/// The model's point positions (points3D order) relative to their centroid, in f32: survey-scale
+/// coordinates keep their precision. Shared by the smoothing and the segment pooling.
+pub(super) fn centred_positions(reconstruction: &Reconstruction) -> Vec<[f32; 3]> {
+    let n = reconstruction.points3d.len().max(1);
+    let centre = reconstruction
+        .points3d
+        .values()
+        .fold(glam::DVec3::ZERO, |a, p| a + p.xyz)
+        / n as f64;
+    reconstruction
+        .points3d
+        .values()
+        .map(|p| (p.xyz - centre).as_vec3().to_array())
+        .collect()
+}
+
 /// `shares` (`planes` values a point, points3D order) smoothed: `(1 - w) * own + w * mean of
 /// the k nearest other points`. Returns `shares` unchanged when smoothing is off, the model has
 /// fewer than two points, or the positions cannot be indexed.
@@ -23,17 +39,7 @@ pub fn smooth_scores(
     if !smoothing.is_on() || n < 2 || planes == 0 || shares.len() != n * planes {
         return shares.to_vec();
     }
-    // Positions relative to the centroid in f32 (survey-scale coordinates keep their precision).
-    let centre = reconstruction
-        .points3d
-        .values()
-        .fold(glam::DVec3::ZERO, |a, p| a + p.xyz)
-        / n as f64;
-    let positions: Vec<[f32; 3]> = reconstruction
-        .points3d
-        .values()
-        .map(|p| (p.xyz - centre).as_vec3().to_array())
-        .collect();
+    let positions = centred_positions(reconstruction);
     let Ok(tree) = ImmutableKdTree::<f32, 3>::new_from_slice(&positions) else {
         return shares.to_vec();
     };
