@@ -23,6 +23,7 @@ mod label_meaning;
 mod methods;
 mod ply_io;
 mod posed;
+mod real_walk;
 mod reconstruct;
 mod reconstruct_backends;
 mod scannet_files;
