@@ -581,3 +581,85 @@ fn transcribe_button_turns_speech_into_keywords() {
         "the timeline shows the chips"
     );
 }
+
+/// The Methods tab says which COLMAP backend the tour's reconstruction will use: pycolmap when it
+/// is set up; the binary alone with a warning and a "Set up pycolmap" button; neither in red with
+/// the reason and the same button.
+#[test]
+fn methods_tab_names_the_colmap_backend_and_offers_pycolmap() {
+    let pycolmap_python = std::env::var_os("TOURLABEL_PYCOLMAP_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| common::root().join(".venv-pycolmap/bin/python3"));
+    assert!(
+        pycolmap_python.exists(),
+        "{} is missing: scripts/test sets up pycolmap",
+        pycolmap_python.display()
+    );
+    let cases: [(&str, &Path, &str); 3] = [
+        ("colmap", &pycolmap_python, "pycolmap"),
+        ("colmap", Path::new("/nonexistent/python3"), "binary"),
+        (
+            "/nonexistent/colmap",
+            Path::new("/nonexistent/python3"),
+            "none",
+        ),
+    ];
+    for (colmap, python, expect) in cases {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = kitchen_tour(tmp.path());
+        let mut tour = Tour::open(&dir).unwrap();
+        let mut colmap_table = toml::Table::new();
+        colmap_table.insert("colmap".into(), toml::Value::String(colmap.into()));
+        colmap_table.insert(
+            "pycolmap_python".into(),
+            toml::Value::String(python.display().to_string()),
+        );
+        tour.config
+            .settings
+            .other
+            .insert("colmap".into(), toml::Value::Table(colmap_table));
+        tour.save().unwrap();
+
+        let mut h = harness(vec![LoadSource::Path(dir.clone())]);
+        h.run_steps(2);
+        h.get_by_label("Methods").click();
+        step_until(&mut h, "the backend found", Duration::from_secs(30), |a| {
+            a.panels.pipeline.methods.backend.found().is_some()
+        });
+        h.run_steps(2);
+        let found = h
+            .state()
+            .panels
+            .pipeline
+            .methods
+            .backend
+            .found()
+            .cloned()
+            .unwrap();
+        let setup_buttons = h.query_all_by_label("Set up pycolmap").count();
+        match expect {
+            "pycolmap" => {
+                assert!(found.is_pycolmap, "{found:?}");
+                let d = found.description.unwrap();
+                assert!(d.starts_with("pycolmap 4."), "{d}");
+                h.get_by_label(&d);
+                assert_eq!(setup_buttons, 0);
+            }
+            "binary" => {
+                assert!(!found.is_pycolmap, "{found:?}");
+                let d = found.description.unwrap();
+                assert!(d.starts_with("colmap 3."), "{d}");
+                h.get_by_label("only the binary: real walks often split");
+                assert_eq!(setup_buttons, 1);
+                save_screenshot(&mut h, "tourlabel_pipeline_colmap_binary.png");
+            }
+            _ => {
+                assert_eq!(found.description, None);
+                let e = found.error.unwrap();
+                assert!(e.contains("/nonexistent/colmap"), "{e}");
+                h.get_by_label(&e);
+                assert_eq!(setup_buttons, 1);
+            }
+        }
+    }
+}

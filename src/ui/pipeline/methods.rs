@@ -10,6 +10,7 @@ use std::sync::Arc;
 
 use egui::{Color32, RichText};
 
+use super::colmap_backend::{BackendAction, BackendRow, FoundBackend};
 use super::{chip, JobDone, PipelinePanel};
 use crate::backproject::{BackprojectSettings, ObservationRecord, VoteMode};
 use crate::classify::ColorClassifier;
@@ -81,6 +82,8 @@ pub struct MethodsTab {
     pub ovseg_segmenter: String,
     pub results: Vec<MethodDone>,
     pub point: Option<PointProvenance>,
+    /// The COLMAP backend the tour's reconstruction resolves to, with the pycolmap setup.
+    pub backend: BackendRow,
 }
 
 impl Default for MethodsTab {
@@ -96,6 +99,7 @@ impl Default for MethodsTab {
             ovseg_segmenter: SegmenterRole::Ovseg.dir_name().into(),
             results: Vec::new(),
             point: None,
+            backend: BackendRow::default(),
         }
     }
 }
@@ -333,9 +337,40 @@ fn start_dense(panel: &mut PipelinePanel, ctx: &egui::Context) {
     });
 }
 
+/// `tourlabel setup pycolmap` as a background job; the row then shows the backend found.
+fn start_pycolmap_setup(panel: &mut PipelinePanel, ctx: &egui::Context) {
+    let settings = panel
+        .data
+        .as_ref()
+        .and_then(|d| tour_colmap_settings(&d.tour).ok())
+        .unwrap_or_default();
+    panel.start_job(ctx, "Setting up pycolmap", move |p, tx| {
+        let venv = crate::reconstruct::pycolmap::default_venv()
+            .ok_or(crate::reconstruct::pycolmap::SetupError::NoCacheDir)?;
+        p.stage(format!(
+            "installing pycolmap {} from PyPI into {} (a minute or two; cannot be cancelled)",
+            crate::reconstruct::pycolmap::PYCOLMAP_VERSION,
+            venv.display()
+        ));
+        crate::reconstruct::pycolmap::setup(Path::new("python3"), &venv)?;
+        let _ = tx.send(Ok(JobDone::Backend(FoundBackend::resolve(&settings))));
+        Ok(())
+    });
+}
+
 pub(super) fn show(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
     let ctx = ui.ctx().clone();
     let busy = panel.is_busy();
+    if let Some(data) = &panel.data {
+        let settings = tour_colmap_settings(&data.tour).unwrap_or_default();
+        panel.methods.backend.ensure_for(data.tour.dir(), settings);
+    }
+    if panel.methods.backend.show(ui, busy) == BackendAction::SetUpPycolmap {
+        start_pycolmap_setup(panel, &ctx);
+    }
+    if panel.methods.backend.is_finding() {
+        ctx.request_repaint_after(std::time::Duration::from_millis(100));
+    }
     let m = &mut panel.methods;
     ui.horizontal_wrapped(|ui| {
         ui.label("Methods:");

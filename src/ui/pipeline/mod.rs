@@ -2,6 +2,7 @@
 //! Segmentation (run a segmenter, page through masks) and Methods (run the paper's methods, show
 //! vote provenance). All work runs on background threads with progress and cancel.
 
+mod colmap_backend;
 mod images;
 mod methods;
 mod segmentation;
@@ -91,6 +92,8 @@ pub enum JobDone {
     Method(Box<methods::MethodDone>),
     /// The dense step made (or found up to date) this dense cloud.
     Dense { ply: PathBuf, note: String },
+    /// pycolmap was set up: the backend the tour's reconstruction now resolves to.
+    Backend(colmap_backend::FoundBackend),
 }
 
 /// Background work with progress and cancel; it may report several results before it ends.
@@ -425,6 +428,13 @@ impl PipelinePanel {
                 JobDone::Dense { ply, note } => {
                     self.messages.push(note);
                     self.events.push(PipelineEvent::OpenLayer(ply));
+                }
+                JobDone::Backend(found) => {
+                    self.messages.push(format!(
+                        "COLMAP backend: {}",
+                        found.description.as_deref().unwrap_or("none")
+                    ));
+                    self.methods.backend.set(found);
                 }
             }
         }
