@@ -4,6 +4,7 @@
 
 pub mod app;
 pub mod bridge;
+pub mod file_dialog;
 pub mod format;
 pub mod layer_view;
 pub mod loader;

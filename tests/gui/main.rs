@@ -8,6 +8,7 @@ mod render;
 mod render_limits;
 mod ui;
 mod ui_colours;
+mod ui_file_dialog;
 mod ui_label_meaning;
 mod ui_pipeline;
 mod ui_segments;

@@ -1,8 +1,7 @@
-//! File dialogs of the app: opened on a helper thread so the UI keeps running, and what each
-//! chosen file is used for (open, import ground truth or a prediction, export, score a tour).
+//! File dialogs of the app (`ui::file_dialog`: the system dialog, or the in-app path field where
+//! it cannot open), and what each chosen file is used for (open, import ground truth or a prediction, export, score a tour).
 
 use std::path::PathBuf;
-use std::sync::mpsc::channel;
 
 use super::{DialogPurpose, TourlabelApp};
 use crate::io::label_files::{
@@ -11,6 +10,7 @@ use crate::io::label_files::{
 };
 use crate::render::ColorMode;
 use crate::session::{label_counts, LabellingError};
+use crate::ui::file_dialog::{DialogRequest, PickKind};
 use crate::ui::loader::LoadSource;
 
 impl TourlabelApp {
@@ -25,9 +25,9 @@ impl TourlabelApp {
         }
     }
 
-    /// Open a file dialog on a helper thread, so the UI keeps running.
+    /// Open a file dialog for `purpose` (the system dialog on a helper thread, so the UI keeps
+    /// running, or the in-app path field where it cannot open).
     pub(crate) fn open_dialog(&mut self, purpose: DialogPurpose, folder: bool) {
-        let (tx, rx) = channel();
         let default_name = self
             .selected_layer()
             .map(|l| l.name.clone())
@@ -38,77 +38,60 @@ impl TourlabelApp {
             .and_then(|l| l.cloud_file())
             .and_then(|p| p.extension().map(|e| e.to_string_lossy().to_lowercase()))
             .unwrap_or_else(|| "ply".into());
-        std::thread::spawn(move || {
-            let d = rfd::FileDialog::new();
-            let picked = match purpose {
-                DialogPurpose::Table1Tour => d
-                    .set_title("Score a tour (Table 1)")
-                    .pick_folder()
-                    .map(|f| vec![f]),
-                DialogPurpose::Open if folder => d
-                    .set_title("Open a COLMAP model folder")
-                    .pick_folder()
-                    .map(|f| vec![f]),
-                DialogPurpose::Open => d
-                    .add_filter("point clouds", &["ply", "las", "laz", "pcd", "e57"])
-                    .set_title("Open point clouds")
-                    .pick_files(),
-                DialogPurpose::ImportGroundTruth | DialogPurpose::ImportPrediction => d
-                    .add_filter(
+        let request = match purpose {
+            DialogPurpose::Table1Tour => {
+                DialogRequest::new("Score a tour (Table 1)", PickKind::Folder)
+            }
+            DialogPurpose::Open if folder => {
+                DialogRequest::new("Open a COLMAP model or tour folder", PickKind::Folder)
+            }
+            DialogPurpose::Open => DialogRequest::new("Open point clouds", PickKind::Files)
+                .filter("point clouds", &["ply", "las", "laz", "pcd", "e57"]),
+            DialogPurpose::ImportGroundTruth | DialogPurpose::ImportPrediction => {
+                DialogRequest::new("Import labels", PickKind::File).filter(
+                    "labels",
+                    &[
+                        "label",
+                        "csv",
+                        "txt",
+                        "ply",
                         "labels",
-                        &[
-                            "label",
-                            "csv",
-                            "txt",
-                            "ply",
-                            "labels",
-                            "tourlabel",
-                            "las",
-                            "laz",
-                            "pcd",
-                            "e57",
-                        ],
-                    )
-                    .set_title("Import labels")
-                    .pick_file()
-                    .map(|f| vec![f]),
-                export => {
-                    let (ext, what) = match export {
-                        DialogPurpose::ExportPly => ("ply", "labelled PLY"),
-                        DialogPurpose::ExportKitti => ("label", "SemanticKITTI labels"),
-                        DialogPurpose::ExportCsv => ("csv", "CSV of point id, label"),
-                        DialogPurpose::ExportTable => ("toml", "label table"),
-                        DialogPurpose::ExportIntoCloud => {
-                            (source_ext.as_str(), "the cloud file with these labels")
-                        }
-                        _ => ("csv", "per-label counts"),
-                    };
-                    d.add_filter(what, &[ext])
-                        .set_title(format!("Export {what}"))
-                        .set_file_name(format!("{default_name}.{ext}"))
-                        .save_file()
-                        .map(|f| vec![f])
-                }
-            };
-            let _ = tx.send(picked.unwrap_or_default());
-        });
-        self.loads.dialog = Some((purpose, rx));
+                        "tourlabel",
+                        "las",
+                        "laz",
+                        "pcd",
+                        "e57",
+                    ],
+                )
+            }
+            export => {
+                let (ext, what) = match export {
+                    DialogPurpose::ExportPly => ("ply", "labelled PLY"),
+                    DialogPurpose::ExportKitti => ("label", "SemanticKITTI labels"),
+                    DialogPurpose::ExportCsv => ("csv", "CSV of point id, label"),
+                    DialogPurpose::ExportTable => ("toml", "label table"),
+                    DialogPurpose::ExportIntoCloud => {
+                        (source_ext.as_str(), "the cloud file with these labels")
+                    }
+                    _ => ("csv", "per-label counts"),
+                };
+                DialogRequest::new(format!("Export {what}"), PickKind::Save)
+                    .filter(what, &[ext])
+                    .file_name(format!("{default_name}.{ext}"))
+            }
+        };
+        self.loads.dialogs.open(purpose, request);
     }
 
     pub(crate) fn dialog_open(&self) -> bool {
-        self.loads.dialog.is_some()
+        self.loads.dialogs.is_open()
     }
 
-    /// Handle a finished file dialog.
+    /// Poll the system dialog or show the path field; act on what was chosen.
     pub(crate) fn poll_dialog(&mut self, ctx: &egui::Context) {
-        let Some((purpose, rx)) = &self.loads.dialog else {
+        let Some((purpose, paths)) = self.loads.dialogs.show(ctx) else {
             return;
         };
-        let Ok(paths) = rx.try_recv() else {
-            return;
-        };
-        let purpose = *purpose;
-        self.loads.dialog = None;
         for p in paths {
             self.file_chosen(purpose, p, ctx);
         }

@@ -4,7 +4,6 @@
 //! Panels and the 3D view draw it.
 
 use std::path::PathBuf;
-use std::sync::mpsc::Receiver;
 use std::sync::Arc;
 
 mod closing;
@@ -66,7 +65,8 @@ pub(crate) struct GpuHandles {
 #[derive(Default)]
 pub struct Loads {
     pub jobs: Vec<LoadJob>,
-    pub(crate) dialog: Option<(DialogPurpose, Receiver<Vec<PathBuf>>)>,
+    /// The file dialog (system or the in-app path field) and what it was opened for.
+    pub dialogs: crate::ui::file_dialog::FileDialogs<DialogPurpose>,
 }
 
 /// What the app keeps about its window.

@@ -13,6 +13,7 @@ use std::sync::mpsc::{channel, Receiver, Sender, TryRecvError};
 
 use egui::{Color32, RichText};
 
+use super::file_dialog::{DialogRequest, FileDialogs, PickKind};
 use super::loader::LoadSource;
 use crate::keywords::KeywordsFile;
 use crate::labels::{LabelId, LabelTable};
@@ -131,7 +132,7 @@ impl Job {
 
 /// Which file dialog is open.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Dialog {
+pub enum Dialog {
     OpenTour,
     NewTourInput { folder: bool },
     NewTourOut,
@@ -151,7 +152,8 @@ pub struct PipelinePanel {
     pub methods: MethodsTab,
     pub images: ImageCache,
     events: Vec<PipelineEvent>,
-    dialog: Option<(Dialog, Receiver<Option<PathBuf>>)>,
+    /// The file dialog (system or the in-app path field) and what it was opened for.
+    pub dialogs: FileDialogs<Dialog>,
     new_tour_input: Option<PathBuf>,
 }
 
@@ -168,7 +170,7 @@ impl Default for PipelinePanel {
             methods: MethodsTab::default(),
             images: ImageCache::default(),
             events: Vec::new(),
-            dialog: None,
+            dialogs: FileDialogs::default(),
             new_tour_input: None,
         }
     }
@@ -321,46 +323,32 @@ impl PipelinePanel {
     }
 
     fn pick(&mut self, dialog: Dialog, title: &'static str) {
-        let (tx, rx) = channel();
-        std::thread::spawn(move || {
-            let d = rfd::FileDialog::new().set_title(title);
-            let picked = match dialog {
-                Dialog::NewTourInput { folder: false } => d
-                    .add_filter("videos", &["mp4", "mkv", "mov", "webm", "avi"])
-                    .pick_file(),
-                Dialog::SegmentPath => d.pick_file(),
-                _ => d.pick_folder(),
-            };
-            let _ = tx.send(picked);
-        });
-        self.dialog = Some((dialog, rx));
+        let request = match dialog {
+            Dialog::NewTourInput { folder: false } => DialogRequest::new(title, PickKind::File)
+                .filter("videos", &["mp4", "mkv", "mov", "webm", "avi"]),
+            Dialog::SegmentPath => DialogRequest::new(title, PickKind::File),
+            _ => DialogRequest::new(title, PickKind::Folder),
+        };
+        self.dialogs.open(dialog, request);
     }
 
     /// Ask for a path for the segmentation tab (model file or folder).
     pub(crate) fn pick_segment_path(&mut self, folder: bool, title: &'static str) {
         if folder {
-            let (tx, rx) = channel();
-            std::thread::spawn(move || {
-                let _ = tx.send(rfd::FileDialog::new().set_title(title).pick_folder());
-            });
-            self.dialog = Some((Dialog::SegmentPath, rx));
+            self.dialogs.open(
+                Dialog::SegmentPath,
+                DialogRequest::new(title, PickKind::Folder),
+            );
         } else {
             self.pick(Dialog::SegmentPath, title);
         }
     }
 
-    fn poll_dialog(&mut self) {
-        let Some((dialog, rx)) = &self.dialog else {
+    fn poll_dialog(&mut self, ctx: &egui::Context) {
+        let Some((dialog, paths)) = self.dialogs.show(ctx) else {
             return;
         };
-        let picked = match rx.try_recv() {
-            Ok(p) => p,
-            Err(TryRecvError::Empty) => return,
-            Err(TryRecvError::Disconnected) => None,
-        };
-        let dialog = *dialog;
-        self.dialog = None;
-        let Some(path) = picked else {
+        let Some(path) = paths.into_iter().next() else {
             return;
         };
         match dialog {
@@ -465,11 +453,11 @@ impl PipelinePanel {
 
     /// Show the window (when open); returns what the app should do.
     pub fn show(&mut self, ctx: &egui::Context) -> Vec<PipelineEvent> {
-        self.poll_dialog();
+        self.poll_dialog(ctx);
         self.poll_job();
         self.images.poll(ctx);
         self.methods.poll(ctx);
-        if self.job.is_some() || self.dialog.is_some() || self.images.is_loading() {
+        if self.job.is_some() || self.dialogs.is_open() || self.images.is_loading() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
         let mut open = self.open;
