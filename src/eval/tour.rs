@@ -295,6 +295,21 @@ pub fn evaluate_tour(
                 }
             }
             None if pred.len() == gt.len() => Matching::ByIndex,
+            // Voted on the tour's dense points (TOUR/dense/<source>/model, in colmap/original's
+            // frame): each ground-truth point takes the label of the nearest dense point.
+            None if voted_on_dense(&results.join(method)) => {
+                note = Some(format!(
+                    "voted on {} dense points: each of the {} ground-truth points takes its \
+                     nearest dense point's label (within {} of the diagonal)",
+                    pred.len(),
+                    gt.len(),
+                    options.transfer_fraction
+                ));
+                Matching::Transfer {
+                    alignment: None,
+                    threshold: Proximity::RelativeToDiagonal(options.transfer_fraction),
+                }
+            }
             None => {
                 rows.push(row(
                     None,
@@ -368,6 +383,25 @@ pub fn evaluate_tour(
     Ok(table1)
 }
 
+/// Whether a back-projection result voted on the tour's dense points: its summary.json's
+/// `model_dir` lies in a `dense` folder (`TOUR/dense/<source>/model`).
+fn voted_on_dense(result_dir: &Path) -> bool {
+    std::fs::read_to_string(result_dir.join("summary.json"))
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .and_then(|summary| {
+            let dir = summary.get("model_dir")?.as_str()?.to_string();
+            let mut names = Path::new(&dir)
+                .components()
+                .filter_map(|c| c.as_os_str().to_str().map(String::from))
+                .collect::<Vec<_>>();
+            names.pop(); // "model"
+            names.pop(); // the source
+            Some(names.last().is_some_and(|n| n == "dense"))
+        })
+        .unwrap_or(false)
+}
+
 /// The folder (under TOUR/colmap) of a -colmap result's own reconstruction: the `overlay-*`
 /// folder its summary.json's `model_dir` names (a run with `--csail-segmenter NAME`
 /// reconstructs overlay-NAME), else `overlay-{seg}` (the method's own segmenter).
@@ -404,8 +438,31 @@ mod tests {
         )
         .unwrap();
         assert_eq!(own_overlay_folder(&result, "csail"), "overlay-oracle");
+        assert!(!voted_on_dense(&result));
         // A summary that names no overlay folder (or is broken): the default again.
         std::fs::write(result.join("summary.json"), "{not json").unwrap();
         assert_eq!(own_overlay_folder(&result, "csail"), "overlay-csail");
+        assert!(!voted_on_dense(&result));
+    }
+
+    #[test]
+    fn a_result_on_the_dense_model_is_known_by_its_summary() {
+        let tmp = tempfile::tempdir().unwrap();
+        let result = tmp.path().join("csail-bp");
+        std::fs::create_dir_all(&result).unwrap();
+        assert!(!voted_on_dense(&result));
+        for (dir, dense) in [
+            ("/t/T/dense/original/model", true),
+            ("T/dense/rgbd/model", true),
+            ("T/colmap/original/sparse/0", false),
+            ("T/dense", false),
+        ] {
+            std::fs::write(
+                result.join("summary.json"),
+                format!(r#"{{"method": "csail-bp", "model_dir": "{dir}"}}"#),
+            )
+            .unwrap();
+            assert_eq!(voted_on_dense(&result), dense, "{dir}");
+        }
     }
 }

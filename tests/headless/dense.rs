@@ -253,6 +253,52 @@ fn a_frames_tour_of_the_synthetic_walk_gets_a_stereo_dense_cloud_on_its_surfaces
     );
     let (ok, out) = common::run_tourlabel(&[&"dense", &tour, &"--stereo-size", &"160"]);
     assert!(ok && out.contains("cached"), "{out}");
+
+    // csail-bp on the dense points with the walk's exact masks, and `eval` of that result on
+    // the walk's ground-truth cloud (in the model's frame): each ground-truth point takes its
+    // nearest dense point's label.
+    // The masks are the walk's label maps, named as the model's images (a `--colmap` tour
+    // segments the model's own images).
+    let (ok, out) = common::run_tourlabel(&[
+        &"segment",
+        &tour,
+        &format!("--segmenter=import:{}", walk.join("label_maps").display()),
+        &"--frames",
+        &walk.join("frames"),
+        &"--name",
+        &"csail",
+    ]);
+    assert!(ok, "{out}");
+    let (ok, out) = common::run_tourlabel(&[
+        &"run",
+        &tour,
+        &"--method",
+        &"csail-bp",
+        &"--dense",
+        &"--filter",
+        &"none",
+        &"--smooth",
+        &"0",
+    ]);
+    assert!(ok, "{out}");
+    let result = read_ply_path(&tour.join("results/csail-bp/csail-bp.ply")).expect("result");
+    assert_eq!(result.len(), dense.len(), "{out}");
+    std::fs::create_dir_all(tour.join("labels")).expect("mkdir");
+    std::fs::copy(
+        walk.join("ground_truth.ply"),
+        tour.join("labels/ground_truth.ply"),
+    )
+    .expect("copy");
+    let (ok, out) = common::run_tourlabel(&[&"eval", &tour]);
+    assert!(ok, "{out}");
+    assert!(out.contains("dense points"), "{out}");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(tour.join("results/csail-bp/eval.json")).expect("eval.json"),
+    )
+    .expect("json");
+    let miou = report["miou"].as_f64().expect("miou");
+    eprintln!("{out}\ncsail-bp on the dense points, exact masks: mIoU {miou:.3}");
+    assert!(miou > 0.6, "{out}");
 }
 
 #[test]
