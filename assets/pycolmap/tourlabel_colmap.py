@@ -58,10 +58,15 @@ def map_images(args):
     if args.mapper == "global":
         options = pycolmap.GlobalPipelineOptions()
         options.num_threads = args.threads
+        if args.seed >= 0:
+            options.random_seed = args.seed
+            options.mapper.random_seed = args.seed
         models = pycolmap.global_mapping(args.database, args.images, args.output, options)
     else:
         options = pycolmap.IncrementalPipelineOptions()
         options.num_threads = args.threads
+        if args.init_image_id >= 0:
+            options.init_image_id1 = args.init_image_id
         registered = [0]
 
         def next_image():
@@ -119,6 +124,9 @@ def main():
     p.add_argument("--output", required=True)
     p.add_argument("--mapper", choices=["incremental", "global"], required=True)
     p.add_argument("--total", type=int, default=0)
+    # Stability probes: the incremental mapper's first image, the global mapper's seed.
+    p.add_argument("--init-image-id", type=int, default=-1)
+    p.add_argument("--seed", type=int, default=-1)
     t = sub.add_parser("triangulate")
     t.add_argument("--database", required=True)
     t.add_argument("--images", required=True)

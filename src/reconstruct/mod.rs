@@ -15,6 +15,7 @@ pub mod known_poses;
 mod process;
 pub mod pycolmap;
 mod run;
+pub mod stability;
 
 use std::path::{Path, PathBuf};
 
@@ -125,6 +126,10 @@ pub struct ColmapSettings {
     pub retry_max_images: usize,
     /// The overlay frames' camera poses: their own mapping or the original frames' model.
     pub overlay_poses: OverlayPoses,
+    /// A model that passes its checks is mapped again this many times from other start frames
+    /// (the global mapper: other seeds) and must agree with each probe that holds half its
+    /// frames (`checks::stability_check`); 0 = no probes. Walks under 10 frames get none.
+    pub stability_probes: usize,
 }
 
 impl Default for ColmapSettings {
@@ -146,6 +151,7 @@ impl Default for ColmapSettings {
             retry_below_share: 0.9,
             retry_max_images: 400,
             overlay_poses: OverlayPoses::Own,
+            stability_probes: 4,
         }
     }
 }

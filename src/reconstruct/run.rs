@@ -10,6 +10,7 @@ use super::checks::ModelChecks;
 use super::process::{
     describe_status, parse_bracket_count, parse_registering, parse_triangulating, StageRunner,
 };
+use super::stability;
 use super::{
     check_images, io_err, known_poses, list_models, pycolmap, Backend, ColmapSettings,
     MapperChoice, MappingAttempt, MatcherChoice, ReconstructError, ReconstructOutput, StageTiming,
@@ -332,7 +333,42 @@ fn run_in(
         stage: mapper_name.into(),
         seconds: t.elapsed().as_secs_f64(),
     });
-    let first_best = attempts::pick(&first.models, frames)?;
+    // A model that passes its checks is mapped again from other starts (stability probes).
+    let probe_job = stability::ProbeJob {
+        backend: &backend,
+        map_program: &map_program,
+        db: &db,
+        images: images_dir,
+        work,
+        frames: n,
+        probes: settings.stability_probes,
+    };
+    let stabilise = |runner: &mut StageRunner<'_>,
+                     best: &mut Option<Candidate>,
+                     mapper: MapperChoice,
+                     timings: &mut Vec<StageTiming>|
+     -> Result<(), ReconstructError> {
+        let Some(b) = best.as_mut().filter(|b| b.checks.passed()) else {
+            return Ok(());
+        };
+        let rec =
+            crate::io::colmap::read_model(&b.dir).map_err(|e| ReconstructError::BadModel {
+                path: b.dir.clone(),
+                reason: e.to_string(),
+            })?;
+        let t = Instant::now();
+        let check = stability::probe_mapping(runner, &probe_job, &rec, mapper)?;
+        if t.elapsed().as_secs_f64() > 0.5 {
+            timings.push(StageTiming {
+                stage: "mapping stability probes".into(),
+                seconds: t.elapsed().as_secs_f64(),
+            });
+        }
+        b.checks.set(check);
+        Ok(())
+    };
+    let mut first_best = attempts::pick(&first.models, frames)?;
+    stabilise(&mut runner, &mut first_best, settings.mapper, &mut timings)?;
     let mut attempts = vec![attempts::attempt(
         matcher,
         settings.mapper,
@@ -372,7 +408,8 @@ fn run_in(
             stage,
             seconds: t.elapsed().as_secs_f64(),
         });
-        let again_best = attempts::pick(&again.models, frames)?;
+        let mut again_best = attempts::pick(&again.models, frames)?;
+        stabilise(runner, &mut again_best, attempt.1, timings)?;
         attempts.push(attempts::attempt(
             attempt.0,
             attempt.1,

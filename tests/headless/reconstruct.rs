@@ -769,7 +769,15 @@ fn real_colmap_reconstructs_the_fox_frames() {
     for stage in ["feature", "matching", "mapping", "done"] {
         assert!(seen.contains(stage), "stage {stage} never shown: {seen:?}");
     }
-    assert_eq!(result.timings.len(), 3);
+    // extraction, matching, mapping, and the stability probes of the kept model
+    assert_eq!(result.timings.len(), 4, "{:?}", result.timings);
+    assert_eq!(result.timings[3].stage, "mapping stability probes");
+    let stability = checks
+        .checks
+        .iter()
+        .find(|c| c.check == tourlabel::reconstruct::CheckKind::Stability)
+        .unwrap();
+    assert!(stability.figure.is_some_and(|f| f < 0.05), "{stability:?}");
 }
 
 #[test]

@@ -144,7 +144,9 @@ fn pycolmap_models_of_the_fox_frames_line_up_with_the_binarys() {
         assert_eq!(result.mapper, mapper);
         assert!(result.registered_images >= 10, "{result:?}");
         assert!(result.points > 500, "{result:?}");
-        assert_eq!(result.timings.len(), 3);
+        // extraction, matching, mapping, and the stability probes (other starts or seeds)
+        assert_eq!(result.timings.len(), 4, "{:?}", result.timings);
+        assert_eq!(result.timings[3].stage, "mapping stability probes");
         assert!(out.join("tourlabel_colmap.py").is_file());
         let model = tourlabel::io::colmap::read_model(&result.model_dir).unwrap();
         assert_eq!(model.images.len() as u64, result.registered_images);

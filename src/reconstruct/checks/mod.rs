@@ -57,6 +57,9 @@ pub const MAX_SUBMODEL_RESIDUAL: f64 = 0.2;
 /// The scene extent is the diagonal of the box between these percentiles of the points on each
 /// axis, so a few far-off points (through a window, mismatches) do not set it.
 pub const EXTENT_PERCENTILES: (f64, f64) = (0.05, 0.95);
+/// A probe mapping (started at another frame) is compared with the model only when it holds at
+/// least this share of the model's frames: a short probe says little about the whole.
+pub const MIN_PROBE_OVERLAP: f64 = 0.5;
 
 /// What a check measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -76,6 +79,9 @@ pub enum CheckKind {
     PathExtent,
     /// Worst rms disagreement with a sub-model sharing frames / the shared centres' spread.
     SubModels,
+    /// Worst disagreement (as `SubModels`) with a mapping of the same matches started at
+    /// another frame: a weakly linked walk can be folded in one start and right in another.
+    Stability,
 }
 
 impl CheckKind {
@@ -89,6 +95,7 @@ impl CheckKind {
             CheckKind::Baseline => "baseline vs scene",
             CheckKind::PathExtent => "camera path vs scene",
             CheckKind::SubModels => "sub-model agreement",
+            CheckKind::Stability => "mapping stability",
         }
     }
 }
@@ -420,45 +427,44 @@ fn path_check(path: &[(usize, DVec3)], extent: Option<f64>) -> CheckResult {
     )
 }
 
-/// The worst disagreement of `model` with any other model sharing at least 3 frames.
-fn submodel_check(model: &Reconstruction, models: &[&Reconstruction]) -> CheckResult {
+/// How far `other`'s camera centres are from `model`'s on the frames both hold (by name), after
+/// the best similarity: (rms residual / rms spread of the shared centres, shared frames).
+/// `None` under 3 shared frames, for collinear or coincident shared centres.
+pub fn disagreement(model: &Reconstruction, other: &Reconstruction) -> Option<(f64, usize)> {
     let centres: HashMap<&str, DVec3> = model
         .images
         .values()
         .map(|im| (im.name.as_str(), im.centre()))
         .collect();
-    let mut worst: Option<(f64, usize)> = None;
-    for other in models.iter().filter(|m| !std::ptr::eq(**m, model)) {
-        let (src, dst): (Vec<DVec3>, Vec<DVec3>) = other
-            .images
-            .values()
-            .filter_map(|im| Some((im.centre(), *centres.get(im.name.as_str())?)))
-            .unzip();
-        if src.len() < 3 {
-            continue;
-        }
-        // Collinear shared centres leave the fit open: nothing to compare.
-        let Ok(sim) = crate::eval::umeyama(&src, &dst) else {
-            continue;
-        };
-        let k = src.len() as f64;
-        let mean = dst.iter().copied().sum::<DVec3>() / k;
-        let spread = (dst.iter().map(|d| d.distance_squared(mean)).sum::<f64>() / k).sqrt();
-        let residual = (src
-            .iter()
-            .zip(&dst)
-            .map(|(s, d)| sim.apply(*s).distance_squared(*d))
-            .sum::<f64>()
-            / k)
-            .sqrt();
-        if spread <= 0.0 {
-            continue;
-        }
-        let ratio = residual / spread;
-        if worst.is_none_or(|(w, _)| ratio > w) {
-            worst = Some((ratio, src.len()));
-        }
+    let (src, dst): (Vec<DVec3>, Vec<DVec3>) = other
+        .images
+        .values()
+        .filter_map(|im| Some((im.centre(), *centres.get(im.name.as_str())?)))
+        .unzip();
+    if src.len() < 3 {
+        return None;
     }
+    let sim = crate::eval::umeyama(&src, &dst).ok()?;
+    let k = src.len() as f64;
+    let mean = dst.iter().copied().sum::<DVec3>() / k;
+    let spread = (dst.iter().map(|d| d.distance_squared(mean)).sum::<f64>() / k).sqrt();
+    let residual = (src
+        .iter()
+        .zip(&dst)
+        .map(|(s, d)| sim.apply(*s).distance_squared(*d))
+        .sum::<f64>()
+        / k)
+        .sqrt();
+    (spread > 0.0).then(|| (residual / spread, src.len()))
+}
+
+/// The worst disagreement of `model` with any other model sharing at least 3 frames.
+fn submodel_check(model: &Reconstruction, models: &[&Reconstruction]) -> CheckResult {
+    let worst = models
+        .iter()
+        .filter(|m| !std::ptr::eq(**m, model))
+        .filter_map(|other| disagreement(model, other))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
     match worst {
         None => not_applicable(CheckKind::SubModels, "no other model shares 3 frames"),
         Some((ratio, shared)) => result(
@@ -472,6 +478,69 @@ fn submodel_check(model: &Reconstruction, models: &[&Reconstruction]) -> CheckRe
                 100.0 * MAX_SUBMODEL_RESIDUAL
             ),
         ),
+    }
+}
+
+/// Mapping stability: `model` against the largest model of each probe mapping (the same
+/// matches mapped again from another start, named by `start`). Probes holding under
+/// [`MIN_PROBE_OVERLAP`] of the model's frames are not compared. The figure is the upper median
+/// of the compared probes' disagreements (as sub-models'), so the model fails when at least half
+/// of them place its frames elsewhere, and one odd probe does not sink it (the fox frames: 11 of
+/// 12 starts give the same model, one start a different one).
+pub fn stability_check(model: &Reconstruction, probes: &[(String, Reconstruction)]) -> CheckResult {
+    let need = ((model.images.len() as f64 * MIN_PROBE_OVERLAP).ceil() as usize).max(3);
+    let mut compared: Vec<(f64, usize, &str)> = probes
+        .iter()
+        .filter_map(|(start, probe)| {
+            let (ratio, shared) = disagreement(model, probe)?;
+            (shared >= need).then_some((ratio, shared, start.as_str()))
+        })
+        .collect();
+    if compared.is_empty() {
+        return not_applicable(
+            CheckKind::Stability,
+            &format!(
+                "no probe mapping from another start frame ({} tried) held {need} of the \
+                 model's frames",
+                probes.len()
+            ),
+        );
+    }
+    compared.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (median, _, _) = compared[compared.len() / 2];
+    let disagreeing: Vec<&str> = compared
+        .iter()
+        .filter(|c| c.0 > MAX_SUBMODEL_RESIDUAL)
+        .map(|c| c.2)
+        .collect();
+    let worst = compared[compared.len() - 1];
+    result(
+        CheckKind::Stability,
+        Some(median),
+        (None, Some(MAX_SUBMODEL_RESIDUAL)),
+        format!(
+            "{} mapping(s) from other start frames compared, {} disagree{}; median disagreement \
+             {:.0}% of the shared frames' spread (worst {:.0}%, from {}), at most {:.0}%",
+            compared.len(),
+            disagreeing.len(),
+            if disagreeing.is_empty() {
+                String::new()
+            } else {
+                format!(" (from {})", disagreeing.join(", "))
+            },
+            100.0 * median,
+            100.0 * worst.0,
+            worst.2,
+            100.0 * MAX_SUBMODEL_RESIDUAL
+        ),
+    )
+}
+
+/// Add (or replace) one check's result.
+impl ModelChecks {
+    pub fn set(&mut self, result: CheckResult) {
+        self.checks.retain(|c| c.check != result.check);
+        self.checks.push(result);
     }
 }
 

@@ -274,6 +274,78 @@ fn sub_models_sharing_frames_must_agree() {
     );
 }
 
+/// The measured failure in small: a walk whose second half turned back at a weak link,
+/// against a probe mapping that got it straight.
+#[test]
+fn a_probe_from_another_start_that_disagrees_fails_stability() {
+    let frames: Vec<usize> = (0..30).collect();
+    let rec = walk(&frames, arc, 400);
+    let sim = crate::eval::Sim3 {
+        scale: 2.0,
+        rotation: glam::DQuat::from_rotation_y(0.4),
+        translation: DVec3::new(1.0, 0.0, -3.0),
+    };
+    // The same walk in another frame: it agrees.
+    let same = walk(&frames, |i| sim.apply(arc(i)), 100);
+    let ok = stability_check(&rec, &[("0004.jpg".into(), same.clone())]);
+    assert_eq!(ok.check, CheckKind::Stability);
+    assert!(ok.passed && ok.figure.unwrap() < 1e-9, "{ok:?}");
+    // Folded after frame 15: from there on the path turns back about the camera at 15.
+    let pivot = arc(15);
+    let fold = glam::DQuat::from_rotation_y(std::f64::consts::PI);
+    let folded = walk(
+        &frames,
+        |i| {
+            let c = arc(i);
+            if i > 15 {
+                pivot + fold * (c - pivot)
+            } else {
+                c
+            }
+        },
+        100,
+    );
+    let bad = stability_check(
+        &folded,
+        &[
+            ("0004.jpg".into(), same.clone()),
+            ("0026.jpg".into(), same.clone()),
+        ],
+    );
+    assert!(!bad.passed, "{bad:?}");
+    assert!(bad.figure.unwrap() > MAX_SUBMODEL_RESIDUAL, "{bad:?}");
+    assert!(bad.detail.contains("2 mapping(s)"), "{}", bad.detail);
+    // Half the probes against it is enough (one folded probe agrees, one straight does not)...
+    let tie = stability_check(
+        &folded,
+        &[
+            ("0004.jpg".into(), folded.clone()),
+            ("0026.jpg".into(), same.clone()),
+        ],
+    );
+    assert!(!tie.passed, "{tie:?}");
+    // ... but one odd probe among agreeing ones is not.
+    let odd = stability_check(
+        &rec,
+        &[
+            ("0004.jpg".into(), same.clone()),
+            ("0011.jpg".into(), same.clone()),
+            ("0026.jpg".into(), folded.clone()),
+        ],
+    );
+    assert!(odd.passed, "{odd:?}");
+    assert!(
+        odd.detail.contains("1 disagree (from 0026.jpg)"),
+        "{}",
+        odd.detail
+    );
+    // A probe holding under half the frames is not compared; none at all passes unmeasured.
+    let short = walk(&(0..10).collect::<Vec<_>>(), |i| sim.apply(arc(i)), 50);
+    let none = stability_check(&folded, &[("0004.jpg".into(), short)]);
+    assert!(none.passed && none.figure.is_none(), "{none:?}");
+    assert!(stability_check(&folded, &[]).passed);
+}
+
 #[test]
 fn checks_round_trip_through_json() {
     let rec = walk(&(0..5).collect::<Vec<_>>(), arc, 50);
