@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """How far a tour's COLMAP cameras are from the true ones: an independent check (numpy only).
 
-    real_walk_error.py TOUR POSED_DIR CLIP_FPS FIRST_FRAME [--json OUT]
+    real_walk_error.py TOUR POSED_DIR CLIP_FPS FIRST_FRAME [--model DIR] [--json OUT]
 
 TOUR is a tour folder (frames.json, colmap/original/reconstruct.json); POSED_DIR holds the walk's
 true camera-to-world poses (NNNNN.txt, ScanNet layout); the tour's video was made from the posed
@@ -10,7 +10,7 @@ FIRST_FRAME + round(t * CLIP_FPS). Prints one JSON object: registered share, mod
 the camera centres' error after the least-squares Sim(3) (Umeyama) of the model's centres to the
 true ones: median, mean, and the share within 5 and 10 cm; also the median after a robust fit
 (the Sim(3) of the best 3-camera sample, then refitted on its cameras within 10 cm), which shows
-a model that is right in part.
+a model that is right in part. --model checks that model folder instead of the tour's kept one.
 """
 import json
 import math
@@ -99,16 +99,25 @@ def robust(src, dst, rng, tries=500, inlier=0.10):
 def main():
     args = sys.argv[1:]
     out = None
+    model_arg = None
+    if "--model" in args:
+        i = args.index("--model")
+        model_arg = Path(args[i + 1])
+        del args[i : i + 2]
     if "--json" in args:
         i = args.index("--json")
         out = args[i + 1]
         del args[i : i + 2]
     tour, posed, clip_fps, first = Path(args[0]), Path(args[1]), float(args[2]), int(args[3])
     frames = json.load(open(tour / "frames.json"))["frames"]
-    rec = json.load(open(tour / "colmap/original/reconstruct.json"))
-    model = Path(rec["model_dir"])
-    if not model.is_absolute() and not model.exists():
-        model = tour / "colmap/original" / model
+    if model_arg is not None:
+        model = model_arg
+        rec = {"registered_images": None, "model_dir": str(model)}
+    else:
+        rec = json.load(open(tour / "colmap/original/reconstruct.json"))
+        model = Path(rec["model_dir"])
+        if not model.is_absolute() and not model.exists():
+            model = tour / "colmap/original" / model
     centres = (
         read_images_bin(model / "images.bin")
         if (model / "images.bin").exists()
@@ -127,6 +136,8 @@ def main():
         src.append(centres[name])
         dst.append(pose[:3, 3])
     src, dst = np.array(src), np.array(dst)
+    if rec["registered_images"] is None:
+        rec["registered_images"] = len(centres)
     result = {
         "frames": len(frames),
         "registered": int(rec["registered_images"]),
