@@ -58,6 +58,10 @@ pub struct ColmapArgs {
     /// model, which is made first if needed: no mapper, much faster).
     #[arg(long, value_parser = parse_overlay_poses)]
     pub overlay_poses: Option<OverlayPoses>,
+    /// A model that passes its checks is mapped again from this many other start frames (the
+    /// global mapper: seeds) and must agree with at least half of them (default 4; 0 = none).
+    #[arg(long)]
+    pub stability_probes: Option<usize>,
 }
 
 fn parse_overlay_poses(text: &str) -> Result<OverlayPoses, String> {
@@ -137,6 +141,9 @@ impl ColmapArgs {
         }
         if let Some(p) = self.overlay_poses {
             base.overlay_poses = p;
+        }
+        if let Some(k) = self.stability_probes {
+            base.stability_probes = k;
         }
         base
     }
