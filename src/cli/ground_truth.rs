@@ -119,5 +119,55 @@ pub fn run(args: &GroundTruthArgs) -> Result<()> {
             args.max_distance
         );
     }
+    dense_ground_truth(&tour, &gt, &out.refined, args.max_distance)?;
+    Ok(())
+}
+
+/// The same ground truth on the tour's dense cloud, when `tourlabel dense` made one: each dense
+/// point (moved by the tour's alignment) takes its nearest ground-truth point's label within
+/// `max_distance`, written as labels/ground_truth_dense.ply in the tour's frame (to paint on or
+/// view beside the dense results; `eval` scores dense results on ground_truth.ply's points).
+fn dense_ground_truth(
+    tour: &Tour,
+    gt: &tourlabel::scene::PointCloud,
+    to_gt: &tourlabel::eval::Sim3,
+    max_distance: f64,
+) -> Result<()> {
+    let Ok(source) = tourlabel::dense::DenseSource::of_tour(tour) else {
+        return Ok(());
+    };
+    let ply = source.dir(tour).join(tourlabel::dense::DENSE_PLY);
+    if !ply.is_file() {
+        return Ok(());
+    }
+    let mut dense = tourlabel::io::ply::read_ply_path(&ply)?;
+    let moved = tourlabel::scene::PointCloud {
+        positions: dense
+            .positions
+            .iter()
+            .map(|p| {
+                to_gt
+                    .apply(glam::DVec3::from_array(p.map(f64::from)))
+                    .as_vec3()
+                    .to_array()
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let t = tourlabel::eval::transfer_labels(
+        &moved,
+        gt,
+        tourlabel::eval::Proximity::Absolute(max_distance),
+    )?;
+    dense.labels = Some(t.labels);
+    let path = tour.dir().join("labels").join("ground_truth_dense.ply");
+    tourlabel::io::ply::write_ply_path(&path, &dense)?;
+    println!(
+        "{} of {} dense points ({}) have a ground-truth point within {max_distance} -> {}",
+        t.matched,
+        dense.len(),
+        ply.display(),
+        path.display()
+    );
     Ok(())
 }

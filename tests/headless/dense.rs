@@ -299,6 +299,38 @@ fn a_frames_tour_of_the_synthetic_walk_gets_a_stereo_dense_cloud_on_its_surfaces
     let miou = report["miou"].as_f64().expect("miou");
     eprintln!("{out}\ncsail-bp on the dense points, exact masks: mIoU {miou:.3}");
     assert!(miou > 0.6, "{out}");
+
+    // `ground-truth` also labels the dense cloud (the model as colmap/original, the true poses
+    // the same cameras: the alignment is the identity).
+    let original = tour.join("colmap/original/sparse/0");
+    std::fs::create_dir_all(&original).expect("mkdir");
+    for f in ["cameras.bin", "images.bin", "points3D.bin"] {
+        std::fs::copy(walk.join("true_model").join(f), original.join(f)).expect("copy");
+    }
+    let (ok, out) = common::run_tourlabel(&[
+        &"ground-truth",
+        &tour,
+        &"--cloud",
+        &walk.join("ground_truth.ply"),
+        &"--poses",
+        &walk.join("true_model"),
+    ]);
+    assert!(ok, "{out}");
+    let dense_gt =
+        read_ply_path(&tour.join("labels/ground_truth_dense.ply")).expect("ground_truth_dense");
+    assert_eq!(dense_gt.len(), dense.len(), "{out}");
+    let labelled = dense_gt
+        .labels
+        .as_ref()
+        .expect("labels")
+        .iter()
+        .filter(|&&l| l != 0)
+        .count();
+    assert!(
+        labelled as f64 > 0.8 * dense.len() as f64,
+        "{labelled} of {} dense points labelled: {out}",
+        dense.len()
+    );
 }
 
 #[test]
