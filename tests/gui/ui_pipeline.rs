@@ -83,6 +83,13 @@ fn tour_steps_timeline_thumbnails_and_segmentation_histogram() {
         !a.panels.pipeline.is_busy()
     });
     no_errors(&h);
+    // The note of a new tour was orange; a step done is green (MessageKind::Done).
+    assert_eq!(
+        h.state().panels.pipeline.last_message,
+        tourlabel::ui::pipeline::MessageKind::Done,
+        "{:?}",
+        h.state().panels.pipeline.messages
+    );
     let tour = Tour::open(&dir).unwrap();
     let frames = tour.load_frames().unwrap();
     assert_eq!(frames.frames.len(), 4);

@@ -273,7 +273,7 @@ fn start_run(panel: &mut PipelinePanel, ctx: &egui::Context) {
         .map(|(m, _)| *m)
         .collect();
     if methods.is_empty() {
-        panel.messages.push("pick at least one method".into());
+        panel.note("pick at least one method".into());
         return;
     }
     let mut options = panel.methods.options();

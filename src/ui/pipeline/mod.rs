@@ -130,6 +130,24 @@ impl Job {
     }
 }
 
+/// What a pipeline message says: a step done, a failure, or a note.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MessageKind {
+    Done,
+    Failed,
+    Note,
+}
+
+impl MessageKind {
+    fn colour(self) -> Color32 {
+        match self {
+            MessageKind::Done => Color32::from_rgb(110, 200, 120),
+            MessageKind::Failed => Color32::from_rgb(235, 95, 95),
+            MessageKind::Note => Color32::from_rgb(230, 150, 80),
+        }
+    }
+}
+
 /// Which file dialog is open.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Dialog {
@@ -147,6 +165,8 @@ pub struct PipelinePanel {
     pub job: Option<Job>,
     /// Errors and notes, newest last.
     pub messages: Vec<String>,
+    /// What the newest message is (its colour: done green, failed red, a note orange).
+    pub last_message: MessageKind,
     pub tour_tab: TourTab,
     pub segmentation: SegmentationTab,
     pub methods: MethodsTab,
@@ -165,6 +185,7 @@ impl Default for PipelinePanel {
             data: None,
             job: None,
             messages: Vec::new(),
+            last_message: MessageKind::Note,
             tour_tab: TourTab::default(),
             segmentation: SegmentationTab::default(),
             methods: MethodsTab::default(),
@@ -244,7 +265,7 @@ impl PipelinePanel {
                 self.methods = MethodsTab::default();
                 match crate::methods::steps::tour_backproject_settings(&data.tour) {
                     Ok(s) => self.methods.backproject = s,
-                    Err(e) => self.messages.push(e.to_string()),
+                    Err(e) => self.fail(e.to_string()),
                 }
                 self.images.clear();
                 self.data = Some(data);
@@ -253,7 +274,7 @@ impl PipelinePanel {
                 // method's result (the app replaces a layer of the same path).
                 let clouds = tour_layer_paths(dir);
                 if clouds.is_empty() {
-                    self.messages.push(format!(
+                    self.note(format!(
                         "{}: no reconstruction or result yet; run the steps below to make them",
                         dir.display()
                     ));
@@ -261,7 +282,7 @@ impl PipelinePanel {
                 self.events
                     .extend(clouds.into_iter().map(PipelineEvent::OpenLayer));
             }
-            Err(e) => self.messages.push(e.to_string()),
+            Err(e) => self.fail(e.to_string()),
         }
     }
 
@@ -275,7 +296,7 @@ impl PipelinePanel {
                 self.segmentation.tour_changed(&data);
                 self.data = Some(data);
             }
-            Err(e) => self.messages.push(e.to_string()),
+            Err(e) => self.fail(e.to_string()),
         }
     }
 
@@ -361,7 +382,7 @@ impl PipelinePanel {
                 if let Some(input) = self.new_tour_input.take() {
                     match Tour::create(&input, &path) {
                         Ok(t) => self.open_tour(t.dir()),
-                        Err(e) => self.messages.push(e.to_string()),
+                        Err(e) => self.fail(e.to_string()),
                     }
                 }
             }
@@ -381,6 +402,7 @@ impl PipelinePanel {
                 Ok(Err(e)) => {
                     if !job.progress.is_cancelled() {
                         self.messages.push(format!("{}: {e}", job.what));
+                        self.last_message = MessageKind::Failed;
                     }
                 }
                 Err(TryRecvError::Empty) => break,
@@ -392,20 +414,20 @@ impl PipelinePanel {
         }
         if finished {
             if job.progress.is_cancelled() {
-                self.messages.push(format!("{}: cancelled", job.what));
+                let text = format!("{}: cancelled", job.what);
+                self.note(text);
             }
             self.job = None;
         }
         for d in done {
             match d {
                 JobDone::TourStep(note) => {
-                    self.messages.push(note);
+                    self.done(note);
                     self.reload();
                     self.tour_tab.table_edit = None;
                 }
                 JobDone::Segmented { folder, segmented } => {
-                    self.messages
-                        .push(format!("{folder}: {segmented} frames segmented"));
+                    self.done(format!("{folder}: {segmented} frames segmented"));
                     self.reload();
                     self.segmentation.view_folder(folder, self.data.as_ref());
                 }
@@ -414,11 +436,11 @@ impl PipelinePanel {
                     self.methods.finished(*m);
                 }
                 JobDone::Dense { ply, note } => {
-                    self.messages.push(note);
+                    self.done(note);
                     self.events.push(PipelineEvent::OpenLayer(ply));
                 }
                 JobDone::Backend(found) => {
-                    self.messages.push(format!(
+                    self.done(format!(
                         "COLMAP backend: {}",
                         found.description.as_deref().unwrap_or("none")
                     ));
@@ -426,6 +448,24 @@ impl PipelinePanel {
                 }
             }
         }
+    }
+
+    /// A message saying a step is done (green).
+    pub(crate) fn done(&mut self, text: String) {
+        self.messages.push(text);
+        self.last_message = MessageKind::Done;
+    }
+
+    /// A message saying something failed (red).
+    pub(crate) fn fail(&mut self, text: String) {
+        self.messages.push(text);
+        self.last_message = MessageKind::Failed;
+    }
+
+    /// A note or warning (orange).
+    pub(crate) fn note(&mut self, text: String) {
+        self.messages.push(text);
+        self.last_message = MessageKind::Note;
     }
 
     /// Start background work unless some is running.
@@ -488,7 +528,7 @@ impl PipelinePanel {
             let mut clear = false;
             ui.horizontal_wrapped(|ui| {
                 if let Some(m) = self.messages.last() {
-                    ui.colored_label(Color32::from_rgb(230, 150, 80), m);
+                    ui.colored_label(self.last_message.colour(), m);
                 }
                 if ui.small_button("dismiss").clicked() {
                     clear = true;

@@ -526,7 +526,10 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                             });
                         if let Some(name) = pick_class {
                             if let Err(e) = edit.set_keyword_classes(&k.text, vec![name]) {
-                                panel.messages.push(e.to_string());
+                                {
+                                    panel.messages.push(e.to_string());
+                                    panel.last_message = super::MessageKind::Failed;
+                                }
                             }
                         }
                         match &current {
@@ -547,7 +550,10 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                                 if let Some(id) = pick_label {
                                     let id = (id != UNLABELED).then_some(id);
                                     if let Err(e) = edit.set_ade_final(*index, id) {
-                                        panel.messages.push(e.to_string());
+                                        {
+                                            panel.messages.push(e.to_string());
+                                            panel.last_message = super::MessageKind::Failed;
+                                        }
                                     }
                                 }
                             }
@@ -575,7 +581,10 @@ fn mapping_table(panel: &mut PipelinePanel, ui: &mut egui::Ui) {
                                     {
                                         let class = vec![e.class.name.clone()];
                                         if let Err(err) = edit.set_keyword_classes(&k.text, class) {
-                                            panel.messages.push(err.to_string());
+                                            {
+                                                panel.messages.push(err.to_string());
+                                                panel.last_message = super::MessageKind::Failed;
+                                            }
                                         }
                                     }
                                 });
@@ -624,9 +633,9 @@ fn save_mapping(panel: &mut PipelinePanel, ctx: &egui::Context) {
     });
     match written {
         Ok(()) => {
-            panel.messages.push(format!("saved {}", path.display()));
+            panel.done(format!("saved {}", path.display()));
             start_steps(panel, ctx, Steps::Keywords);
         }
-        Err(e) => panel.messages.push(format!("{}: {e}", path.display())),
+        Err(e) => panel.fail(format!("{}: {e}", path.display())),
     }
 }
