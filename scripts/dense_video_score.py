@@ -13,7 +13,6 @@ share of the vertices the tour's frames see (in a frame's view, in front of it, 
 of that frame's sensor depth) that have a dense point within 5 cm. Prints one JSON object.
 """
 import json
-import struct
 import sys
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from PIL import Image
 from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).parent))
-from real_walk_error import read_images_bin, read_images_txt, residuals, umeyama  # noqa: E402
+from real_walk_error import paired_cameras, residuals, umeyama  # noqa: E402
 
 TYPES = {"float": "f4", "float32": "f4", "double": "f8", "float64": "f8", "uchar": "u1",
          "uint8": "u1", "char": "i1", "int8": "i1", "ushort": "u2", "uint16": "u2",
@@ -57,30 +56,7 @@ def main():
         del args[i : i + 2]
     tour, posed = Path(args[0]), Path(args[1])
     clip_fps, first, gt_path = float(args[2]), int(args[3]), Path(args[4])
-    frames = json.load(open(tour / "frames.json"))["frames"]
-    rec = json.load(open(tour / "colmap/original/reconstruct.json"))
-    model = Path(rec["model_dir"])
-    if not model.is_absolute() and not model.exists():
-        model = tour / "colmap/original" / model
-    centres = (
-        read_images_bin(model / "images.bin")
-        if (model / "images.bin").exists()
-        else read_images_txt(model / "images.txt")
-    )
-    src, dst, poses = [], [], []
-    for f in frames:
-        stem = Path(f["file"]).stem
-        name = next((n for n in centres if Path(n).stem == stem), None)
-        if name is None:
-            continue
-        k = first + int(round(f["timestamp"] * clip_fps))
-        pose = np.loadtxt(posed / f"{k:05d}.txt")
-        if not np.all(np.isfinite(pose)):
-            continue
-        src.append(centres[name])
-        dst.append(pose[:3, 3])
-        poses.append((k, pose))
-    src, dst = np.array(src), np.array(dst)
+    frames, _, centres, src, dst, poses = paired_cameras(tour, posed, clip_fps, first)
     fit = umeyama(src, dst)
     s, r, t = fit
     camera_error = float(np.median(residuals(src, dst, fit)))

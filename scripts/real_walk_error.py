@@ -13,7 +13,6 @@ true ones: median, mean, and the share within 5 and 10 cm; also the median after
 a model that is right in part. --model checks that model folder instead of the tour's kept one.
 """
 import json
-import math
 import struct
 import sys
 from pathlib import Path
@@ -96,6 +95,46 @@ def robust(src, dst, rng, tries=500, inlier=0.10):
     return umeyama(src[best], dst[best])
 
 
+def kept_model(tour):
+    """The tour's reconstruct.json and the folder of the model it kept."""
+    rec = json.load(open(tour / "colmap/original/reconstruct.json"))
+    model = Path(rec["model_dir"])
+    if not model.is_absolute() and not model.exists():
+        model = tour / "colmap/original" / model
+    return rec, model
+
+
+def paired_cameras(tour, posed, clip_fps, first, model=None):
+    """The tour's frames, its reconstruct.json (a stub for `model`), the model's camera centres
+    by image name, and the centres paired with the true ones: (frames, rec, centres, src, dst,
+    [(posed index, camera-to-world pose)]). Tour frame at time t is posed frame
+    first + round(t * clip_fps); invalid (non-finite) true poses are left out."""
+    frames = json.load(open(tour / "frames.json"))["frames"]
+    if model is not None:
+        rec = {"registered_images": None, "model_dir": str(model)}
+    else:
+        rec, model = kept_model(tour)
+    centres = (
+        read_images_bin(model / "images.bin")
+        if (model / "images.bin").exists()
+        else read_images_txt(model / "images.txt")
+    )
+    src, dst, poses = [], [], []
+    for f in frames:
+        stem = Path(f["file"]).stem
+        name = next((n for n in centres if Path(n).stem == stem), None)
+        if name is None:
+            continue
+        k = first + int(round(f["timestamp"] * clip_fps))
+        pose = np.loadtxt(posed / f"{k:05d}.txt")
+        if not np.all(np.isfinite(pose)):
+            continue
+        src.append(centres[name])
+        dst.append(pose[:3, 3])
+        poses.append((k, pose))
+    return frames, rec, centres, np.array(src), np.array(dst), poses
+
+
 def main():
     args = sys.argv[1:]
     out = None
@@ -109,33 +148,7 @@ def main():
         out = args[i + 1]
         del args[i : i + 2]
     tour, posed, clip_fps, first = Path(args[0]), Path(args[1]), float(args[2]), int(args[3])
-    frames = json.load(open(tour / "frames.json"))["frames"]
-    if model_arg is not None:
-        model = model_arg
-        rec = {"registered_images": None, "model_dir": str(model)}
-    else:
-        rec = json.load(open(tour / "colmap/original/reconstruct.json"))
-        model = Path(rec["model_dir"])
-        if not model.is_absolute() and not model.exists():
-            model = tour / "colmap/original" / model
-    centres = (
-        read_images_bin(model / "images.bin")
-        if (model / "images.bin").exists()
-        else read_images_txt(model / "images.txt")
-    )
-    src, dst = [], []
-    for f in frames:
-        stem = Path(f["file"]).stem
-        name = next((n for n in centres if Path(n).stem == stem), None)
-        if name is None:
-            continue
-        k = first + int(round(f["timestamp"] * clip_fps))
-        pose = np.loadtxt(posed / f"{k:05d}.txt")
-        if not np.all(np.isfinite(pose)):
-            continue
-        src.append(centres[name])
-        dst.append(pose[:3, 3])
-    src, dst = np.array(src), np.array(dst)
+    frames, rec, centres, src, dst, _ = paired_cameras(tour, posed, clip_fps, first, model_arg)
     if rec["registered_images"] is None:
         rec["registered_images"] = len(centres)
     result = {
