@@ -383,35 +383,29 @@ pub fn evaluate_tour(
     Ok(table1)
 }
 
+/// The `model_dir` a result's summary.json names (`None` without a readable one).
+fn summary_model_dir(result_dir: &Path) -> Option<PathBuf> {
+    let text = std::fs::read_to_string(result_dir.join("summary.json")).ok()?;
+    let summary = serde_json::from_str::<serde_json::Value>(&text).ok()?;
+    Some(PathBuf::from(summary.get("model_dir")?.as_str()?))
+}
+
 /// Whether a back-projection result voted on the tour's dense points: its summary.json's
-/// `model_dir` lies in a `dense` folder (`TOUR/dense/<source>/model`).
+/// `model_dir` is `<...>/dense/<source>/model`.
 fn voted_on_dense(result_dir: &Path) -> bool {
-    std::fs::read_to_string(result_dir.join("summary.json"))
-        .ok()
-        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-        .and_then(|summary| {
-            let dir = summary.get("model_dir")?.as_str()?.to_string();
-            let mut names = Path::new(&dir)
-                .components()
-                .filter_map(|c| c.as_os_str().to_str().map(String::from))
-                .collect::<Vec<_>>();
-            names.pop(); // "model"
-            names.pop(); // the source
-            Some(names.last().is_some_and(|n| n == "dense"))
-        })
-        .unwrap_or(false)
+    summary_model_dir(result_dir).is_some_and(|dir| {
+        let names: Vec<&std::ffi::OsStr> = dir.components().map(|c| c.as_os_str()).collect();
+        names.len() >= 3 && names[names.len() - 3] == "dense"
+    })
 }
 
 /// The folder (under TOUR/colmap) of a -colmap result's own reconstruction: the `overlay-*`
 /// folder its summary.json's `model_dir` names (a run with `--csail-segmenter NAME`
 /// reconstructs overlay-NAME), else `overlay-{seg}` (the method's own segmenter).
 fn own_overlay_folder(result_dir: &Path, seg: &str) -> String {
-    std::fs::read_to_string(result_dir.join("summary.json"))
-        .ok()
-        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-        .and_then(|summary| {
-            let dir = summary.get("model_dir")?.as_str()?.to_string();
-            Path::new(&dir).components().rev().find_map(|c| {
+    summary_model_dir(result_dir)
+        .and_then(|dir| {
+            dir.components().rev().find_map(|c| {
                 let name = c.as_os_str().to_str()?;
                 name.starts_with("overlay-").then(|| name.to_string())
             })
